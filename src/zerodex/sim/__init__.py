@@ -1,0 +1,1 @@
+"""The MuJoCo tabletop world: robot, objects with semantic parts, cameras, rendering, scenarios."""
