@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 
 from zerodex.geometry.errors import GeometryError, RigError
@@ -250,12 +249,32 @@ class Camera:
         yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
         return np.stack([xd, yd], axis=1)
 
-    def _undistort_normalized(self, xy_distorted: np.ndarray) -> np.ndarray:
-        pts = xy_distorted.reshape(-1, 1, 2).astype(np.float64)
-        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
-        out = cv2.undistortPointsIter(pts, np.eye(3), self._coefficients8(), None, None, criteria)
-        return out.reshape(-1, 2)
-
+    def _undistort_normalized(self, xy_distorted: np.ndarray, iterations: int = 30) -> np.ndarray:
+        """Invert the distortion by Newton's method with the analytic 2x2 Jacobian (vectorized)."""
+        k1, k2, p1, p2, k3, k4, k5, k6 = self._coefficients8()
+        target = np.asarray(xy_distorted, dtype=np.float64)
+        xy = target.copy()
+        for _ in range(iterations):
+            x, y = xy[:, 0], xy[:, 1]
+            r2 = x * x + y * y
+            a = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+            b = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
+            radial = a / b
+            d_radial = ((k1 + r2 * (2 * k2 + 3 * k3 * r2)) * b - a * (k4 + r2 * (2 * k5 + 3 * k6 * r2))) / (b * b)
+            fx = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x) - target[:, 0]
+            fy = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y - target[:, 1]
+            j11 = radial + 2 * x * x * d_radial + 2 * p1 * y + 6 * p2 * x
+            j12 = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y
+            j21 = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y
+            j22 = radial + 2 * y * y * d_radial + 6 * p1 * y + 2 * p2 * x
+            det = j11 * j22 - j12 * j21
+            det = np.where(np.abs(det) < 1e-12, 1e-12, det)
+            dx = (j22 * fx - j12 * fy) / det
+            dy = (-j21 * fx + j11 * fy) / det
+            xy = xy - np.stack([dx, dy], axis=1)
+            if np.max(np.abs(fx)) < 1e-15 and np.max(np.abs(fy)) < 1e-15:
+                break
+        return xy
 
 def intrinsics_from_vertical_fov(width: int, height: int, vfov_rad: float) -> np.ndarray:
     """3x3 K of square pixels and centred principal point for a vertical field of view (radians)."""

@@ -1,0 +1,166 @@
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from zerodex.geometry import Rig, RigError, StereoPair
+from zerodex.geometry.rig_io import load_rig, rig_to_dict, save_rig
+from tests.geometry.helpers import make_camera
+
+
+def _rig():
+    return Rig(
+        (make_camera("left", eye=(0.05, -1.0, 0.6)), make_camera("right", eye=(-0.05, -1.0, 0.6), dist=(0.1, -0.02, 0.0, 0.001, 0.0))),
+        (StereoPair("left", "right"),),
+    )
+
+
+def _write(tmp_path, doc, name="rig.json"):
+    path = tmp_path / name
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_json_round_trip_preserves_every_field(tmp_path):
+    rig = _rig()
+    path = save_rig(rig, tmp_path / "rig.json")
+    back = load_rig(path)
+    assert back.names == rig.names and back.stereo_pairs == rig.stereo_pairs
+    for a, b in zip(rig, back):
+        assert np.array_equal(a.K, b.K) and np.array_equal(a.T_world_cam, b.T_world_cam) and np.array_equal(a.dist, b.dist)
+    assert not list(tmp_path.glob(".*tmp")), "atomic write left a temporary file"
+
+
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (lambda d: d["cameras"][0].update(K=[[0.0, 0, 320], [0, 500, 240], [0, 0, 1]]), "camera 'left': field 'K': focal length"),
+        (lambda d: d["cameras"][0].update(K=[[500.0, 0, -5], [0, 500, 240], [0, 0, 1]]), "camera 'left': field 'K': principal point"),
+        (lambda d: d["cameras"][1]["T_world_cam"][0].__setitem__(0, 1.2), "camera 'right': field 'T_world_cam': rotation is not orthonormal"),
+        (lambda d: d["cameras"][1].update(name="left"), "duplicate camera name 'left'"),
+        (lambda d: d["cameras"][0].pop("K"), "camera 'left': missing field 'K'"),
+        (lambda d: d["cameras"][0].pop("width"), "camera 'left': missing field 'width'"),
+        (lambda d: d["cameras"][0].pop("name"), r"cameras\[0\]: missing field 'name'"),
+        (lambda d: d["cameras"][0]["K"][0].__setitem__(2, "x"), "camera 'left': field 'K' must be a 3x3 matrix"),
+        (lambda d: d.update(cameras=[]), "field 'cameras' must be a non-empty list"),
+        (lambda d: d.update(stereo_pairs=[{"left": "left", "right": "nope"}]), "stereo pair right camera 'nope'"),
+        (lambda d: d["cameras"][0].update(width=640.5), "field 'width' must be an integer"),
+    ],
+)
+def test_invalid_json_rig_errors_name_file_camera_and_field(tmp_path, mutate, message):
+    doc = rig_to_dict(_rig())
+    mutate(doc)
+    path = _write(tmp_path, doc)
+    with pytest.raises(RigError, match=message) as info:
+        load_rig(path)
+    assert str(path) in str(info.value)
+
+
+def test_nan_in_json_is_rejected(tmp_path):
+    text = json.dumps(rig_to_dict(_rig())).replace("0.0,", "NaN,", 1)
+    path = tmp_path / "rig.json"
+    path.write_text(text)
+    with pytest.raises(RigError, match="NaN"):
+        load_rig(path)
+
+
+def test_malformed_json_is_reported_with_file(tmp_path):
+    path = tmp_path / "rig.json"
+    path.write_text("{not json")
+    with pytest.raises(RigError, match="not valid JSON"):
+        load_rig(path)
+
+
+def test_opencv_single_camera_yaml_with_world_to_camera_extrinsics(tmp_path):
+    cam = make_camera("front", dist=(0.1, -0.05, 0.001, 0.0, 0.01))
+    T_cam_world = np.linalg.inv(cam.T_world_cam)
+    path = tmp_path / "front.yaml"
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", cam.width)
+    fs.write("image_height", cam.height)
+    fs.write("camera_matrix", cam.K)
+    fs.write("distortion_coefficients", cam.dist.reshape(1, -1))
+    fs.write("rvec", cv2.Rodrigues(T_cam_world[:3, :3])[0])
+    fs.write("tvec", T_cam_world[:3, 3].reshape(3, 1))
+    fs.release()
+    rig = load_rig(path)
+    assert rig.names == ("front",)
+    pts = np.array([[0.1, 0.0, 0.05], [-0.2, 0.1, 0.0]])
+    assert np.max(np.abs(rig["front"].project_points(pts) - cam.project_points(pts))) < 1e-6
+
+
+def test_opencv_stereo_calibration_file_becomes_a_stereo_pair(tmp_path):
+    K = make_camera().K
+    R = cv2.Rodrigues(np.array([0.0, 0.02, 0.0]))[0]
+    T = np.array([-0.1, 0.0, 0.0])
+    path = tmp_path / "stereo.yml"
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
+    for key, val in (("K1", K), ("K2", K), ("D1", np.zeros((1, 5))), ("D2", np.zeros((1, 5))), ("R", R), ("T", T.reshape(3, 1))):
+        fs.write(key, val)
+    fs.write("image_width", 640)
+    fs.write("image_height", 480)
+    fs.release()
+    rig = load_rig(path)
+    assert rig.names == ("left", "right") and rig.stereo_pairs == (StereoPair("left", "right"),)
+    # x_right = R x_left + T, so the right centre in the left (world) frame is -R^T T.
+    assert np.allclose(rig["right"].center_world, -R.T @ T)
+
+
+def test_opencv_yaml_missing_matrix_names_the_field(tmp_path):
+    path = tmp_path / "cam.yaml"
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 640)
+    fs.write("image_height", 480)
+    fs.release()
+    with pytest.raises(RigError, match="camera 'cam': missing field 'K'"):
+        load_rig(path)
+
+
+def _write_colmap(tmp_path, cam_line, image_lines):
+    (tmp_path / "cameras.txt").write_text("# Camera list\n" + cam_line + "\n")
+    (tmp_path / "images.txt").write_text("# Image list\n" + "\n".join(image_lines) + "\n")
+    return tmp_path
+
+
+def test_colmap_text_model_imports_poses_and_shifts_principal_point(tmp_path):
+    cam = make_camera("view0")
+    T_cam_world = np.linalg.inv(cam.T_world_cam)
+    from scipy.spatial.transform import Rotation
+
+    qx, qy, qz, qw = Rotation.from_matrix(T_cam_world[:3, :3]).as_quat()
+    fx, fy, cx, cy = cam.K[0, 0], cam.K[1, 1], cam.K[0, 2], cam.K[1, 2]
+    t = T_cam_world[:3, 3]
+    folder = _write_colmap(
+        tmp_path,
+        f"1 PINHOLE 640 480 {float(fx)!r} {float(fy)!r} {float(cx) + 0.5!r} {float(cy) + 0.5!r}",
+        ["1 " + " ".join(repr(float(v)) for v in (qw, qx, qy, qz, *t)) + " 1 view0.png", ""],
+    )
+    rig = load_rig(folder)
+    assert rig.names == ("view0",)
+    assert np.allclose(rig["view0"].K, cam.K) and np.allclose(rig["view0"].T_world_cam, cam.T_world_cam, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "cam_line, image_line, message",
+    [
+        ("1 FISHEYE_X 640 480 1 2 3", "1 1 0 0 0 0 0 0 1 a.png", "unsupported COLMAP model"),
+        ("1 PINHOLE 640 480 500 500 320", "1 1 0 0 0 0 0 0 1 a.png", "takes 4 parameters"),
+        ("1 PINHOLE 640 480 500 500 320 240", "1 1 0 0 0 0 0 0 7 a.png", "camera 7"),
+        ("1 PINHOLE 640 480 500 500 320 240", "1 2 0 0 0 0 0 0 1 a.png", "not unit length"),
+        ("1 PINHOLE 640 480 -500 500 320 240", "1 1 0 0 0 0 0 0 1 a.png", "camera 'a': field 'K': focal length"),
+    ],
+)
+def test_colmap_errors_name_file_and_line(tmp_path, cam_line, image_line, message):
+    folder = _write_colmap(tmp_path, cam_line, [image_line, ""])
+    with pytest.raises(RigError, match=message):
+        load_rig(folder)
+
+
+def test_unknown_path_and_type_are_clear(tmp_path):
+    with pytest.raises(RigError, match="no such file"):
+        load_rig(tmp_path / "nope.json")
+    other = tmp_path / "rig.txt"
+    other.write_text("x")
+    with pytest.raises(RigError, match="unknown rig file type"):
+        load_rig(other)
