@@ -7,7 +7,22 @@ from zerodex.geometry.camera import (
     intrinsics_from_vertical_fov,
 )
 from zerodex.geometry.errors import GeometryError, RigError
+from zerodex.geometry.rays import RayCandidates, depth_grid, ray_candidates
 from zerodex.geometry.rig import Rig, StereoPair
+from zerodex.geometry.robust_lift import LiftResult, accepted, robust_lift
+from zerodex.geometry.se3 import (
+    AnchorAlignment,
+    T_from_R_t,
+    align_two_anchors,
+    compose,
+    interpolate,
+    invert,
+    matrix_to_quat_wxyz,
+    quat_wxyz_to_matrix,
+    slerp_wxyz,
+    transform_points,
+)
+from zerodex.geometry.triangulation import Triangulation, triangulate, triangulate_dlt
 from zerodex.geometry.vlm_coords import pixels_to_yx_1000, yx_1000_to_pixels
 
 __all__ = [
@@ -21,4 +36,23 @@ __all__ = [
     "intrinsics_from_vertical_fov",
     "pixels_to_yx_1000",
     "yx_1000_to_pixels",
+    "AnchorAlignment",
+    "LiftResult",
+    "RayCandidates",
+    "T_from_R_t",
+    "Triangulation",
+    "accepted",
+    "align_two_anchors",
+    "compose",
+    "depth_grid",
+    "interpolate",
+    "invert",
+    "matrix_to_quat_wxyz",
+    "quat_wxyz_to_matrix",
+    "ray_candidates",
+    "robust_lift",
+    "slerp_wxyz",
+    "transform_points",
+    "triangulate",
+    "triangulate_dlt",
 ]
