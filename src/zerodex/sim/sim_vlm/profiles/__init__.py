@@ -1,0 +1,1 @@
+"""Named noise profiles of the simulated VLM, one TOML file each (package data)."""

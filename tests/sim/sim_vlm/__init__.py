@@ -1,0 +1,1 @@
+"""Tests of the simulated VLM (zerodex.sim.sim_vlm)."""

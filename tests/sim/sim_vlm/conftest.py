@@ -1,0 +1,11 @@
+"""Fixtures of the simulated VLM's tests (the toy world lives in sim_vlm_toy.py)."""
+
+import pytest
+
+from .sim_vlm_toy import PICK_TASK, build_truth, toy_cameras
+from zerodex.sim.sim_vlm.truth import SimTruth
+
+
+@pytest.fixture(scope="session")
+def toy_truth() -> SimTruth:
+    return build_truth(toy_cameras(), task=PICK_TASK)
