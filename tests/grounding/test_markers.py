@@ -3,7 +3,14 @@ import pytest
 
 from tests.grounding.helpers import HEIGHT, WIDTH, look_at_camera, textured_image
 from zerodex.grounding.errors import MarkerError
-from zerodex.grounding.markers import MarkerStyle, draw_candidates_in_view, draw_markers, scaled_style
+from zerodex.geometry.rays import ray_candidates as geometry_ray_candidates
+from zerodex.grounding.markers import (
+    MarkerStyle,
+    draw_candidates_in_view,
+    draw_markers,
+    draw_ray_candidates,
+    scaled_style,
+)
 
 REF = look_at_camera("ref", [0.0, -0.9, 0.7])
 SIDE = look_at_camera("side", [0.9, -0.2, 0.6])
@@ -139,3 +146,10 @@ def test_high_resolution_scales_marker_sizes():
     w_small = np.mean([m.label_box_px[3] - m.label_box_px[1] for m in small.markers])
     w_large = np.mean([m.label_box_px[3] - m.label_box_px[1] for m in large.markers])
     assert 1.6 < w_large / w_small < 2.4
+
+
+def test_ray_candidates_from_geometry_draw_like_projected_points():
+    rays = geometry_ray_candidates([REF, SIDE], "ref", np.array([330.0, 250.0]))
+    a = draw_ray_candidates(textured_image(8), rays, "side")
+    b = draw_candidates_in_view(textured_image(8), SIDE, rays.points_world)
+    assert a.markers == b.markers and np.array_equal(a.image, b.image)

@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from zerodex.geometry.camera import REFERENCE_DIAGONAL_PX, Camera
+from zerodex.geometry.rays import RayCandidates
 from zerodex.grounding.errors import MarkerError
 
 #: Label directions tried around a dot, in order: right, upper right, up, upper left, left,
@@ -140,6 +141,17 @@ def draw_candidates_in_view(
         raise MarkerError(f"camera '{camera.name}': candidates_world must have shape (N, 3), got {pts.shape}")
     proj = camera.project(pts)
     return draw_markers(img, proj.uv_px, indices=indices, valid=proj.in_image, style=style)
+
+
+def draw_ray_candidates(
+    image: np.ndarray, candidates: RayCandidates, view: str, style: MarkerStyle | None = None
+) -> MarkedView:
+    """Draw `candidates` (from geometry.rays.ray_candidates) into view `view`, numbered by candidate index.
+
+    Uses the candidates' own projections and in-image flags for that view; `image` must be that view's.
+    """
+    k = candidates.view_index(view)
+    return draw_markers(image, candidates.uv_px_per_view[k], valid=candidates.in_image[k], style=style)
 
 
 def draw_markers(
