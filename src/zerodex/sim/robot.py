@@ -1,0 +1,409 @@
+"""The xArm7 arm with the Inspire right hand at its flange: model building and runtime control.
+
+`add_robot` composes the robot into a world `mujoco.MjSpec` (the scene builder adds table,
+objects and cameras to the same spec); after compiling, `Robot` binds to (model, data) and gives
+joint and actuator bookkeeping, commands, the home pose and frame getters.
+
+Arm control: one position servo per joint (``tau = kp (ctrl - q) - kv qdot``) with gravity
+compensated on every robot body, as the real controller does. `Robot.set_arm_targets` feeds a
+reference velocity forward by commanding ``ctrl = q_ref + (kv / kp) qdot_ref``, which makes the
+servo a PD on both the position and the velocity error. Requires an implicit integrator
+(``implicitfast``, which `add_robot` selects) and a time step of at most 2 ms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from zerodex.sim import hand as hand_mod
+from zerodex.sim.assets import robot_assets
+from zerodex.sim.errors import SimError
+
+ARM_JOINT_NAMES: tuple[str, ...] = tuple(f"joint{i}" for i in range(1, 8))
+"""The arm's joints as named in robosuite's xarm7/robot.xml (before the robot prefix)."""
+
+ARM_KP: tuple[float, ...] = (3000.0, 3000.0, 2000.0, 2000.0, 1000.0, 1000.0, 500.0)
+"""Position gains of the arm servos (N m/rad)."""
+ARM_KV: tuple[float, ...] = (60.0, 60.0, 40.0, 40.0, 20.0, 20.0, 10.0)
+"""Velocity gains of the arm servos (N m s/rad); kv/kp = 0.02 s for every joint."""
+ARM_ARMATURE: tuple[float, ...] = (0.1, 0.1, 0.05, 0.05, 0.02, 0.02, 0.01)
+"""Reflected rotor inertia of the harmonic drives (kg m^2)."""
+ARM_TORQUE_LIMIT_NM: tuple[float, ...] = (50.0, 50.0, 32.0, 32.0, 32.0, 20.0, 20.0)
+"""xArm7 joint torque limits (N m), on top of the gravity compensation."""
+
+HOME_QPOS_ARM: tuple[float, ...] = (0.0, -0.35, 0.0, 0.9, 0.0, 1.25, 0.0)
+"""Home: arm raised in front of the base, hand open pointing down (rad)."""
+
+HAND_PREFIX = "hand/"
+"""Name prefix of the hand's elements inside the robot (after the robot prefix)."""
+FLANGE_SITE = "flange"
+PALM_SITE = HAND_PREFIX + "palm"
+FINGERTIP_SITES: dict[str, str] = {
+    "little": HAND_PREFIX + "tip_little",
+    "ring": HAND_PREFIX + "tip_ring",
+    "middle": HAND_PREFIX + "tip_middle",
+    "index": HAND_PREFIX + "tip_index",
+    "thumb": HAND_PREFIX + "tip_thumb",
+}
+BASE_BODY = "base"
+
+# Rotation from link7 (flange, z out of the arm) to the palm mesh frame of robosuite's hand,
+# whose fingers point along -y and whose palm faces -x: fingers along the flange axis.
+_R_LINK7_PALMMESH = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, -1.0, 0.0]])
+# Palm frame in the palm mesh frame: x towards the fingertips, z out of the palm (the approach
+# direction of a grasp), y towards the little finger. Origin on the palm surface, at its centre.
+_R_PALMMESH_PALM = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+_P_PALMMESH_PALM = np.array([-0.02, -0.065, -0.003])
+# Fingertip points in their distal bodies (centres of the mesh tips), metres.
+_FINGERTIPS = {
+    "tip_little": ("r_pinky_distal", (0.0, 0.034, -0.005)),
+    "tip_ring": ("r_ring_distal", (-0.0007, 0.042, -0.005)),
+    "tip_middle": ("r_middle_distal", (-0.0012, 0.045, -0.005)),
+    "tip_index": ("r_index_distal", (-0.0011, 0.042, -0.005)),
+    "tip_thumb": ("r_thumb_distal", (0.019, 0.0106, -0.006)),
+}
+
+
+@dataclass(frozen=True)
+class RobotSpecHandle:
+    """What `add_robot` put into a world spec: the name prefix and the base pose."""
+
+    prefix: str
+    T_world_base: np.ndarray
+
+    @property
+    def base_body(self) -> str:
+        return self.prefix + BASE_BODY
+
+    def bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> Robot:
+        """The runtime `Robot` of this handle in a compiled model."""
+        return Robot(model, data, prefix=self.prefix)
+
+
+def build_robot_spec() -> mujoco.MjSpec:
+    """A standalone spec of the arm with the coupled Inspire hand at its flange (root: ``base``).
+
+    robosuite's torque motors, cameras and end-effector marker bodies are removed; position
+    servos, gravity compensation, armature, the flange, palm and fingertip sites, and the
+    base/link1 contact exclusion are added. Raises SimError when robosuite is not installed.
+    """
+    assets = robot_assets()
+    arm = _load_spec(assets.arm_xml)
+    hand = _load_spec(assets.hand_xml)
+    if arm.compiler.degree or hand.compiler.degree:
+        raise SimError("robot assets: robosuite's arm and hand XMLs are expected to use radians")
+
+    for actuator in list(arm.actuators):
+        arm.delete(actuator)
+    for camera in list(arm.cameras):
+        arm.delete(camera)
+    arm.delete(arm.body("right_hand"))
+    for name, kp, kv, armature, limit in zip(
+        ARM_JOINT_NAMES, ARM_KP, ARM_KV, ARM_ARMATURE, ARM_TORQUE_LIMIT_NM
+    ):
+        joint = arm.joint(name)
+        joint.armature = armature
+        act = arm.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_position(kp=kp, kv=kv)
+        act.ctrlrange = np.array(joint.range)
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = np.array([-limit, limit])
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    arm.add_exclude(name="base_link1", bodyname1=BASE_BODY, bodyname2="link1")
+
+    link7 = arm.body("link7")
+    # robosuite's xarm7 leaves link7 (the 28 mm flange disc) without a geom; restore it.
+    if not any(g.type == mujoco.mjtGeom.mjGEOM_MESH for g in link7.geoms):
+        link7.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="link7", material="white", group=1)
+    link7.add_site(name=FLANGE_SITE, pos=[0.0, 0.0, 0.0], size=[0.005, 0, 0], group=4)
+
+    hand_mod.couple_hand_spec(hand)
+    hand.delete(hand.body("eef"))
+    palm_body = hand.body("r_palm")
+    palm_body.add_site(
+        name="palm", pos=_P_PALMMESH_PALM, quat=_mat_to_quat(_R_PALMMESH_PALM),
+        size=[0.005, 0, 0], group=4,
+    )
+    for site_name, (body_name, pos) in _FINGERTIPS.items():
+        hand.body(body_name).add_site(name=site_name, pos=list(pos), size=[0.004, 0, 0], group=4)
+    hand_root = hand.body("right_hand")
+    hand_root.quat = np.array([1.0, 0.0, 0.0, 0.0])
+    hand.option.integrator = arm.option.integrator
+    mount = link7.add_frame(pos=[0.0, 0.0, 0.0], quat=_mat_to_quat(_R_LINK7_PALMMESH))
+    mount.attach_body(hand_root, HAND_PREFIX, "")
+
+    for body in arm.bodies:
+        if body.name != "world":
+            body.gravcomp = 1.0
+    return arm
+
+
+def add_robot(
+    spec: mujoco.MjSpec, T_world_base: np.ndarray, prefix: str = "robot/"
+) -> RobotSpecHandle:
+    """Add the robot into a world spec with its base welded at `T_world_base` (4x4, metres).
+
+    Every element's name gets `prefix`. Sets the spec's integrator to ``implicitfast`` when it
+    is MuJoCo's default (Euler), which the stiff servos need. Returns the handle to bind after
+    compiling.
+    """
+    T = _check_transform(T_world_base, "T_world_base")
+    if not prefix:
+        raise SimError("add_robot: prefix must be non-empty (it keeps robot names apart)")
+    robot = build_robot_spec()
+    if spec.option.integrator == mujoco.mjtIntegrator.mjINT_EULER:
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    robot.option.integrator = spec.option.integrator
+    robot.option.timestep = spec.option.timestep
+    frame = spec.worldbody.add_frame(pos=T[:3, 3], quat=_mat_to_quat(T[:3, :3]))
+    frame.attach_body(robot.body(BASE_BODY), prefix, "")
+    return RobotSpecHandle(prefix=prefix, T_world_base=T.copy())
+
+
+def build_robot_only_model(
+    T_world_base: np.ndarray | None = None, timestep_s: float = 0.002, prefix: str = "robot/"
+) -> tuple[mujoco.MjModel, RobotSpecHandle]:
+    """A model of the robot alone (no floor), for tests and tools. Returns (model, handle)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = "zerodex_robot"
+    spec.option.timestep = timestep_s
+    handle = add_robot(spec, np.eye(4) if T_world_base is None else T_world_base, prefix)
+    return spec.compile(), handle
+
+
+class Robot:
+    """The arm and hand of a compiled model, bound to one (model, data).
+
+    Methods that take ``data`` default to the bound one. Angles in radians; poses are 4x4.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, prefix: str = "robot/"):
+        self.model = model
+        self.data = data
+        self.prefix = prefix
+        self.arm_joint_names = tuple(prefix + n for n in ARM_JOINT_NAMES)
+        self.arm_joint_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.arm_joint_names])
+        self.arm_qpos_adr = model.jnt_qposadr[self.arm_joint_ids].copy()
+        self.arm_dof_adr = model.jnt_dofadr[self.arm_joint_ids].copy()
+        self.arm_limits = model.jnt_range[self.arm_joint_ids].copy()
+        self.arm_actuator_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in self.arm_joint_names])
+        kp = model.actuator_gainprm[self.arm_actuator_ids, 0]
+        kv = -model.actuator_biasprm[self.arm_actuator_ids, 2]
+        self._arm_kv_over_kp = kv / kp
+        self.home_qpos_arm = np.array(HOME_QPOS_ARM, dtype=np.float64)
+
+        hp = prefix + HAND_PREFIX
+        self.hand_dof_names = hand_mod.HAND_DOF_NAMES
+        self.hand_actuator_ids = np.array(
+            [self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, hp + dof) for dof in self.hand_dof_names]
+        )
+        self.hand_joint_names = tuple(hp + j.robosuite_joint for j in hand_mod.HAND_JOINTS)
+        self.hand_joint_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.hand_joint_names])
+        self.hand_qpos_adr = model.jnt_qposadr[self.hand_joint_ids].copy()
+        drivers = [hand_mod.driver_joint(dof).robosuite_joint for dof in self.hand_dof_names]
+        self.hand_driver_qpos_adr = np.array(
+            [model.jnt_qposadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, hp + n)] for n in drivers]
+        )
+        self.hand_limits = hand_mod.driver_ranges_rad()
+        self.home_hand_command = self.hand_limits[:, 0].copy()
+
+        self.base_body_id = self._id(mujoco.mjtObj.mjOBJ_BODY, prefix + BASE_BODY)
+        self.body_ids = _subtree_bodies(model, self.base_body_id)
+        self.geom_ids = np.flatnonzero(np.isin(model.geom_bodyid, self.body_ids))
+        self.hand_body_ids = _subtree_bodies(model, self._id(mujoco.mjtObj.mjOBJ_BODY, hp + "right_hand"))
+        self.hand_geom_ids = np.flatnonzero(np.isin(model.geom_bodyid, self.hand_body_ids))
+        self.flange_site_id = self._id(mujoco.mjtObj.mjOBJ_SITE, prefix + FLANGE_SITE)
+        self.palm_site_id = self._id(mujoco.mjtObj.mjOBJ_SITE, prefix + PALM_SITE)
+        self.fingertip_site_ids = {
+            finger: self._id(mujoco.mjtObj.mjOBJ_SITE, prefix + site) for finger, site in FINGERTIP_SITES.items()
+        }
+
+    # --- commands -----------------------------------------------------------------------
+
+    def set_arm_targets(
+        self, q_rad: np.ndarray, qdot_rad_s: np.ndarray | None = None, data: mujoco.MjData | None = None
+    ) -> None:
+        """Command the 7 arm servos to `q_rad` (7,), optionally feeding `qdot_rad_s` (7,) forward.
+
+        Raises SimError for a wrong shape, non-finite values or a target outside joint limits.
+        """
+        d = self.data if data is None else data
+        q = self._check_arm(q_rad, "arm target")
+        ctrl = q
+        if qdot_rad_s is not None:
+            qdot = np.asarray(qdot_rad_s, dtype=np.float64)
+            if qdot.shape != (7,) or not np.all(np.isfinite(qdot)):
+                raise SimError(f"arm target velocity: expected 7 finite values, got {qdot.tolist()}")
+            ctrl = q + self._arm_kv_over_kp * qdot
+        d.ctrl[self.arm_actuator_ids] = ctrl
+
+    def set_hand_command(self, command_rad: np.ndarray, data: mujoco.MjData | None = None) -> None:
+        """Command the 6 hand DoF (order `hand_dof_names`) with driving-joint angles in radians."""
+        d = self.data if data is None else data
+        d.ctrl[self.hand_actuator_ids] = hand_mod.check_command_rad(command_rad)
+
+    def set_hand_command_normalized(self, command_01: np.ndarray, data: mujoco.MjData | None = None) -> None:
+        """Command the 6 hand DoF in 0 (open) .. 1 (closed; thumb rotation: fully opposed)."""
+        self.set_hand_command(hand_mod.normalized_to_rad(command_01), data)
+
+    def reset_home(self, data: mujoco.MjData | None = None) -> None:
+        """Put the arm at home and the hand open, at rest, with the servos holding there."""
+        self.set_configuration(self.home_qpos_arm, self.home_hand_command, data)
+
+    def set_configuration(
+        self, q_arm_rad: np.ndarray, hand_command_rad: np.ndarray, data: mujoco.MjData | None = None
+    ) -> None:
+        """Teleport arm and hand (coupled joints consistent) at rest, servos holding, then mj_forward."""
+        d = self.data if data is None else data
+        q = self._check_arm(q_arm_rad, "arm configuration")
+        cmd = hand_mod.check_command_rad(hand_command_rad)
+        d.qpos[self.arm_qpos_adr] = q
+        d.qvel[self.arm_dof_adr] = 0.0
+        angles = hand_mod.coupled_joint_angles(cmd)
+        for joint, adr, jid in zip(hand_mod.HAND_JOINTS, self.hand_qpos_adr, self.hand_joint_ids):
+            d.qpos[adr] = angles[joint.robosuite_joint]
+            d.qvel[self.model.jnt_dofadr[jid]] = 0.0
+        self.set_arm_targets(q, data=d)
+        self.set_hand_command(cmd, data=d)
+        mujoco.mj_forward(self.model, d)
+
+    # --- readings -----------------------------------------------------------------------
+
+    def arm_qpos(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """(7,) arm joint angles (rad)."""
+        d = self.data if data is None else data
+        return d.qpos[self.arm_qpos_adr].copy()
+
+    def hand_qpos(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """(6,) driving-joint angles of the hand (rad), order `hand_dof_names`."""
+        d = self.data if data is None else data
+        return d.qpos[self.hand_driver_qpos_adr].copy()
+
+    def hand_joint_qpos(self, data: mujoco.MjData | None = None) -> dict[str, float]:
+        """All 12 hand joint angles (rad), keyed by robosuite joint name (without prefixes)."""
+        d = self.data if data is None else data
+        return {j.robosuite_joint: float(d.qpos[a]) for j, a in zip(hand_mod.HAND_JOINTS, self.hand_qpos_adr)}
+
+    def T_world_flange(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """Pose of the arm's flange (z out of the arm, along the hand's fingers)."""
+        return self._site_pose(self.flange_site_id, data)
+
+    def T_world_palm(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """Pose of the palm: origin at the palm's centre, x to the fingertips, z out of the palm,
+        y towards the little finger."""
+        return self._site_pose(self.palm_site_id, data)
+
+    def T_world_base(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """Pose of the arm's base."""
+        d = self.data if data is None else data
+        T = np.eye(4)
+        T[:3, :3] = d.xmat[self.base_body_id].reshape(3, 3)
+        T[:3, 3] = d.xpos[self.base_body_id]
+        return T
+
+    def fingertip_positions_world(self, data: mujoco.MjData | None = None) -> dict[str, np.ndarray]:
+        """(3,) world position of each fingertip: little, ring, middle, index, thumb."""
+        d = self.data if data is None else data
+        return {finger: d.site_xpos[sid].copy() for finger, sid in self.fingertip_site_ids.items()}
+
+    def robot_contacts(
+        self, data: mujoco.MjData | None = None, max_penetration_m: float = 0.0
+    ) -> list[tuple[str, str, float]]:
+        """Active contacts that involve a robot geom, deeper than `max_penetration_m`.
+
+        Returns (geom1 name or id, geom2 name or id, signed distance in metres) per contact.
+        """
+        d = self.data if data is None else data
+        robot_geoms = set(self.geom_ids.tolist())
+        out = []
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if con.exclude != 0 or con.dist >= -max_penetration_m:
+                continue
+            if int(con.geom1) in robot_geoms or int(con.geom2) in robot_geoms:
+                out.append((self._geom_label(con.geom1), self._geom_label(con.geom2), float(con.dist)))
+        return out
+
+    # --- helpers ------------------------------------------------------------------------
+
+    def _check_arm(self, q_rad: np.ndarray, what: str) -> np.ndarray:
+        q = np.asarray(q_rad, dtype=np.float64)
+        if q.shape != (7,) or not np.all(np.isfinite(q)):
+            raise SimError(f"{what}: expected 7 finite joint angles (rad), got {np.asarray(q_rad).tolist()}")
+        lo, hi = self.arm_limits[:, 0], self.arm_limits[:, 1]
+        bad = (q < lo) | (q > hi)
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise SimError(
+                f"{what}: {self.arm_joint_names[i]} = {q[i]:.4f} rad is outside [{lo[i]:.4f}, {hi[i]:.4f}]"
+            )
+        return q
+
+    def _site_pose(self, site_id: int, data: mujoco.MjData | None) -> np.ndarray:
+        d = self.data if data is None else data
+        T = np.eye(4)
+        T[:3, :3] = d.site_xmat[site_id].reshape(3, 3)
+        T[:3, 3] = d.site_xpos[site_id]
+        return T
+
+    def _geom_label(self, geom_id: int) -> str:
+        name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, int(geom_id))
+        if name:
+            return name
+        body = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, int(self.model.geom_bodyid[geom_id]))
+        return f"geom {int(geom_id)} of body {body}"
+
+    def _id(self, obj: mujoco.mjtObj, name: str) -> int:
+        i = mujoco.mj_name2id(self.model, obj, name)
+        if i < 0:
+            raise SimError(f"robot model: no {obj.name.removeprefix('mjOBJ_').lower()} named {name!r} "
+                           f"(was the robot added with prefix {self.prefix!r}?)")
+        return int(i)
+
+
+def _load_spec(path: Path) -> mujoco.MjSpec:
+    """Load an XML as a spec, making mesh paths absolute so it can be attached anywhere."""
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except Exception as exc:  # mujoco raises ValueError with the parser's message
+        raise SimError(f"robot assets: cannot parse {path}: {exc}") from exc
+    mesh_dir = (path.parent / (spec.meshdir or "")).resolve()
+    for mesh in spec.meshes:
+        mesh.file = str((mesh_dir / mesh.file).resolve())
+    spec.meshdir = ""
+    return spec
+
+
+def _subtree_bodies(model: mujoco.MjModel, root_id: int) -> np.ndarray:
+    ids = []
+    for b in range(model.nbody):
+        a = b
+        while a > 0 and a != root_id:
+            a = int(model.body_parentid[a])
+        if a == root_id:
+            ids.append(b)
+    return np.array(ids, dtype=np.int64)
+
+
+def _mat_to_quat(R: np.ndarray) -> np.ndarray:
+    """Rotation matrix -> quaternion w, x, y, z."""
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).reshape(9))
+    return q
+
+
+def _check_transform(T: np.ndarray, what: str) -> np.ndarray:
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise SimError(f"{what}: expected a finite 4x4 transform, got shape {T.shape}")
+    R = T[:3, :3]
+    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if err > 1e-6 or np.linalg.det(R) < 0:
+        raise SimError(f"{what}: rotation is not orthonormal (max |R^T R - I| = {err:.1e})")
+    if np.any(np.abs(T[3] - [0, 0, 0, 1]) > 1e-9):
+        raise SimError(f"{what}: last row must be [0, 0, 0, 1], got {T[3].tolist()}")
+    return T
