@@ -341,7 +341,7 @@ class PointTarget(BaseModel):
 class LocatedPoint(BaseModel):
     model_config = ConfigDict(frozen=True, extra="ignore")
     name: str
-    point: PointYX | None = Field(description="[y, x] in 0..1000, or null when not visible.")
+    point: PointYX | None = Field(description="The point in the stated coordinate convention, or null when not visible.")
 
 
 class PointsAnswer(VLMAnswer):
@@ -488,8 +488,8 @@ class RayVoteQuery(VLMQuery):
 
 class GraspAffordanceAnswer(VLMAnswer):
     description: str = Field(description="The graspable region in words.")
-    point: PointYX | None = Field(description="[y, x] of the best grasp point, null if not visible.")
-    box_2d: BoxYXYX | None = Field(description="[y1, x1, y2, x2] around the grasp region, null if not visible.")
+    point: PointYX | None = Field(description="Best grasp point in the stated coordinate convention, null if not visible.")
+    box_2d: BoxYXYX | None = Field(description="Box around the grasp region in the stated coordinate convention, null if not visible.")
 
     @model_validator(mode="after")
     def _consistent(self) -> "GraspAffordanceAnswer":
