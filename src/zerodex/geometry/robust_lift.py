@@ -4,7 +4,7 @@ by pairwise triangulation and reprojection consensus over all views.
 For every pair of observed views a candidate is triangulated (closed-form ray midpoint), scored
 by how many views reproject within epsilon, the best-supported candidate is kept (ties: lower
 summed inlier error), refined by Gauss-Newton on its inliers, and re-scored until its inlier set
-stops growing. The caller accepts it or not with `accepted(result, tau_frac)`.
+stops changing. The caller accepts it or not with `accepted(result, tau_frac)`.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from zerodex.geometry.triangulation import refine_point
 DEFAULT_EPSILON_PX_AT_640X480 = 20.0
 #: Fraction of the rig's views that must support a point for it to be accepted (tau = 0.5 M).
 DEFAULT_TAU_FRAC = 0.5
-#: Refinement rounds (refine on inliers, re-score) after the consensus step.
+#: Rounds of refinement on the inliers and re-scoring after the consensus step.
 MAX_REFINE_ROUNDS = 3
 #: Rays whose directions' cross product is below this (sin of the angle) are treated as parallel.
 PARALLEL_SIN = 1e-9
@@ -44,7 +44,8 @@ class LiftResult:
     thresholds_px: observed view name -> epsilon scaled to that camera's image diagonal.
     num_observed: views that answered; num_views: M, views of the rig.
     seed_pair: the two views whose candidate won the consensus.
-    refined: whether Gauss-Newton ran (on the inliers, or on the seed pair when fewer than two).
+    refined: Gauss-Newton ran (on the inliers, or on the seed pair when fewer than two agree);
+        support and errors are those of the refined point.
     """
 
     point_world: np.ndarray | None
@@ -154,22 +155,17 @@ def robust_lift(
     point_inliers = inlier[best]
     best_support = int(support[best])
 
-    refined = False
+    # Refine on the inliers (on the seed pair while fewer than two), re-score, and repeat until
+    # the inlier set stops changing: the reported support is that of the reported point.
+    use = point_inliers if point_inliers.sum() >= 2 else _pair_mask(n, ia[best], ib[best])
     for _ in range(MAX_REFINE_ROUNDS):
-        use = point_inliers if point_inliers.sum() >= 2 else _pair_mask(n, ia[best], ib[best])
-        new_point, _, _ = refine_point(P[use], uv[use], point, max_iterations=10, tolerance_m=1e-9)
-        new_errors = _errors(P, uv, near, new_point[None, :])[0]
-        new_inliers = new_errors <= thresholds
-        new_support = int(new_inliers.sum())
-        new_cost = float(new_errors[new_inliers].sum())
-        old_cost = float(point_errors[point_inliers].sum())
-        if new_support < best_support or (new_support == best_support and new_cost > old_cost + 1e-9):
+        point, _, _ = refine_point(P[use], uv[use], point, max_iterations=10, tolerance_m=1e-9)
+        point_errors = _errors(P, uv, near, point[None, :])[0]
+        point_inliers = point_errors <= thresholds
+        if np.array_equal(point_inliers, use) or point_inliers.sum() < 2:
             break
-        refined = True
-        grew = not np.array_equal(new_inliers, point_inliers)
-        point, point_errors, point_inliers, best_support = new_point, new_errors, new_inliers, new_support
-        if not grew:
-            break
+        use = point_inliers
+    best_support = int(point_inliers.sum())
 
     return LiftResult(
         point_world=point,
@@ -182,7 +178,7 @@ def robust_lift(
         num_observed=n,
         num_views=len(cams),
         seed_pair=(names[ia[best]], names[ib[best]]),
-        refined=refined,
+        refined=True,
     )
 
 
