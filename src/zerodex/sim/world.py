@@ -1,0 +1,416 @@
+"""Scene composition: floor, table, lights, robot, objects and cameras compiled into one MuJoCo model.
+
+`build_world` assembles an `MjSpec` and compiles it; `World.settle` steps physics until every free
+object is at rest and checks that nothing interpenetrates by more than 1 mm. The world frame has z
+up, its origin on the floor under the table centre; the table top is at `TABLE_TOP_Z_M`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Sequence
+
+import mujoco
+import numpy as np
+
+from zerodex.geometry.rig import Rig
+from zerodex.sim.cameras import add_camera_to_spec
+from zerodex.sim.errors import SimError
+
+if TYPE_CHECKING:  # the object library is another module's; only its interface is used here
+    from zerodex.sim.objects import ObjectModel
+
+#: Height of the table top above the floor, metres.
+TABLE_TOP_Z_M = 0.75
+#: Half extents of the table top (x, y), metres; the table is centred on the world origin.
+TABLE_HALF_SIZE_XY_M = (0.60, 0.45)
+TABLE_THICKNESS_M = 0.04
+#: Robot base on the table, at the back edge, facing +x.
+ROBOT_BASE_POS_WORLD = (-0.40, 0.0, TABLE_TOP_Z_M)
+#: Name prefix of every robot element in the scene.
+ROBOT_PREFIX = "robot/"
+#: Centre of the region where scenarios put objects (on the table top).
+WORKSPACE_CENTER_WORLD = (0.05, 0.0, TABLE_TOP_Z_M)
+#: Largest tolerated interpenetration after settling, metres.
+MAX_PENETRATION_M = 1e-3
+#: Speeds under which an object counts as at rest.
+REST_LINEAR_SPEED_M_S = 2e-3
+REST_ANGULAR_SPEED_RAD_S = 2e-2
+
+#: Geom groups the renderer draws, and the group collision-only duplicates are moved to.
+DEFAULT_RENDERED_GROUPS = (0, 1, 2)
+HIDDEN_GEOM_GROUP = 3
+
+#: Label of pixels that show nothing (the background) in segmentation tables.
+BACKGROUND_LABEL = ("background", "")
+
+
+@dataclass(frozen=True)
+class PlacedObject:
+    """An object of the library and where its origin goes (world frame; quaternion w, x, y, z)."""
+
+    obj: "ObjectModel"
+    pos_world: tuple[float, float, float]
+    quat_world_wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    free: bool = True
+
+
+@dataclass(frozen=True)
+class SettleReport:
+    """Outcome of `World.settle`: simulated time, final speeds, worst contact penetration."""
+
+    sim_time_s: float
+    steps: int
+    at_rest: bool
+    max_linear_speed_m_s: float
+    max_angular_speed_rad_s: float
+    max_penetration_m: float
+    worst_contact: tuple[str, str] | None
+
+
+@dataclass(eq=False)
+class World:
+    """A compiled scene. `labels[i]` is the (object, part) of segmentation label i (0 = background);
+    `geom_label[g]` is the label of geom g. `object_body_ids` maps object name -> root body id."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    rig: Rig
+    objects: dict[str, "ObjectModel"]
+    object_body_ids: dict[str, int]
+    labels: tuple[tuple[str, str], ...]
+    geom_label: np.ndarray
+    robot: Any = None
+    _renderers: dict[tuple[int, int, bool, bool], Any] = field(default_factory=dict, repr=False)
+
+    # ----------------------------------------------------------------- poses
+    def forward(self) -> None:
+        mujoco.mj_forward(self.model, self.data)
+
+    def T_world_obj(self, name: str) -> np.ndarray:
+        """4x4 pose of object `name`'s frame in the world (current `data`, after forward)."""
+        bid = self._body(name)
+        T = np.eye(4)
+        T[:3, :3] = self.data.xmat[bid].reshape(3, 3)
+        T[:3, 3] = self.data.xpos[bid]
+        return T
+
+    def set_object_pose(self, name: str, T_world_obj: np.ndarray) -> None:
+        """Teleport a free object (velocity zeroed) and recompute positions."""
+        bid = self._body(name)
+        jnt = self.model.body_jntadr[bid]
+        if jnt < 0 or self.model.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE:
+            raise SimError(f"object '{name}' is not free: it cannot be moved")
+        T = np.asarray(T_world_obj, dtype=np.float64)
+        qadr, vadr = self.model.jnt_qposadr[jnt], self.model.jnt_dofadr[jnt]
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(T[:3, :3]).reshape(-1))
+        self.data.qpos[qadr : qadr + 3] = T[:3, 3]
+        self.data.qpos[qadr + 3 : qadr + 7] = quat
+        self.data.qvel[vadr : vadr + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    # ----------------------------------------------------------------- physics
+    def settle(self, max_time_s: float = 3.0, min_time_s: float = 0.3, check_every: int = 25) -> SettleReport:
+        """Step until every free object is at rest (or `max_time_s`), then measure interpenetration."""
+        steps = 0
+        dt = float(self.model.opt.timestep)
+        max_steps = int(round(max_time_s / dt))
+        min_steps = int(round(min_time_s / dt))
+        lin = ang = float("inf")
+        at_rest = False
+        self._hold_robot()
+        while steps < max_steps:
+            mujoco.mj_step(self.model, self.data, nstep=check_every)
+            steps += check_every
+            lin, ang = self._max_free_speeds()
+            if steps >= min_steps and lin < REST_LINEAR_SPEED_M_S and ang < REST_ANGULAR_SPEED_RAD_S:
+                at_rest = True
+                break
+        mujoco.mj_forward(self.model, self.data)
+        pen, worst = self.max_penetration()
+        return SettleReport(steps * dt, steps, at_rest, lin, ang, pen, worst)
+
+    def max_penetration(self) -> tuple[float, tuple[str, str] | None]:
+        """Deepest interpenetration among current contacts (metres, >= 0) and the two geoms' names."""
+        worst, pair = 0.0, None
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            depth = -float(c.dist)
+            if depth > worst:
+                worst = depth
+                pair = (self._geom_name(c.geom1), self._geom_name(c.geom2))
+        return worst, pair
+
+    def object_speeds(self, name: str) -> tuple[float, float]:
+        """(linear m/s, angular rad/s) of a free object."""
+        bid = self._body(name)
+        jnt = self.model.body_jntadr[bid]
+        if jnt < 0 or self.model.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE:
+            return 0.0, 0.0
+        v = self.data.qvel[self.model.jnt_dofadr[jnt] : self.model.jnt_dofadr[jnt] + 6]
+        return float(np.linalg.norm(v[:3])), float(np.linalg.norm(v[3:]))
+
+    # ----------------------------------------------------------------- rendering
+    def renderer(self, width: int | None = None, height: int | None = None, shadows: bool = False, reflections: bool = False):
+        """A cached `Renderer` for this model at W x H (default: the rig's first camera's size)."""
+        from zerodex.sim.render import Renderer
+
+        w = int(width or self.rig.cameras[0].width)
+        h = int(height or self.rig.cameras[0].height)
+        key = (w, h, bool(shadows), bool(reflections))
+        if key not in self._renderers:
+            self._renderers[key] = Renderer(self.model, w, h, shadows=shadows, reflections=reflections)
+        return self._renderers[key]
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+    def label_of(self, obj: str, part: str) -> int:
+        """Segmentation label id of (object, part); SimError if there is none."""
+        try:
+            return self.labels.index((obj, part))
+        except ValueError:
+            raise SimError(f"no segmentation label for object '{obj}' part '{part}'") from None
+
+    # ----------------------------------------------------------------- private
+    def _body(self, name: str) -> int:
+        try:
+            return self.object_body_ids[name]
+        except KeyError:
+            raise SimError(f"no object named '{name}' in the world (objects: {', '.join(self.objects)})") from None
+
+    def _geom_name(self, gid: int) -> str:
+        return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, gid) or f"geom#{gid}"
+
+    def _max_free_speeds(self) -> tuple[float, float]:
+        lin = ang = 0.0
+        for name in self.object_body_ids:
+            l, a = self.object_speeds(name)
+            lin, ang = max(lin, l), max(ang, a)
+        return lin, ang
+
+    def _hold_robot(self) -> None:
+        """Servo targets at the robot's current configuration, so that settling does not move it."""
+        if self.robot is not None:
+            self.robot.set_arm_targets(self.robot.arm_qpos())
+
+
+def build_world(
+    objects: Sequence[PlacedObject],
+    rig: Rig,
+    include_robot: bool = True,
+    timestep_s: float = 0.002,
+) -> World:
+    """Compose floor, table, lights, the robot (optional), `objects` and `rig`'s cameras; compile."""
+    spec = mujoco.MjSpec()
+    spec.modelname = "zerodex_tabletop"
+    spec.compiler.degree = False
+    spec.option.timestep = timestep_s
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.noslip_iterations = 2
+    _set_visual(spec, rig)
+    _add_room(spec)
+    robot_binding = None
+    if include_robot:
+        robot_binding = _add_robot(spec)
+    names = [p.obj.name for p in objects]
+    if len(set(names)) != len(names):
+        raise SimError(f"object names must be unique in a scene, got {names}")
+    from zerodex.sim.objects import add_object_to_spec
+
+    body_names: dict[str, str] = {}
+    for placed in objects:
+        body = add_object_to_spec(
+            spec.worldbody, placed.obj, np.asarray(placed.pos_world, float), np.asarray(placed.quat_world_wxyz, float), free=placed.free
+        )
+        body_names[placed.obj.name] = body.name
+    for cam in rig:
+        add_camera_to_spec(spec, cam)
+    try:
+        model = spec.compile()
+    except Exception as exc:  # MuJoCo's compiler reports a bad spec with a plain ValueError
+        raise SimError(f"scene does not compile: {exc}") from None
+    _hide_duplicate_collision_geoms(model)
+    data = mujoco.MjData(model)
+    robot = robot_binding(model, data) if robot_binding is not None else None
+    mujoco.mj_forward(model, data)
+    object_body_ids = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for n, b in body_names.items()}
+    labels, geom_label = _label_geoms(model, list(body_names))
+    return World(
+        model=model,
+        data=data,
+        rig=rig,
+        objects={p.obj.name: p.obj for p in objects},
+        object_body_ids=object_body_ids,
+        labels=labels,
+        geom_label=geom_label,
+        robot=robot,
+    )
+
+
+# ---------------------------------------------------------------------------- private
+def _set_visual(spec: mujoco.MjSpec, rig: Rig) -> None:
+    vis = spec.visual
+    vis.global_.offwidth = max(max(c.width for c in rig), 640)
+    vis.global_.offheight = max(max(c.height for c in rig), 480)
+    vis.quality.shadowsize = 2048
+    vis.quality.offsamples = 0  # no multisampling: crisp segmentation edges, faster on llvmpipe
+    vis.headlight.ambient = [0.35, 0.35, 0.35]
+    vis.headlight.diffuse = [0.35, 0.35, 0.35]
+    vis.headlight.specular = [0.05, 0.05, 0.05]
+    vis.map.znear = 0.01
+    vis.map.zfar = 50.0
+    spec.stat.extent = 2.0
+    spec.stat.center = list(WORKSPACE_CENTER_WORLD)
+
+
+def _add_room(spec: mujoco.MjSpec) -> None:
+    floor_tex = spec.add_texture()
+    floor_tex.name = "floor_tex"
+    floor_tex.type = mujoco.mjtTexture.mjTEXTURE_2D
+    floor_tex.builtin = mujoco.mjtBuiltin.mjBUILTIN_CHECKER
+    floor_tex.rgb1 = [0.36, 0.34, 0.31]
+    floor_tex.rgb2 = [0.30, 0.28, 0.26]
+    floor_tex.width = 256
+    floor_tex.height = 256
+    floor_mat = spec.add_material()
+    floor_mat.name = "floor_mat"
+    floor_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor_tex"
+    floor_mat.texrepeat = [8, 8]
+    floor_mat.reflectance = 0.05
+    wood_tex = spec.add_texture()
+    wood_tex.name = "table_tex"
+    wood_tex.type = mujoco.mjtTexture.mjTEXTURE_2D
+    wood_tex.builtin = mujoco.mjtBuiltin.mjBUILTIN_FLAT
+    wood_tex.rgb1 = [0.62, 0.47, 0.33]
+    wood_tex.rgb2 = [0.55, 0.41, 0.28]
+    wood_tex.mark = mujoco.mjtMark.mjMARK_RANDOM
+    wood_tex.random = 0.08
+    wood_tex.markrgb = [0.50, 0.37, 0.25]
+    wood_tex.width = 512
+    wood_tex.height = 512
+    table_mat = spec.add_material()
+    table_mat.name = "table_mat"
+    table_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "table_tex"
+    table_mat.texrepeat = [2, 2]
+    table_mat.reflectance = 0.1
+    wb = spec.worldbody
+    floor = wb.add_geom()
+    floor.name = "floor"
+    floor.type = mujoco.mjtGeom.mjGEOM_PLANE
+    floor.size = [4.0, 4.0, 0.1]
+    floor.material = "floor_mat"
+    hx, hy = TABLE_HALF_SIZE_XY_M
+    top = wb.add_geom()
+    top.name = "table/top"
+    top.type = mujoco.mjtGeom.mjGEOM_BOX
+    top.size = [hx, hy, TABLE_THICKNESS_M / 2]
+    top.pos = [0.0, 0.0, TABLE_TOP_Z_M - TABLE_THICKNESS_M / 2]
+    top.material = "table_mat"
+    top.friction = [0.8, 0.005, 0.0001]
+    leg_h = TABLE_TOP_Z_M - TABLE_THICKNESS_M
+    for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+        leg = wb.add_geom()
+        leg.name = f"table/leg/{i}"
+        leg.type = mujoco.mjtGeom.mjGEOM_BOX
+        leg.size = [0.025, 0.025, leg_h / 2]
+        leg.pos = [sx * (hx - 0.05), sy * (hy - 0.05), leg_h / 2]
+        leg.rgba = [0.35, 0.26, 0.18, 1.0]
+    for i, (pos, size) in enumerate(
+        (([2.2, 0.0, 1.5], [0.02, 3.0, 1.5]), ([-2.2, 0.0, 1.5], [0.02, 3.0, 1.5]),
+         ([0.0, 3.0, 1.5], [2.2, 0.02, 1.5]), ([0.0, -3.0, 1.5], [2.2, 0.02, 1.5]))
+    ):
+        wall = wb.add_geom()
+        wall.name = f"room/wall/{i}"
+        wall.type = mujoco.mjtGeom.mjGEOM_BOX
+        wall.size = size
+        wall.pos = pos
+        wall.rgba = [0.78, 0.77, 0.74, 1.0]
+        wall.contype = 0
+        wall.conaffinity = 0
+    key = wb.add_light()
+    key.name = "key_light"
+    key.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    key.pos = [0.6, 0.4, 3.0]
+    key.dir = _unit([-0.25, -0.15, -1.0])
+    key.diffuse = [0.55, 0.55, 0.52]
+    key.specular = [0.15, 0.15, 0.15]
+    key.ambient = [0.05, 0.05, 0.05]
+    key.castshadow = True
+    fill = wb.add_light()
+    fill.name = "fill_light"
+    fill.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    fill.pos = [-1.0, -1.0, 2.5]
+    fill.dir = _unit([0.5, 0.4, -0.8])
+    fill.diffuse = [0.25, 0.25, 0.27]
+    fill.specular = [0.0, 0.0, 0.0]
+    fill.castshadow = False
+
+
+def _add_robot(spec: mujoco.MjSpec):
+    """Attach the xArm7 + Inspire hand at `ROBOT_BASE_POS_WORLD`; returns (model, data) -> Robot at home."""
+    from zerodex.sim.robot import add_robot
+
+    T_world_base = np.eye(4)
+    T_world_base[:3, 3] = ROBOT_BASE_POS_WORLD
+    handle = add_robot(spec, T_world_base, prefix=ROBOT_PREFIX)
+
+    def bind(model: mujoco.MjModel, data: mujoco.MjData):
+        robot = handle.bind(model, data)
+        robot.reset_home()
+        return robot
+
+    return bind
+
+
+def _hide_duplicate_collision_geoms(model: mujoco.MjModel) -> None:
+    """Move robot collision geoms that duplicate a visual mesh ('<...>_col' beside '<...>_vis') to
+    geom group 3, which is not rendered: drawing both doubles the triangles and the colours clash."""
+    names = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "": g for g in range(model.ngeom)}
+    for name, g in names.items():
+        if name.startswith(ROBOT_PREFIX) and name.endswith("_col") and name[:-4] + "_vis" in names:
+            if model.geom_group[g] in DEFAULT_RENDERED_GROUPS:
+                model.geom_group[g] = HIDDEN_GEOM_GROUP
+
+
+def _label_geoms(model: mujoco.MjModel, object_names: list[str]) -> tuple[tuple[tuple[str, str], ...], np.ndarray]:
+    """Label table (object, part) and per-geom label ids from the geom names.
+
+    Object geoms are named '<object>/<part>/<i>'; robot geoms start with 'robot/'; table geoms
+    with 'table/'; anything else (the floor) is its own object with part ''.
+    """
+    labels: list[tuple[str, str]] = [BACKGROUND_LABEL]
+    index: dict[tuple[str, str], int] = {BACKGROUND_LABEL: 0}
+    geom_label = np.zeros(model.ngeom, dtype=np.int32)
+    objects = set(object_names)
+    for g in range(model.ngeom):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        head, _, rest = name.partition("/")
+        if head in objects and rest:
+            label = (head, rest.split("/")[0])
+        elif name.startswith("robot/") or _body_name(model, g).startswith("robot/"):
+            label = ("robot", "hand" if "hand" in _body_name(model, g).lower() else "arm")
+        elif head == "table":
+            label = ("table", "top" if rest == "top" else "leg")
+        elif head == "room":
+            label = ("room", "wall")
+        else:
+            label = (name or f"geom#{g}", "")
+        if label not in index:
+            index[label] = len(labels)
+            labels.append(label)
+        geom_label[g] = index[label]
+    return tuple(labels), geom_label
+
+
+def _body_name(model: mujoco.MjModel, gid: int) -> str:
+    return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[gid])) or ""
+
+
+def _unit(v: list[float]) -> list[float]:
+    a = np.asarray(v, dtype=np.float64)
+    return (a / np.linalg.norm(a)).tolist()
