@@ -168,3 +168,12 @@ def test_reset_home_opens_the_hand_consistently(robot):
     robot.reset_home()
     np.testing.assert_allclose(robot.hand_qpos(), 0.0)
     assert robot.hand_joint_qpos()["joint_r_index_distal"] == pytest.approx(-0.04545)
+
+
+def test_hand_weighs_what_the_real_rh56_weighs(robot):
+    mass_kg = robot.model.body_mass[robot.hand_body_ids].sum()
+    assert mass_kg == pytest.approx(0.55, abs=1e-6)
+    visual = [g for g in robot.hand_geom_ids if robot.model.geom_contype[g] == 0]
+    collision = [g for g in robot.hand_geom_ids if robot.model.geom_contype[g] != 0]
+    assert len(visual) == len(collision) == 13
+    assert all(robot.model.geom_group[g] == 3 for g in collision)  # hidden from default renders

@@ -139,6 +139,14 @@ COUPLING_SOLREF = (0.01, 1.0)
 default 0.02 s so the linkage yields little under load."""
 
 
+HAND_PALM_MASS_KG = 0.35
+HAND_FINGER_LINK_MASS_KG = 0.015
+HAND_THUMB_LINK_MASS_KG = 0.02
+"""Masses of the hand's links: 0.35 + 8 x 0.015 + 4 x 0.02 = 0.55 kg, the real RH56's weight
+(robosuite gives each finger link 0.1 kg plus its visual mesh's volume at water density,
+1.8 kg in all)."""
+
+
 def driver_joint(dof: str) -> HandJoint:
     """The driving joint of one of the 6 DoF (see `HAND_DOF_NAMES`)."""
     for joint in HAND_JOINTS:
@@ -234,6 +242,24 @@ def couple_hand_spec(hand: mujoco.MjSpec, actuator_prefix: str = "") -> None:
         )
         eq.data[:5] = [joint.offset_rad, joint.gain, 0.0, 0.0, 0.0]
         eq.solref = np.array(COUPLING_SOLREF)
+
+
+def set_real_hand_masses(hand: mujoco.MjSpec) -> None:
+    """Give the hand's links the real hand's masses: visual meshes weigh nothing, each link's
+    collision mesh carries the link's mass (robosuite's palm body is ``r_palm``)."""
+    for geom in hand.geoms:
+        visual_only = geom.contype == 0 and geom.conaffinity == 0
+        if visual_only:
+            geom.mass = 0.0
+            geom.density = 0.0
+            continue
+        body = geom.parent.name
+        if body == "r_palm":
+            geom.mass = HAND_PALM_MASS_KG
+        elif body.startswith("r_thumb"):
+            geom.mass = HAND_THUMB_LINK_MASS_KG
+        else:
+            geom.mass = HAND_FINGER_LINK_MASS_KG
 
 
 def _as_command(values: np.ndarray, what: str) -> np.ndarray:

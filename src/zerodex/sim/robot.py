@@ -122,6 +122,10 @@ def build_robot_spec() -> mujoco.MjSpec:
     link7.add_site(name=FLANGE_SITE, pos=[0.0, 0.0, 0.0], size=[0.005, 0, 0], group=4)
 
     hand_mod.couple_hand_spec(hand)
+    hand_mod.set_real_hand_masses(hand)
+    for geom in hand.geoms:  # collision meshes duplicate the visual ones: hide them (group 3)
+        if geom.contype != 0 or geom.conaffinity != 0:
+            geom.group = 3
     hand.delete(hand.body("eef"))
     palm_body = hand.body("r_palm")
     palm_body.add_site(
