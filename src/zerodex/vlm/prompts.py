@@ -109,6 +109,10 @@ def render_prompt(
     return RenderedPrompt(kind=query.kind, template_tag=template.tag, text=text, schema=schema)
 
 
+def _camera_phrase(view: str | None) -> str:
+    return f'camera "{view}"' if view else "another camera"
+
+
 def _has_coords(query: VLMQuery) -> bool:
     return isinstance(query, (ReferencePointsQuery, ViewPointsQuery, GraspAffordanceQuery, RayVoteQuery))
 
@@ -123,7 +127,7 @@ def _kind_fields(query: VLMQuery) -> dict[str, str]:
     if isinstance(query, ReferencePointsQuery):
         return {"targets": _targets_text(query.targets)}
     if isinstance(query, ViewPointsQuery):
-        return {"targets": _targets_text(query.targets), "reference_view": query.reference_view or "the reference camera"}
+        return {"targets": _targets_text(query.targets), "reference_camera": _camera_phrase(query.reference_view)}
     if isinstance(query, RayVoteQuery):
         rule = (
             'First write in "reasoning" one or two sentences on which markers lie on the surface of the part to '
@@ -132,7 +136,7 @@ def _kind_fields(query: VLMQuery) -> dict[str, str]:
             else 'Keep "reasoning" to one short sentence or leave it empty.'
         )
         return {
-            "reference_view": query.reference_view or "the reference camera",
+            "reference_camera": _camera_phrase(query.reference_view),
             "target_description": query.target.description,
             "label": query.target.label,
             "marker_list": ", ".join(str(i) for i in query.candidate_indices),
