@@ -1,9 +1,11 @@
 """Errors of the simulated VLM: unknown or malformed noise profiles, captures without ground truth.
 
-Both derive from `SimError`, so callers catching the simulator's errors catch these too.
+All derive from `SimError`; `MissingGroundTruthError` is also a `VLMConfigError`, so code that
+sets up any VLM backend catches it like a missing API key.
 """
 
 from zerodex.sim.errors import SimError
+from zerodex.vlm.errors import VLMConfigError
 
 
 class SimVLMError(SimError):
@@ -14,5 +16,5 @@ class ProfileError(SimVLMError):
     """A noise profile is unknown, or its TOML file does not match the profile schema."""
 
 
-class MissingGroundTruthError(SimVLMError):
+class MissingGroundTruthError(SimVLMError, VLMConfigError):
     """The simulated VLM was given a capture or scene that carries no simulator ground truth."""

@@ -7,7 +7,7 @@ passed in, always in the same order, so a query's answer depends only on its own
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Mapping
 
 import numpy as np
 
@@ -75,11 +75,11 @@ def point_in_view(
     camera = view.camera
     u_occluder = rng.random()
     noise = rng.standard_normal(2) * profile.point_sigma_px(camera.width, camera.height)
-    mask = view.mask(surface.labels)
+    centre = view.visible_centre(surface.labels)
     aimed: np.ndarray | None = None
     reason: PointReason
-    if surface.fraction_in(view.name) >= profile.occlusion.visible_fraction_threshold and mask.any():
-        aimed = visible_centre_px(mask)
+    if surface.fraction_in(view.name) >= profile.occlusion.visible_fraction_threshold and centre is not None:
+        aimed = centre
         reason = "visible"
     else:
         proj = camera.project(surface.centre_world[None, :])
@@ -136,7 +136,7 @@ def box_in_view(
     view: ViewTruth,
     point: PointOutcome,
     surface: SurfaceTruth,
-    surface_of_label: dict[int, tuple[int, ...]],
+    surface_of_label: Mapping[int, tuple[int, ...]],
     profile: NoiseProfile,
     rng: np.random.Generator,
 ) -> tuple[float, float, float, float] | None:

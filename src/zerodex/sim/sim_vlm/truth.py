@@ -42,6 +42,7 @@ class ViewTruth:
         labels.setflags(write=False)
         object.__setattr__(self, "labels", labels)
         object.__setattr__(self, "_mask_cache", {})
+        object.__setattr__(self, "_centre_cache", {})
 
     @property
     def name(self) -> str:
@@ -57,6 +58,19 @@ class ViewTruth:
             mask.setflags(write=False)
             cache[key] = mask
         return mask
+
+    def visible_centre(self, labels: tuple[int, ...]) -> np.ndarray | None:
+        """(2,) pixel (u, v) at the centre of the labels' visible portion (see `visible_centre_px`), cached."""
+        from zerodex.sim.sim_vlm.pointing import visible_centre_px
+
+        key = tuple(sorted(int(v) for v in labels))
+        cache: dict[tuple[int, ...], np.ndarray | None] = self._centre_cache  # type: ignore[attr-defined]
+        if key not in cache:
+            centre = visible_centre_px(self.mask(key))
+            if centre is not None:
+                centre.setflags(write=False)
+            cache[key] = centre
+        return cache[key]
 
     def label_at(self, uv_px: np.ndarray) -> int:
         """Label of the pixel containing (u, v); the point must lie in the image."""
@@ -208,6 +222,22 @@ class SimTruth:
         """Other objects of the same category as `name`, sorted by name."""
         category = self.object(name).category
         return tuple(sorted(o.name for o in self.objects.values() if o.category == category and o.name != name))
+
+    @property
+    def label_groups(self) -> Mapping[int, tuple[int, ...]]:
+        """Each segmentation label -> all labels of the surface (part, or partless object) it shows."""
+        groups = self.__dict__.get("_label_groups")
+        if groups is None:
+            built: dict[int, tuple[int, ...]] = {}
+            for obj in self.objects.values():
+                for surface in (obj.whole, *obj.parts.values()):
+                    if surface is obj.whole and obj.parts:
+                        continue
+                    for label in surface.labels:
+                        built[label] = surface.labels
+            groups = MappingProxyType(built)
+            object.__setattr__(self, "_label_groups", groups)
+        return groups
 
     def surface_by_label(self, label: int) -> SurfaceTruth | None:
         """The part (or partless object) a segmentation label belongs to; None for unlabelled pixels."""
