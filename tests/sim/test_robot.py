@@ -93,7 +93,19 @@ def test_home_pose_is_within_limits_and_collision_free(robot):
     assert np.all(q >= robot.arm_limits[:, 0]) and np.all(q <= robot.arm_limits[:, 1])
     assert np.all(robot.hand_qpos() == robot.hand_limits[:, 0])  # open
     mujoco.mj_collision(robot.model, robot.data)
-    assert robot.robot_contacts(max_penetration_m=-0.005) == []  # nothing even within 5 mm
+    assert robot.robot_contacts() == []
+    # the closest pair of collision meshes are neighbouring open fingers, 4.7 mm apart
+    clearance_m, geom1, geom2 = robot.self_clearance()
+    assert clearance_m > 0.004, (geom1, geom2)
+
+
+def test_self_clearance_sees_fingers_pressing_on_each_other(robot):
+    robot.set_hand_command_normalized(np.ones(6))  # thumb opposed and closed onto the fingers
+    for _ in range(600):
+        mujoco.mj_step(robot.model, robot.data)
+    clearance_m, geom1, geom2 = robot.self_clearance()
+    assert clearance_m < 0.0 and "thumb" in geom1 + geom2
+    assert robot.robot_contacts() != []
 
 
 def test_home_pose_is_raised_in_front_of_the_base_with_the_hand_pointing_down(robot):

@@ -332,6 +332,30 @@ class Robot:
                 out.append((self._geom_label(con.geom1), self._geom_label(con.geom2), float(con.dist)))
         return out
 
+    def self_clearance(
+        self, data: mujoco.MjData | None = None, distmax_m: float = 0.1
+    ) -> tuple[float, str, str]:
+        """Smallest distance (m, negative when penetrating) between two robot collision geoms
+        that MuJoCo would let collide (other bodies, not parent and child, not excluded), and
+        the two geoms; `distmax_m` and two empty names when no pair is closer than that."""
+        d = self.data if data is None else data
+        m = self.model
+        excluded = set(m.exclude_signature.tolist())
+        geoms = [int(g) for g in self.geom_ids if m.geom_contype[g] or m.geom_conaffinity[g]]
+        best = (float(distmax_m), "", "")
+        for i, a in enumerate(geoms):
+            for b in geoms[i + 1:]:
+                wa, wb = m.body_weldid[m.geom_bodyid[a]], m.body_weldid[m.geom_bodyid[b]]
+                if wa == wb or m.body_weldid[m.body_parentid[wa]] == wb or m.body_weldid[m.body_parentid[wb]] == wa:
+                    continue
+                b1, b2 = sorted((int(m.geom_bodyid[a]), int(m.geom_bodyid[b])))
+                if (b1 << 16) + b2 in excluded:
+                    continue
+                dist = mujoco.mj_geomDistance(m, d, a, b, distmax_m, None)
+                if dist < best[0]:
+                    best = (float(dist), self._geom_label(a), self._geom_label(b))
+        return best
+
     # --- helpers ------------------------------------------------------------------------
 
     def _check_arm(self, q_rad: np.ndarray, what: str) -> np.ndarray:
