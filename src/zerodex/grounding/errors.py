@@ -76,3 +76,21 @@ class StereoDepthError(GroundingError):
     """Stereo depth could not be computed: unsuitable camera pair or images."""
 
     reason = "bad_stereo_pair"
+
+
+class PlanError(GroundingError):
+    """Reference grounding gave no usable plan (no target, no point to localize, unknown reference view)."""
+
+    reason = "bad_plan"
+
+
+class LiftError(GroundingError):
+    """A keypoint could not be lifted to 3D: triangulation was not accepted and ray voting failed."""
+
+    reason = "lift_failed"
+
+
+class ObjectMatchError(GroundingError):
+    """No known object of the capture lies near the lifted grasp point, so there is no mesh to use."""
+
+    reason = "no_object_near_grasp"

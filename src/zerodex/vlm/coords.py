@@ -73,6 +73,18 @@ class CoordinateAdapter:
         x, y = (a, b) if self.x_first else (b, a)
         return [_clamp(self._scale(y, height_px)), _clamp(self._scale(x, width_px))]
 
+    def yx1000_to_point(self, yx_1000: list[float], width_px: int, height_px: int) -> list[float]:
+        """[y, x] in 0..1000 -> one point in this model's native convention (inverse of point_to_yx1000)."""
+        y, x = (self._unscale(float(yx_1000[0]), height_px), self._unscale(float(yx_1000[1]), width_px))
+        return [x, y] if self.x_first else [y, x]
+
+    def _unscale(self, value_1000: float, size_px: int) -> float:
+        if self.unit == "pixels":
+            return value_1000 / 1000.0 * size_px - 0.5
+        if self.unit == "percent":
+            return value_1000 / 10.0
+        return value_1000
+
     def box_to_yx1000(self, box: list[float], width_px: int, height_px: int) -> list[float]:
         """One native box -> [y1, x1, y2, x2] in 0..1000 (corners sorted, clamped within tolerance)."""
         p1 = self.point_to_yx1000([box[0], box[1]], width_px, height_px)

@@ -101,7 +101,7 @@ def render_prompt(
         "schema": schema_text(schema),
         "coordinates": adapter.convention(*size) if _has_coords(query) else _NO_COORDS,
     }
-    fields.update(_kind_fields(query))
+    fields.update(_kind_fields(query, adapter, image_size_px))
     try:
         text = string.Template(template.body).substitute(fields)
     except (KeyError, ValueError) as exc:
@@ -121,7 +121,9 @@ def _targets_text(targets: tuple[PointTarget, ...]) -> str:
     return "\n".join(f"- {t.name} (step {t.step_index}, {t.label}): {t.description}" for t in targets)
 
 
-def _kind_fields(query: VLMQuery) -> dict[str, str]:
+def _kind_fields(
+    query: VLMQuery, adapter: CoordinateAdapter | None = None, image_size_px: tuple[int, int] | None = None
+) -> dict[str, str]:
     if isinstance(query, RolesPlanQuery):
         return {"recipes": ", ".join(query.recipes) if query.recipes else "(none known; use null)"}
     if isinstance(query, ReferencePointsQuery):
@@ -144,7 +146,16 @@ def _kind_fields(query: VLMQuery) -> dict[str, str]:
             "reasoning_rule": rule,
         }
     if isinstance(query, GraspAffordanceQuery):
-        return {"object_description": query.object_description, "part_description": query.part_description}
+        hint = ""
+        if query.hint_yx_1000 is not None:
+            adapter = adapter or ADAPTERS["yx1000"]
+            size = image_size_px or (query.images[0].width, query.images[0].height)
+            native = [round(v, 1) for v in adapter.yx1000_to_point(list(query.hint_yx_1000), *size)]
+            hint = (
+                f"\nThe grasp point found from all cameras projects to {native} on this image (same coordinate "
+                "convention as below): the region you box should contain it or lie right around it.\n"
+            )
+        return {"object_description": query.object_description, "part_description": query.part_description, "hint": hint}
     if isinstance(query, LongHorizonQuery):
         phase = (
             "You are planning: nothing has been attempted yet. Split the overall task into its queue of subtasks."

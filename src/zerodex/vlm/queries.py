@@ -501,12 +501,16 @@ class GraspAffordanceAnswer(VLMAnswer):
 
 class GraspAffordanceQuery(VLMQuery):
     """Box the region of `object_description` the hand should hold (`part_description`, e.g.
-    "the handle"), with a grasp point, on one view."""
+    "the handle"), with a grasp point, on one view; `hint_yx_1000` conditions it on the projected
+    lifted grasp point."""
 
     answer_type: ClassVar[type[VLMAnswer]] = GraspAffordanceAnswer
     kind: Literal["grasp_affordance"] = "grasp_affordance"
     object_description: str = Field(min_length=1)
     part_description: str = Field(min_length=1)
+    #: Where the already-lifted grasp point projects on this view ([y, x] 0..1000), or None when the
+    #: boxes are asked from the plan alone; the model is told the region lies around it.
+    hint_yx_1000: PointYX | None = None
 
 
 # --------------------------------------------------------------------------------------------
