@@ -234,7 +234,7 @@ class SimTruth:
                     if surface is obj.whole and obj.parts:
                         continue
                     for label in surface.labels:
-                        built[label] = surface.labels
+                        built.setdefault(label, surface.labels)
             groups = MappingProxyType(built)
             object.__setattr__(self, "_label_groups", groups)
         return groups
