@@ -138,7 +138,7 @@ def default_camera_mounts(
         CameraMount("front_right", _t3(right_eye), _t3(right_eye + (c - stereo_mid))),
         CameraMount("left", _t3(c + [0.12, 0.72, 0.42]), _t3(c)),
         CameraMount("right", _t3(c + [0.05, -0.72, 0.48]), _t3(c)),
-        CameraMount("back", _t3(c + [-0.60, 0.32, 0.68]), _t3(c + [0.10, 0.0, -0.02])),
+        CameraMount("back", _t3(c + [-0.52, 0.58, 0.62]), _t3(c + [0.08, -0.02, -0.02])),
         CameraMount("top", _t3(c + [0.28, 0.04, 0.80]), _t3(c + [0.02, 0.0, -0.02])),
     ]
     chosen = tuple(mounts[:n_cameras])

@@ -82,6 +82,7 @@ class World:
     geom_label: np.ndarray
     robot: Any = None
     _renderers: dict[tuple[int, int, bool, bool], Any] = field(default_factory=dict, repr=False)
+    _part_geoms: dict[tuple[str, str], np.ndarray] = field(default_factory=dict, repr=False)
 
     # ----------------------------------------------------------------- poses
     def forward(self) -> None:
@@ -167,6 +168,24 @@ class World:
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()
+
+    def part_geom_ids(self, obj: str, part: str) -> np.ndarray:
+        """Geom ids of the pieces of `part` of object `obj` (pieces that carry it as an extra part too)."""
+        key = (obj, part)
+        cache = self._part_geoms
+        if key not in cache:
+            model_obj = self.objects.get(obj)
+            if model_obj is None:
+                raise SimError(f"no object named '{obj}' in the world (objects: {', '.join(self.objects)})")
+            ids = []
+            for i in model_obj.piece_indices(part):
+                name = f"{obj}/{model_obj.pieces[i].part}/{i}"
+                gid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, name)
+                if gid < 0:
+                    raise SimError(f"object '{obj}': geom '{name}' of part '{part}' is missing from the model")
+                ids.append(gid)
+            cache[key] = np.array(ids, dtype=np.int32)
+        return cache[key]
 
     def label_of(self, obj: str, part: str) -> int:
         """Segmentation label id of (object, part); SimError if there is none."""

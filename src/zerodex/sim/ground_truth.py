@@ -1,0 +1,277 @@
+"""Ground truth of a simulated scene, for `sim/` and `bench/` only: object poses, part centres and
+meshes in the world frame, per-view visible fractions of every part, and the success checks.
+
+Visible fraction of a part in a view = (pixels where the segmentation render shows one of the
+part's geoms) / (pixels the part would cover if nothing occluded it). The unoccluded area is
+computed by projecting the part's convex pieces through the camera and filling the convex hull
+of each piece's projected vertices (exact for convex pieces, which every object piece is), so
+no extra render per part is needed. Self-occlusion by the object's other parts counts as
+occlusion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+import trimesh
+
+from zerodex.geometry.camera import Camera
+from zerodex.sim.errors import SimError
+from zerodex.sim.scenarios.spec import Condition, ScenarioSpec
+from zerodex.sim.world import World
+
+#: Group name of objects a scenario adds as distractors.
+DISTRACTOR_GROUP = "distractor"
+_SUBPIXEL_BITS = 4
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectTruth:
+    """One object's ground truth. T_world_obj 4x4; part_centers_world: part -> (3,) metres;
+    center_world: (3,) centre of its bounding box; group: its scenario entry name or 'distractor'."""
+
+    name: str
+    category: str
+    group: str
+    T_world_obj: np.ndarray
+    part_names: tuple[str, ...]
+    part_centers_world: dict[str, np.ndarray]
+    center_world: np.ndarray
+    fixed: bool
+    model: Any  # the library's ObjectModel (object-frame meshes, regions)
+
+    def mesh_world(self) -> trimesh.Trimesh:
+        """The object's triangle mesh in the world frame (face_attributes['part_index'] kept)."""
+        mesh = self.model.mesh_obj()
+        mesh.apply_transform(self.T_world_obj)
+        return mesh
+
+    def part_mesh_world(self, part: str) -> trimesh.Trimesh:
+        mesh = self.model.part_mesh_obj(part)
+        mesh.apply_transform(self.T_world_obj)
+        return mesh
+
+
+@dataclass(frozen=True, eq=False)
+class ViewTruth:
+    """Segmentation truth of one camera.
+
+    labels_map: (H, W) int32 index into `GroundTruth.labels` ((object, primary part); 0 background).
+    visible_fraction / visible_px / unoccluded_px: keyed by (object, part) for every part of
+    every library object; fraction is 0 when the part is out of view (unoccluded_px = 0).
+    """
+
+    camera: str
+    labels_map: np.ndarray
+    visible_fraction: dict[tuple[str, str], float]
+    visible_px: dict[tuple[str, str], int]
+    unoccluded_px: dict[tuple[str, str], int]
+
+
+@dataclass(frozen=True, eq=False)
+class GroundTruth:
+    """Everything known about a simulated scene at one instant."""
+
+    scenario: str
+    seed: int
+    instruction: str
+    objects: dict[str, ObjectTruth]
+    roles: dict[str, tuple[str, ...]]
+    targets_world: dict[str, np.ndarray]
+    labels: tuple[tuple[str, str], ...]
+    views: dict[str, ViewTruth]
+
+    def object_of_label(self, label: int) -> tuple[str, str]:
+        """(object, part) of a segmentation label id."""
+        return self.labels[int(label)]
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON document of the ground truth (scene.json), without meshes and segmentation maps."""
+        return {
+            "scenario": self.scenario,
+            "seed": self.seed,
+            "instruction": self.instruction,
+            "roles": {k: list(v) for k, v in self.roles.items()},
+            "targets_world": {k: _r(v) for k, v in self.targets_world.items()},
+            "objects": {
+                name: {
+                    "category": o.category,
+                    "group": o.group,
+                    "fixed": o.fixed,
+                    "T_world_obj": [_r(row) for row in o.T_world_obj],
+                    "center_world": _r(o.center_world),
+                    "part_centers_world": {p: _r(c) for p, c in o.part_centers_world.items()},
+                }
+                for name, o in self.objects.items()
+            },
+            "labels": [list(lbl) for lbl in self.labels],
+            "visible_fraction": {
+                cam: {f"{o}/{p}": round(float(f), 4) for (o, p), f in v.visible_fraction.items()}
+                for cam, v in self.views.items()
+            },
+        }
+
+
+def object_truths(world: World, groups: dict[str, str]) -> dict[str, ObjectTruth]:
+    """Current ground truth of every library object of `world`; `groups` maps name -> entry group."""
+    out = {}
+    for name, obj in world.objects.items():
+        T = world.T_world_obj(name)
+        centers = {p: _apply(T, obj.part_center_obj(p)) for p in obj.part_names}
+        bounds = obj.bounds_obj()
+        out[name] = ObjectTruth(
+            name=name,
+            category=obj.category,
+            group=groups.get(name, name),
+            T_world_obj=T,
+            part_names=tuple(obj.part_names),
+            part_centers_world=centers,
+            center_world=_apply(T, bounds.mean(axis=0)),
+            fixed=_is_fixed(world, name),
+            model=obj,
+        )
+    return out
+
+
+def view_truth(world: World, camera: Camera, geom_ids: np.ndarray) -> ViewTruth:
+    """Segmentation labels and every part's visible fraction in one rendered view.
+
+    geom_ids: (H, W) int32 geom id per pixel (-1 background) from `Renderer.render(segmentation=True)`
+    at `camera`'s size and pose.
+    """
+    if geom_ids.shape != (camera.height, camera.width):
+        raise SimError(
+            f"camera '{camera.name}': segmentation is {geom_ids.shape[1]}x{geom_ids.shape[0]}, "
+            f"camera is {camera.width}x{camera.height}"
+        )
+    lut = np.concatenate([[0], world.geom_label]).astype(np.int32)
+    labels_map = lut[geom_ids + 1]
+    fractions: dict[tuple[str, str], float] = {}
+    visible: dict[tuple[str, str], int] = {}
+    unoccluded: dict[tuple[str, str], int] = {}
+    for name, obj in world.objects.items():
+        T = world.T_world_obj(name)
+        piece_masks = [_piece_silhouette(camera, T, piece) for piece in obj.pieces]
+        for part in obj.part_names:
+            idx = obj.piece_indices(part)
+            sil = np.zeros((camera.height, camera.width), dtype=bool)
+            for i in idx:
+                if piece_masks[i] is not None:
+                    sil |= piece_masks[i]
+            seen = np.isin(geom_ids, world.part_geom_ids(name, part))
+            n_sil = int(sil.sum())
+            n_vis = int((seen & sil).sum())
+            visible[(name, part)] = int(seen.sum())
+            unoccluded[(name, part)] = n_sil
+            fractions[(name, part)] = 0.0 if n_sil == 0 else min(1.0, n_vis / n_sil)
+    return ViewTruth(camera.name, labels_map, fractions, visible, unoccluded)
+
+
+def evaluate_conditions(world: World, spec: ScenarioSpec, instances: dict[str, list[str]]) -> dict[str, Any]:
+    """Check every success condition of `spec` on the current state; returns a dict with `success`.
+
+    instances: entry (group) name -> the object names it produced.
+    """
+    results = []
+    for cond in spec.success:
+        results.append(_evaluate_condition(world, cond, instances))
+    return {
+        "success": bool(all(r["satisfied"] for r in results)),
+        "conditions": results,
+    }
+
+
+def expand_names(names: list[str], instances: dict[str, list[str]]) -> list[str]:
+    """Group names -> their instances; instance names pass through."""
+    out: list[str] = []
+    for n in names:
+        out.extend(instances.get(n, [n]))
+    return out
+
+
+def region_contains(world: World, container: str, part: str, points_world: np.ndarray) -> np.ndarray:
+    """(N,) bool: which (N, 3) world points lie in the `part` region of object `container`."""
+    obj = world.objects[container]
+    region = obj.region(part)
+    T = world.T_world_obj(container)
+    pts_obj = (np.atleast_2d(points_world) - T[:3, 3]) @ T[:3, :3]
+    return region.contains_obj(pts_obj)
+
+
+def object_center_world(world: World, name: str) -> np.ndarray:
+    """(3,) world centre of an object's bounding box (what region checks test)."""
+    obj = world.objects[name]
+    return _apply(world.T_world_obj(name), obj.bounds_obj().mean(axis=0))
+
+
+# ---------------------------------------------------------------------------- private
+def _evaluate_condition(world: World, cond: Condition, instances: dict[str, list[str]]) -> dict[str, Any]:
+    names = expand_names(cond.objects, instances)
+    (container,) = expand_names([cond.region_of], instances)
+    out: dict[str, Any] = {"kind": cond.kind, "description": cond.description, "objects": names, "region_of": container}
+    if cond.kind in ("in_region", "fraction_in_region"):
+        centres = np.array([object_center_world(world, n) for n in names])
+        inside = region_contains(world, container, cond.part, centres)
+        frac = float(inside.mean()) if len(names) else 0.0
+        need = 1.0 if cond.kind == "in_region" else cond.fraction
+        out.update(inside={n: bool(b) for n, b in zip(names, inside)}, fraction=frac, satisfied=bool(frac >= need - 1e-9))
+        return out
+    # pouring
+    (pourer,) = names[:1]
+    T = world.T_world_obj(pourer)
+    tilt_deg = float(np.degrees(np.arccos(np.clip(T[2, 2], -1.0, 1.0))))
+    tip_world = _apply(T, world.objects[pourer].part_center_obj(cond.tip_part))
+    region = world.objects[container].region(cond.part)
+    Tc = world.T_world_obj(container)
+    tip_c = (tip_world - Tc[:3, 3]) @ Tc[:3, :3]
+    lo, hi = np.asarray(region.box_min_obj), np.asarray(region.box_max_obj)
+    over = bool(np.all(tip_c[:2] >= lo[:2]) and np.all(tip_c[:2] <= hi[:2]))
+    height = float(tip_c[2] - hi[2])
+    above = bool(lo[2] <= tip_c[2] <= hi[2] + cond.max_height_above_m)
+    out.update(
+        tilt_deg=tilt_deg,
+        tip_over_region=over,
+        tip_height_above_region_m=height,
+        satisfied=bool(tilt_deg >= cond.min_tilt_deg and over and above),
+    )
+    return out
+
+
+def _piece_silhouette(camera: Camera, T_world_obj: np.ndarray, piece) -> np.ndarray | None:
+    """(H, W) bool filled convex hull of a convex piece's projection; None if out of view or behind."""
+    verts_world = _apply(T_world_obj, np.asarray(piece.mesh_obj().vertices))
+    proj = camera.project(verts_world)
+    if not np.all(proj.in_front):
+        return None  # a piece straddling the camera plane: not a case of this tabletop
+    uv = proj.uv_px
+    if (
+        uv[:, 0].max() < -0.5
+        or uv[:, 1].max() < -0.5
+        or uv[:, 0].min() > camera.width - 0.5
+        or uv[:, 1].min() > camera.height - 0.5
+    ):
+        return None
+    hull = cv2.convexHull(np.round(uv * (1 << _SUBPIXEL_BITS)).astype(np.int32))
+    mask = np.zeros((camera.height, camera.width), dtype=np.uint8)
+    cv2.fillConvexPoly(mask, hull, 1, lineType=cv2.LINE_8, shift=_SUBPIXEL_BITS)
+    return mask.astype(bool)
+
+
+def _is_fixed(world: World, name: str) -> bool:
+    import mujoco
+
+    bid = world.object_body_ids[name]
+    jnt = world.model.body_jntadr[bid]
+    return bool(jnt < 0 or world.model.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE)
+
+
+def _apply(T: np.ndarray, p: np.ndarray) -> np.ndarray:
+    p = np.asarray(p, dtype=np.float64)
+    return p @ T[:3, :3].T + T[:3, 3]
+
+
+def _r(v: np.ndarray) -> list[float]:
+    return [round(float(x), 6) for x in np.asarray(v).reshape(-1)]

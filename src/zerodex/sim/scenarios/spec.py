@@ -1,0 +1,171 @@
+"""The schema of a scenario TOML file: objects and their placement ranges, distractors, roles,
+evaluation targets and success conditions.
+
+A scenario file names each object once (`count` > 1 makes instances `<name>_0`, `<name>_1`, ...);
+everything else refers to objects by those names (a group name stands for all its instances).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from zerodex.sim.errors import SimError
+
+#: Roles the pipeline and metrics know: the object grasped and moved, the tool, where it goes.
+ROLES = ("target", "tool", "destination", "support")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ObjectEntry(_Strict):
+    """One object (or `count` instances of one) of the scenario and its randomization.
+
+    category: one category, or a list to draw from uniformly. x_m, y_m: world ranges of the
+    object's origin on the table; yaw_deg: range of its rotation about z. params: fixed category
+    parameters (others are drawn). rgba: fixed main colour (otherwise the category's palette).
+    fixed: weld the object to the world (default: the category's own default).
+    """
+
+    name: str
+    category: str | list[str]
+    count: int | tuple[int, int] = 1
+    x_m: tuple[float, float]
+    y_m: tuple[float, float]
+    yaw_deg: tuple[float, float] = (-180.0, 180.0)
+    params: dict[str, float | str] = Field(default_factory=dict)
+    rgba: tuple[float, float, float, float] | None = None
+    fixed: bool | None = None
+    description: str = ""
+
+    @field_validator("name")
+    @classmethod
+    def _name_ok(cls, v: str) -> str:
+        if not v or "/" in v or v.startswith("distractor"):
+            raise ValueError(f"object name {v!r} must be non-empty, without '/', and not start with 'distractor'")
+        return v
+
+    @model_validator(mode="after")
+    def _ranges_ok(self) -> "ObjectEntry":
+        for label, (lo, hi) in (("x_m", self.x_m), ("y_m", self.y_m), ("yaw_deg", self.yaw_deg)):
+            if hi < lo:
+                raise ValueError(f"object '{self.name}': {label} range [{lo}, {hi}] is empty")
+        lo, hi = (self.count, self.count) if isinstance(self.count, int) else self.count
+        if not 1 <= lo <= hi:
+            raise ValueError(f"object '{self.name}': count {self.count} must be >= 1 (and lo <= hi)")
+        return self
+
+    @property
+    def categories(self) -> list[str]:
+        return [self.category] if isinstance(self.category, str) else list(self.category)
+
+    @property
+    def count_range(self) -> tuple[int, int]:
+        return (self.count, self.count) if isinstance(self.count, int) else tuple(self.count)  # type: ignore[return-value]
+
+
+class Distractors(_Strict):
+    """Extra objects that play no role: how many (inclusive range), drawn from which categories, where."""
+
+    count: tuple[int, int] = (0, 0)
+    categories: list[str] = Field(default_factory=list)
+    x_m: tuple[float, float] = (-0.15, 0.30)
+    y_m: tuple[float, float] = (-0.32, 0.32)
+
+
+class TargetSpec(_Strict):
+    """An evaluation target: the mean of the centres of `part` over `objects` (names or groups)."""
+
+    objects: list[str]
+    part: str
+    description: str = ""
+
+
+class Condition(_Strict):
+    """One success condition; the scenario succeeds when all hold.
+
+    in_region: the centre of every object in `objects` lies in the `part` region ('opening' or
+      'support') of object `region_of`.
+    fraction_in_region: at least `fraction` of `objects` do.
+    pouring: object `objects[0]` is tilted by at least `min_tilt_deg` from upright and its
+      `tip_part` lies above the `part` region of `region_of` (horizontally inside it, 0 to
+      `max_height_above_m` above its top).
+    """
+
+    kind: Literal["in_region", "fraction_in_region", "pouring"]
+    objects: list[str]
+    region_of: str
+    part: str
+    fraction: float = 1.0
+    tip_part: str = "functional_tip"
+    min_tilt_deg: float = 35.0
+    max_height_above_m: float = 0.25
+    description: str = ""
+
+
+class ScenarioSpec(_Strict):
+    """A whole scenario file. `description` documents the randomizations and the success condition."""
+
+    name: str
+    description: str
+    mode: Literal["pick", "tool"]
+    instructions: list[str]
+    steps: list[str] = Field(default_factory=list)
+    objects: list[ObjectEntry]
+    distractors: Distractors = Field(default_factory=Distractors)
+    roles: dict[str, str]
+    targets: dict[str, TargetSpec]
+    success: list[Condition]
+
+    @model_validator(mode="after")
+    def _references_ok(self) -> "ScenarioSpec":
+        if not self.instructions:
+            raise ValueError("instructions must not be empty")
+        groups = [o.name for o in self.objects]
+        if len(set(groups)) != len(groups):
+            raise ValueError(f"object names repeat: {groups}")
+        known = set(groups)
+        for role, obj in self.roles.items():
+            if role not in ROLES:
+                raise ValueError(f"role {role!r} is not one of {ROLES}")
+            if obj not in known:
+                raise ValueError(f"role {role!r} names unknown object {obj!r} (objects: {sorted(known)})")
+        for tname, t in self.targets.items():
+            for o in t.objects:
+                if not _names_object(o, known):
+                    raise ValueError(f"target {tname!r} names unknown object {o!r}")
+        if not self.success:
+            raise ValueError("success must list at least one condition")
+        for i, c in enumerate(self.success):
+            for o in [*c.objects, c.region_of]:
+                if not _names_object(o, known):
+                    raise ValueError(f"success[{i}] names unknown object {o!r}")
+        return self
+
+
+def _names_object(name: str, groups: set[str]) -> bool:
+    """True when `name` is a group or one instance of a group ('<group>_<index>')."""
+    if name in groups:
+        return True
+    head, _, index = name.rpartition("_")
+    return head in groups and index.isdigit()
+
+
+def load_scenario_file(path: str | Path) -> ScenarioSpec:
+    """Parse and validate one scenario TOML file; SimError names the file and the field."""
+    p = Path(path)
+    try:
+        doc = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise SimError(f"{p}: cannot read scenario: {exc}") from None
+    try:
+        return ScenarioSpec.model_validate(doc)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        loc = ".".join(str(x) for x in first["loc"]) or "<top level>"
+        raise SimError(f"{p}: field '{loc}': {first['msg']}") from None

@@ -1,0 +1,415 @@
+"""A simulated scene of a scenario: `make_scene(name, seed)` draws the objects and their placement,
+composes and settles the world, and gives rendering, ground truth, captures and success checks.
+
+    scene = make_scene("throw_away_trash", seed=3)
+    views = scene.render()            # camera -> SimView (rgb, depth_m, labels)
+    truth = scene.ground_truth()      # poses, part centres, meshes, visible fractions, targets
+    capture = scene.capture()         # the same files a real rig writes (zerodex.capture)
+    scene.evaluate()["success"]
+
+The same (scenario, seed, n_cameras, image size) gives the same objects, placement, settled state
+and images on the same machine.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from zerodex.capture import Capture
+from zerodex.geometry.rig import Rig
+from zerodex.sim.cameras import DEFAULT_HEIGHT, DEFAULT_WIDTH, default_rig
+from zerodex.sim.errors import SimError
+from zerodex.sim.ground_truth import (
+    DISTRACTOR_GROUP,
+    GroundTruth,
+    ViewTruth,
+    evaluate_conditions,
+    expand_names,
+    object_truths,
+    view_truth,
+)
+from zerodex.sim.scenarios import Scenario, get_scenario
+from zerodex.sim.scenarios.spec import ObjectEntry
+from zerodex.sim.world import (
+    MAX_PENETRATION_M,
+    ROBOT_BASE_POS_WORLD,
+    TABLE_HALF_SIZE_XY_M,
+    TABLE_TOP_Z_M,
+    PlacedObject,
+    SettleReport,
+    World,
+    build_world,
+)
+
+#: Clearance between the footprints of two objects placed on the table, metres.
+PLACEMENT_GAP_M = 0.015
+#: Keep-out half size around the robot base (square, metres) and the margin to the table edge.
+ROBOT_KEEPOUT_HALF_M = 0.13
+TABLE_EDGE_MARGIN_M = 0.03
+#: Height objects are dropped from above their resting height before settling.
+DROP_HEIGHT_M = 0.002
+#: Attempts at a placement per object, and at a whole layout that settles cleanly.
+PLACEMENT_TRIES = 300
+LAYOUT_TRIES = 6
+
+
+@dataclass(frozen=True, eq=False)
+class SimView:
+    """One camera's render. rgb (H, W, 3) uint8; depth_m (H, W) float32 (0 = no hit);
+    labels (H, W) int32 index into `SimScene.labels` ((object, part); 0 background), or None."""
+
+    camera: str
+    rgb: np.ndarray
+    depth_m: np.ndarray | None
+    labels: np.ndarray | None
+    geom_ids: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class LayoutObject:
+    """One drawn object: its entry group, category and where it was put (world, metres/radians)."""
+
+    name: str
+    group: str
+    category: str
+    x_m: float
+    y_m: float
+    yaw_rad: float
+
+
+class SimScene:
+    """A settled scene of one scenario and seed. Use `make_scene` to build one.
+
+    Attributes: scenario, seed, world (model, data, robot), rig, instances (entry group -> object
+    names), layout (LayoutObject per object), settle_report.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        seed: int,
+        world: World,
+        instances: dict[str, list[str]],
+        layout: tuple[LayoutObject, ...],
+        settle_report: SettleReport,
+    ) -> None:
+        self.scenario = scenario
+        self.seed = int(seed)
+        self.world = world
+        self.instances = instances
+        self.layout = layout
+        self.settle_report = settle_report
+        self._groups = {name: group for group, names in instances.items() for name in names}
+        self._initial_qpos = world.data.qpos.copy()
+        self._initial_ctrl = world.data.ctrl.copy()
+
+    # ----------------------------------------------------------------- properties
+    @property
+    def name(self) -> str:
+        return self.scenario.name
+
+    @property
+    def rig(self) -> Rig:
+        return self.world.rig
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self.world.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.world.data
+
+    @property
+    def robot(self):
+        """The bound `zerodex.sim.robot.Robot` (None in a scene built without the robot)."""
+        return self.world.robot
+
+    @property
+    def instruction(self) -> str:
+        return self.scenario.instruction
+
+    @property
+    def labels(self) -> tuple[tuple[str, str], ...]:
+        """Segmentation label table: id -> (object, part); 0 is the background."""
+        return self.world.labels
+
+    @property
+    def roles(self) -> dict[str, tuple[str, ...]]:
+        """Role -> object names (a group role expands to all its instances)."""
+        return {role: tuple(expand_names([g], self.instances)) for role, g in self.scenario.spec.roles.items()}
+
+    # ----------------------------------------------------------------- state
+    def reset(self) -> None:
+        """Back to the settled initial state (positions, zero velocities, servo targets)."""
+        d = self.world.data
+        mujoco.mj_resetData(self.world.model, d)
+        d.qpos[:] = self._initial_qpos
+        d.ctrl[:] = self._initial_ctrl
+        mujoco.mj_forward(self.world.model, d)
+
+    def step(self, n: int = 1) -> None:
+        """Advance physics by `n` time steps (controls as set on `data` / the robot)."""
+        mujoco.mj_step(self.world.model, self.world.data, nstep=int(n))
+
+    # ----------------------------------------------------------------- outputs
+    def render(
+        self,
+        cameras: list[str] | None = None,
+        depth: bool = True,
+        segmentation: bool = True,
+        shadows: bool = False,
+        reflections: bool = False,
+    ) -> dict[str, SimView]:
+        """Render the rig's cameras (all by default) at the rig's image size."""
+        names = list(cameras) if cameras is not None else list(self.rig.names)
+        cam0 = self.rig[names[0]]
+        renderer = self.world.renderer(cam0.width, cam0.height, shadows=shadows, reflections=reflections)
+        mujoco.mj_forward(self.world.model, self.world.data)
+        lut = np.concatenate([[0], self.world.geom_label]).astype(np.int32)
+        out = {}
+        for name in names:
+            v = renderer.render(self.world.data, name, rgb=True, depth=depth, segmentation=segmentation)
+            labels = lut[v.geom_ids + 1] if v.geom_ids is not None else None
+            out[name] = SimView(name, v.rgb, v.depth_m, labels, v.geom_ids)
+        return out
+
+    def ground_truth(self, views: dict[str, SimView] | None = None) -> GroundTruth:
+        """Poses, part centres, meshes, visible fractions (from `views`' segmentation, rendered if
+        not given), roles and evaluation targets at the current state."""
+        if views is None or any(v.geom_ids is None for v in views.values()):
+            views = self.render(depth=False, segmentation=True)
+        objects = object_truths(self.world, self._groups)
+        view_truths: dict[str, ViewTruth] = {
+            name: view_truth(self.world, self.rig[name], v.geom_ids) for name, v in views.items()
+        }
+        return GroundTruth(
+            scenario=self.name,
+            seed=self.seed,
+            instruction=self.instruction,
+            objects=objects,
+            roles=self.roles,
+            targets_world=self.targets_world(objects),
+            labels=self.labels,
+            views=view_truths,
+        )
+
+    def targets_world(self, objects=None) -> dict[str, np.ndarray]:
+        """Evaluation targets: target name -> (3,) world point (mean of the named parts' centres)."""
+        objects = objects or object_truths(self.world, self._groups)
+        out = {}
+        for tname, t in self.scenario.spec.targets.items():
+            names = expand_names(t.objects, self.instances)
+            out[tname] = np.mean([objects[n].part_centers_world[t.part] for n in names], axis=0)
+        return out
+
+    def evaluate(self) -> dict[str, Any]:
+        """Success check of the scenario on the current state: {'success': bool, 'conditions': [...]}."""
+        mujoco.mj_forward(self.world.model, self.world.data)
+        result = evaluate_conditions(self.world, self.scenario.spec, self.instances)
+        result["scenario"] = self.name
+        return result
+
+    def capture(self, views: dict[str, SimView] | None = None, depth: bool = True) -> Capture:
+        """The scene as a `Capture`: rig, images, depth, instruction, and scene.json ground truth."""
+        if views is None:
+            views = self.render(depth=depth, segmentation=True)
+        truth = self.ground_truth(views)
+        scene_doc = {
+            "format": "zerodex-sim-scene",
+            "version": 1,
+            "n_cameras": len(self.rig),
+            "settle": dataclasses.asdict(self.settle_report),
+            "layout": [dataclasses.asdict(o) for o in self.layout],
+            **truth.to_dict(),
+            "evaluation": self.evaluate(),
+        }
+        return Capture(
+            rig=self.rig,
+            images={n: v.rgb for n, v in views.items()},
+            depth={n: v.depth_m for n, v in views.items() if v.depth_m is not None} if depth else {},
+            instruction=self.instruction,
+            scene=_jsonable(scene_doc),
+            source=f"<sim {self.name} seed {self.seed}>",
+        )
+
+    def close(self) -> None:
+        self.world.close()
+
+
+def make_scene(
+    scenario: str,
+    seed: int,
+    n_cameras: int = 5,
+    width: int = DEFAULT_WIDTH,
+    height: int = DEFAULT_HEIGHT,
+    include_robot: bool = True,
+    rig: Rig | None = None,
+) -> SimScene:
+    """Draw, compose and settle scenario `scenario` with `seed`; SimError when it cannot settle.
+
+    The default rig has `n_cameras` (1 to 6) cameras at `width` x `height`; pass `rig` to use
+    another (its cameras must be MuJoCo-renderable: square pixels, centred principal point).
+    """
+    scn = get_scenario(scenario)
+    rig = rig if rig is not None else default_rig(n_cameras=n_cameras, width=width, height=height)
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), _stable_hash(scn.name)]))
+    last_error = ""
+    for _ in range(LAYOUT_TRIES):
+        try:
+            placed, instances, layout = _sample_layout(scn, rng)
+        except _NoFreeSpot as exc:
+            last_error = str(exc)
+            continue
+        world = build_world(placed, rig, include_robot=include_robot)
+        report = world.settle()
+        problem = _settle_problem(world, report)
+        if problem is None:
+            return SimScene(scn, seed, world, instances, layout, report)
+        last_error = problem
+        world.close()
+    raise SimError(f"scenario '{scn.name}' seed {seed}: no layout settled cleanly in {LAYOUT_TRIES} tries ({last_error})")
+
+
+# ---------------------------------------------------------------------------- layout
+class _NoFreeSpot(SimError):
+    """A role object found no free spot on the table: the whole layout is drawn again."""
+
+
+def _sample_layout(scn: Scenario, rng: np.random.Generator):
+    from zerodex.sim.objects import build_object, sample_params
+
+    spec = scn.spec
+    to_place: list[tuple[Any, str, ObjectEntry | None]] = []
+    instances: dict[str, list[str]] = {}
+    for entry in spec.objects:
+        lo, hi = entry.count_range
+        n = int(rng.integers(lo, hi + 1))
+        names = [entry.name] if entry.count == 1 else [f"{entry.name}_{i}" for i in range(n)]
+        instances[entry.name] = names
+        for name in names:
+            category = entry.categories[int(rng.integers(len(entry.categories)))]
+            params = sample_params(category, rng)
+            if entry.params:
+                try:
+                    params = dataclasses.replace(params, **entry.params)
+                except TypeError as exc:
+                    raise SimError(f"scenario '{spec.name}': object '{entry.name}': bad params {entry.params}: {exc}") from None
+            obj = build_object(category, name, params=params, rng=rng, rgba=entry.rgba)
+            to_place.append((obj, entry.name, entry))
+    d = spec.distractors
+    n_distractors = int(rng.integers(d.count[0], d.count[1] + 1)) if d.categories else 0
+    instances[DISTRACTOR_GROUP] = []
+    for i in range(n_distractors):
+        category = d.categories[int(rng.integers(len(d.categories)))]
+        obj = build_object(category, f"{DISTRACTOR_GROUP}_{i}", rng=rng)
+        to_place.append((obj, DISTRACTOR_GROUP, None))
+
+    footprints: list[np.ndarray] = [_robot_keepout()]
+    placed: list[PlacedObject] = []
+    layout: list[LayoutObject] = []
+    for obj, group, entry in to_place:
+        x_rng = entry.x_m if entry is not None else d.x_m
+        y_rng = entry.y_m if entry is not None else d.y_m
+        yaw_rng = np.radians(entry.yaw_deg) if entry is not None else (-np.pi, np.pi)
+        local = _footprint_obj(obj)
+        for _ in range(PLACEMENT_TRIES):
+            x, y = rng.uniform(*x_rng), rng.uniform(*y_rng)
+            yaw = rng.uniform(*yaw_rng)
+            poly = _place_polygon(local, x, y, yaw)
+            if _on_table(poly) and not any(_overlap(poly, f, PLACEMENT_GAP_M) for f in footprints):
+                break
+        else:
+            if group == DISTRACTOR_GROUP:
+                continue  # a distractor that finds no free spot is left out
+            raise _NoFreeSpot(f"no free spot for '{obj.name}' after {PLACEMENT_TRIES} tries")
+        footprints.append(poly)
+        if group == DISTRACTOR_GROUP:
+            instances[DISTRACTOR_GROUP].append(obj.name)
+        fixed = entry.fixed if entry is not None and entry.fixed is not None else obj.fixed_by_default
+        z = TABLE_TOP_Z_M + obj.rest_height_m + (0.0 if fixed else DROP_HEIGHT_M)
+        quat = (float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2)))
+        placed.append(PlacedObject(obj, (float(x), float(y), float(z)), quat, free=not fixed))
+        layout.append(LayoutObject(obj.name, group, obj.category, float(x), float(y), float(yaw)))
+    return placed, instances, tuple(layout)
+
+
+def _settle_problem(world: World, report: SettleReport) -> str | None:
+    if not report.at_rest:
+        return f"not at rest after {report.sim_time_s:.1f} s (max speed {report.max_linear_speed_m_s:.3g} m/s)"
+    if report.max_penetration_m > MAX_PENETRATION_M:
+        return f"interpenetration {report.max_penetration_m * 1e3:.2f} mm between {report.worst_contact}"
+    for name in world.objects:
+        T = world.T_world_obj(name)
+        if T[2, 3] < TABLE_TOP_Z_M - 0.05:
+            return f"'{name}' fell off the table"
+    return None
+
+
+def _footprint_obj(obj) -> np.ndarray:
+    """(4, 2) corners of the object's xy bounding rectangle in its own frame."""
+    b = obj.bounds_obj()
+    (x0, y0), (x1, y1) = b[0, :2], b[1, :2]
+    return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+
+
+def _place_polygon(local: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return local @ np.array([[c, s], [-s, c]]) + [x, y]
+
+
+def _robot_keepout() -> np.ndarray:
+    bx, by = ROBOT_BASE_POS_WORLD[:2]
+    h = ROBOT_KEEPOUT_HALF_M
+    return np.array([[bx - h, by - h], [bx + h, by - h], [bx + h, by + h], [bx - h, by + h]])
+
+
+def _on_table(poly: np.ndarray) -> bool:
+    hx, hy = TABLE_HALF_SIZE_XY_M
+    m = TABLE_EDGE_MARGIN_M
+    return bool(np.all(np.abs(poly[:, 0]) <= hx - m) and np.all(np.abs(poly[:, 1]) <= hy - m))
+
+
+def _overlap(a: np.ndarray, b: np.ndarray, gap: float) -> bool:
+    """Separating-axis test of two convex polygons (K, 2), each grown by gap / 2."""
+    for poly in (a, b):
+        edges = np.roll(poly, -1, axis=0) - poly
+        for e in edges:
+            n = np.array([-e[1], e[0]])
+            norm = np.linalg.norm(n)
+            if norm < 1e-12:
+                continue
+            n /= norm
+            pa, pb = a @ n, b @ n
+            if pa.max() + gap / 2 < pb.min() - gap / 2 or pb.max() + gap / 2 < pa.min() - gap / 2:
+                return False
+    return True
+
+
+def _stable_hash(text: str) -> int:
+    h = 2166136261
+    for ch in text.encode("utf-8"):
+        h = ((h ^ ch) * 16777619) & 0xFFFFFFFF
+    return h
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if np.isfinite(v) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    return obj
