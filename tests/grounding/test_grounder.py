@@ -1,0 +1,203 @@
+"""The Grounder end to end against an oracle backend that answers from known 3D points."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from zerodex.capture import Capture
+from zerodex.geometry import Camera, Rig, T_world_cam_look_at, intrinsics_from_vertical_fov
+from zerodex.grounding.errors import PlanError
+from zerodex.grounding.grounder import Grounder, GrounderConfig, match_object, scene_geometry
+from zerodex.known_objects import KnownObject
+from zerodex.vlm.backend import VLMBackend, VLMReply
+from zerodex.vlm.queries import (
+    GraspAffordanceAnswer,
+    GraspAffordanceQuery,
+    LocatedPoint,
+    PlanStep,
+    PointsAnswer,
+    RayVoteAnswer,
+    RayVoteQuery,
+    ReferencePointsQuery,
+    RoleObject,
+    RolesPlanAnswer,
+    RolesPlanQuery,
+    ViewDescription,
+    ViewPointsQuery,
+)
+
+TABLE_Z = 0.0
+MUG_POS = np.array([0.0, 0.0, TABLE_Z])
+HANDLE_WORLD = MUG_POS + np.array([0.065, 0.0, 0.05])
+PLACE_WORLD = np.array([0.15, 0.1, TABLE_Z - 0.01])  # 1 cm into the table
+
+
+def _rig(n=5):
+    cams = []
+    K = intrinsics_from_vertical_fov(640, 480, np.deg2rad(60))
+    for i in range(n):
+        a = 2 * np.pi * i / n
+        eye = np.array([0.8 * np.cos(a), 0.8 * np.sin(a), 0.6])
+        cams.append(Camera(f"cam{i}", K, 640, 480, T_world_cam_look_at(eye, np.array([0.0, 0.0, 0.05]))))
+    return Rig(tuple(cams))
+
+
+def _mug_mesh_obj():
+    body = trimesh.creation.cylinder(radius=0.04, height=0.1)
+    body.apply_translation([0, 0, 0.05])
+    handle = trimesh.creation.box((0.03, 0.012, 0.05))
+    handle.apply_translation([0.055, 0, 0.05])
+    return trimesh.util.concatenate([body, handle])
+
+
+def _known():
+    T_mug = np.eye(4)
+    T_mug[:3, 3] = MUG_POS
+    T_table = np.eye(4)
+    T_table[:3, 3] = [0, 0, TABLE_Z - 0.025]
+    return [
+        KnownObject("mug_0", "mug", _mug_mesh_obj(), T_mug),
+        KnownObject("table", "table", trimesh.creation.box((1.2, 1.2, 0.05)), T_table, fixed=True),
+    ]
+
+
+def _capture(rig):
+    images = {c.name: np.full((480, 640, 3), 90, np.uint8) for c in rig}
+    return Capture(rig=rig, images=images, instruction="put the mug on the right")
+
+
+class OracleVLM(VLMBackend):
+    """Answers by projecting known 3D points; `null_views` answer null, `wrong_views` answer far off."""
+
+    name = "oracle"
+
+    def __init__(self, rig, points_world, null_views=(), wrong_views=(), best_view="cam0", vote=True):
+        super().__init__(model="oracle")
+        self.rig, self.points_world = rig, points_world
+        self.null_views, self.wrong_views, self.best_view, self.vote = set(null_views), set(wrong_views), best_view, vote
+        self.kinds = []
+
+    def _yx(self, view, point):
+        return [float(v) for v in self.rig[view].pixels_to_yx_1000(self.rig[view].project_points(point[None])[0:1])[0]]
+
+    async def respond(self, query):
+        self.kinds.append(query.kind)
+        if isinstance(query, RolesPlanQuery):
+            plan = [
+                PlanStep(label="GRASP", moving_ref_kind="TARGET_BODY_REF", moving_ref_description="mug body", geometric_meaning="the mug handle"),
+                PlanStep(label="WAYPOINT", moving_ref_kind="TARGET_BODY_REF", moving_ref_description="mug bottom", geometric_meaning="free table spot"),
+                PlanStep(label="RELEASE", moving_ref_kind="TARGET_BODY_REF", moving_ref_description="mug", geometric_meaning="open the hand"),
+            ]
+            ans = RolesPlanAnswer(
+                view_descriptions=[ViewDescription(view=v, description="a mug") for v in query.view_names],
+                need_tool=False, tool=None, target=RoleObject(name="mug", visible_in=list(query.view_names)), destination=None,
+                best_view=self.best_view, best_view_reason="clear", recipe=None, plan=plan,
+            )
+        elif isinstance(query, (ReferencePointsQuery, ViewPointsQuery)):
+            v = query.view
+            pts = []
+            for t in query.targets:
+                p = self.points_world[t.label]
+                if isinstance(query, ViewPointsQuery) and v in self.null_views:
+                    pts.append(LocatedPoint(name=t.name, point=None))
+                elif v in self.wrong_views:
+                    pts.append(LocatedPoint(name=t.name, point=[100.0, 900.0]))
+                else:
+                    pts.append(LocatedPoint(name=t.name, point=self._yx(v, p)))
+            ans = PointsAnswer(points=pts)
+        elif isinstance(query, RayVoteQuery):
+            truth = self._yx(query.view, self.points_world[query.target.label])
+            d = [np.hypot(m.yx_1000[0] - truth[0], m.yx_1000[1] - truth[1]) for m in query.markers]
+            order = np.argsort(d)[: query.top_m] if self.vote else []
+            ans = RayVoteAnswer(reasoning="nearest markers to the handle", candidates=[query.markers[i].index for i in order])
+        elif isinstance(query, GraspAffordanceQuery):
+            cam = self.rig[query.view]
+            corners = np.array([[x, y, z] for x in (0.05, 0.07) for y in (-0.01, 0.01) for z in (0.025, 0.075)]) + MUG_POS
+            yx = cam.pixels_to_yx_1000(cam.project_points(corners))
+            lo, hi = np.clip(yx.min(0), 0, 1000), np.clip(yx.max(0), 0, 1000)
+            ans = GraspAffordanceAnswer(description="handle", point=[float(x) for x in (lo + hi) / 2], box_2d=[float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])])
+        else:
+            raise AssertionError(query.kind)
+        return VLMReply(answer=ans)
+
+
+POINTS = {"GRASP": HANDLE_WORLD, "WAYPOINT": PLACE_WORLD}
+
+
+def test_triangulation_is_accepted_when_views_agree():
+    rig = _rig()
+    vlm = OracleVLM(rig, POINTS)
+    result = Grounder(vlm, GrounderConfig(affordance="off", refine=False)).ground_sync(_capture(rig), _known())
+    grasp = result.keypoint("GRASP")
+    assert grasp.method == "triangulation" and grasp.lift.support == 5
+    assert np.linalg.norm(grasp.point_world - HANDLE_WORLD) < 1e-6
+    assert "ray_vote" not in vlm.kinds
+    assert [r["round"] for r in result.rounds] == [1, 2]
+
+
+def test_outlier_views_are_rejected_by_consensus():
+    rig = _rig()
+    result = Grounder(OracleVLM(rig, POINTS, wrong_views={"cam3", "cam4"}), GrounderConfig(affordance="off", refine=False)).ground_sync(_capture(rig), _known())
+    grasp = result.keypoint("GRASP")
+    assert grasp.method == "triangulation" and set(grasp.lift.outlier_views) == {"cam3", "cam4"}
+    assert np.linalg.norm(grasp.point_world - HANDLE_WORLD) < 1e-6
+
+
+def test_voting_is_used_and_correct_when_most_views_are_occluded():
+    rig = _rig()
+    vlm = OracleVLM(rig, POINTS, null_views={"cam2", "cam3", "cam4"})
+    result = Grounder(vlm, GrounderConfig(affordance="off", refine=False)).ground_sync(_capture(rig), _known())
+    grasp = result.keypoint("GRASP")
+    assert not grasp.accepted_triangulation and grasp.method == "ray_voting"
+    # Candidates are 5 cm apart along the ray: the winner is the one nearest the truth.
+    assert np.linalg.norm(grasp.point_world - HANDLE_WORLD) < 0.03
+    assert "ray_vote" in vlm.kinds and result.marked_views[grasp.target.name]
+
+
+def test_affordance_region_lies_on_the_mug_handle():
+    rig = _rig()
+    result = Grounder(OracleVLM(rig, POINTS), GrounderConfig(affordance="conditioned", refine=False)).ground_sync(_capture(rig), _known())
+    region = result.affordance.region
+    assert result.manipulated_object == "mug_0" and region is not None
+    assert region.centroid_world[0] > 0.045, "the region's centroid sits on the handle side"
+    assert np.all(region.points_world[:, 0] > 0.03)
+
+
+def test_plan_only_affordance_goes_out_with_the_points():
+    rig = _rig()
+    vlm = OracleVLM(rig, POINTS)
+    result = Grounder(vlm, GrounderConfig(affordance="plan_only", refine=False)).ground_sync(_capture(rig), _known())
+    assert [r["round"] for r in result.rounds] == [1, 2] and "grasp_affordance" in result.rounds[1]["queries"]
+    assert result.affordance.region is not None
+
+
+def test_refinement_lifts_a_placement_out_of_the_table():
+    rig = _rig()
+    result = Grounder(OracleVLM(rig, POINTS), GrounderConfig(affordance="off", refine=True)).ground_sync(_capture(rig), _known())
+    (ref,) = result.refinements
+    assert ref.kind == "placement" and ref.refinement is not None
+    assert ref.refinement.penetration_before_m > 0.005
+    assert ref.refinement.move_m[2] > 0 and ref.refinement.move_m[0] == 0 and ref.refinement.move_m[1] == 0
+    assert ref.refinement.penetration_after_m <= 0.001
+
+
+def test_unknown_reference_view_is_a_plan_error():
+    rig = _rig()
+    with pytest.raises(PlanError, match="best_view 'nope' is not one of"):
+        Grounder(OracleVLM(rig, POINTS, best_view="nope"), GrounderConfig(affordance="off")).ground_sync(_capture(rig), _known())
+
+
+def test_failed_voting_is_reported_not_raised():
+    rig = _rig()
+    vlm = OracleVLM(rig, POINTS, null_views={"cam1", "cam2", "cam3", "cam4"}, vote=False)
+    result = Grounder(vlm, GrounderConfig(affordance="off", refine=False)).ground_sync(_capture(rig), _known())
+    grasp = result.keypoint("GRASP")
+    assert grasp.method == "failed" and grasp.point_world is None and grasp.failure
+    assert any("ray voting found no winner" in f for f in result.failures)
+
+
+def test_object_match_and_scene_geometry():
+    known = _known()
+    assert match_object(known, HANDLE_WORLD, 0.05).name == "mug_0"
+    scene = scene_geometry(known, exclude=("mug_0",))
+    assert scene.table_height_m == pytest.approx(TABLE_Z) and scene.obstacles == ()
