@@ -191,3 +191,25 @@ def test_unknown_view_and_missing_task_are_refused(toy_truth):
     no_task = build_truth(toy_cameras())
     with pytest.raises(SimVLMError, match="no task"):
         answer_query(no_task, DEFAULT, 0, roles_query(toy_truth).model_copy())
+
+
+def test_a_changed_scene_gets_fresh_noise_and_a_rebuilt_one_the_same(toy_truth):
+    from dataclasses import replace
+
+    from .sim_vlm_toy import TOY_PARTS
+
+    targets = grasp_target(toy_truth)
+    q = ViewPointsQuery(instruction="x", images=(img("front"),), targets=targets)
+    same = build_truth(toy_cameras(), task=PICK_TASK)
+    assert same.fingerprint == toy_truth.fingerprint
+    assert answer_query(same, DEFAULT, 0, q) == answer_query(toy_truth, DEFAULT, 0, q)
+    moved = tuple(replace(p, centre_world=(0.5, 0.3, 0.01)) if p.object_name == "tray_0" else p for p in TOY_PARTS)
+    changed = build_truth(toy_cameras(), moved, task=PICK_TASK)
+    front, front_changed = toy_truth.view("front"), changed.view("front")
+    noise = [
+        np.array(front_changed.camera.yx_1000_to_pixels(np.array([answer_query(t, DEFAULT, 0, q).by_name()["step0_grasp"]]))[0])
+        - t.view("front").visible_centre((1,))
+        for t in (toy_truth, changed)
+    ]
+    assert front.visible_centre((1,)) == pytest.approx(front_changed.visible_centre((1,)))  # the mug did not move
+    assert not np.allclose(noise[0], noise[1])

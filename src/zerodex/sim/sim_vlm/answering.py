@@ -1,8 +1,8 @@
 """The simulated VLM's answer to each query kind, computed from ground truth and a noise profile.
 
 `answer_query(truth, profile, seed, query)` dispatches on `query.kind`. Each random decision
-draws from its own stream `query_rng(seed, kind, view, what)`, so answers are reproducible and
-independent of the order and concurrency of calls; views are answered independently.
+draws from its own stream `query_rng(seed, scene fingerprint, kind, view, what)`, so answers are
+reproducible and independent of the order and concurrency of calls; views are answered independently.
 """
 
 from __future__ import annotations
@@ -60,6 +60,11 @@ def answer_query(truth: SimTruth, profile: NoiseProfile, seed: int, query: VLMQu
     raise SimVLMError(f"the simulated VLM cannot answer queries of kind {query.kind!r}")
 
 
+def _rng(seed: int, truth: SimTruth, *identity: object) -> np.random.Generator:
+    """The stream of one random decision: seed, scene state and what is decided."""
+    return query_rng(seed, truth.fingerprint, *identity)
+
+
 # -------------------------------------------------------------------------------- points
 
 
@@ -107,10 +112,10 @@ def answer_points(truth: SimTruth, profile: NoiseProfile, seed: int, query: Refe
     for target in query.targets:
         surface = resolve_surface(truth, target.description, target.label, target.step_index)
         if surface.object_name not in swapped:
-            rng = query_rng(seed, query.kind, view.name, "distractor", surface.object_name)
+            rng = _rng(seed, truth, query.kind, view.name, "distractor", surface.object_name)
             swapped[surface.object_name] = confused_surface(truth, profile, surface, rng).object_name
         surface = truth.object(swapped[surface.object_name]).surface(surface.part_name)
-        rng = query_rng(seed, query.kind, view.name, "point", target.name, surface.key)
+        rng = _rng(seed, truth, query.kind, view.name, "point", target.name, surface.key)
         out = forced_point(view, surface, profile, rng) if forced else point_in_view(view, surface, profile, rng)
         yx = out.yx_1000(view.camera)
         points.append(LocatedPoint(name=target.name, point=None if yx is None else [yx[0], yx[1]]))
@@ -122,8 +127,8 @@ def answer_ray_vote(truth: SimTruth, profile: NoiseProfile, seed: int, query: Ra
     view = truth.view(query.view)
     target = query.target
     surface = resolve_surface(truth, target.description, target.label, target.step_index)
-    surface = confused_surface(truth, profile, surface, query_rng(seed, query.kind, view.name, "distractor", target.name))
-    out = point_in_view(view, surface, profile, query_rng(seed, query.kind, view.name, "aim", target.name, surface.key))
+    surface = confused_surface(truth, profile, surface, _rng(seed, truth, query.kind, view.name, "distractor", target.name))
+    out = point_in_view(view, surface, profile, _rng(seed, truth, query.kind, view.name, "aim", target.name, surface.key))
     markers_yx = np.array([m.yx_1000 for m in query.markers], dtype=np.float64)
     markers_uv = view.camera.yx_1000_to_pixels(markers_yx)
     indices = np.array(query.candidate_indices)
@@ -145,9 +150,9 @@ def answer_grasp_affordance(
     view = truth.view(query.view)
     text = f"{query.part_description} || {query.object_description}"
     surface = _affordance_surface(truth, query)
-    surface = confused_surface(truth, profile, surface, query_rng(seed, query.kind, view.name, "distractor", text))
-    out = point_in_view(view, surface, profile, query_rng(seed, query.kind, view.name, "point", text, surface.key))
-    box = box_in_view(view, out, surface, truth.label_groups, profile, query_rng(seed, query.kind, view.name, "box", text, surface.key))
+    surface = confused_surface(truth, profile, surface, _rng(seed, truth, query.kind, view.name, "distractor", text))
+    out = point_in_view(view, surface, profile, _rng(seed, truth, query.kind, view.name, "point", text, surface.key))
+    box = box_in_view(view, out, surface, truth.label_groups, profile, _rng(seed, truth, query.kind, view.name, "box", text, surface.key))
     yx = out.yx_1000(view.camera)
     what = describe_surface(surface.object_name, surface.part_name)
     if yx is None or box is None:
@@ -183,7 +188,7 @@ def answer_roles_plan(truth: SimTruth, profile: NoiseProfile, seed: int, query: 
     """
     task = _require_task(truth)
     views = query.view_names
-    rng = query_rng(seed, query.kind, views, "plan_errors")
+    rng = _rng(seed, truth, query.kind, views, "plan_errors")
     u_mode, u_swap, u_view = rng.random(3)
     pick_other_view = int(rng.integers(0, 1 << 30))
     threshold = profile.occlusion.visible_fraction_threshold
