@@ -8,7 +8,9 @@ table top or up to 0.3 m above it and are inside every image. Each observation g
 noise per pixel coordinate; then round(outlier_frac * views) views per point, drawn at random, are
 replaced by a uniform random pixel of the image (a gross outlier: the VLM pointed elsewhere).
 
-Methods, each called once per point (timing covers that call only):
+Methods, each called once per point; the time per point is the median over points of the wall
+time of that one call (per-rig setup excluded; the median keeps other processes' bursts on a
+shared machine out of it):
 - ours: `robust_lift` (epsilon 20 px), reporting its point whatever its support;
 - dlt: all-view normalized DLT + Gauss-Newton (`triangulate`, cheirality not enforced);
 - opencv: `cv2.triangulatePoints` on the pair of views whose optical axes make the widest angle
@@ -138,14 +140,14 @@ def run_triangulation_bench(
         n_out = outlier_count(v, frac)
         for method in methods:
             errors_m = np.empty(points)
-            elapsed = 0.0
+            seconds = np.empty(points)
             for i, case in enumerate(cases):
                 solver = solvers_by_views[v][case.rig_index]
                 t0 = time.perf_counter()
                 estimate = solver.solve(method, case.uv_px)
-                elapsed += time.perf_counter() - t0
+                seconds[i] = time.perf_counter() - t0
                 errors_m[i] = np.inf if estimate is None else float(np.linalg.norm(estimate - case.point_world))
-            rows.append(_row(method, v, sigma, frac, errors_m, elapsed, n_out))
+            rows.append(_row(method, v, sigma, frac, errors_m, seconds, n_out))
         if progress is not None:
             progress(done + 1, total)
     notes.append(
@@ -343,7 +345,7 @@ def _make_case(rigs: Sequence[Rig], rig_index: int, sigma: float, frac: float, r
     return _Case(rig_index, point, uv)
 
 
-def _row(method: str, views: int, sigma: float, frac: float, errors_m: np.ndarray, elapsed_s: float, n_out: int) -> BenchRow:
+def _row(method: str, views: int, sigma: float, frac: float, errors_m: np.ndarray, seconds: np.ndarray, n_out: int) -> BenchRow:
     errors_mm = np.where(np.isfinite(errors_m), errors_m * 1000.0, _FAILED_MM)
     median = float(np.percentile(errors_mm, 50))
     p90 = float(np.percentile(errors_mm, 90))
@@ -355,7 +357,7 @@ def _row(method: str, views: int, sigma: float, frac: float, errors_m: np.ndarra
         outlier_frac=float(frac),
         median_mm=median if np.isfinite(median) else None,
         p90_mm=p90 if np.isfinite(p90) else None,
-        us_per_point=elapsed_s / len(errors_m) * 1e6,
+        us_per_point=float(np.median(seconds)) * 1e6,
         failed_frac=float(np.mean(~np.isfinite(errors_m))),
         outlier_views=n_out,
         points=len(errors_m),

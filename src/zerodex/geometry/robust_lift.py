@@ -10,12 +10,13 @@ stops changing. The caller accepts it or not with `accepted(result, tau_frac)`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from types import MappingProxyType
 from typing import Mapping, Sequence
 
 import numpy as np
 
-from zerodex.geometry.camera import Camera
+from zerodex.geometry.camera import REFERENCE_DIAGONAL_PX, Camera
 from zerodex.geometry.errors import GeometryError
 from zerodex.geometry.rig import Rig
 from zerodex.geometry.triangulation import refine_point
@@ -26,6 +27,8 @@ DEFAULT_EPSILON_PX_AT_640X480 = 20.0
 DEFAULT_TAU_FRAC = 0.5
 #: Rounds of refinement on the inliers and re-scoring after the consensus step.
 MAX_REFINE_ROUNDS = 3
+#: Gauss-Newton in the lift stops at steps below this (0.1 micrometre: far below any pixel's worth).
+REFINE_TOLERANCE_M = 1e-7
 #: Rays whose directions' cross product is below this (sin of the angle) are treated as parallel.
 PARALLEL_SIN = 1e-9
 
@@ -111,33 +114,29 @@ def robust_lift(
             raise GeometryError(f"robust lift: camera '{name}': observation must be a finite (u, v) pixel, got {observations_px[name]!r}")
         uv_list.append(uv)
     n = len(names)
-    view_cams = [by_name[name] for name in names]
-    thresholds = np.array([cam.scaled_threshold_px(epsilon_px) for cam in view_cams])
     empty = MappingProxyType({})
     if n < 2:
+        thresholds = np.array([by_name[name].scaled_threshold_px(epsilon_px) for name in names])
         return LiftResult(
             None, 0, (), tuple(names), null_views, empty, MappingProxyType(dict(zip(names, thresholds.tolist()))),
             n, len(cams), None, False, reason=f"{n} view(s) answered; at least two are needed",
         )
 
+    views = _stacked_views(tuple(by_name[name] for name in names))
+    thresholds = views.diagonal_px * (epsilon_px / REFERENCE_DIAGONAL_PX)
     uv = np.stack(uv_list)
-    for i, cam in enumerate(view_cams):
-        if cam.has_distortion:
-            uv[i] = cam.undistort_pixels(uv[i])[0]
-    P = np.stack([cam.projection_matrix for cam in view_cams])
-    K = np.stack([cam.K for cam in view_cams])
-    R_world_cam = np.stack([cam.T_world_cam[:3, :3] for cam in view_cams])
-    centres = np.stack([cam.T_world_cam[:3, 3] for cam in view_cams])
-    near = np.array([cam.near_m for cam in view_cams])
+    for i in views.distorted:
+        uv[i] = views.cameras[i].undistort_pixels(uv[i])[0]
+    P, near = views.P, views.near_m
 
     # World ray directions through the observations: d = R_world_cam K^-1 [u, v, 1].
-    y = (uv[:, 1] - K[:, 1, 2]) / K[:, 1, 1]
-    x = (uv[:, 0] - K[:, 0, 2] - K[:, 0, 1] * y) / K[:, 0, 0]
-    dirs_cam = np.stack([x, y, np.ones(n)], axis=1)
-    dirs = np.einsum("vij,vj->vi", R_world_cam, dirs_cam)
-    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    y = (uv[:, 1] - views.cy) / views.fy
+    x = (uv[:, 0] - views.cx - views.skew * y) / views.fx
+    dirs = views.R_world_cam[:, :, 0] * x[:, None] + views.R_world_cam[:, :, 1] * y[:, None] + views.R_world_cam[:, :, 2]
+    dirs /= np.sqrt(np.sum(dirs * dirs, axis=1, keepdims=True))
+    centres = views.centres
 
-    ia, ib = np.triu_indices(n, k=1)
+    ia, ib = _pairs(n)
     candidates, valid = _midpoints(centres[ia], dirs[ia], centres[ib], dirs[ib])
     errors = _errors(P, uv, near, candidates)  # (pairs, views)
     inlier = errors <= thresholds
@@ -159,7 +158,7 @@ def robust_lift(
     # the inlier set stops changing: the reported support is that of the reported point.
     use = point_inliers if point_inliers.sum() >= 2 else _pair_mask(n, ia[best], ib[best])
     for _ in range(MAX_REFINE_ROUNDS):
-        point, _, _ = refine_point(P[use], uv[use], point, max_iterations=10, tolerance_m=1e-9)
+        point, _, _ = refine_point(P[use], uv[use], point, max_iterations=10, tolerance_m=REFINE_TOLERANCE_M)
         point_errors = _errors(P, uv, near, point[None, :])[0]
         point_inliers = point_errors <= thresholds
         if np.array_equal(point_inliers, use) or point_inliers.sum() < 2:
@@ -179,6 +178,43 @@ def robust_lift(
         num_views=len(cams),
         seed_pair=(names[ia[best]], names[ib[best]]),
         refined=True,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Views:
+    """Arrays of a tuple of cameras, stacked once and reused (cameras are immutable)."""
+
+    cameras: tuple[Camera, ...]
+    P: np.ndarray  # (V, 3, 4) K [R | t]
+    R_world_cam: np.ndarray  # (V, 3, 3)
+    centres: np.ndarray  # (V, 3)
+    fx: np.ndarray
+    fy: np.ndarray
+    cx: np.ndarray
+    cy: np.ndarray
+    skew: np.ndarray
+    near_m: np.ndarray
+    diagonal_px: np.ndarray
+    distorted: tuple[int, ...]
+
+
+@lru_cache(maxsize=256)
+def _stacked_views(cameras: tuple[Camera, ...]) -> _Views:
+    K = np.stack([cam.K for cam in cameras])
+    return _Views(
+        cameras=cameras,
+        P=np.stack([cam.projection_matrix for cam in cameras]),
+        R_world_cam=np.stack([cam.T_world_cam[:3, :3] for cam in cameras]),
+        centres=np.stack([cam.T_world_cam[:3, 3] for cam in cameras]),
+        fx=K[:, 0, 0].copy(),
+        fy=K[:, 1, 1].copy(),
+        cx=K[:, 0, 2].copy(),
+        cy=K[:, 1, 2].copy(),
+        skew=K[:, 0, 1].copy(),
+        near_m=np.array([cam.near_m for cam in cameras]),
+        diagonal_px=np.array([cam.diagonal_px for cam in cameras]),
+        distorted=tuple(i for i, cam in enumerate(cameras) if cam.has_distortion),
     )
 
 
@@ -202,11 +238,23 @@ def _midpoints(
 
 def _errors(P: np.ndarray, uv: np.ndarray, near_m: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(C, V) pixel errors of C points in V views; inf where a point is not beyond a camera's near limit."""
-    h = np.einsum("vij,cj->cvi", P[:, :, :3], points) + P[:, :, 3]
+    h = points @ P[:, :, :3].reshape(-1, 3).T  # (C, 3V): row-major (view, coordinate)
+    h = h.reshape(points.shape[0], -1, 3) + P[:, :, 3]
     depth = h[..., 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        err = np.sqrt(np.sum((h[..., :2] / depth[..., None] - uv) ** 2, axis=-1))
-    return np.where(depth > near_m, err, np.inf)
+    front = depth > near_m
+    safe = np.where(front, depth, 1.0)
+    du = h[..., 0] / safe - uv[:, 0]
+    dv = h[..., 1] / safe - uv[:, 1]
+    return np.where(front, np.sqrt(du * du + dv * dv), np.inf)
+
+
+@lru_cache(maxsize=64)
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Index arrays (a, b), a < b, of all pairs of n views."""
+    ia, ib = np.triu_indices(n, k=1)
+    ia.setflags(write=False)
+    ib.setflags(write=False)
+    return ia, ib
 
 
 def _pair_mask(n: int, a: int, b: int) -> np.ndarray:
