@@ -2,8 +2,9 @@
 
 import pytest
 
-from .sim_vlm_toy import PICK_TASK, build_truth, toy_cameras
 from zerodex.sim.sim_vlm.truth import SimTruth
+
+from .sim_vlm_toy import PICK_TASK, build_truth, toy_cameras
 
 
 @pytest.fixture(scope="session")

@@ -9,8 +9,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from zerodex.geometry.camera import Camera, T_world_cam_look_at, intrinsics_from_vertical_fov
-from zerodex.sim.sim_vlm.truth import ObjectTruth, SimTruth, SurfaceTruth, TaskTruth, ViewTruth
+
+from zerodex.geometry.camera import (
+    Camera,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
+from zerodex.sim.sim_vlm.truth import (
+    ObjectTruth,
+    SimTruth,
+    SurfaceTruth,
+    TaskTruth,
+    ViewTruth,
+)
 
 
 @dataclass(frozen=True)

@@ -95,7 +95,7 @@ def test_bad_profile_or_seed_is_a_config_error(toy_truth):
 
 
 def test_query_for_an_unknown_view_is_a_query_error(toy_truth):
-    q = [q for q in all_kinds(toy_truth) if q.kind == "view_points"][0]
+    q = next(q for q in all_kinds(toy_truth) if q.kind == "view_points")
     bad = ViewPointsQuery(instruction="x", images=(img("ceiling"),), targets=q.targets)
     with pytest.raises(VLMQueryError, match="no view named 'ceiling'"):
         SimulatedVLM(toy_truth).ask_sync(bad)

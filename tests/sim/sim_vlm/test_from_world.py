@@ -1,17 +1,18 @@
 """The simulated VLM on a real simulated world: ground truth from MuJoCo segmentation, answers that lift."""
 
-import os
+import cv2
+import numpy as np
+import pytest
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from zerodex.capture import Capture  # noqa: E402
-from zerodex.sim.sim_vlm import MissingGroundTruthError, SimulatedVLM  # noqa: E402
-from zerodex.sim.sim_vlm.from_world import truth_from_ground_truth  # noqa: E402
-from zerodex.vlm.queries import QueryImage, RolesPlanQuery, ViewPointsQuery, point_targets_from_plan  # noqa: E402
+from zerodex.capture import Capture
+from zerodex.sim.sim_vlm import MissingGroundTruthError, SimulatedVLM
+from zerodex.sim.sim_vlm.from_world import truth_from_ground_truth
+from zerodex.vlm.queries import (
+    QueryImage,
+    RolesPlanQuery,
+    ViewPointsQuery,
+    point_targets_from_plan,
+)
 
 pytestmark = pytest.mark.slow
 

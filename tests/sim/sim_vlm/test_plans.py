@@ -3,7 +3,12 @@
 import pytest
 
 from zerodex.sim.sim_vlm.errors import SimVLMError
-from zerodex.sim.sim_vlm.plans import describe_surface, plan_steps, resolve_surface, step_geometric_meaning
+from zerodex.sim.sim_vlm.plans import (
+    describe_surface,
+    plan_steps,
+    resolve_surface,
+    step_geometric_meaning,
+)
 from zerodex.sim.sim_vlm.truth import TaskTruth
 
 from .sim_vlm_toy import PICK_TASK

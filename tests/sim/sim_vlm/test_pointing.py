@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from .sim_vlm_toy import build_truth, toy_cameras
 from zerodex.sim.sim_vlm.pointing import (
     box_in_view,
     mask_box_px,
@@ -14,6 +13,8 @@ from zerodex.sim.sim_vlm.pointing import (
 )
 from zerodex.sim.sim_vlm.profile import load_profile
 from zerodex.sim.sim_vlm.rng import query_rng
+
+from .sim_vlm_toy import build_truth, toy_cameras
 
 DEFAULT = load_profile("default")
 PERFECT = load_profile("perfect")
@@ -122,7 +123,7 @@ def test_box_edge_noise_is_ten_percent_of_the_box_size(toy_truth):
     box = np.array([100.0, 200.0, 300.0, 240.0])  # 200 px wide, 40 px tall
     boxes = np.array([noisy_box_yx_1000(box, cam, DEFAULT, query_rng(s, "box")) for s in range(3000)])
     y1, x1, y2, x2 = boxes.T
-    px = lambda v, n: v / 1000.0 * n - 0.5  # noqa: E731
+    px = lambda v, n: v / 1000.0 * n - 0.5
     assert np.std(px(x1, 640)) == pytest.approx(20.0, rel=0.07)
     assert np.std(px(y2, 480)) == pytest.approx(4.0, rel=0.07)
     assert np.all(y1 <= y2) and np.all(x1 <= x2)

@@ -5,7 +5,12 @@ from pathlib import Path
 import pytest
 
 from zerodex.sim.sim_vlm.errors import ProfileError
-from zerodex.sim.sim_vlm.profile import NoiseProfile, load_profile, parse_profile, profile_names
+from zerodex.sim.sim_vlm.profile import (
+    NoiseProfile,
+    load_profile,
+    parse_profile,
+    profile_names,
+)
 
 
 def test_default_profile_has_the_fixed_values_of_the_issue():

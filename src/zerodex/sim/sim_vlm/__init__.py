@@ -1,9 +1,24 @@
 """The simulated VLM: answers VLM queries from simulator ground truth through a seeded noise profile."""
 
 from zerodex.sim.sim_vlm.backend import SimulatedVLM, coerce_truth
-from zerodex.sim.sim_vlm.errors import MissingGroundTruthError, ProfileError, SimVLMError
-from zerodex.sim.sim_vlm.profile import NoiseProfile, load_profile, parse_profile, profile_names
-from zerodex.sim.sim_vlm.truth import ObjectTruth, SimTruth, SurfaceTruth, TaskTruth, ViewTruth
+from zerodex.sim.sim_vlm.errors import (
+    MissingGroundTruthError,
+    ProfileError,
+    SimVLMError,
+)
+from zerodex.sim.sim_vlm.profile import (
+    NoiseProfile,
+    load_profile,
+    parse_profile,
+    profile_names,
+)
+from zerodex.sim.sim_vlm.truth import (
+    ObjectTruth,
+    SimTruth,
+    SurfaceTruth,
+    TaskTruth,
+    ViewTruth,
+)
 
 __all__ = [
     "MissingGroundTruthError",

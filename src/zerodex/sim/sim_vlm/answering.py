@@ -18,7 +18,13 @@ from zerodex.sim.sim_vlm.plans import (
     step_geometric_meaning,
     step_moving_description,
 )
-from zerodex.sim.sim_vlm.pointing import PointOutcome, box_in_view, clip_to_image, point_in_view, ray_votes
+from zerodex.sim.sim_vlm.pointing import (
+    PointOutcome,
+    box_in_view,
+    clip_to_image,
+    point_in_view,
+    ray_votes,
+)
 from zerodex.sim.sim_vlm.profile import NoiseProfile
 from zerodex.sim.sim_vlm.rng import query_rng
 from zerodex.sim.sim_vlm.truth import SimTruth, SurfaceTruth, TaskTruth, ViewTruth

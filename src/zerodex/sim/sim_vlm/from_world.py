@@ -15,7 +15,13 @@ import numpy as np
 
 from zerodex.geometry.rig import Rig
 from zerodex.sim.sim_vlm.errors import MissingGroundTruthError, SimVLMError
-from zerodex.sim.sim_vlm.truth import ObjectTruth, SimTruth, SurfaceTruth, TaskTruth, ViewTruth
+from zerodex.sim.sim_vlm.truth import (
+    ObjectTruth,
+    SimTruth,
+    SurfaceTruth,
+    TaskTruth,
+    ViewTruth,
+)
 
 #: Category prefix of group surfaces (several instances answered as one), so that groups are
 #: never confused with single objects of the same category.

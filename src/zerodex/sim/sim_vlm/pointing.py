@@ -6,8 +6,9 @@ passed in, always in the same order, so a query's answer depends only on its own
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal, Mapping
+from typing import Literal
 
 import numpy as np
 

@@ -8,9 +8,10 @@ there (a part of an object, or 0 for anything unlabelled: table, robot, backgrou
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Literal, Mapping
+from typing import Literal
 
 import numpy as np
 
