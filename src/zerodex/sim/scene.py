@@ -215,6 +215,27 @@ class SimScene:
         result["scenario"] = self.name
         return result
 
+    def success(self) -> bool:
+        """Whether the scenario's success conditions hold now (`evaluate()['success']`)."""
+        return bool(self.evaluate()["success"])
+
+    def arrange_solved(self, settle_s: float = 1.0) -> None:
+        """Teleport objects into a state that meets every success condition (an oracle for tests and
+        demos, not a policy): items dropped into their container or onto their support, spread
+        along it; a pourer held tilted over its receiver (not settled: it would fall)."""
+        hold: list[str] = []
+        for cond in self.scenario.spec.success:
+            names = expand_names(cond.objects, self.instances)
+            (container,) = expand_names([cond.region_of], self.instances)
+            if cond.kind == "pouring":
+                _arrange_pouring(self.world, names[0], container, cond)
+                hold.append(names[0])
+            else:
+                _arrange_in_region(self.world, names, container, cond.part)
+        if not hold:
+            self.world.settle(max_time_s=settle_s, min_time_s=min(settle_s, 0.5))
+        mujoco.mj_forward(self.world.model, self.world.data)
+
     def capture(self, views: dict[str, SimView] | None = None, depth: bool = True) -> Capture:
         """The scene as a `Capture`: rig, images, depth, instruction, and scene.json ground truth."""
         if views is None:
@@ -337,6 +358,61 @@ def _sample_layout(scn: Scenario, rng: np.random.Generator):
         placed.append(PlacedObject(obj, (float(x), float(y), float(z)), quat, free=not fixed))
         layout.append(LayoutObject(obj.name, group, obj.category, float(x), float(y), float(yaw)))
     return placed, instances, tuple(layout)
+
+
+def _arrange_in_region(world: World, names: list[str], container: str, part: str) -> None:
+    cont = world.objects[container]
+    region = cont.region(part)
+    lo, hi = np.asarray(region.box_min_obj), np.asarray(region.box_max_obj)
+    T_c = world.T_world_obj(container)
+    axis = 0 if hi[0] - lo[0] >= hi[1] - lo[1] else 1
+    n = len(names)
+    floor_z = max(lo[2], float(region.center_obj[2])) if part == "support" else lo[2]
+    stack_z = floor_z + 0.01
+    for i, name in enumerate(names):
+        obj = world.objects[name]
+        b = obj.bounds_obj()
+        R_local = np.eye(3)
+        if part != "support" and b[1, 2] - b[0, 2] > 0.8 * (hi[2] - floor_z):
+            # too tall to stand inside the region: lay it down, its length along the region's long axis
+            R_local = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+            if axis == 1:
+                R_local = _rot_z(np.pi / 2) @ R_local
+        corners = np.array([[x, y, z] for x in b[:, 0] for y in b[:, 1] for z in b[:, 2]]) @ R_local.T
+        p = np.array(region.center_obj, dtype=float)
+        if n > 1:
+            span = 0.6 * (hi[axis] - lo[axis])
+            p[axis] = lo[axis] + (hi[axis] - lo[axis] - span) / 2 + span * (i + 0.5) / n
+        p[2] = stack_z - corners[:, 2].min()
+        p[:2] -= corners[:, :2].mean(axis=0)  # centre the item's footprint on the spot
+        stack_z += 0.5 * float(corners[:, 2].max() - corners[:, 2].min())  # staggered drop heights
+        T = np.eye(4)
+        T[:3, :3] = T_c[:3, :3] @ R_local
+        T[:3, 3] = T_c[:3, :3] @ p + T_c[:3, 3]
+        world.set_object_pose(name, T)
+
+
+def _arrange_pouring(world: World, pourer: str, receiver: str, cond) -> None:
+    obj = world.objects[pourer]
+    tilt = np.radians(cond.min_tilt_deg + 15.0)
+    T_c = world.T_world_obj(receiver)
+    region = world.objects[receiver].region(cond.part)
+    target_c = np.array([region.center_obj[0], region.center_obj[1], region.box_max_obj[2] + 0.06])
+    target_w = T_c[:3, :3] @ target_c + T_c[:3, 3]
+    tip_obj = obj.part_center_obj(cond.tip_part)
+    heading = np.arctan2(tip_obj[1], tip_obj[0])  # turn the tip's side down about the pourer's own axis
+    Rz = _rot_z(heading)
+    Ry = np.array([[np.cos(tilt), 0, np.sin(tilt)], [0, 1, 0], [-np.sin(tilt), 0, np.cos(tilt)]])
+    R = Rz @ Ry @ Rz.T
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = target_w - R @ tip_obj
+    world.set_object_pose(pourer, T)
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _settle_problem(world: World, report: SettleReport) -> str | None:
