@@ -135,3 +135,31 @@ def test_grid_offsets_order():
 def test_bad_input_is_a_refinement_error(call, message):
     with pytest.raises(RefinementError, match=message):
         call()
+
+
+def _u_container():
+    """Bottom plate and two walls that share corner vertices exactly, concatenated as pieces."""
+    parts = []
+    for extents, centre in (((0.2, 0.2, 0.02), (0, 0, 0.01)), ((0.02, 0.2, 0.1), (-0.09, 0, 0.05)), ((0.02, 0.2, 0.1), (0.09, 0, 0.05))):
+        b = trimesh.creation.box(extents)
+        b.apply_translation(centre)
+        parts.append(b)
+    return trimesh.util.concatenate(parts)
+
+
+def test_touching_pieces_stay_separate_so_a_cavity_stays_free():
+    container = _u_container()
+    scene = SceneGeometry((Obstacle("tray", container),), table_height_m=0.0)
+    small = trimesh.creation.box((0.1, 0.1, 0.05))
+    assert max_penetration_m(small, [0.0, 0.0, 0.02], scene) == pytest.approx(0.0, abs=1e-9)
+    assert max_penetration_m(small, [0.0, 0.0, 0.01], scene) == pytest.approx(0.01, abs=1e-6)
+    assert len(Obstacle("tray", container).pieces.planes) == 3
+
+
+def test_triangle_soup_meshes_are_merged_into_solids():
+    soup = CUBE.copy()
+    soup.unmerge_vertices()
+    assert len(soup.vertices) == 3 * len(soup.faces)
+    pieces = ConvexPieces.from_mesh(soup)
+    assert len(pieces.planes) == 1 and not pieces.approximated
+    assert pieces.depth_of(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.029], [0.1, 0, 0]])) == pytest.approx([0.03, 0.001, 0.0])

@@ -52,20 +52,22 @@ class ConvexPieces:
         if mesh is None or len(mesh.faces) == 0:
             raise RefinementError(f"{name}: mesh has no faces")
         base = trimesh.Trimesh(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces), process=False)
-        # Pieces are connected components once duplicate vertices are merged (process=True merges).
-        merged = trimesh.Trimesh(base.vertices, base.faces, process=True)
-        parts = list(merged.split(only_watertight=False)) or [merged]
+        verts, faces, labels = _pieces_of(base)
+        face_label = labels[faces[:, 0]]
         planes, bounds, approximated = [], [], False
-        for part in parts:
-            if len(part.vertices) < 4:
+        for comp in range(int(labels.max()) + 1):
+            pv = verts[labels == comp]
+            if pv.shape[0] < 4:
                 continue
             try:
-                hull = part.convex_hull
+                hull = trimesh.convex.convex_hull(pv)
             except Exception as exc:  # qhull fails on flat or degenerate pieces
                 raise RefinementError(f"{name}: a piece's convex hull failed ({exc}); is the piece flat?") from None
             if hull.volume <= 1e-12:
                 continue
-            if part.is_watertight and abs(part.volume) < hull.volume * (1 - 1e-3):
+            tri = verts[faces[face_label == comp]]
+            volume = abs(float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum()) / 6.0)
+            if volume < hull.volume * (1 - 1e-3):
                 approximated = True
             normals = np.asarray(hull.face_normals)
             offsets = -np.einsum("ij,ij->i", normals, np.asarray(hull.triangles)[:, 0, :])
@@ -285,6 +287,37 @@ def refine_placement(
         f"penetration {least * 1000:.1f} mm (into '{pen.deepest}') at move {np.round(offset, 3).tolist()} m; "
         f"tolerance {tolerance_m * 1000:.1f} mm"
     )
+
+
+def _pieces_of(base: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(vertices, faces, per-vertex piece label) of the mesh's pieces.
+
+    The connected components of the mesh as given, when they are solids (at least 4 vertices:
+    the object library concatenates its convex pieces this way); otherwise (a triangle soup) the
+    components after merging duplicate vertices. Merging is the fallback only, because it fuses
+    pieces that merely touch into one non-convex component whose hull would fill any cavity.
+    """
+    verts, faces = np.asarray(base.vertices), np.asarray(base.faces)
+    labels = _vertex_components(len(verts), faces)
+    sizes = np.bincount(labels)
+    solid_faces = np.mean(sizes[labels[faces[:, 0]]] >= 4)
+    if solid_faces > 0.99:
+        return verts, faces, labels
+    merged = trimesh.Trimesh(verts, faces, process=True)
+    verts, faces = np.asarray(merged.vertices), np.asarray(merged.faces)
+    return verts, faces, _vertex_components(len(verts), faces)
+
+
+def _vertex_components(n_vertices: int, faces: np.ndarray) -> np.ndarray:
+    """(V,) connected-component label of each vertex, vertices joined by the faces' edges."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    rows = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
+    cols = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
+    graph = coo_matrix((np.ones(rows.size), (rows, cols)), shape=(n_vertices, n_vertices))
+    _, labels = connected_components(graph, directed=False)
+    return labels
 
 
 def _as_point(value: np.ndarray, name: str) -> np.ndarray:
