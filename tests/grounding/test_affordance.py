@@ -149,3 +149,24 @@ def test_depth_visibility_without_depth_is_rejected():
         vote_affordance_region(MUG, [AffordanceView(CAMS[0], (0, 0, 1000, 1000))], visibility="depth")
     with pytest.raises(AffordanceError, match="depth image is"):
         AffordanceView(CAMS[0], None, depth_m=np.zeros((10, 10), np.float32))
+
+
+def test_region_on_the_object_library_mug_handle():
+    from zerodex.sim.objects.registry import build_object
+
+    mug = build_object("mug", "mug")
+    mesh = mug.mesh_obj().copy()
+    mesh.apply_translation([0.0, 0.0, mug.rest_height_m])
+    handle_faces = np.asarray(mug.face_part_labels()) == "grasp"
+    is_handle = np.zeros(len(mesh.vertices), bool)
+    is_handle[np.unique(mesh.faces[handle_faces])] = True
+    views = []
+    for cam in CAMS:
+        uv = cam.project(mesh.vertices[is_handle]).uv_px
+        yx = cam.pixels_to_yx_1000(np.array([uv.min(0) - 3, uv.max(0) + 3]))
+        views.append(AffordanceView(cam, tuple(np.clip([yx[0, 0], yx[0, 1], yx[1, 0], yx[1, 1]], 0, 1000))))
+    region = vote_affordance_region(mesh, views, occluders=[TABLE])
+    assert is_handle[region.vertex_indices].mean() > 0.9
+    assert is_handle[region.vertex_indices].sum() > 0.8 * is_handle.sum()
+    centre = mug.part_center_obj("grasp") + [0.0, 0.0, mug.rest_height_m]
+    assert np.linalg.norm(region.centroid_world - centre) < 0.01
