@@ -7,6 +7,7 @@ import typer
 from zerodex.cli import bench, rig
 from zerodex.cli.common import fail
 from zerodex.errors import ZeroDexError
+from zerodex.vlm import cli as vlm_cli
 
 app = typer.Typer(
     name="zerodex",
@@ -20,6 +21,7 @@ app = typer.Typer(
 )
 app.add_typer(rig.app, name="rig")
 app.add_typer(bench.app, name="bench")
+app.add_typer(vlm_cli.app, name="vlm")
 
 
 def main() -> None:

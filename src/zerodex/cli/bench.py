@@ -32,3 +32,25 @@ def triangulation(
         console.print(f"note: {note}", highlight=False)
     console.print(machine_line(machine), highlight=False)
     console.print(summary_line(report, points=points, seed=seed), highlight=False)
+
+
+@app.command("vlm")
+def vlm(
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+    queries: int = typer.Option(40, "--queries", min=1, help="Number of queries in the batch."),
+    concurrency: int = typer.Option(8, "--concurrency", min=1, help="Queries in flight at once."),
+    latency_s: float = typer.Option(0.5, "--latency-s", min=0.0, help="Simulated model latency per call, seconds."),
+    mode: str = typer.Option("loopback", "--mode", help="loopback (openai client + loopback stub server) or wrapper (LatencyBackend only)."),
+) -> None:
+    """VLM orchestration overhead: a batch of queries against a simulated fixed-latency VLM."""
+    from zerodex.bench.machine import machine_line
+    from zerodex.bench.vlm import report_table, run_vlm_bench, summary_line
+    from zerodex.cli.common import console, print_json
+
+    report = run_vlm_bench(queries=queries, concurrency=concurrency, latency_s=latency_s, mode=mode)
+    if json_out:
+        print_json(report.to_json())
+        return
+    console.print(report_table(report))
+    console.print(machine_line(), highlight=False)
+    console.print(summary_line(report), highlight=False)

@@ -122,19 +122,19 @@ class OpenAICompatBackend(RemoteBackend):
     async def _generate(self, request: GenerationRequest) -> RawOutput:
         import openai
 
-        kwargs: dict[str, Any] = {"model": self.model, "messages": self._messages(request)}
+        body: dict[str, Any] = {"model": self.model, "messages": self._messages(request)}
         if self.temperature is not None:
-            kwargs["temperature"] = self.temperature
+            body["temperature"] = self.temperature
         if self.max_tokens is not None:
-            kwargs["max_tokens"] = self.max_tokens
+            body["max_tokens"] = self.max_tokens
         fmt = self._format_param(request)
         try:
-            completion = await self._client.chat.completions.create(**kwargs, **({"response_format": fmt} if fmt else {}))
+            completion = await self._post({**body, **({"response_format": fmt} if fmt else {})})
         except (openai.BadRequestError, openai.UnprocessableEntityError):
             if fmt is None or self.active_format != "json_schema":
                 raise
             self.active_format = "none"  # the server does not take a JSON schema: plain output from now on
-            completion = await self._client.chat.completions.create(**kwargs)
+            completion = await self._post(body)
         choices = getattr(completion, "choices", None) or []
         text = ""
         if choices:
@@ -146,6 +146,14 @@ class OpenAICompatBackend(RemoteBackend):
             tokens_in=getattr(usage, "prompt_tokens", None) if usage else None,
             tokens_out=getattr(usage, "completion_tokens", None) if usage else None,
         )
+
+    async def _post(self, body: dict[str, Any]) -> Any:
+        # The client's documented low-level request (auth, timeout, error mapping as for
+        # chat.completions.create) without the typed-parameter transform, which walks every
+        # base64 image string and costs ~10 ms per call; the body is already plain JSON.
+        from openai.types.chat import ChatCompletion
+
+        return await self._client.post("/chat/completions", body=body, cast_to=ChatCompletion)
 
     def _classify(self, exc: BaseException) -> Failure:
         import openai

@@ -16,6 +16,7 @@ Subclasses implement `_generate(request) -> RawOutput` and `_classify(exc) -> Fa
 
 from __future__ import annotations
 
+import asyncio
 import random
 from abc import abstractmethod
 from dataclasses import dataclass, replace
@@ -112,7 +113,8 @@ class RemoteBackend(VLMBackend):
         }
 
     async def respond(self, query: VLMQuery) -> VLMReply:
-        sent = tuple(prepare_image(img, self.resize) for img in query.images)
+        # encoding is CPU work: off the event loop, so concurrent calls keep their requests going
+        sent = await asyncio.to_thread(lambda: tuple(prepare_image(img, self.resize) for img in query.images))
         size = (sent[0].width_px, sent[0].height_px)
         prompt = render_prompt(query, adapter=self.adapter, image_size_px=size, strict_schema=self.strict_schema)
         key = None

@@ -12,6 +12,7 @@ are converted and range-checked afterwards.
 from __future__ import annotations
 
 import copy
+import functools
 import json
 from typing import Any
 
@@ -19,7 +20,12 @@ from zerodex.vlm.queries import VLMAnswer
 
 
 def answer_schema(answer_type: type[VLMAnswer], *, strict: bool = False, ranges: bool = True) -> dict[str, Any]:
-    """A self-contained JSON schema (dict) of `answer_type`."""
+    """A self-contained JSON schema (dict, a fresh copy) of `answer_type`."""
+    return copy.deepcopy(_answer_schema_cached(answer_type, strict, ranges))
+
+
+@functools.cache
+def _answer_schema_cached(answer_type: type[VLMAnswer], strict: bool, ranges: bool) -> dict[str, Any]:
     raw = answer_type.model_json_schema()
     defs = raw.pop("$defs", {})
     return _clean(raw, defs, strict=strict, ranges=ranges)

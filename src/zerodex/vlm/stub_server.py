@@ -16,6 +16,7 @@ parsed JSON body.
 from __future__ import annotations
 
 import json
+import socket
 import threading
 import time
 from collections.abc import Callable
@@ -99,6 +100,12 @@ class StubServer:
             def log_message(self, format: str, *args: Any) -> None:  # keep test output quiet
                 pass
 
+            def setup(self) -> None:
+                super().setup()
+                # headers and body go out in separate writes: without this, Nagle's algorithm and the
+                # client's delayed ACK add ~40 ms to every response
+                self.connection.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+
             def do_POST(self) -> None:  # noqa: N802 (http.server's naming)
                 length = int(self.headers.get("content-length") or 0)
                 raw = self.rfile.read(length) if length else b""
@@ -165,3 +172,76 @@ class StubServer:
 
     def __exit__(self, *exc: Any) -> None:
         self.stop()
+
+
+class PointsEchoResponder:
+    """A picklable responder for benchmarks: after `delay_s`, answers a points query (Gemini or
+    OpenAI format) with every target named in the prompt's target list at [500, 500]."""
+
+    def __init__(self, delay_s: float) -> None:
+        self.delay_s = float(delay_s)
+
+    def __call__(self, req: StubRequest) -> StubReply:
+        prompt = _prompt_text(req)
+        names = [line[2:].split(" ", 1)[0] for line in prompt.splitlines() if line.startswith("- ") and "(step " in line]
+        return StubReply(text=json.dumps({"points": [{"name": n, "point": [500, 500]} for n in names]}), delay_s=self.delay_s)
+
+
+def _prompt_text(req: StubRequest) -> str:
+    body = req.body if isinstance(req.body, dict) else {}
+    if req.api == "gemini":
+        parts = body.get("contents", [{}])[0].get("parts", [])
+        return "\n".join(p.get("text", "") for p in parts if isinstance(p, dict))
+    content = body.get("messages", [{}])[0].get("content", [])
+    if isinstance(content, str):
+        return content
+    return "\n".join(c.get("text", "") for c in content if isinstance(c, dict))
+
+
+def serve_points_echo_in_subprocess(delay_s: float) -> tuple[str, Callable[[], None]]:
+    """Start a `PointsEchoResponder(delay_s)` stub server in a child Python process (so that it
+    does not compete for the caller's interpreter lock); returns (url, stop)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "zerodex.vlm.stub_server", str(float(delay_s))],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout is not None and proc.stdin is not None
+    url = proc.stdout.readline().strip()
+    if not url.startswith("http://127.0.0.1:"):
+        proc.kill()
+        proc.wait(timeout=5)
+        raise RuntimeError(f"stub server child did not start (said {url!r})")
+
+    def stop() -> None:
+        try:
+            proc.stdin.close()  # type: ignore[union-attr]
+            proc.wait(timeout=5)
+        except Exception:
+            proc.kill()
+            proc.wait(timeout=5)
+
+    return url, stop
+
+
+def _main(argv: list[str]) -> None:
+    """`python -m zerodex.vlm.stub_server DELAY_S`: serve a points-echo stub until stdin closes."""
+    import sys
+
+    server = StubServer(PointsEchoResponder(float(argv[0]) if argv else 0.0)).start()
+    sys.stdout.write(server.url + "\n")
+    sys.stdout.flush()
+    try:
+        sys.stdin.read()
+    finally:
+        server.stop()
+
+
+if __name__ == "__main__":
+    import sys
+
+    _main(sys.argv[1:])

@@ -1,0 +1,200 @@
+"""`zerodex vlm ...`: check a VLM backend's configuration with one small query; read call logs.
+
+`zerodex vlm ping --backend gemini|openai|sim` sends one query and reports the answer, the
+latency and the tokens. Without `--capture` the query is synthetic: a 320x240 grey image with a
+red disc at a known place, and the backend is asked for the disc's centre (the report gives the
+error in 0..1000 units, a quick check of the coordinate convention). With `--capture DIR` it is
+the roles-and-plan query on that capture's images and instruction. The simulated VLM (`sim`,
+from `zerodex.sim.sim_vlm`, imported only when asked for) answers from a simulated capture's
+ground truth, so it needs `--capture`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from zerodex.cli.common import console, print_json
+from zerodex.vlm.backend import VLMBackend
+from zerodex.vlm.errors import VLMConfigError, VLMError
+from zerodex.vlm.queries import (
+    PointsAnswer,
+    PointTarget,
+    QueryImage,
+    ReferencePointsQuery,
+    RolesPlanAnswer,
+    RolesPlanQuery,
+    VLMQuery,
+)
+
+app = typer.Typer(help="VLM backends: check configuration, summarize call logs.", no_args_is_help=True)
+
+BACKENDS = ("gemini", "openai", "sim")
+#: Where the ping's synthetic red disc is, [y, x] in 0..1000 on its 320x240 image.
+PING_DISC_YX_1000 = (625.0, 281.25)
+
+
+@app.command("ping")
+def ping(
+    backend: str = typer.Option("gemini", "--backend", help="gemini, openai or sim."),
+    model: str | None = typer.Option(None, "--model", help="Model name (gemini default: gemini-robotics-er-2-preview)."),
+    base_url: str | None = typer.Option(None, "--base-url", help="Server URL (openai: e.g. http://localhost:8000/v1)."),
+    adapter: str | None = typer.Option(None, "--adapter", help="openai coordinate adapter: yx1000, qwen2.5-vl, qwen3-vl, molmo."),
+    capture: Path | None = typer.Option(None, "--capture", help="Capture directory: ask roles-and-plan on it instead."),
+    profile: str = typer.Option("default", "--profile", help="sim: noise profile name or TOML path."),
+    seed: int = typer.Option(0, "--seed", help="sim: seed."),
+    timeout_s: float = typer.Option(60.0, "--timeout-s", help="Per-call timeout in seconds."),
+    retries: int = typer.Option(2, "--retries", help="Retries on 429, 5xx and transport errors."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+) -> None:
+    """Send one small query to a backend and report the answer, latency and tokens."""
+    from zerodex.vlm.reliability import RetryPolicy
+
+    if backend not in BACKENDS:
+        raise VLMConfigError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    cap = _load_capture(capture) if capture is not None else None
+    retry = RetryPolicy(max_retries=retries)
+    vlm = make_backend(backend, model=model, base_url=base_url, adapter=adapter, timeout_s=timeout_s, retry=retry,
+                       capture=cap, profile=profile, seed=seed)
+    query = _capture_query(cap) if cap is not None else ping_query()
+    start = time.perf_counter()
+    try:
+        reply = asyncio.run(_ask_and_close(vlm, query))
+        error: VLMError | None = None
+    except VLMError as exc:
+        reply, error = None, exc
+    latency_s = time.perf_counter() - start
+    result: dict[str, Any] = {
+        "backend": vlm.name,
+        "model": vlm.model,
+        "query": query.kind,
+        "ok": error is None,
+        "latency_s": round(latency_s, 3),
+    }
+    if error is not None:
+        result["error"] = f"{type(error).__name__}: {error}"
+    else:
+        result.update({"tokens_in": reply.tokens_in, "tokens_out": reply.tokens_out, "retries": reply.retries,
+                       "reasks": reply.reasks, **_answer_summary(reply.answer)})
+    if json_out:
+        print_json(result)
+    else:
+        table = Table(title=f"zerodex vlm ping: {vlm.name} {vlm.model}" + (" (simulated VLM)" if vlm.name == "sim" else ""))
+        table.add_column("field")
+        table.add_column("value")
+        for k, v in result.items():
+            table.add_row(k, str(v))
+        console.print(table)
+        if error is None:
+            line = f"ok: {vlm.name} {vlm.model} answered a {query.kind} query in {latency_s:.2f} s"
+        else:
+            line = f"FAILED: {result['error']}"
+        console.print(line, highlight=False, markup=False)
+    if error is not None:
+        raise typer.Exit(code=2)
+
+
+@app.command("calls")
+def calls(
+    path: Path = typer.Argument(..., help="A call log (runs/<name>/vlm_calls.jsonl)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+) -> None:
+    """Summarize a run's VLM call log: calls, failures, cache hits, retries, latency, tokens."""
+    from zerodex.vlm.calllog import CallLog, summarize_calls, summary_table
+
+    records = CallLog.read(path)
+    if json_out:
+        print_json({"path": str(path), "rows": summarize_calls(records)})
+        return
+    console.print(summary_table(records, title=f"{path}: {len(records)} call(s)"))
+    console.print(f"{len(records)} call(s), {sum(not r.ok for r in records)} failed, {sum(r.cache_hit for r in records)} cache hit(s)")
+
+
+def make_backend(
+    backend: str,
+    *,
+    model: str | None = None,
+    base_url: str | None = None,
+    adapter: str | None = None,
+    timeout_s: float = 60.0,
+    retry: Any = None,
+    capture: Any = None,
+    profile: str = "default",
+    seed: int = 0,
+) -> VLMBackend:
+    """A backend by family name; `VLMConfigError` with what is missing."""
+    if backend == "gemini":
+        from zerodex.vlm.gemini import DEFAULT_GEMINI_MODEL, GeminiBackend
+
+        return GeminiBackend(model=model or DEFAULT_GEMINI_MODEL, base_url=base_url, timeout_s=timeout_s, retry=retry)
+    if backend == "openai":
+        from zerodex.vlm.openai_compat import OpenAICompatBackend
+
+        if not model:
+            raise VLMConfigError("openai: --model is needed (the model name the server serves)")
+        return OpenAICompatBackend(model=model, base_url=base_url, adapter=adapter, timeout_s=timeout_s, retry=retry)
+    if backend == "sim":
+        if capture is None:
+            raise VLMConfigError(
+                "sim: the simulated VLM answers from a simulated capture's ground truth; pass --capture DIR "
+                "(a capture written by the simulator)"
+            )
+        try:
+            from zerodex.sim.sim_vlm import SimulatedVLM
+        except ImportError as exc:
+            raise VLMConfigError(f"sim: the simulated VLM (zerodex.sim.sim_vlm) is not available: {exc}") from None
+        return SimulatedVLM(capture, profile=profile, seed=seed)
+    raise VLMConfigError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
+
+
+def ping_query() -> ReferencePointsQuery:
+    """The synthetic ping query: find the centre of a red disc on a 320x240 grey image."""
+    h, w = 240, 320
+    yy, xx = np.mgrid[0:h, 0:w]
+    cy = PING_DISC_YX_1000[0] / 1000.0 * h - 0.5
+    cx = PING_DISC_YX_1000[1] / 1000.0 * w - 0.5
+    img = np.full((h, w, 3), 128, dtype=np.uint8)
+    img[(yy - cy) ** 2 + (xx - cx) ** 2 <= 18.0**2] = (220, 30, 30)
+    return ReferencePointsQuery(
+        instruction="point at the red disc",
+        images=(QueryImage("ping", img),),
+        targets=(PointTarget(name="disc_centre", step_index=0, label="GRASP", description="the centre of the red disc"),),
+    )
+
+
+def _capture_query(capture: Any) -> VLMQuery:
+    images = tuple(QueryImage(name, capture.images[name]) for name in capture.camera_names)
+    return RolesPlanQuery(instruction=capture.instruction or "describe the scene", images=images)
+
+
+def _load_capture(path: Path) -> Any:
+    from zerodex.capture import load_capture
+
+    return load_capture(path)
+
+
+def _answer_summary(answer: Any) -> dict[str, Any]:
+    if isinstance(answer, PointsAnswer):
+        point = answer.by_name().get("disc_centre")
+        err = None
+        if point is not None:
+            err = float(np.hypot(point[0] - PING_DISC_YX_1000[0], point[1] - PING_DISC_YX_1000[1]))
+        return {"point_yx_1000": point, "expected_yx_1000": list(PING_DISC_YX_1000),
+                "error_1000": None if err is None else round(err, 1)}
+    if isinstance(answer, RolesPlanAnswer):
+        return {"best_view": answer.best_view, "need_tool": answer.need_tool,
+                "plan": [s.label for s in answer.plan]}
+    return {"answer": answer.model_dump(mode="json")}
+
+
+async def _ask_and_close(vlm: VLMBackend, query: VLMQuery) -> Any:
+    try:
+        return await vlm.ask_reply(query)
+    finally:
+        await vlm.aclose()
