@@ -96,6 +96,31 @@ def test_project_then_triangulate_round_trip(x, y, z, n):
     assert np.all(result.reprojection_errors_px < 1e-6)
 
 
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(2, 5),
+    point=st.tuples(st.floats(-0.2, 0.2), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2)),
+)
+def test_round_trip_from_random_camera_poses(seed, n, point):
+    # Cameras anywhere on a shell 0.8-2 m around the origin, each looking near it, rolled at random.
+    rng = np.random.default_rng(seed)
+    K = intrinsics_from_vertical_fov(640, 480, np.deg2rad(60.0))
+    cams = []
+    for i in range(n):
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        eye = direction * rng.uniform(0.8, 2.0)
+        up = np.cross(direction, rng.normal(size=3))
+        cams.append(Camera(f"c{i}", K, 640, 480, T_world_cam_look_at(eye, rng.uniform(-0.05, 0.05, 3), up_world=up)))
+    X = np.array(point)
+    centres = np.stack([c.center_world for c in cams])
+    rays = (X - centres) / np.linalg.norm(X - centres, axis=1, keepdims=True)
+    if n == 2 and abs(rays[0] @ rays[1]) > 0.999:
+        return  # nearly parallel rays: the point is ill-conditioned, not a round-trip failure
+    result = triangulate(cams, project_all(cams, X))
+    assert np.allclose(result.point_world, X, atol=1e-7)
+
+
 def test_refinement_lowers_the_reprojection_error_of_noisy_dlt():
     rng = np.random.default_rng(3)
     cams = ring_cameras(5)
