@@ -18,7 +18,13 @@ from zerodex.bench.triangulation import (
     widest_axis_pair,
 )
 from zerodex.cli.app import app
-from zerodex.geometry import Camera, GeometryError, Rig, T_world_cam_look_at, intrinsics_from_vertical_fov
+from zerodex.geometry import (
+    Camera,
+    GeometryError,
+    Rig,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
 
 JSON_ROW_KEYS = {"method", "views", "sigma_px", "outlier_frac", "median_mm", "p90_mm", "us_per_point"}
 

@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from zerodex.geometry import Camera, GeometryError, Rig, T_world_cam_look_at, intrinsics_from_vertical_fov
+from zerodex.geometry import (
+    Camera,
+    GeometryError,
+    Rig,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
 from zerodex.geometry.rays import depth_grid, ray_candidates
 
 

@@ -5,8 +5,18 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from zerodex.geometry import Camera, GeometryError, Rig, T_world_cam_look_at, intrinsics_from_vertical_fov
-from zerodex.geometry.robust_lift import DEFAULT_EPSILON_PX_AT_640X480, accepted, robust_lift
+from zerodex.geometry import (
+    Camera,
+    GeometryError,
+    Rig,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
+from zerodex.geometry.robust_lift import (
+    DEFAULT_EPSILON_PX_AT_640X480,
+    accepted,
+    robust_lift,
+)
 
 
 def ring_rig(n, size=(640, 480), dist=()):

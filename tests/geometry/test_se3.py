@@ -90,7 +90,7 @@ def test_interpolation_slerps_rotation_and_lerps_translation():
 def test_slerp_has_constant_angular_speed(q0, q1, alpha):
     a, b = np.array(q0) / np.linalg.norm(q0), np.array(q1) / np.linalg.norm(q1)
     q = slerp_wxyz(a, b, alpha)
-    angle = lambda x, y: 2 * np.arccos(min(1.0, abs(float(x @ y))))  # noqa: E731
+    angle = lambda x, y: 2 * np.arccos(min(1.0, abs(float(x @ y))))
     assert angle(a, q) == pytest.approx(alpha * angle(a, b), abs=1e-6)
 
 

@@ -5,12 +5,17 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from zerodex.geometry import Camera, GeometryError, T_world_cam_look_at, intrinsics_from_vertical_fov
+from zerodex.geometry import (
+    Camera,
+    GeometryError,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
 from zerodex.geometry.triangulation import (
+    refine_point,
     reprojection_errors,
     reprojection_jacobian,
     reprojection_residuals,
-    refine_point,
     triangulate,
     triangulate_dlt,
 )

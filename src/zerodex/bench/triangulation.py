@@ -23,14 +23,18 @@ A method that returns no point counts as an infinite error for that point.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import cv2
 import numpy as np
 from rich.table import Table
 
-from zerodex.geometry.camera import Camera, T_world_cam_look_at, intrinsics_from_vertical_fov
+from zerodex.geometry.camera import (
+    Camera,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
 from zerodex.geometry.errors import GeometryError
 from zerodex.geometry.rig import Rig
 from zerodex.geometry.robust_lift import DEFAULT_EPSILON_PX_AT_640X480, robust_lift
@@ -120,7 +124,7 @@ def run_triangulation_bench(
     pycolmap = None
     if "pycolmap" in methods:
         try:
-            import pycolmap  # noqa: PLC0415
+            import pycolmap
         except ImportError:
             methods.remove("pycolmap")
             notes.append("pycolmap is not installed: its rows are skipped (pip install pycolmap)")
@@ -134,7 +138,7 @@ def run_triangulation_bench(
         v: [_Solvers(rig, epsilon_px, pycolmap, seed) for rig in rigs_by_views[v]] for v in views
     }
     for done, (v, sigma, frac) in enumerate(configs):
-        rng = np.random.default_rng([seed, v, int(round(sigma * 1000)), int(round(frac * 1000)), 7])
+        rng = np.random.default_rng([seed, v, round(sigma * 1000), round(frac * 1000), 7])
         rigs = rigs_by_views[v]
         cases = [_make_case(rigs, i % len(rigs), sigma, frac, rng) for i in range(points)]
         n_out = outlier_count(v, frac)

@@ -7,8 +7,8 @@ distance along the ray; the two agree only at the principal point.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

@@ -9,10 +9,10 @@ stops changing. The caller accepts it or not with `accepted(result, tau_frac)`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from types import MappingProxyType
-from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -150,9 +150,7 @@ def robust_lift(
     top = np.flatnonzero(support == support.max())
     best = int(top[np.argmin(inlier_cost[top])])
     point = candidates[best]
-    point_errors = errors[best]
     point_inliers = inlier[best]
-    best_support = int(support[best])
 
     # Refine on the inliers (on the seed pair while fewer than two), re-score, and repeat until
     # the inlier set stops changing: the reported support is that of the reported point.
@@ -164,11 +162,10 @@ def robust_lift(
         if np.array_equal(point_inliers, use) or point_inliers.sum() < 2:
             break
         use = point_inliers
-    best_support = int(point_inliers.sum())
 
     return LiftResult(
         point_world=point,
-        support=best_support,
+        support=int(point_inliers.sum()),
         support_views=tuple(nm for nm, ok in zip(names, point_inliers) if ok),
         outlier_views=tuple(nm for nm, ok in zip(names, point_inliers) if not ok),
         null_views=null_views,

@@ -7,8 +7,8 @@ ideal pinhole image of each camera (same K, no distortion).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
