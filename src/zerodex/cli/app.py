@@ -5,6 +5,7 @@ from __future__ import annotations
 import typer
 
 from zerodex.cli import bench, rig
+from zerodex.cli import ground as ground_cli
 from zerodex.cli.common import fail
 from zerodex.errors import ZeroDexError
 from zerodex.vlm import cli as vlm_cli
@@ -22,6 +23,8 @@ app = typer.Typer(
 app.add_typer(rig.app, name="rig")
 app.add_typer(bench.app, name="bench")
 app.add_typer(vlm_cli.app, name="vlm")
+app.command("ground")(ground_cli.ground)
+app.command("demo")(ground_cli.demo)
 
 
 def main() -> None:

@@ -9,7 +9,8 @@ from typing import Any
 from rich.console import Console
 
 #: Human output (tables, summaries) goes to stdout; progress and warnings to stderr.
-console = Console()
+#: Wide enough for tables when the output is a file or a pipe (rich would assume 80 columns).
+console = Console() if sys.stdout.isatty() else Console(width=140)
 err_console = Console(stderr=True)
 
 

@@ -1,0 +1,34 @@
+"""Which simulator evaluation target each grounded keypoint is measured against, and the errors."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+
+#: Keypoint label -> name of the scenario's evaluation target (sim/scenarios/data/*.toml).
+TRUTH_TARGET_OF_LABEL: dict[str, str] = {
+    "GRASP": "grasp",
+    "FUNCTIONAL_TIP": "functional_tip",
+    "APPLY_ACTION": "tool_action",
+    "WAYPOINT": "destination",
+}
+
+
+def keypoint_errors(result: Any, targets_world: Mapping[str, np.ndarray]) -> list[dict[str, Any]]:
+    """Per keypoint of a GroundingResult: the target it is compared with and the 3D error in metres.
+
+    The error uses the refined point where refinement ran (`result.refined_point`), and also
+    reports the unrefined error. A keypoint without a target or without a point has error None.
+    """
+    rows = []
+    for k in result.keypoints:
+        target = TRUTH_TARGET_OF_LABEL.get(k.target.label)
+        truth = None if target is None else targets_world.get(target)
+        final = result.refined_point(k.target.name)
+        err = None if truth is None or final is None else float(np.linalg.norm(np.asarray(final) - truth))
+        raw = None if truth is None or k.point_world is None else float(np.linalg.norm(np.asarray(k.point_world) - truth))
+        rows.append({"name": k.target.name, "label": k.target.label, "method": k.method, "support": k.lift.support,
+                     "num_views": k.lift.num_views, "target": target if truth is not None else None,
+                     "error_m": err, "error_unrefined_m": raw})
+    return rows

@@ -1,0 +1,47 @@
+"""Rebuild the simulated scene behind a saved simulated capture, from its scene.json.
+
+A saved capture holds no segmentation, so the simulated VLM cannot answer from it alone; the
+scene is deterministic in (scenario, seed, cameras, image size), so it is rebuilt and checked
+against the saved images.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from zerodex.capture import Capture
+from zerodex.sim.errors import SimError
+
+#: Mean absolute difference (0..255) above which a rebuilt view is reported as not matching.
+IMAGE_MATCH_TOLERANCE = 2.0
+
+
+def rebuild_scene(capture: Capture):
+    """The `SimScene` that produced `capture`; SimError if the capture is not a simulated one.
+
+    The rebuilt scene uses the capture's own rig (so a subset of views or a changed image size
+    is honoured). A mismatch between the rebuilt and the saved images raises SimError.
+    """
+    from zerodex.sim.scene import make_scene
+
+    doc = capture.scene
+    if not doc or doc.get("format") != "zerodex-sim-scene":
+        raise SimError(
+            f"{capture.source}: not a simulated capture (no scene.json from `zerodex sim render`); the simulated VLM "
+            "answers only for simulated scenes: use --vlm gemini or --vlm openai for real captures"
+        )
+    try:
+        scenario, seed = str(doc["scenario"]), int(doc["seed"])
+    except (KeyError, TypeError, ValueError):
+        raise SimError(f"{capture.source}: scene.json lacks 'scenario' or 'seed'") from None
+    scene = make_scene(scenario, seed, rig=capture.rig)
+    views = scene.render(depth=False, segmentation=False)
+    for name, view in views.items():
+        diff = float(np.mean(np.abs(view.rgb.astype(np.int16) - capture.images[name].astype(np.int16))))
+        if diff > IMAGE_MATCH_TOLERANCE:
+            scene.close()
+            raise SimError(
+                f"{capture.source}: camera '{name}': the rebuilt scene '{scenario}' seed {seed} does not match the saved "
+                f"image (mean difference {diff:.1f} of 255); was the capture edited or made by another version?"
+            )
+    return scene
