@@ -73,8 +73,8 @@ class BananaParams:
 @register("banana", BananaParams, "food")
 def build_banana(p: BananaParams, rng, rgba) -> Shape:
     """Banana: six capsules along an arc in the xy plane, thick in the middle and thin at the
-    ends, each resting on the table, with a dark stem and tip. Parts: grasp (middle two
-    segments), body (the others), stem (the ends)."""
+    ends, each resting on the table, with a dark stem at one end and a dark tip at the other.
+    Parts: grasp (middle two segments), body (the others and the tip), stem."""
     c = pick_colour(rng, palette("banana_yellow", "yellow"), rgba)
     tip_c = colour("brown")
     L, r, Rc = p.length_m, p.radius_m, p.curvature_radius_m
@@ -90,10 +90,10 @@ def build_banana(p: BananaParams, rng, rgba) -> Shape:
         a[2] = b[2] = ri
         part = "grasp" if i in (2, 3) else "body"
         pieces.append(capsule_between(a, b, ri, part, c))
-    for end, nxt in ((pts[0], pts[1]), (pts[-1], pts[-2])):
+    for (end, nxt), part, length in (((pts[0], pts[1]), "stem", 0.018), ((pts[-1], pts[-2]), "body", 0.006)):
         d = (end - nxt) / np.linalg.norm(end - nxt)
         rr = 0.6 * r
         a = end.copy()
         a[2] = rr
-        pieces.append(cylinder_between(a, a + 0.018 * d, 0.35 * rr, "stem", tip_c))
+        pieces.append(cylinder_between(a, a + length * d, 0.35 * rr, part, tip_c))
     return Shape(pieces=pieces, mass_kg=p.mass_kg, friction=FRUIT_FRICTION)

@@ -354,7 +354,7 @@ def build_stove(p: StoveParams, rng, rgba) -> Shape:
     for i, x in enumerate(xs):
         part = "support" if i == 0 else "burner"
         pieces.append(disc_piece(h - 0.001, h + 0.006, rb, part, burner_c, center_xy=(x, 0.02 * d)))
-        pieces.append(disc_piece(h + 0.005, h + 0.008, 0.35 * rb, part, shade(colour("red"), 0.8), center_xy=(x, 0.02 * d)))
+        pieces.append(disc_piece(h + 0.003, h + 0.0065, 0.35 * rb, part, shade(colour("red"), 0.8), center_xy=(x, 0.02 * d)))
     knob_c = colour("black") if c != colour("black") else colour("steel")
     for i, x in enumerate(xs):
         y0 = -d / 2
@@ -362,7 +362,7 @@ def build_stove(p: StoveParams, rng, rgba) -> Shape:
                                        "grasp" if i == 0 else "knob", knob_c))
     return Shape(
         pieces=pieces, mass_kg=p.mass_kg, friction=METAL, fixed_by_default=True,
-        regions=(support_region((xs[0], 0.02 * d), rb, h + 0.006),),
+        regions=(support_region((xs[0], 0.02 * d), rb, h + 0.0065),),
     )
 
 

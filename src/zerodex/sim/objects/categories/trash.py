@@ -19,19 +19,23 @@ from zerodex.sim.objects.registry import Shape, pick_colour, register
 from zerodex.sim.objects.shapes import disc_piece, lumpy_blob_vertices, mesh_piece
 
 
-def stable_blob_vertices(vertices: np.ndarray) -> np.ndarray:
-    """(V, 3) hull vertices turned onto a stable face, centre of mass at the origin.
+def stable_blob_vertices(blobs: list[np.ndarray]) -> list[np.ndarray]:
+    """Vertices of convex blobs (one (V, 3) array each) turned together onto a stable face.
 
-    The face plane of a convex solid nearest to its centre of mass is always a stable resting
-    face (the centre of mass projects inside it), so that face is turned to point down.
+    The solid is the union of the blobs' hulls, of uniform density; its centre of mass (the
+    volume-weighted mean of the hulls', overlaps ignored as the inertia computation does) goes
+    to the origin. The face plane of the union's hull nearest to that point is a stable resting
+    face (the point projects inside it), so it is turned to point down.
     """
-    hull = trimesh.convex.convex_hull(vertices)
-    com = hull.center_mass
-    normals = np.asarray(hull.face_normals)
-    dist = np.einsum("ij,ij->i", normals, np.asarray(hull.triangles[:, 0]) - com)
+    hulls = [trimesh.convex.convex_hull(v) for v in blobs]
+    vols = np.array([h.volume for h in hulls])
+    com = (vols[:, None] * np.array([h.center_mass for h in hulls])).sum(axis=0) / vols.sum()
+    outer = trimesh.convex.convex_hull(np.vstack([h.vertices for h in hulls]))
+    normals = np.asarray(outer.face_normals)
+    dist = np.einsum("ij,ij->i", normals, np.asarray(outer.triangles[:, 0]) - com)
     n = normals[int(np.argmin(dist))]
     R = quat_wxyz_to_matrix(quat_wxyz_from_z_to(-n)).T
-    return (np.asarray(hull.vertices) - com) @ R.T
+    return [(np.asarray(h.vertices) - com) @ R.T for h in hulls]
 
 
 # ---------------------------------------------------------------------------- crumpled paper
@@ -46,13 +50,20 @@ class CrumpledPaperParams:
 
 @register("crumpled_paper", CrumpledPaperParams, "trash")
 def build_crumpled_paper(p: CrumpledPaperParams, rng, rgba) -> Shape:
-    """Crumpled paper: one dented convex blob (random per seed) resting on its most stable face.
+    """Crumpled paper: a dented convex blob with three smaller lumps (random per seed), resting on
+    a stable face.
     Parts: body and grasp (the whole ball)."""
     c = pick_colour(rng, palette("paper", "white", "cream", "light_blue", "yellow"), rgba)
     r = p.radius_m
-    v = lumpy_blob_vertices(rng, (r, r * (0.85 + 0.15 * p.flatness), r * p.flatness), (0, 0, 0), 48, 0.3)
-    piece = mesh_piece(stable_blob_vertices(v), "body", c, extra_parts=("grasp",))
-    return Shape(pieces=[piece], mass_kg=p.mass_kg, friction=(0.9, 0.01, 0.001), description="crumpled paper")
+    blobs = [lumpy_blob_vertices(rng, (r, r * (0.85 + 0.15 * p.flatness), r * p.flatness), (0, 0, 0), 40, 0.3)]
+    for _ in range(3):
+        d = rng.normal(size=3)
+        d *= 0.45 * r / np.linalg.norm(d)
+        d[2] *= p.flatness
+        blobs.append(lumpy_blob_vertices(rng, (0.6 * r,) * 3, d, 24, 0.35))
+    pieces = [mesh_piece(v, "body", shade(c, 1.0 - 0.05 * k), extra_parts=("grasp",))
+              for k, v in enumerate(stable_blob_vertices(blobs))]
+    return Shape(pieces=pieces, mass_kg=p.mass_kg, friction=(0.9, 0.01, 0.001), description="crumpled paper")
 
 
 # ---------------------------------------------------------------------------- can
@@ -132,5 +143,6 @@ def build_debris(p: DebrisParams, rng, rgba) -> Shape:
     else:
         c = pick_colour(rng, palette("paper", "cream", "light_blue"), rgba)
         v = lumpy_blob_vertices(rng, (s, 0.8 * s, 0.25 * s), (0, 0, 0), 16, 0.2)
-    piece = mesh_piece(stable_blob_vertices(v), "body", c, extra_parts=("grasp",))
+    (v,) = stable_blob_vertices([v])
+    piece = mesh_piece(v, "body", c, extra_parts=("grasp",))
     return Shape(pieces=[piece], mass_kg=p.mass_kg, friction=(0.8, 0.005, 0.0005), description=f"{p.kind} (debris)")
