@@ -1,0 +1,76 @@
+"""Grounding: ray-voting markers and tally, affordance region, collision-aware refinement, RGB-D baseline."""
+
+from zerodex.grounding.affordance import AffordanceRegion, AffordanceView, box_yx_1000_to_pixels, vote_affordance_region
+from zerodex.grounding.baseline_rgbd import (
+    DepthLift,
+    StereoDepth,
+    StereoParams,
+    lift_pixel_stereo,
+    lift_pixel_with_depth,
+    stereo_depth_sgbm,
+)
+from zerodex.grounding.errors import (
+    AffordanceError,
+    DepthLiftError,
+    EmptyAffordanceRegionError,
+    GroundingError,
+    MarkerError,
+    NoCollisionFreePlacementError,
+    NoVotesError,
+    RefinementError,
+    StereoDepthError,
+    VotingError,
+)
+from zerodex.grounding.markers import MarkedView, MarkerStyle, draw_candidates_in_view, draw_markers, draw_ray_candidates
+from zerodex.grounding.refinement import (
+    Obstacle,
+    Penetration,
+    PlacedShape,
+    Refinement,
+    SceneGeometry,
+    grid_offsets,
+    max_penetration_m,
+    penetration,
+    refine_placement,
+)
+from zerodex.grounding.voting import Ballot, VoteResult, tally_votes
+
+__all__ = [
+    "AffordanceError",
+    "AffordanceRegion",
+    "AffordanceView",
+    "Ballot",
+    "DepthLift",
+    "DepthLiftError",
+    "EmptyAffordanceRegionError",
+    "GroundingError",
+    "MarkedView",
+    "MarkerError",
+    "MarkerStyle",
+    "NoCollisionFreePlacementError",
+    "NoVotesError",
+    "Obstacle",
+    "Penetration",
+    "PlacedShape",
+    "Refinement",
+    "RefinementError",
+    "SceneGeometry",
+    "StereoDepth",
+    "StereoDepthError",
+    "StereoParams",
+    "VoteResult",
+    "VotingError",
+    "box_yx_1000_to_pixels",
+    "draw_candidates_in_view",
+    "draw_markers",
+    "draw_ray_candidates",
+    "grid_offsets",
+    "lift_pixel_stereo",
+    "lift_pixel_with_depth",
+    "max_penetration_m",
+    "penetration",
+    "refine_placement",
+    "stereo_depth_sgbm",
+    "tally_votes",
+    "vote_affordance_region",
+]
