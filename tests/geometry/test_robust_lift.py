@@ -208,3 +208,22 @@ def test_distorted_views_are_undistorted_before_the_consensus():
     result = robust_lift(rig, exact_observations(rig, POINT))
     assert result.support == 3
     assert np.allclose(result.point_world, POINT, atol=1e-8)
+
+
+def test_narrow_baseline_agreement_is_not_accepted_with_an_angle_floor():
+    from zerodex.geometry import Camera, T_world_cam_look_at, intrinsics_from_vertical_fov
+    from zerodex.geometry.robust_lift import accepted, robust_lift
+
+    K = intrinsics_from_vertical_fov(640, 480, np.deg2rad(60))
+    target = np.array([0.0, 0.0, 0.0])
+    left = Camera("left", K, 640, 480, T_world_cam_look_at(np.array([-0.05, -1.0, 0.3]), target))
+    right = Camera("right", K, 640, 480, T_world_cam_look_at(np.array([0.05, -1.0, 0.3]), target))
+    side = Camera("side", K, 640, 480, T_world_cam_look_at(np.array([1.0, 0.0, 0.3]), target))
+    obs = {c.name: c.project_points(target[None])[0] for c in (left, right)}
+    obs["side"] = None
+    lift = robust_lift([left, right, side], obs)
+    assert 5.0 < lift.triangulation_angle_deg < 6.5
+    assert accepted(lift, 0.5) and not accepted(lift, 0.5, min_angle_deg=10.0)
+    obs["side"] = side.project_points(target[None])[0]
+    wide = robust_lift([left, right, side], obs)
+    assert wide.triangulation_angle_deg > 60 and accepted(wide, 0.5, min_angle_deg=10.0)

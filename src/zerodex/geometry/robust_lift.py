@@ -49,6 +49,9 @@ class LiftResult:
     seed_pair: the two views whose candidate won the consensus.
     refined: Gauss-Newton ran (on the inliers, or on the seed pair when fewer than two agree);
         support and errors are those of the refined point.
+    triangulation_angle_deg: the widest angle between two supporting views' rays at the point
+        (0 with fewer than two): a small angle means a narrow baseline and a poorly known depth,
+        however well the views agree.
     """
 
     point_world: np.ndarray | None
@@ -63,21 +66,25 @@ class LiftResult:
     seed_pair: tuple[str, str] | None
     refined: bool
     reason: str = ""
+    triangulation_angle_deg: float = 0.0
 
     @property
     def ok(self) -> bool:
         """A point was produced (whether it is accepted is the caller's call: `accepted`)."""
         return self.point_world is not None
 
-    def is_accepted(self, tau_frac: float = DEFAULT_TAU_FRAC) -> bool:
-        return accepted(self, tau_frac)
+    def is_accepted(self, tau_frac: float = DEFAULT_TAU_FRAC, min_angle_deg: float = 0.0) -> bool:
+        return accepted(self, tau_frac, min_angle_deg)
 
 
-def accepted(result: LiftResult, tau_frac: float = DEFAULT_TAU_FRAC) -> bool:
-    """True when the lift produced a point supported by at least `tau_frac * M` views."""
+def accepted(result: LiftResult, tau_frac: float = DEFAULT_TAU_FRAC, min_angle_deg: float = 0.0) -> bool:
+    """True when the lift produced a point supported by at least `tau_frac * M` views whose rays
+    span at least `min_angle_deg` at the point (0: the paper's rule, support alone)."""
     if not 0.0 <= tau_frac <= 1.0:
         raise GeometryError(f"tau_frac must be in [0, 1], got {tau_frac}")
-    return result.ok and result.support >= tau_frac * result.num_views
+    if not 0.0 <= min_angle_deg < 180.0:
+        raise GeometryError(f"min_angle_deg must be in [0, 180), got {min_angle_deg}")
+    return result.ok and result.support >= tau_frac * result.num_views and result.triangulation_angle_deg >= min_angle_deg
 
 
 def robust_lift(
@@ -175,7 +182,18 @@ def robust_lift(
         num_views=len(cams),
         seed_pair=(names[ia[best]], names[ib[best]]),
         refined=True,
+        triangulation_angle_deg=_widest_angle_deg(centres[point_inliers], point),
     )
+
+
+def _widest_angle_deg(centres: np.ndarray, point: np.ndarray) -> float:
+    """Widest angle (degrees) at `point` between rays from the (K, 3) camera centres."""
+    if centres.shape[0] < 2:
+        return 0.0
+    rays = point[None, :] - centres
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    cosines = np.clip(rays @ rays.T, -1.0, 1.0)
+    return float(np.degrees(np.arccos(cosines.min())))
 
 
 @dataclass(frozen=True, eq=False)

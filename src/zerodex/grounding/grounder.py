@@ -67,7 +67,10 @@ TABLE_CATEGORIES = ("table",)
 class GrounderConfig:
     """Parameters of grounding (defaults: the paper's values).
 
-    tau_frac: triangulation is accepted when its support reaches tau_frac * M views.
+    tau_frac: triangulation is accepted when its support reaches tau_frac * M views, and
+    min_triangulation_angle_deg: when the supporting views' rays also span at least this angle at
+    the point (the paper has no such test; without it two views of a narrow stereo pair can agree
+    on a point whose depth is off by decimetres, and the lift is wrongly accepted).
     epsilon_px: reprojection threshold at 640x480, scaled with each image's diagonal.
     min_depth_m, max_depth_m, depth_step_m: ray-voting candidates along the reference ray (camera z).
     top_m: candidates each view may vote for. affordance: "conditioned" (boxes asked after the lift,
@@ -78,6 +81,7 @@ class GrounderConfig:
     """
 
     tau_frac: float = 0.5
+    min_triangulation_angle_deg: float = 10.0
     epsilon_px: float = 20.0
     min_depth_m: float = 0.5
     max_depth_m: float = 2.0
@@ -257,7 +261,7 @@ class Grounder:
                 answers[v] = None if yx is None else (float(yx[0]), float(yx[1]))
                 observations[v] = None if yx is None else rig[v].yx_1000_to_pixels(np.array(yx, dtype=float).reshape(1, 2))[0]
             lift = robust_lift(rig, observations, epsilon_px=cfg.epsilon_px)
-            lifted[target.name] = (answers, lift, accepted(lift, cfg.tau_frac))
+            lifted[target.name] = (answers, lift, accepted(lift, cfg.tau_frac, cfg.min_triangulation_angle_deg))
 
         # ---- round 3: ray votes for unaccepted keypoints (+ conditioned affordance boxes)
         t0 = time.perf_counter()

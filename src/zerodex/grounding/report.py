@@ -129,7 +129,7 @@ def _keypoint_dict(k: KeypointResult, result: GroundingResult) -> dict[str, Any]
         "support_views": list(lift.support_views),
         "outlier_views": list(lift.outlier_views),
         "null_views": list(lift.null_views),
-        "reprojection_errors_px": {v: float(e) for v, e in lift.errors_px.items()},
+        "reprojection_errors_px": {v: (float(e) if np.isfinite(e) else None) for v, e in lift.errors_px.items()},
         "triangulated_point_world": _vec(lift.point_world),
         "answers_yx_1000": {v: (None if a is None else [float(a[0]), float(a[1])]) for v, a in k.answers_yx_1000.items()},
         "ballots": [{"view": b.view, "ranked_indices": list(b.ranked_indices)} for b in k.ballots],

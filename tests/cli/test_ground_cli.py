@@ -1,0 +1,78 @@
+"""`zerodex demo` and `zerodex ground` end to end on a small simulated scene."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from zerodex.cli.app import app
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    result = runner.invoke(app, ["demo", "--views", "3", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    return out, result
+
+
+@pytest.mark.slow
+def test_demo_writes_the_run_directory_and_prints_its_path_last(demo_run):
+    out, result = demo_run
+    for rel in ("grounding.json", "contact_sheet.png", "scene_3d.png", "log.txt", "vlm_calls.jsonl", "capture/rig.json", "capture/objects/objects.json"):
+        assert (out / rel).exists(), rel
+    assert result.output.strip().splitlines()[-1] == str(out)
+    assert "simulated VLM" in result.output
+    doc = json.loads((out / "grounding.json").read_text())
+    assert doc["vlm"]["simulated"] is True and len(doc["views"]) == 3
+    assert len(list((out / "overlays").glob("*.png"))) == 3
+    grasp = next(e for e in doc["errors_vs_ground_truth"] if e["label"] == "GRASP")
+    assert grasp["error_m"] is not None and grasp["error_m"] < 0.10
+
+
+@pytest.mark.slow
+def test_ground_on_a_saved_simulated_capture_with_json(demo_run, tmp_path):
+    out, _ = demo_run
+    result = runner.invoke(app, ["ground", "--capture", str(out / "capture"), "--vlm", "sim", "--views", "2", "--out", str(tmp_path / "g"), "--json"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert len(doc["views"]) == 2
+    assert doc["keypoints"] and all(k["method"] in ("triangulation", "ray_voting", "failed") for k in doc["keypoints"])
+    assert (tmp_path / "g" / "grounding.json").exists()
+
+
+@pytest.mark.slow
+def test_sim_vlm_refuses_a_real_capture_in_one_line(demo_run, tmp_path):
+    out, _ = demo_run
+    real = tmp_path / "real"
+    shutil.copytree(out / "capture", real)
+    (real / "scene.json").unlink()
+    from zerodex.cli.app import main
+    import sys
+
+    argv = sys.argv
+    sys.argv = ["zerodex", "ground", "--capture", str(real), "--vlm", "sim", "--out", str(tmp_path / "r")]
+    try:
+        with pytest.raises(SystemExit) as info:
+            main()
+    finally:
+        sys.argv = argv
+    assert info.value.code == 2
+
+
+def test_unknown_view_name_is_a_clear_error(tmp_path):
+    from zerodex.cli.ground import _select_views
+    from zerodex.capture import Capture
+    from zerodex.errors import ZeroDexError
+    from zerodex.geometry import Rig
+    from tests.geometry.helpers import make_camera
+
+    cap = Capture(rig=Rig((make_camera("a"), make_camera("b", eye=(1, 1, 1)))), images={n: np.zeros((480, 640, 3), np.uint8) for n in "ab"})
+    assert _select_views(cap, "1").rig.names == ("a",)
+    assert _select_views(cap, "b").rig.names == ("b",)
+    with pytest.raises(ZeroDexError, match="unknown camera"):
+        _select_views(cap, "a,zz")
