@@ -160,3 +160,46 @@ def test_ray_votes_are_the_nearest_visible_candidates_best_first(toy_truth):
     assert ray_votes(None, cands, idx, visible, cam, 3) == ()
     # equal distances break by the smaller index
     assert ray_votes(np.array([120.0, 100.0]), cands[:3], idx[:3], None, cam, 2) == (11, 12)
+
+
+def _region_view(seen_label: int) -> tuple:
+    """A 640x480 view whose centre pixel shows `seen_label`; a container (labels 1 rim, 2 floor) fills the middle."""
+    from zerodex.sim.sim_vlm.truth import SurfaceTruth, ViewTruth
+
+    from .sim_vlm_toy import make_camera
+
+    cam = make_camera("top", np.array([0.0, 0.01, 1.0]), np.array([0.0, 0.0, 0.0]))
+    labels = np.zeros((480, 640), np.int32)
+    labels[140:340, 220:420] = 1
+    labels[235:245, 315:325] = seen_label
+    opening = SurfaceTruth("bin_0", "opening", (2,), np.zeros(3), {"top": 0.02}, aim="region", owner_labels=(1, 2))
+    return ViewTruth(cam, labels), opening
+
+
+def test_region_is_aimed_at_its_projected_centre_through_its_own_walls():
+    view, opening = _region_view(seen_label=1)  # the floor is hidden; the rim is seen at the centre
+    out = point_in_view(view, opening, PERFECT, query_rng(0, "r"))
+    assert out.reason == "visible"
+    np.testing.assert_allclose(out.aimed_uv_px, np.rint(view.camera.project_points(np.zeros((1, 3)))[0]))
+
+
+def test_region_hidden_by_another_object_follows_the_occlusion_rule():
+    view, opening = _region_view(seen_label=7)
+    outs = [point_in_view(view, opening, DEFAULT, query_rng(s, "r")).reason for s in range(1000)]
+    assert set(outs) == {"surface_at_centre", "occluded_null"}
+    assert outs.count("surface_at_centre") / 1000 == pytest.approx(0.6, abs=0.06)
+
+
+def test_group_is_aimed_at_the_centroid_of_its_visible_pixels_even_between_instances():
+    from zerodex.sim.sim_vlm.truth import SurfaceTruth, ViewTruth
+
+    from .sim_vlm_toy import make_camera
+
+    cam = make_camera("top", np.array([0.0, 0.01, 1.0]), np.array([0.0, 0.0, 0.0]))
+    labels = np.zeros((480, 640), np.int32)
+    labels[100:110, 100:110] = 3
+    labels[100:110, 300:310] = 4
+    debris = SurfaceTruth("debris", None, (3, 4), np.zeros(3), {"top": 1.0}, aim="centroid")
+    out = point_in_view(ViewTruth(cam, labels), debris, PERFECT, query_rng(0, "g"))
+    np.testing.assert_allclose(out.uv_px, [204.5, 104.5])
+    assert out.surface_label == 0  # the table between the two pieces

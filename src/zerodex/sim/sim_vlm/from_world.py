@@ -3,7 +3,8 @@
 Label maps keep the world's segmentation labels ((object, primary part) ids); a part's labels are
 those of the pieces that make it up, including pieces that carry it as an extra part. A role
 naming a group of several instances (the debris a broom sweeps) becomes one group surface whose
-centre is the scenario's evaluation target. The task comes from the scenario's spec: mode, roles,
+centre is the scenario's evaluation target and whose points aim at the centroid of the instances'
+visible pixels. Region parts ('opening', 'support') aim at their projected centre. The task comes from the scenario's spec: mode, roles,
 and the parts its evaluation targets name.
 """
 
@@ -76,17 +77,24 @@ def truth_from_ground_truth(
         views.append(ViewTruth(rig[cam_name], np.asarray(view.labels_map)))
     objects: dict[str, ObjectTruth] = {}
     for name, obj in gt.objects.items():
+        all_labels = tuple(sorted({lbl for part in obj.part_names for lbl in _part_labels(obj, part, label_index)}))
+        if not all_labels:
+            continue  # an object with no label (nothing of it can ever be seen)
+        regions = {r.part for r in getattr(obj.model, "regions", ())}
         parts = {}
         for part in obj.part_names:
             part_labels = _part_labels(obj, part, label_index)
             if not part_labels:
                 continue
             parts[part] = SurfaceTruth(
-                name, part, part_labels, obj.part_centers_world[part], {c: v.visible_fraction.get((name, part), 0.0) for c, v in gt.views.items()}
+                name,
+                part,
+                part_labels,
+                obj.part_centers_world[part],
+                {c: v.visible_fraction.get((name, part), 0.0) for c, v in gt.views.items()},
+                aim="region" if part in regions else "visible_centre",
+                owner_labels=all_labels,
             )
-        all_labels = tuple(sorted({lbl for s in parts.values() for lbl in s.labels}))
-        if not all_labels:
-            continue  # an object with no label (nothing of it can ever be seen)
         whole = SurfaceTruth(name, None, all_labels, obj.center_world, {c: _object_fraction(v, name, obj.part_names) for c, v in gt.views.items()})
         objects[name] = ObjectTruth(name, obj.category, whole, parts)
     task = None
@@ -185,12 +193,14 @@ def _group(objects: dict[str, ObjectTruth], group: str, names: list[str], target
     for part in sorted(part_names):
         surfaces = [m.parts[part] for m in members]
         centre = np.mean([s.centre_world for s in surfaces], axis=0)
-        parts[part] = SurfaceTruth(group, part, tuple(sorted({l for s in surfaces for l in s.labels})), centre, _mean_fraction(surfaces))
+        labels = tuple(sorted({lbl for s in surfaces for lbl in s.labels}))
+        parts[part] = SurfaceTruth(group, part, labels, centre, _mean_fraction(surfaces), aim="centroid")
     wholes = [m.whole for m in members]
     centre = targets_world.get(centre_of_target) if centre_of_target else None
     if centre is None:
         centre = np.mean([w.centre_world for w in wholes], axis=0)
-    whole = SurfaceTruth(group, None, tuple(sorted({l for w in wholes for l in w.labels})), np.asarray(centre), _mean_fraction(wholes))
+    labels = tuple(sorted({lbl for w in wholes for lbl in w.labels}))
+    whole = SurfaceTruth(group, None, labels, np.asarray(centre), _mean_fraction(wholes), aim="centroid")
     objects[group] = ObjectTruth(group, GROUP_CATEGORY_PREFIX + members[0].category, whole, parts)
     return group
 

@@ -65,37 +65,52 @@ def point_in_view(
 ) -> PointOutcome:
     """Where the simulated VLM points for `surface` in `view` (the issue's occlusion rule, plus noise).
 
+    Surfaces (aim "visible_centre"; "centroid" for groups, the unsnapped centroid of the visible pixels):
     - visible fraction >= threshold and visible pixels exist: aim at the visible centre;
     - otherwise, if the surface's projected centre is in the image: with probability
       `occluder_probability` aim at that pixel (whatever surface is seen there, usually the
       occluder), else null;
     - otherwise (projected centre out of frame or behind the camera): null.
+    Regions (aim "region": a cavity or a top is a place, not a surface): aim at the projected
+    centre when the pixel there shows the owning object itself (its rim, walls, floor); when
+    another object is seen there, the occlusion rule above applies; out of frame: null.
     The aimed pixel gets isotropic Gaussian noise (sigma scaled with the image diagonal) and is
     clipped to the image. Draws: one uniform, then two normals, always.
     """
     camera = view.camera
     u_occluder = rng.random()
     noise = rng.standard_normal(2) * profile.point_sigma_px(camera.width, camera.height)
-    centre = view.visible_centre(surface.labels)
     aimed: np.ndarray | None = None
     reason: PointReason
-    if surface.fraction_in(view.name) >= profile.occlusion.visible_fraction_threshold and centre is not None:
-        aimed = centre
+    centre_px = _projected_centre_px(view, surface)
+    if surface.aim == "region":
+        visible = centre_px is not None and view.label_at(centre_px) in surface.owner_labels
+        aimed = centre_px if visible else None
+    elif surface.fraction_in(view.name) >= profile.occlusion.visible_fraction_threshold:
+        aimed = view.visible_centre(surface.labels) if surface.aim == "visible_centre" else view.visible_centroid(surface.labels)
+    if aimed is not None:
         reason = "visible"
+    elif centre_px is None:
+        reason = "out_of_frame"
+    elif u_occluder < profile.occlusion.occluder_probability:
+        aimed = centre_px
+        reason = "surface_at_centre"
     else:
-        proj = camera.project(surface.centre_world[None, :])
-        if not bool(proj.in_image[0]):
-            reason = "out_of_frame"
-        elif u_occluder < profile.occlusion.occluder_probability:
-            aimed = np.clip(np.rint(proj.uv_px[0]), [0, 0], [camera.width - 1, camera.height - 1])
-            reason = "surface_at_centre"
-        else:
-            reason = "occluded_null"
+        reason = "occluded_null"
     if aimed is None:
         return PointOutcome(None, None, reason, None)
     label = view.label_at(aimed)
     uv = clip_to_image(aimed + noise, camera)
     return PointOutcome(uv, aimed, reason, label)
+
+
+def _projected_centre_px(view: ViewTruth, surface: SurfaceTruth) -> np.ndarray | None:
+    """(2,) the pixel (integer u, v) containing the surface's projected centre, or None out of frame."""
+    camera = view.camera
+    proj = camera.project(surface.centre_world[None, :])
+    if not bool(proj.in_image[0]):
+        return None
+    return np.clip(np.rint(proj.uv_px[0]), [0, 0], [camera.width - 1, camera.height - 1])
 
 
 def clip_to_image(uv_px: np.ndarray, camera: Camera) -> np.ndarray:

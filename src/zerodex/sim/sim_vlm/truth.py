@@ -22,6 +22,7 @@ from zerodex.sim.sim_vlm.errors import SimVLMError
 UNLABELLED = 0
 
 Mode = Literal["pick", "tool"]
+Aim = Literal["visible_centre", "region", "centroid"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,6 +75,14 @@ class ViewTruth:
             cache[key] = centre
         return cache[key]
 
+    def visible_centroid(self, labels: tuple[int, ...]) -> np.ndarray | None:
+        """(2,) pixel (u, v) centroid of the labels' visible pixels (not snapped onto them), or None."""
+        centre = self.visible_centre(labels)  # fills the mask cache; None when nothing is visible
+        if centre is None:
+            return None
+        vs, us = np.nonzero(self.mask(labels))
+        return np.array([us.mean(), vs.mean()])
+
     def label_at(self, uv_px: np.ndarray) -> int:
         """Label of the pixel containing (u, v); the point must lie in the image."""
         u = int(np.clip(np.rint(uv_px[0]), 0, self.camera.width - 1))
@@ -87,6 +96,10 @@ class SurfaceTruth:
 
     labels: segmentation labels that show it; centre_world: (3,) its centre (metres, world frame);
     visible_fraction: per view name, the fraction of it that is visible there (0 when out of frame).
+    aim: how a point at it is aimed (see `pointing.point_in_view`): "visible_centre" for surfaces;
+    "region" for places ('opening', 'support': the centre of a cavity or a top, seen through the
+    object's own surfaces, whose labels are `owner_labels`); "centroid" for a group of instances
+    (the centroid of their visible pixels, which may fall between them).
     """
 
     object_name: str
@@ -94,6 +107,8 @@ class SurfaceTruth:
     labels: tuple[int, ...]
     centre_world: np.ndarray
     visible_fraction: Mapping[str, float]
+    aim: Aim = "visible_centre"
+    owner_labels: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         centre = np.asarray(self.centre_world, dtype=np.float64).reshape(-1)
@@ -106,7 +121,10 @@ class SurfaceTruth:
                 raise SimVLMError(f"{self.key}: visible fraction in view '{view}' must be in 0..1, got {frac}")
         centre.setflags(write=False)
         object.__setattr__(self, "centre_world", centre)
+        if self.aim not in ("visible_centre", "region", "centroid"):
+            raise SimVLMError(f"{self.key}: aim must be visible_centre, region or centroid, got {self.aim!r}")
         object.__setattr__(self, "labels", tuple(int(v) for v in self.labels))
+        object.__setattr__(self, "owner_labels", tuple(int(v) for v in (self.owner_labels or self.labels)))
         object.__setattr__(self, "visible_fraction", MappingProxyType({k: float(v) for k, v in self.visible_fraction.items()}))
 
     @property
