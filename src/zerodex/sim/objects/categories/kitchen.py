@@ -78,9 +78,12 @@ def build_mug(p: MugParams, rng, rgba) -> Shape:
     pieces = revolved_wall([(r, bottom_t), (r, h)], t, 20, lambda a, k: "body", c)
     pieces.append(disc_piece(0.0, bottom_t, r, "opening", c))
     zc = 0.5 * h
-    arc = arc_points((r - 0.5 * t, 0.0, zc), 1.0, (1.0, 0.0, 0.0), (0.0, 0.0, 1.0), np.pi / 2, -np.pi / 2, 7)
-    arc = [np.array([r - 0.5 * t + (q[0] - (r - 0.5 * t)) * p.handle_reach_m, 0.0, zc + (q[2] - zc) * 0.30 * h]) for q in arc]
-    pieces += capsule_chain(arc, p.handle_tube_radius_m, lambda i: "grasp", c)
+    tr = p.handle_tube_radius_m
+    x_attach = r - t + tr + 0.001  # the capsule caps stay inside the wall, not poking into the cup
+    x_out = r - 0.5 * t + p.handle_reach_m
+    arc = arc_points((0.0, 0.0, 0.0), 1.0, (1.0, 0.0, 0.0), (0.0, 0.0, 1.0), np.pi / 2, -np.pi / 2, 7)
+    arc = [np.array([x_attach + q[0] * (x_out - x_attach), 0.0, zc + q[2] * 0.30 * h]) for q in arc]
+    pieces += capsule_chain(arc, tr, lambda i: "grasp", c)
     return Shape(
         pieces=pieces, mass_kg=p.mass_kg, friction=CERAMIC,
         regions=(cavity_region(r - t, bottom_t, h),),
@@ -220,7 +223,7 @@ def build_pot(p: PotParams, rng, rgba) -> Shape:
     zh = 0.82 * h
     w = 0.035
     for sign, part in ((1.0, "grasp"), (-1.0, "handle_secondary")):
-        x0, x1 = sign * (r - 0.5 * t), sign * (r + p.handle_reach_m)
+        x0, x1 = sign * (r - t + p.handle_tube_radius_m + 0.001), sign * (r + p.handle_reach_m)
         pts = [(x0, -w, zh), (x1, -w, zh), (x1, w, zh), (x0, w, zh)]
         pieces += capsule_chain(pts, p.handle_tube_radius_m, lambda i, part=part: part, hc, density_scale=0.5)
     return Shape(
@@ -265,7 +268,8 @@ def build_pan(p: PanParams, rng, rgba) -> Shape:
     z0 = 0.7 * h
     tilt = np.radians(10.0)
     d = np.array([np.cos(tilt), 0.0, np.sin(tilt)])
-    p0 = np.array([R - 0.5 * t, 0.0, z0])
+    r_wall = float(np.interp(z0, [z for _, z in prof], [r for r, _ in prof]))
+    p0 = np.array([r_wall - 0.5 * t, 0.0, z0])
     neck = p0 + 0.25 * p.handle_length_m * d
     end = p0 + p.handle_length_m * d
     pieces.append(cylinder_between(p0, neck, 0.6 * p.handle_radius_m, "body", c, density_scale=0.5))
