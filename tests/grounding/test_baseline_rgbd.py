@@ -118,6 +118,17 @@ def test_window_median_ignores_zero_and_nan():
     assert lift.depth_m == pytest.approx(1.1)
 
 
+def test_window_grows_over_holes_only_when_asked():
+    depth = np.zeros((H, W), np.float32)
+    depth[100, 206] = 1.5  # 6 px right of the pixel: outside 5x5 and 9x9, inside 13x13
+    with pytest.raises(DepthLiftError, match="5x5 window"):
+        lift_pixel_with_depth(LEFT, np.array([200.0, 100.0]), depth)
+    with pytest.raises(DepthLiftError, match="9x9 window"):
+        lift_pixel_with_depth(LEFT, np.array([200.0, 100.0]), depth, max_window_px=11)
+    lift = lift_pixel_with_depth(LEFT, np.array([200.0, 100.0]), depth, max_window_px=21)
+    assert lift.window_px == 13 and lift.depth_m == pytest.approx(1.5)
+
+
 def test_no_valid_depth_is_a_typed_failure():
     depth = np.zeros((H, W), np.float32)
     depth[0, 0] = np.nan

@@ -42,7 +42,9 @@ class StereoParams:
 
     alpha: cv2.stereoRectify's free scaling (1 keeps every source pixel in the rectified image, so
     every left pixel can get a depth). block_size: matching window (odd). P1/P2 follow OpenCV's
-    advice, 8 and 32 times block_size squared.
+    advice, 8 and 32 times block_size squared. min_texture_std: disparities where the rectified
+    left image's grey-level standard deviation over a (block_size + 2)^2 window is below this are
+    dropped (textureless patches match anywhere); 0 keeps all.
     """
 
     min_depth_m: float = 0.3
@@ -53,6 +55,7 @@ class StereoParams:
     disp12_max_diff: int = 1
     alpha: float = 1.0
     max_disparities: int = 512
+    min_texture_std: float = 0.5
 
     def __post_init__(self) -> None:
         if not (self.min_depth_m > 0):
@@ -87,12 +90,15 @@ def lift_pixel_with_depth(
     depth_m: np.ndarray,
     window_px: int = DEFAULT_WINDOW_PX,
     method: str = "rgbd_exact",
+    max_window_px: int | None = None,
 ) -> DepthLift:
     """Lift (2,) pixel `uv_px` of `camera` with the (H, W) z-depth image `depth_m`.
 
     The depth is the median over a `window_px` x `window_px` window around the nearest pixel
-    (clipped at the image border), ignoring 0 and NaN. Raises DepthLiftError when the pixel is
-    outside the image or the window holds no valid depth.
+    (clipped at the image border), ignoring 0 and NaN. With `max_window_px`, a window without
+    valid depth grows by 4 px steps up to that size before giving up (hole filling for stereo
+    maps; `DepthLift.window_px` reports the size used). Raises DepthLiftError when the pixel is
+    outside the image or no window holds a valid depth.
     """
     depth = np.asarray(depth_m)
     if depth.shape != (camera.height, camera.width):
@@ -110,19 +116,25 @@ def lift_pixel_with_depth(
         )
     col = int(np.clip(np.rint(uv[0]), 0, camera.width - 1))
     row = int(np.clip(np.rint(uv[1]), 0, camera.height - 1))
-    half = window_px // 2
-    patch = depth[max(0, row - half) : row + half + 1, max(0, col - half) : col + half + 1].astype(np.float64)
-    values = patch[np.isfinite(patch) & (patch > 0)]
+    largest = window_px if max_window_px is None else max(window_px, int(max_window_px))
+    size = window_px
+    while True:
+        half = size // 2
+        patch = depth[max(0, row - half) : row + half + 1, max(0, col - half) : col + half + 1].astype(np.float64)
+        values = patch[np.isfinite(patch) & (patch > 0)]
+        if values.size or size + 4 > largest:
+            break
+        size += 4
     if values.size == 0:
         raise DepthLiftError(
-            f"camera '{camera.name}': no valid depth (all 0 or NaN) in the {window_px}x{window_px} window at "
+            f"camera '{camera.name}': no valid depth (all 0 or NaN) in the {size}x{size} window at "
             f"pixel ({uv[0]:.1f}, {uv[1]:.1f})"
         )
     z = float(np.median(values))
     point = camera.pixels_at_depth_to_world(uv[None], np.array([z]))[0]
     point.setflags(write=False)
     uv.setflags(write=False)
-    return DepthLift(point, z, uv, int(values.size), int(window_px), camera.name, method)
+    return DepthLift(point, z, uv, int(values.size), int(size), camera.name, method)
 
 
 def stereo_depth_sgbm(
@@ -199,8 +211,17 @@ def stereo_depth_sgbm(
         speckleRange=params.speckle_range,
         mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY,
     )
-    disp = sgbm.compute(rect_l, rect_r).astype(np.float32) / 16.0
+    # Pad on the left so that SGBM also matches the first num_disp columns, then crop the padding.
+    pad_l = cv2.copyMakeBorder(rect_l, 0, 0, num_disp, 0, cv2.BORDER_REPLICATE)
+    pad_r = cv2.copyMakeBorder(rect_r, 0, 0, num_disp, 0, cv2.BORDER_REPLICATE)
+    disp = sgbm.compute(pad_l, pad_r)[:, num_disp:].astype(np.float32) / 16.0
     disp[disp <= 0] = np.nan
+    if params.min_texture_std > 0:
+        # Textureless patches (a plain wall, a black bin) match anywhere: drop their disparities.
+        g = rect_l.astype(np.float32)
+        mean = cv2.boxFilter(g, -1, (bs + 2, bs + 2))
+        var = cv2.boxFilter(g * g, -1, (bs + 2, bs + 2)) - mean * mean
+        disp[np.sqrt(np.maximum(var, 0.0)) < params.min_texture_std] = np.nan
 
     # Map every original left pixel to the rectified image, read its disparity (nearest pixel so
     # that depth edges are not blended), and reproject into the original left camera frame.
@@ -237,10 +258,12 @@ def lift_pixel_stereo(
     uv_px: np.ndarray,
     window_px: int = DEFAULT_WINDOW_PX,
     params: StereoParams = StereoParams(),
+    max_window_px: int | None = None,
 ) -> tuple[DepthLift, StereoDepth]:
     """Lift a left-camera pixel with depth from the stereo pair; returns the lift and the depth map."""
     stereo = stereo_depth_sgbm(left_image, right_image, left, right, params)
-    return lift_pixel_with_depth(left, uv_px, stereo.depth_m, window_px, method="rgbd_stereo"), stereo
+    lift = lift_pixel_with_depth(left, uv_px, stereo.depth_m, window_px, "rgbd_stereo", max_window_px)
+    return lift, stereo
 
 
 def _dist8(camera: Camera) -> np.ndarray:
