@@ -366,26 +366,46 @@ def _arrange_in_region(world: World, names: list[str], container: str, part: str
     lo, hi = np.asarray(region.box_min_obj), np.asarray(region.box_max_obj)
     T_c = world.T_world_obj(container)
     axis = 0 if hi[0] - lo[0] >= hi[1] - lo[1] else 1
-    n = len(names)
+    cross = 1 - axis
     floor_z = max(lo[2], float(region.center_obj[2])) if part == "support" else lo[2]
-    stack_z = floor_z + 0.01
-    for i, name in enumerate(names):
+    # orient each item (laid down if too tall and slender; turned so its narrow side is along the
+    # region's long axis), then pack the items side by side along that axis, stacking if they do not fit
+    items = []
+    for name in names:
         obj = world.objects[name]
         b = obj.bounds_obj()
+        extent = b[1] - b[0]
         R_local = np.eye(3)
-        if part != "support" and b[1, 2] - b[0, 2] > 0.8 * (hi[2] - floor_z):
-            # too tall to stand inside the region: lay it down, its length along the region's long axis
-            R_local = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
-            if axis == 1:
-                R_local = _rot_z(np.pi / 2) @ R_local
+        if part != "support" and extent[2] > 0.8 * (hi[2] - floor_z) and extent[2] >= extent[:2].max():
+            R_local = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # a bottle lies down
         corners = np.array([[x, y, z] for x in b[:, 0] for y in b[:, 1] for z in b[:, 2]]) @ R_local.T
+        ext = corners.max(axis=0) - corners.min(axis=0)
+        if ext[cross] > ext[axis] and ext[cross] > hi[cross] - lo[cross]:
+            pass  # keep: turned, it would not fit across
+        elif ext[axis] > ext[cross]:
+            R_local = _rot_z(np.pi / 2) @ R_local
+            corners = corners @ _rot_z(np.pi / 2).T
+        items.append((name, R_local, corners))
+    widths = [float(c[:, axis].max() - c[:, axis].min()) for _, _, c in items]
+    gap = 0.01
+    total = sum(widths) + gap * (len(items) - 1)
+    length = float(hi[axis] - lo[axis])
+    centre_axis = float(region.center_obj[axis])
+    if total <= length:
+        starts = centre_axis - total / 2 + np.concatenate([[0.0], np.cumsum(np.array(widths[:-1]) + gap)])
+        spots = starts + np.array(widths) / 2
+    else:
+        spots = lo[axis] + length * (np.arange(len(items)) + 0.5) / len(items)
+    placed: list[tuple[np.ndarray, float]] = []  # footprint (4, 2) and top z, container frame
+    for (name, R_local, corners), spot in zip(items, spots):
         p = np.array(region.center_obj, dtype=float)
-        if n > 1:
-            span = 0.6 * (hi[axis] - lo[axis])
-            p[axis] = lo[axis] + (hi[axis] - lo[axis] - span) / 2 + span * (i + 0.5) / n
-        p[2] = stack_z - corners[:, 2].min()
-        p[:2] -= corners[:, :2].mean(axis=0)  # centre the item's footprint on the spot
-        stack_z += 0.5 * float(corners[:, 2].max() - corners[:, 2].min())  # staggered drop heights
+        p[axis] = spot
+        p[:2] -= (corners[:, :2].max(axis=0) + corners[:, :2].min(axis=0)) / 2  # centre the footprint on the spot
+        lo_xy, hi_xy = corners[:, :2].min(axis=0) + p[:2], corners[:, :2].max(axis=0) + p[:2]
+        poly = np.array([[lo_xy[0], lo_xy[1]], [hi_xy[0], lo_xy[1]], [hi_xy[0], hi_xy[1]], [lo_xy[0], hi_xy[1]]])
+        base = max([floor_z] + [top for fp, top in placed if _overlap(poly, fp, 0.0)]) + 0.005
+        p[2] = base - corners[:, 2].min()
+        placed.append((poly, base + float(corners[:, 2].max() - corners[:, 2].min())))
         T = np.eye(4)
         T[:3, :3] = T_c[:3, :3] @ R_local
         T[:3, 3] = T_c[:3, :3] @ p + T_c[:3, 3]

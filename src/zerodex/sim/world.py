@@ -33,6 +33,8 @@ ROBOT_PREFIX = "robot/"
 WORKSPACE_CENTER_WORLD = (0.05, 0.0, TABLE_TOP_Z_M)
 #: Largest tolerated interpenetration after settling, metres.
 MAX_PENETRATION_M = 1e-3
+#: Contact time constant of the table and the objects (seconds; MuJoCo's default is 0.02).
+CONTACT_TIMECONST_S = 0.005
 #: Speeds under which an object counts as at rest.
 REST_LINEAR_SPEED_M_S = 2e-3
 REST_ANGULAR_SPEED_RAD_S = 2e-2
@@ -230,7 +232,6 @@ def build_world(
     spec.option.timestep = timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    spec.option.noslip_iterations = 2
     _set_visual(spec, rig)
     _add_room(spec)
     robot_binding = None
@@ -254,6 +255,7 @@ def build_world(
     except Exception as exc:  # MuJoCo's compiler reports a bad spec with a plain ValueError
         raise SimError(f"scene does not compile: {exc}") from None
     _hide_duplicate_collision_geoms(model)
+    _stiffen_object_contacts(model, list(body_names))
     data = mujoco.MjData(model)
     robot = robot_binding(model, data) if robot_binding is not None else None
     mujoco.mj_forward(model, data)
@@ -394,6 +396,22 @@ def _hide_duplicate_collision_geoms(model: mujoco.MjModel) -> None:
         if name.startswith(ROBOT_PREFIX) and name.endswith("_col") and name[:-4] + "_vis" in names:
             if model.geom_group[g] in DEFAULT_RENDERED_GROUPS:
                 model.geom_group[g] = HIDDEN_GEOM_GROUP
+
+
+def _stiffen_object_contacts(model: mujoco.MjModel, object_names: list[str]) -> None:
+    """Contact time constant `CONTACT_TIMECONST_S` for the table and every library object's geoms.
+
+    MuJoCo's default (0.02 s) lets a falling millimetre-sized piece of debris sink several
+    millimetres into what it lands on, through a dustpan's 4 mm floor; 0.005 s (2.5 time steps
+    of 2 ms, the stable minimum is 2) keeps resting penetration and impacts well under 1 mm.
+    Robot geoms keep their own parameters (MuJoCo mixes the two sides of a contact).
+    """
+    objects = set(object_names)
+    for g in range(model.ngeom):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        head = name.partition("/")[0]
+        if head in objects or head == "table":
+            model.geom_solref[g] = [CONTACT_TIMECONST_S, 1.0]
 
 
 def _label_geoms(model: mujoco.MjModel, object_names: list[str]) -> tuple[tuple[tuple[str, str], ...], np.ndarray]:
