@@ -40,6 +40,11 @@ def pick_truth(pick_scene):
     return SimulatedVLM(pick_scene).truth
 
 
+@pytest.fixture(scope="module")
+def pick_capture(pick_scene):
+    return pick_scene.capture(depth=False)
+
+
 def images(views) -> tuple[QueryImage, ...]:
     return tuple(QueryImage(v, pixels=np.zeros((4, 4, 3), np.uint8)) for v in views)
 
@@ -79,7 +84,7 @@ def test_pick_scene_task_and_labels_come_from_the_scenario(pick_scene, pick_trut
 @pytest.mark.parametrize("which", ["pick_scene", "tool_scene"])
 def test_perfect_points_triangulate_onto_the_evaluation_targets(which, request):
     scene = request.getfixturevalue(which)
-    vlm = SimulatedVLM(scene, "perfect", seed=0)
+    vlm = SimulatedVLM(request.getfixturevalue("pick_truth") if which == "pick_scene" else scene, "perfect", seed=0)
     plan, targets, answers = ask_all_views(vlm)
     targets_world = scene.ground_truth().targets_world
     assert plan.need_tool is (which == "tool_scene")
@@ -103,6 +108,21 @@ def test_default_noise_on_a_scene_is_seeded_and_differs_by_view(pick_truth):
     assert len(set(grasps)) == len(grasps)
 
 
-def test_a_capture_of_the_scene_is_refused(pick_scene):
-    with pytest.raises(MissingGroundTruthError, match="simulated capture"):
-        SimulatedVLM(pick_scene.capture(depth=False))
+def test_a_simulated_capture_is_answered_from_its_rebuilt_scene(pick_capture, pick_truth):
+    rebuilt = SimulatedVLM(pick_capture, "default", seed=2)
+    assert rebuilt.truth.fingerprint == pick_truth.fingerprint
+    assert ask_all_views(rebuilt)[2] == ask_all_views(SimulatedVLM(pick_truth, "default", seed=2))[2]
+
+
+def test_a_capture_without_simulator_ground_truth_is_refused(pick_scene, pick_capture):
+    from zerodex.capture import Capture
+
+    real = Capture(pick_scene.rig, {c.name: np.zeros((c.height, c.width, 3), np.uint8) for c in pick_scene.rig}, instruction="x")
+    with pytest.raises(MissingGroundTruthError, match="without simulator ground truth"):
+        SimulatedVLM(real)
+    saved = pick_capture
+    images = dict(saved.images)
+    images[pick_scene.rig.names[0]] = np.full_like(images[pick_scene.rig.names[0]], 255)
+    edited = Capture(saved.rig, images, instruction=saved.instruction, scene=saved.scene)
+    with pytest.raises(MissingGroundTruthError, match="cannot recover the simulator ground truth.*does not match"):
+        SimulatedVLM(edited)

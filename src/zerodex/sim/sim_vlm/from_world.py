@@ -34,18 +34,16 @@ def truth_from_source(source: Any) -> SimTruth | None:
 
     Accepted: a `SimTruth`; a scene with `.rig` and `.ground_truth()` (or a `.ground_truth`
     attribute), optionally `.scenario` / `.spec` (a `ScenarioSpec` or a registered scenario) and
-    `.success()` / `.holding`. A `Capture` is refused: even a simulated one holds no segmentation.
+    `.success()` / `.holding`; a simulated `Capture` (its scene.json names scenario and seed), whose
+    scene is rebuilt (`zerodex.sim.rebuild`) and checked against the saved images. A capture
+    without simulator ground truth raises `MissingGroundTruthError`.
     """
     if isinstance(source, SimTruth):
         return source
     if source is None or isinstance(source, (str, bytes, dict, list, tuple)):
         return None
     if hasattr(source, "images") and hasattr(source, "rig") and not hasattr(source, "ground_truth"):
-        kind = "a simulated capture (scene.json has no segmentation)" if getattr(source, "scene", None) else "a capture"
-        raise MissingGroundTruthError(
-            f"sim: {getattr(source, 'source', '<capture>')} is {kind}: it carries no simulator ground truth the "
-            "simulated VLM can answer from; pass the simulated scene itself (or use the gemini or openai backend)"
-        )
+        return _truth_from_capture(source)
     gt_attr = getattr(source, "ground_truth", None)
     rig = getattr(source, "rig", None)
     if gt_attr is None or not isinstance(rig, Rig):
@@ -106,6 +104,30 @@ def truth_from_ground_truth(
 
 
 # ---------------------------------------------------------------------------- private
+def _truth_from_capture(capture: Any) -> SimTruth:
+    """Truth of a simulated capture by rebuilding its scene; `MissingGroundTruthError` otherwise."""
+    where = getattr(capture, "source", "<capture>")
+    doc = getattr(capture, "scene", None)
+    if not doc or doc.get("format") != "zerodex-sim-scene":
+        raise MissingGroundTruthError(
+            f"sim: {where} is a capture without simulator ground truth (no scene.json from the simulator); the "
+            "simulated VLM answers only for simulated scenes: use the gemini or openai backend for real captures"
+        )
+    from zerodex.sim.errors import SimError
+    from zerodex.sim.rebuild import rebuild_scene
+
+    try:
+        scene = rebuild_scene(capture)
+    except SimError as exc:
+        raise MissingGroundTruthError(f"sim: cannot recover the simulator ground truth of {where}: {exc}") from None
+    try:
+        truth = truth_from_source(scene)
+    finally:
+        scene.close()
+    assert truth is not None
+    return truth
+
+
 def _part_labels(obj: Any, part: str, label_index: dict[tuple[str, str], int]) -> tuple[int, ...]:
     model = obj.model
     primaries = {model.pieces[i].part for i in model.piece_indices(part)} if model is not None else {part}
