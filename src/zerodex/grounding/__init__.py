@@ -1,4 +1,5 @@
-"""Grounding: ray-voting markers and tally, affordance region, collision-aware refinement, RGB-D baseline."""
+"""Grounding: the Grounder (stages 1-6), ray-voting markers and tally, affordance region,
+collision-aware refinement, RGB-D baseline."""
 
 from zerodex.grounding.affordance import AffordanceRegion, AffordanceView, box_yx_1000_to_pixels, vote_affordance_region
 from zerodex.grounding.baseline_rgbd import (
@@ -14,12 +15,23 @@ from zerodex.grounding.errors import (
     DepthLiftError,
     EmptyAffordanceRegionError,
     GroundingError,
+    LiftError,
     MarkerError,
     NoCollisionFreePlacementError,
     NoVotesError,
+    ObjectMatchError,
+    PlanError,
     RefinementError,
     StereoDepthError,
     VotingError,
+)
+from zerodex.grounding.grounder import (
+    AffordanceResult,
+    Grounder,
+    GrounderConfig,
+    GroundingResult,
+    KeypointResult,
+    RefinementResult,
 )
 from zerodex.grounding.markers import MarkedView, MarkerStyle, draw_candidates_in_view, draw_markers, draw_ray_candidates
 from zerodex.grounding.refinement import (
@@ -36,6 +48,15 @@ from zerodex.grounding.refinement import (
 from zerodex.grounding.voting import Ballot, VoteResult, tally_votes
 
 __all__ = [
+    "AffordanceResult",
+    "Grounder",
+    "GrounderConfig",
+    "GroundingResult",
+    "KeypointResult",
+    "LiftError",
+    "ObjectMatchError",
+    "PlanError",
+    "RefinementResult",
     "AffordanceError",
     "AffordanceRegion",
     "AffordanceView",

@@ -73,7 +73,9 @@ class GrounderConfig:
     on a point whose depth is off by decimetres, and the lift is wrongly accepted).
     epsilon_px: reprojection threshold at 640x480, scaled with each image's diagonal.
     min_depth_m, max_depth_m, depth_step_m: ray-voting candidates along the reference ray (camera z).
-    top_m: candidates each view may vote for. affordance: "conditioned" (boxes asked after the lift,
+    top_m: candidates each view may vote for. min_vote_markers: a view where fewer candidates
+    can be drawn (the reference ray seen nearly end-on, as from the reference's stereo partner,
+    bunches them up) is not asked to vote: its choice says little about depth. affordance: "conditioned" (boxes asked after the lift,
     with the projected grasp point as a hint), "plan_only" (boxes asked with the points, from the
     plan alone) or "off". affordance_tau: multi-view inclusion threshold. refine: run
     collision-aware refinement of placement and terminal points. object_match_radius_m: the known
@@ -87,6 +89,7 @@ class GrounderConfig:
     max_depth_m: float = 2.0
     depth_step_m: float = 0.05
     top_m: int = 3
+    min_vote_markers: int = 5
     affordance: AffordanceMode = "conditioned"
     affordance_tau: float = 0.65
     refine: bool = True
@@ -283,7 +286,7 @@ class Grounder:
             marked[target.name] = {}
             for v in others:
                 mv = draw_ray_candidates(capture.images[v], cands, v)
-                if not mv.markers:
+                if len(mv.markers) < max(1, cfg.min_vote_markers):
                     continue
                 marked[target.name][v] = mv
                 markers = tuple(
