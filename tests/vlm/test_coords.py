@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import pytest
 
-from zerodex.vlm.coords import ADAPTERS, adapter_for_model, convert_answer_coords, get_adapter
+from zerodex.vlm.coords import (
+    ADAPTERS,
+    adapter_for_model,
+    convert_answer_coords,
+    get_adapter,
+)
 from zerodex.vlm.errors import VLMConfigError
 
 W, H = 448, 336

@@ -9,10 +9,23 @@ import json
 import pytest
 from PIL import Image
 
-from tests.vlm.helpers import FAKE_GEMINI_KEY, FAST_RETRY, image, points_json, target, view_points_query
+from tests.vlm.helpers import (
+    FAKE_GEMINI_KEY,
+    FAST_RETRY,
+    image,
+    points_json,
+    view_points_query,
+)
 from zerodex.vlm.cache import ResponseCache
 from zerodex.vlm.calllog import CallLog
-from zerodex.vlm.errors import VLMAnswerError, VLMBackendError, VLMCacheMiss, VLMConfigError, VLMRateLimitError, VLMTimeoutError
+from zerodex.vlm.errors import (
+    VLMAnswerError,
+    VLMBackendError,
+    VLMCacheMiss,
+    VLMConfigError,
+    VLMRateLimitError,
+    VLMTimeoutError,
+)
 from zerodex.vlm.gemini import DEFAULT_GEMINI_MODEL, GeminiBackend
 from zerodex.vlm.queries import RolesPlanQuery, ViewPointsQuery
 from zerodex.vlm.reliability import RetryPolicy

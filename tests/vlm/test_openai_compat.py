@@ -10,10 +10,22 @@ import json
 import pytest
 from PIL import Image
 
-from tests.vlm.helpers import FAKE_OPENAI_KEY, FAST_RETRY, image, points_json, target, view_points_query
+from tests.vlm.helpers import (
+    FAKE_OPENAI_KEY,
+    FAST_RETRY,
+    image,
+    points_json,
+    view_points_query,
+)
 from zerodex.vlm.cache import ResponseCache
 from zerodex.vlm.calllog import CallLog
-from zerodex.vlm.errors import VLMAnswerError, VLMBackendError, VLMCacheMiss, VLMConfigError, VLMTimeoutError
+from zerodex.vlm.errors import (
+    VLMAnswerError,
+    VLMBackendError,
+    VLMCacheMiss,
+    VLMConfigError,
+    VLMTimeoutError,
+)
 from zerodex.vlm.openai_compat import OpenAICompatBackend
 from zerodex.vlm.queries import GraspAffordanceQuery, ViewPointsQuery
 from zerodex.vlm.reliability import RetryPolicy

@@ -7,7 +7,12 @@ import pytest
 from tests.vlm.helpers import image, target
 from zerodex.vlm.coords import ADAPTERS
 from zerodex.vlm.errors import VLMAnswerError
-from zerodex.vlm.parsing import extract_json, parse_answer, parse_answer_or_raise, reask_text
+from zerodex.vlm.parsing import (
+    extract_json,
+    parse_answer,
+    parse_answer_or_raise,
+    reask_text,
+)
 from zerodex.vlm.queries import GraspAffordanceQuery, ViewPointsQuery
 
 Q = ViewPointsQuery(instruction="x", images=(image(w=64, h=48),), targets=(target("a"),))

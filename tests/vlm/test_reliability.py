@@ -7,7 +7,12 @@ import random
 
 import pytest
 
-from zerodex.vlm.errors import VLMBackendError, VLMConfigError, VLMRateLimitError, VLMTimeoutError
+from zerodex.vlm.errors import (
+    VLMBackendError,
+    VLMConfigError,
+    VLMRateLimitError,
+    VLMTimeoutError,
+)
 from zerodex.vlm.reliability import Failure, RateLimiter, RetryPolicy, call_with_retries
 
 
@@ -132,3 +137,11 @@ def test_timeout_is_retried_then_typed():
     with pytest.raises(VLMTimeoutError) as info:
         _run(hang, RetryPolicy(max_retries=3, retry_on_timeout=False), timeout_s=0.02)
     assert info.value.retries == 0
+
+
+def test_rate_limiter_survives_successive_event_loops():
+    clock = FakeClock()
+    limiter = RateLimiter(1, clock=clock, sleep=clock.sleep)
+    for _ in range(3):
+        asyncio.run(limiter.acquire())
+    assert clock.now == 120.0

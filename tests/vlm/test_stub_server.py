@@ -6,9 +6,12 @@ import json
 import urllib.error
 import urllib.request
 
-import pytest
-
-from zerodex.vlm.stub_server import PointsEchoResponder, StubReply, StubRequest, StubServer
+from zerodex.vlm.stub_server import (
+    PointsEchoResponder,
+    StubReply,
+    StubRequest,
+    StubServer,
+)
 
 
 def _post(url: str, body: dict) -> tuple[int, dict]:

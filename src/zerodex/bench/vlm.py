@@ -18,7 +18,6 @@ The ideal wall time is ceil(queries / concurrency) * latency_s.
 from __future__ import annotations
 
 import asyncio
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -29,7 +28,14 @@ from rich.table import Table
 from zerodex.vlm.backend import VLMBackend, VLMReply
 from zerodex.vlm.calllog import CallLog
 from zerodex.vlm.latency import LatencyBackend
-from zerodex.vlm.queries import LocatedPoint, PointsAnswer, PointTarget, QueryImage, ViewPointsQuery, VLMQuery
+from zerodex.vlm.queries import (
+    LocatedPoint,
+    PointsAnswer,
+    PointTarget,
+    QueryImage,
+    ViewPointsQuery,
+    VLMQuery,
+)
 
 MODES = ("loopback", "wrapper")
 IMAGE_SIZE_PX = (320, 240)

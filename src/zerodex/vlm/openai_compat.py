@@ -23,7 +23,12 @@ from typing import Any
 from zerodex.vlm.cache import ResponseCache
 from zerodex.vlm.calllog import CallLog
 from zerodex.vlm.coords import adapter_for_model
-from zerodex.vlm.errors import VLMBackendError, VLMConfigError, VLMTimeoutError, VLMTransportError
+from zerodex.vlm.errors import (
+    VLMBackendError,
+    VLMConfigError,
+    VLMTimeoutError,
+    VLMTransportError,
+)
 from zerodex.vlm.images import ResizePolicy
 from zerodex.vlm.reliability import Failure, RetryPolicy
 from zerodex.vlm.remote import GenerationRequest, RawOutput, RemoteBackend, view_caption

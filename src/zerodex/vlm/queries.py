@@ -35,7 +35,14 @@ import io
 from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from zerodex.vlm.errors import VLMQueryError
 
@@ -81,7 +88,7 @@ class QueryImage:
     array is copied and made read-only.
     """
 
-    __slots__ = ("view", "pixels", "encoded", "overlay", "_sha256", "_size")
+    __slots__ = ("_sha256", "_size", "encoded", "overlay", "pixels", "view")
 
     def __init__(
         self,
@@ -492,7 +499,7 @@ class GraspAffordanceAnswer(VLMAnswer):
     box_2d: BoxYXYX | None = Field(description="Box around the grasp region in the stated coordinate convention, null if not visible.")
 
     @model_validator(mode="after")
-    def _consistent(self) -> "GraspAffordanceAnswer":
+    def _consistent(self) -> GraspAffordanceAnswer:
         if (self.point is None) != (self.box_2d is None):
             raise ValueError("point and box_2d must both be given or both be null")
         _check_box(self.box_2d, "box_2d")

@@ -21,7 +21,12 @@ from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
 from typing import TypeVar
 
-from zerodex.vlm.errors import VLMBackendError, VLMConfigError, VLMError, VLMTimeoutError
+from zerodex.vlm.errors import (
+    VLMBackendError,
+    VLMConfigError,
+    VLMError,
+    VLMTimeoutError,
+)
 from zerodex.vlm.secrets import redact_secrets
 
 T = TypeVar("T")
@@ -77,13 +82,16 @@ class RateLimiter:
         self._clock = clock
         self._sleep = sleep
         self._stamps: collections.deque[float] = collections.deque()
-        self._lock: asyncio.Lock | None = None
+        self._locks: dict[int, asyncio.Lock] = {}  # one per event loop (a Lock binds to its loop)
         self.waited_s = 0.0
 
     async def acquire(self) -> None:
-        if self._lock is None:
-            self._lock = asyncio.Lock()
-        async with self._lock:
+        loop_id = id(asyncio.get_running_loop())
+        lock = self._locks.get(loop_id)
+        if lock is None:
+            self._locks = {loop_id: asyncio.Lock()}  # forget locks of finished loops
+            lock = self._locks[loop_id]
+        async with lock:
             while True:
                 now = self._clock()
                 while self._stamps and now - self._stamps[0] >= self.window_s:
@@ -117,7 +125,7 @@ async def call_with_retries(
             return result, retries
         except asyncio.CancelledError:
             raise
-        except (asyncio.TimeoutError, TimeoutError):
+        except TimeoutError:
             failure = Failure(
                 VLMTimeoutError(f"{backend}: no answer within the {timeout_s:g} s timeout", backend=backend),
                 retryable=policy.retry_on_timeout,

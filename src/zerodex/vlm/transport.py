@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from zerodex.vlm.errors import VLMBackendError, VLMRateLimitError, VLMTimeoutError, VLMTransportError
+from zerodex.vlm.errors import (
+    VLMBackendError,
+    VLMRateLimitError,
+    VLMTimeoutError,
+    VLMTransportError,
+)
 from zerodex.vlm.reliability import Failure
 
 
