@@ -213,3 +213,23 @@ def test_a_changed_scene_gets_fresh_noise_and_a_rebuilt_one_the_same(toy_truth):
     ]
     assert front.visible_centre((1,)) == pytest.approx(front_changed.visible_centre((1,)))  # the mug did not move
     assert not np.allclose(noise[0], noise[1])
+
+
+def test_affordance_hint_on_the_object_prevents_confusion_and_on_a_distractor_misleads(toy_truth):
+    front = toy_truth.view("front")
+    always = DEFAULT.model_copy(update={"distractor": DEFAULT.distractor.model_copy(update={"probability": 1.0}), "point": PERFECT.point})
+    base = GraspAffordanceQuery(instruction="x", images=(img("front"),), object_description="mug_0", part_description="grasp")
+
+    def labels_of(ans):
+        return front.label_at(front.camera.yx_1000_to_pixels(np.array([ans.point]))[0])
+
+    def hint_on(label):
+        return list(front.camera.pixels_to_yx_1000(front.visible_centre((label,))[None, :])[0])
+
+    assert labels_of(answer_query(toy_truth, always, 0, base)) == 3  # confused with mug_1 without a hint
+    on_mug0 = base.model_copy(update={"hint_yx_1000": hint_on(2)})
+    assert labels_of(answer_query(toy_truth, always, 0, on_mug0)) == 1
+    on_mug1 = base.model_copy(update={"hint_yx_1000": hint_on(4)})
+    assert labels_of(answer_query(toy_truth, PERFECT, 0, on_mug1)) == 3
+    on_tray = base.model_copy(update={"hint_yx_1000": hint_on(6)})
+    assert labels_of(answer_query(toy_truth, PERFECT, 0, on_tray)) == 1  # another category: hint ignored

@@ -152,11 +152,23 @@ def answer_ray_vote(truth: SimTruth, profile: NoiseProfile, seed: int, query: Ra
 def answer_grasp_affordance(
     truth: SimTruth, profile: NoiseProfile, seed: int, query: GraspAffordanceQuery
 ) -> GraspAffordanceAnswer:
-    """Point and box of the asked part in the query's view, consistent with each other (both or null)."""
+    """Point and box of the asked part in the query's view, consistent with each other (both or null).
+
+    With a hint (the projected lifted grasp point): when the pixel under it shows the asked
+    object, there is no distractor confusion; when it shows another object of the same category,
+    the answer is for that object's part (a wrong lift misleads the model); otherwise the hint is
+    ignored.
+    """
     view = truth.view(query.view)
     text = f"{query.part_description} || {query.object_description}"
     surface = _affordance_surface(truth, query)
-    surface = confused_surface(truth, profile, surface, _rng(seed, truth, query.kind, view.name, "distractor", text))
+    hinted = _object_at_hint(truth, view, query.hint_yx_1000)
+    if hinted == surface.object_name:
+        pass  # the hint lies on the asked object: no confusion with a distractor
+    elif hinted is not None and _same_part_of(truth, hinted, surface) is not None:
+        surface = _same_part_of(truth, hinted, surface)  # type: ignore[assignment]
+    else:
+        surface = confused_surface(truth, profile, surface, _rng(seed, truth, query.kind, view.name, "distractor", text))
     out = point_in_view(view, surface, profile, _rng(seed, truth, query.kind, view.name, "point", text, surface.key))
     box = box_in_view(view, out, surface, truth.label_groups, profile, _rng(seed, truth, query.kind, view.name, "box", text, surface.key))
     yx = out.yx_1000(view.camera)
@@ -164,6 +176,25 @@ def answer_grasp_affordance(
     if yx is None or box is None:
         return GraspAffordanceAnswer(description=f"{what} is not visible in this view", point=None, box_2d=None)
     return GraspAffordanceAnswer(description=what, point=[yx[0], yx[1]], box_2d=list(box))
+
+
+def _object_at_hint(truth: SimTruth, view: ViewTruth, hint_yx_1000: list[float] | None) -> str | None:
+    """Name of the object whose surface is seen at the hint pixel, or None (no hint, nothing labelled)."""
+    if hint_yx_1000 is None:
+        return None
+    uv = view.camera.yx_1000_to_pixels(np.array([hint_yx_1000], dtype=np.float64))[0]
+    if not bool(view.camera.contains_pixels(uv[None, :])[0]):
+        return None
+    seen = truth.surface_by_label(view.label_at(uv))
+    return None if seen is None else seen.object_name
+
+
+def _same_part_of(truth: SimTruth, other: str, surface: SurfaceTruth) -> SurfaceTruth | None:
+    """`surface`'s part on object `other` when `other` has the same category and that part, else None."""
+    obj, asked = truth.object(other), truth.object(surface.object_name)
+    if obj.category != asked.category or (surface.part_name is not None and surface.part_name not in obj.parts):
+        return None
+    return obj.surface(surface.part_name)
 
 
 def _affordance_surface(truth: SimTruth, query: GraspAffordanceQuery) -> SurfaceTruth:
