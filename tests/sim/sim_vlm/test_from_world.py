@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 
 from zerodex.sim.sim_vlm import MissingGroundTruthError, SimulatedVLM
-from zerodex.vlm.queries import QueryImage, RolesPlanQuery, ViewPointsQuery, point_targets_from_plan
+from zerodex.vlm.queries import (
+    QueryImage,
+    RolesPlanQuery,
+    ViewPointsQuery,
+    point_targets_from_plan,
+)
 
 pytestmark = pytest.mark.slow
 
