@@ -141,3 +141,14 @@ def test_many_objects_compile_together_in_one_scene():
     model = spec.compile()
     assert model.nbody == len(list_categories()) + 1
     assert model.njnt == len(list_categories())
+
+
+def test_tiny_debris_gets_an_inertia_floor_and_larger_objects_keep_theirs():
+    from zerodex.sim.objects.mujoco_spec import MIN_GYRATION_RADIUS_M
+
+    crumb = build_object("debris", "d", rng=np.random.default_rng(0))
+    m = single_object_spec(crumb).compile()
+    assert m.body_inertia[1].min() >= crumb.mass_kg * MIN_GYRATION_RADIUS_M**2 * (1 - 1e-9)
+    mug = build_object("mug", "m")
+    m = single_object_spec(mug).compile()
+    assert np.allclose(np.sort(m.body_inertia[1]), np.sort(np.linalg.eigvalsh(inertia_of(mug)[1])), rtol=1e-6)

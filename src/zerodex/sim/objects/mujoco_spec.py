@@ -13,6 +13,10 @@ from zerodex.sim.objects.errors import ObjectLibraryError
 from zerodex.sim.objects.model import ObjectModel
 
 OBJECT_GEOM_GROUP = 1
+# Bodies of a few grams and millimetres (debris) have inertias near 1e-8 kg m^2, which make
+# MuJoCo's contact solver rock them forever at a 2 ms step; their principal inertias are raised
+# to at least mass * MIN_GYRATION_RADIUS_M**2 (it changes nothing for larger objects).
+MIN_GYRATION_RADIUS_M = 0.008
 _GEOM_TYPES = {
     "box": mujoco.mjtGeom.mjGEOM_BOX,
     "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -111,6 +115,7 @@ def _object_spec(obj: ObjectModel, free: bool) -> mujoco.MjSpec:
     if free:
         body.add_freejoint(name="free")
     com, inertia, rho = inertia_of(obj)
+    inertia = _with_min_gyration_radius(inertia, obj.mass_kg)
     body.explicitinertial = True
     body.mass = float(obj.mass_kg)
     body.ipos = com.tolist()
@@ -134,3 +139,11 @@ def _object_spec(obj: ObjectModel, free: bool) -> mujoco.MjSpec:
         geom.group = OBJECT_GEOM_GROUP
         geom.density = float(rho[i])
     return child
+
+
+def _with_min_gyration_radius(inertia: np.ndarray, mass_kg: float) -> np.ndarray:
+    floor = mass_kg * MIN_GYRATION_RADIUS_M**2
+    w, V = np.linalg.eigh(inertia)
+    if np.all(w >= floor):
+        return inertia
+    return V @ np.diag(np.maximum(w, floor)) @ V.T

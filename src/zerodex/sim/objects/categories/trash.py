@@ -1,7 +1,7 @@
 """Trash categories: crumpled paper, empty can, snack wrapper and small debris to sweep.
 
-Crumpled shapes are random convex blobs turned onto their most stable face, so they rest in
-the pose they are built in. Object frames: z up; origin at the centre of mass for blobs, at
+Crumpled paper is a cluster of random convex blobs turned onto a stable, flattened base, so it
+rests in the pose it is built in; debris is made of primitives. Object frames: z up; origin at the centre of mass for blobs, at
 the bottom centre otherwise.
 """
 
@@ -16,26 +16,40 @@ from zerodex.sim.objects.palette import palette, shade
 from zerodex.sim.objects.pieces import quat_wxyz_from_z_to, quat_wxyz_to_matrix
 from zerodex.sim.objects.params import choice, ranged
 from zerodex.sim.objects.registry import Shape, pick_colour, register
-from zerodex.sim.objects.shapes import disc_piece, lumpy_blob_vertices, mesh_piece
+from zerodex.sim.objects.shapes import box_piece, disc_piece, ellipsoid_piece, lumpy_blob_vertices, mesh_piece
 
 
-def stable_blob_vertices(blobs: list[np.ndarray]) -> list[np.ndarray]:
-    """Vertices of convex blobs (one (V, 3) array each) turned together onto a stable face.
+def stable_blob_vertices(blobs: list[np.ndarray], flat_fraction: float = 0.12) -> list[np.ndarray]:
+    """Vertices of convex blobs (one (V, 3) array each) turned together onto a stable flat base.
 
-    The solid is the union of the blobs' hulls, of uniform density; its centre of mass (the
-    volume-weighted mean of the hulls', overlaps ignored as the inertia computation does) goes
-    to the origin. The face plane of the union's hull nearest to that point is a stable resting
-    face (the point projects inside it), so it is turned to point down.
+    The solid is the union of the blobs' hulls, of uniform density. The face plane of the
+    union's hull nearest to its centre of mass (the volume-weighted mean of the hulls', overlaps
+    ignored as the inertia computation does) is a stable resting face, so it is turned to point
+    down; then the lowest `flat_fraction` of the height is cut flat, so the object stands on a
+    base rather than a small facet (tiny light pieces rock on a small one in MuJoCo). The
+    centre of mass of the result goes to the origin.
     """
+    def com_of(hulls):
+        vols = np.array([h.volume for h in hulls])
+        return (vols[:, None] * np.array([h.center_mass for h in hulls])).sum(axis=0) / vols.sum()
+
     hulls = [trimesh.convex.convex_hull(v) for v in blobs]
-    vols = np.array([h.volume for h in hulls])
-    com = (vols[:, None] * np.array([h.center_mass for h in hulls])).sum(axis=0) / vols.sum()
+    com = com_of(hulls)
     outer = trimesh.convex.convex_hull(np.vstack([h.vertices for h in hulls]))
     normals = np.asarray(outer.face_normals)
     dist = np.einsum("ij,ij->i", normals, np.asarray(outer.triangles[:, 0]) - com)
     n = normals[int(np.argmin(dist))]
     R = quat_wxyz_to_matrix(quat_wxyz_from_z_to(-n)).T
-    return [(np.asarray(h.vertices) - com) @ R.T for h in hulls]
+    turned = [(np.asarray(h.vertices) - com) @ R.T for h in hulls]
+    zs = np.concatenate([v[:, 2] for v in turned])
+    cut = zs.min() + flat_fraction * np.ptp(zs)
+    cut_hulls = []
+    for v in turned:
+        v = v.copy()
+        v[:, 2] = np.maximum(v[:, 2], cut)
+        cut_hulls.append(trimesh.convex.convex_hull(v))
+    com = com_of(cut_hulls)
+    return [np.asarray(h.vertices) - com for h in cut_hulls]
 
 
 # ---------------------------------------------------------------------------- crumpled paper
@@ -131,18 +145,26 @@ class DebrisParams:
 
 @register("debris", DebrisParams, "trash")
 def build_debris(p: DebrisParams, rng, rgba) -> Shape:
-    """Small debris: an irregular convex chunk (crumb: brown, rough; pebble: grey, rounded;
-    scrap: a paper flake) on its most stable face. Parts: body and grasp (the piece)."""
+    """Small debris: a crumb (two overlapping boxes turned against each other, brown), a pebble
+    (a squat ellipsoid, grey) or a paper scrap (a thin slab), all MuJoCo primitives: convex
+    meshes a few millimetres across rock forever on MuJoCo's soft contacts. Parts: body and
+    grasp (the piece)."""
     s = p.size_m / 2
     if p.kind == "crumb":
         c = pick_colour(rng, palette("brown", "tan", "cardboard"), rgba)
-        v = lumpy_blob_vertices(rng, (s, 0.8 * s, 0.6 * s), (0, 0, 0), 20, 0.4)
+        yaw = rng.uniform(0.0, np.pi)
+        pieces = []
+        for k, (fx, fy, fz) in enumerate(((1.0, 0.6, 0.45), (0.7, 0.75, 0.6))):
+            hz = fz * s * rng.uniform(0.85, 1.0)
+            pieces.append(box_piece((0.0, 0.0, hz), (fx * s, fy * s, hz), "body", shade(c, 1.0 - 0.1 * k),
+                                    yaw_rad=yaw + k * rng.uniform(0.5, 1.0), extra_parts=("grasp",)))
     elif p.kind == "pebble":
         c = pick_colour(rng, palette("grey", "dark_grey", "tan"), rgba)
-        v = lumpy_blob_vertices(rng, (s, 0.85 * s, 0.55 * s), (0, 0, 0), 24, 0.12)
+        hz = 0.5 * s
+        pieces = [ellipsoid_piece((0.0, 0.0, hz), (s, 0.8 * s, hz), "body", c, extra_parts=("grasp",))]
     else:
         c = pick_colour(rng, palette("paper", "cream", "light_blue"), rgba)
-        v = lumpy_blob_vertices(rng, (s, 0.8 * s, 0.25 * s), (0, 0, 0), 16, 0.2)
-    (v,) = stable_blob_vertices([v])
-    piece = mesh_piece(v, "body", c, extra_parts=("grasp",))
-    return Shape(pieces=[piece], mass_kg=p.mass_kg, friction=(0.8, 0.005, 0.0005), description=f"{p.kind} (debris)")
+        hz = 0.0015
+        pieces = [box_piece((0.0, 0.0, hz), (s, 0.7 * s, hz), "body", c, yaw_rad=rng.uniform(0.0, np.pi),
+                            extra_parts=("grasp",))]
+    return Shape(pieces=pieces, mass_kg=p.mass_kg, friction=(0.8, 0.005, 0.0005), description=f"{p.kind} (debris)")
