@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from zerodex.sim.sim_vlm.pointing import (
     box_in_view,
@@ -33,6 +35,15 @@ def test_visible_centre_of_a_ring_is_the_ring_pixel_nearest_the_centroid():
     uv = visible_centre_px(mask)
     assert mask[int(uv[1]), int(uv[0])]
     assert 10 <= np.hypot(uv[0] - 20, uv[1] - 20) <= 12
+
+
+@given(st.lists(st.tuples(st.integers(0, 29), st.integers(0, 19), st.integers(1, 8), st.integers(1, 8)), min_size=1, max_size=4))
+def test_visible_centre_always_lies_on_the_mask(rects):
+    mask = np.zeros((20, 30), bool)
+    for u, v, w, h in rects:
+        mask[v : v + h, u : u + w] = True
+    uv = visible_centre_px(mask)
+    assert mask[int(np.rint(uv[1])), int(np.rint(uv[0]))]
 
 
 def test_visible_centre_of_an_empty_mask_is_none():

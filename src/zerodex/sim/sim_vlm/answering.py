@@ -120,7 +120,9 @@ def answer_points(truth: SimTruth, profile: NoiseProfile, seed: int, query: Refe
         if surface.object_name not in swapped:
             rng = _rng(seed, truth, query.kind, view.name, "distractor", surface.object_name)
             swapped[surface.object_name] = confused_surface(truth, profile, surface, rng).object_name
-        surface = truth.object(swapped[surface.object_name]).surface(surface.part_name)
+        other = truth.object(swapped[surface.object_name])
+        if surface.part_name is None or surface.part_name in other.parts:
+            surface = other.surface(surface.part_name)
         rng = _rng(seed, truth, query.kind, view.name, "point", target.name, surface.key)
         out = forced_point(view, surface, profile, rng) if forced else point_in_view(view, surface, profile, rng)
         yx = out.yx_1000(view.camera)
