@@ -79,6 +79,7 @@ def test_geoms_are_named_object_part_piece_index():
     spec = mujoco.MjSpec()
     body = add_object_to_spec(spec.worldbody, obj, (0.1, 0.2, 0.0), name_prefix="s1_")
     assert body.name == "s1_mug_3"
+    assert spec.find_default("s1_mug_3/main").geom.condim == obj.condim
     model = spec.compile()
     names = [model.geom(i).name for i in range(model.ngeom)]
     assert names == [geom_name(obj, i, "s1_") for i in range(len(obj.pieces))]

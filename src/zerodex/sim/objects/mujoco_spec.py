@@ -40,8 +40,9 @@ def add_object_to_spec(
     free: give the body a freejoint `<prefix><object>/free` (only under the world body);
     otherwise it is fixed to its parent. Returns the new body, named `<prefix><object>`.
     Mass and inertia are set explicitly on the body (total = obj.mass_kg) and, consistently,
-    through per-geom densities. Geoms: friction obj.friction, condim obj.condim,
-    contype = conaffinity = 1, group OBJECT_GEOM_GROUP.
+    through per-geom densities. The default class `<prefix><object>/main` gives every geom
+    friction obj.friction, condim obj.condim, contype = conaffinity = 1 and group
+    OBJECT_GEOM_GROUP.
     """
     if free and parent.name != "world":
         raise ObjectLibraryError(
@@ -111,6 +112,12 @@ def single_object_spec(obj: ObjectModel, drop_height_m: float = 0.0, free: bool 
 
 def _object_spec(obj: ObjectModel, free: bool) -> mujoco.MjSpec:
     child = mujoco.MjSpec()
+    # Shared contact settings live in the object's default class ('<object>/main' once attached).
+    child.default.geom.friction = list(obj.friction)
+    child.default.geom.condim = obj.condim
+    child.default.geom.contype = 1
+    child.default.geom.conaffinity = 1
+    child.default.geom.group = OBJECT_GEOM_GROUP
     body = child.worldbody.add_body(name="root")
     if free:
         body.add_freejoint(name="free")
@@ -132,11 +139,6 @@ def _object_spec(obj: ObjectModel, free: bool) -> mujoco.MjSpec:
             geom.pos = list(piece.pos_obj)
             geom.quat = list(piece.quat_obj_wxyz)
         geom.rgba = list(piece.rgba)
-        geom.friction = list(obj.friction)
-        geom.condim = obj.condim
-        geom.contype = 1
-        geom.conaffinity = 1
-        geom.group = OBJECT_GEOM_GROUP
         geom.density = float(rho[i])
     return child
 
