@@ -80,7 +80,7 @@ def prepare_image(image: QueryImage, policy: ResizePolicy) -> SentImage:
     if target != (image.width, image.height):
         pil = pil.resize(target, Image.Resampling.LANCZOS)
     buf = io.BytesIO()
-    pil.save(buf, format="PNG", optimize=False, compress_level=3)
+    pil.save(buf, format="PNG", optimize=False, compress_level=1)  # fast; higher levels gain ~3 % here
     return SentImage(image.view, buf.getvalue(), "image/png", target[0], target[1], image.width, image.height)
 
 
