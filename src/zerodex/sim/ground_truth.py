@@ -25,7 +25,6 @@ from zerodex.sim.world import World
 
 #: Group name of objects a scenario adds as distractors.
 DISTRACTOR_GROUP = "distractor"
-_SUBPIXEL_BITS = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -241,23 +240,31 @@ def _evaluate_condition(world: World, cond: Condition, instances: dict[str, list
 
 
 def _piece_silhouette(camera: Camera, T_world_obj: np.ndarray, piece) -> np.ndarray | None:
-    """(H, W) bool filled convex hull of a convex piece's projection; None if out of view or behind."""
+    """(H, W) bool: pixels whose centre lies inside the convex hull of a convex piece's projection
+    (OpenGL's coverage rule, so it matches the render's pixels); None if out of view or behind."""
     verts_world = _apply(T_world_obj, np.asarray(piece.mesh_obj().vertices))
     proj = camera.project(verts_world)
     if not np.all(proj.in_front):
         return None  # a piece straddling the camera plane: not a case of this tabletop
     uv = proj.uv_px
-    if (
-        uv[:, 0].max() < -0.5
-        or uv[:, 1].max() < -0.5
-        or uv[:, 0].min() > camera.width - 0.5
-        or uv[:, 1].min() > camera.height - 0.5
-    ):
+    u0, v0 = int(np.floor(uv[:, 0].min())), int(np.floor(uv[:, 1].min()))
+    u1, v1 = int(np.ceil(uv[:, 0].max())), int(np.ceil(uv[:, 1].max()))
+    u0, v0 = max(u0, 0), max(v0, 0)
+    u1, v1 = min(u1, camera.width - 1), min(v1, camera.height - 1)
+    if u1 < u0 or v1 < v0:
         return None
-    hull = cv2.convexHull(np.round(uv * (1 << _SUBPIXEL_BITS)).astype(np.int32))
-    mask = np.zeros((camera.height, camera.width), dtype=np.uint8)
-    cv2.fillConvexPoly(mask, hull, 1, lineType=cv2.LINE_8, shift=_SUBPIXEL_BITS)
-    return mask.astype(bool)
+    hull = cv2.convexHull(uv.astype(np.float32)).reshape(-1, 2).astype(np.float64)
+    if len(hull) < 3:
+        return None
+    uu, vv = np.meshgrid(np.arange(u0, u1 + 1, dtype=np.float64), np.arange(v0, v1 + 1, dtype=np.float64))
+    inside = np.ones(uu.shape, dtype=bool)
+    area2 = float(np.sum(hull[:, 0] * np.roll(hull[:, 1], -1) - np.roll(hull[:, 0], -1) * hull[:, 1]))
+    sign = 1.0 if area2 > 0 else -1.0
+    for (a_u, a_v), (b_u, b_v) in zip(hull, np.roll(hull, -1, axis=0)):
+        inside &= sign * ((b_u - a_u) * (vv - a_v) - (b_v - a_v) * (uu - a_u)) >= 0.0
+    mask = np.zeros((camera.height, camera.width), dtype=bool)
+    mask[v0 : v1 + 1, u0 : u1 + 1] = inside
+    return mask
 
 
 def _is_fixed(world: World, name: str) -> bool:
