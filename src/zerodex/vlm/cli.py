@@ -23,6 +23,7 @@ from rich.table import Table
 from zerodex.cli.common import console, print_json
 from zerodex.vlm.backend import VLMBackend
 from zerodex.vlm.errors import VLMConfigError, VLMError
+from zerodex.vlm.factory import BACKENDS, make_backend
 from zerodex.vlm.queries import (
     PointsAnswer,
     PointTarget,
@@ -35,7 +36,6 @@ from zerodex.vlm.queries import (
 
 app = typer.Typer(help="VLM backends: check configuration, summarize call logs.", no_args_is_help=True)
 
-BACKENDS = ("gemini", "openai", "sim")
 #: Where the ping's synthetic red disc is, [y, x] in 0..1000 on its 320x240 image.
 PING_DISC_YX_1000 = (625.0, 281.25)
 
@@ -61,7 +61,7 @@ def ping(
     cap = _load_capture(capture) if capture is not None else None
     retry = RetryPolicy(max_retries=retries)
     vlm = make_backend(backend, model=model, base_url=base_url, adapter=adapter, timeout_s=timeout_s, retry=retry,
-                       capture=cap, profile=profile, seed=seed)
+                       truth=cap, profile=profile, seed=seed)
     query = _capture_query(cap) if cap is not None else ping_query()
     start = time.perf_counter()
     try:
@@ -114,43 +114,6 @@ def calls(
         return
     console.print(summary_table(records, title=f"{path}: {len(records)} call(s)"))
     console.print(f"{len(records)} call(s), {sum(not r.ok for r in records)} failed, {sum(r.cache_hit for r in records)} cache hit(s)")
-
-
-def make_backend(
-    backend: str,
-    *,
-    model: str | None = None,
-    base_url: str | None = None,
-    adapter: str | None = None,
-    timeout_s: float = 60.0,
-    retry: Any = None,
-    capture: Any = None,
-    profile: str = "default",
-    seed: int = 0,
-) -> VLMBackend:
-    """A backend by family name; `VLMConfigError` with what is missing."""
-    if backend == "gemini":
-        from zerodex.vlm.gemini import DEFAULT_GEMINI_MODEL, GeminiBackend
-
-        return GeminiBackend(model=model or DEFAULT_GEMINI_MODEL, base_url=base_url, timeout_s=timeout_s, retry=retry)
-    if backend == "openai":
-        from zerodex.vlm.openai_compat import OpenAICompatBackend
-
-        if not model:
-            raise VLMConfigError("openai: --model is needed (the model name the server serves)")
-        return OpenAICompatBackend(model=model, base_url=base_url, adapter=adapter, timeout_s=timeout_s, retry=retry)
-    if backend == "sim":
-        if capture is None:
-            raise VLMConfigError(
-                "sim: the simulated VLM answers from a simulated capture's ground truth; pass --capture DIR "
-                "(a capture written by the simulator)"
-            )
-        try:
-            from zerodex.sim.sim_vlm import SimulatedVLM
-        except ImportError as exc:
-            raise VLMConfigError(f"sim: the simulated VLM (zerodex.sim.sim_vlm) is not available: {exc}") from None
-        return SimulatedVLM(capture, profile=profile, seed=seed)
-    raise VLMConfigError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
 
 
 def ping_query() -> ReferencePointsQuery:
