@@ -8,6 +8,7 @@ from zerodex.cli import bench, rig
 from zerodex.cli import ground as ground_cli
 from zerodex.cli.common import fail
 from zerodex.errors import ZeroDexError
+from zerodex.sim import cli as sim_cli
 from zerodex.vlm import cli as vlm_cli
 
 app = typer.Typer(
@@ -23,6 +24,7 @@ app = typer.Typer(
 app.add_typer(rig.app, name="rig")
 app.add_typer(bench.app, name="bench")
 app.add_typer(vlm_cli.app, name="vlm")
+app.add_typer(sim_cli.app, name="sim")
 app.command("ground")(ground_cli.ground)
 app.command("demo")(ground_cli.demo)
 

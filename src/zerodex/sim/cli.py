@@ -1,0 +1,154 @@
+"""`zerodex sim ...`: list the scenarios, render captures and contact sheets of simulated scenes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+
+app = typer.Typer(help="The simulated tabletop: scenarios, captures and contact sheets.", no_args_is_help=True)
+
+#: Where `sim render` writes when no --out is given.
+DEFAULT_RUNS_DIR = Path("runs") / "sim-render"
+CONTACT_SHEET_FILE = "contact_sheet.png"
+
+
+@app.command("list")
+def list_cmd(json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table.")) -> None:
+    """Table of the registered scenarios: mode, instruction, objects and success condition."""
+    from rich.table import Table
+
+    from zerodex.cli.common import console, print_json
+    from zerodex.sim.scenarios import get_scenario, list_scenarios
+
+    scenarios = [get_scenario(n) for n in list_scenarios()]
+    if json_out:
+        print_json(
+            {
+                "scenarios": [
+                    {
+                        "name": s.name,
+                        "mode": s.spec.mode,
+                        "instructions": list(s.spec.instructions),
+                        "steps": list(s.spec.steps),
+                        "objects": {o.name: o.categories for o in s.spec.objects},
+                        "roles": dict(s.spec.roles),
+                        "targets": {k: {"objects": t.objects, "part": t.part} for k, t in s.spec.targets.items()},
+                        "success": [c.description or c.kind for c in s.spec.success],
+                        "description": s.description,
+                        "source": s.source,
+                    }
+                    for s in scenarios
+                ]
+            }
+        )
+        return
+    table = Table(title="ZeroDex simulated scenarios")
+    for col in ("scenario", "mode", "instruction", "objects", "success when"):
+        table.add_column(col, overflow="fold")
+    for s in scenarios:
+        objects = ", ".join(
+            f"{o.name} ({'/'.join(o.categories)})" if o.categories != [o.name] else o.name for o in s.spec.objects
+        )
+        d = s.spec.distractors
+        if d.count[1] > 0:
+            objects += f", {d.count[0]}-{d.count[1]} distractors"
+        table.add_row(s.name, s.spec.mode, s.instruction, objects, "; ".join(c.description or c.kind for c in s.spec.success))
+    console.print(table)
+    console.print(f"{len(scenarios)} scenarios; `zerodex sim render --scenario NAME --seed N` renders one", highlight=False)
+
+
+@app.command("render")
+def render_cmd(
+    scenario: str = typer.Option(None, "--scenario", "-s", help="Scenario name (see `zerodex sim list`)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the scenario's randomization."),
+    all_scenarios: bool = typer.Option(False, "--all", help="Render every scenario (seeds --seed .. --seed + --seeds - 1)."),
+    seeds: int = typer.Option(1, "--seeds", min=1, help="With --all: how many consecutive seeds per scenario."),
+    out: Path = typer.Option(None, "--out", "-o", help=f"Output folder (default {DEFAULT_RUNS_DIR}/<scenario>-seed<N>)."),
+    cameras: int = typer.Option(5, "--cameras", min=1, max=6, help="Cameras of the default rig (1 to 6)."),
+    width: int = typer.Option(640, "--width", min=16, help="Image width in pixels."),
+    height: int = typer.Option(480, "--height", min=16, help="Image height in pixels."),
+    depth: bool = typer.Option(True, "--depth/--no-depth", help="Write depth maps (depth/<camera>.npy)."),
+    shadows: bool = typer.Option(False, "--shadows", help="Render shadows (slower)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+) -> None:
+    """Render a scenario (or the whole suite) into capture folders with a contact sheet of all views."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.table import Table
+
+    from zerodex.cli.common import console, err_console, fail, print_json
+    from zerodex.sim.scenarios import get_scenario, list_scenarios
+
+    if all_scenarios == (scenario is not None):
+        fail("give either --scenario NAME or --all")
+    if all_scenarios:
+        jobs = [(name, s) for name in list_scenarios() for s in range(seed, seed + seeds)]
+        root = out if out is not None else DEFAULT_RUNS_DIR / "suite"
+        dirs = [root / name / f"seed{s}" for name, s in jobs]
+    else:
+        get_scenario(scenario)  # a clear error for an unknown name before any work
+        jobs = [(scenario, seed)]
+        root = out if out is not None else DEFAULT_RUNS_DIR / f"{scenario}-seed{seed}"
+        dirs = [root]
+    results: list[dict[str, Any]] = []
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=err_console, transient=True, disable=len(jobs) == 1) as bar:
+        task = bar.add_task("rendering scenes", total=len(jobs))
+        for (name, s), folder in zip(jobs, dirs):
+            bar.update(task, description=f"{name} seed {s}")
+            results.append(render_scene_to(name, s, folder, cameras, width, height, depth, shadows))
+            bar.advance(task)
+    if json_out:
+        print_json({"out": str(root), "captures": results})
+        return
+    table = Table(title=f"{len(results)} simulated capture(s)")
+    for col in ("scenario", "seed", "objects", "cameras", "settled (s)", "max penetration (mm)", "success", "folder"):
+        table.add_column(col, overflow="fold")
+    for r in results:
+        table.add_row(
+            r["scenario"], str(r["seed"]), str(r["objects"]), str(r["cameras"]), f"{r['settle_time_s']:.2f}",
+            f"{r['max_penetration_m'] * 1e3:.3f}", str(r["success"]), r["path"],
+        )
+    console.print(table)
+    console.print(
+        f"{len(results)} capture(s) of {len({r['scenario'] for r in results})} scenario(s), "
+        f"{cameras} camera(s) at {width}x{height}, contact sheets in {CONTACT_SHEET_FILE}",
+        highlight=False,
+    )
+    console.print(str(root), highlight=False)
+
+
+def render_scene_to(
+    scenario: str,
+    seed: int,
+    folder: Path,
+    n_cameras: int = 5,
+    width: int = 640,
+    height: int = 480,
+    depth: bool = True,
+    shadows: bool = False,
+) -> dict[str, Any]:
+    """Build, render and save one scene as a capture folder with its contact sheet; returns a summary."""
+    from zerodex.capture import contact_sheet, save_capture, save_png
+    from zerodex.sim.scene import make_scene
+
+    scene = make_scene(scenario, seed, n_cameras=n_cameras, width=width, height=height)
+    try:
+        views = scene.render(depth=depth, segmentation=True, shadows=shadows)
+        capture = scene.capture(views, depth=depth)
+        save_capture(capture, folder)
+        save_png(folder / CONTACT_SHEET_FILE, contact_sheet(capture, columns=3))
+        return {
+            "scenario": scenario,
+            "seed": seed,
+            "path": str(folder),
+            "contact_sheet": str(folder / CONTACT_SHEET_FILE),
+            "cameras": len(scene.rig),
+            "objects": len(scene.world.objects),
+            "settle_time_s": scene.settle_report.sim_time_s,
+            "max_penetration_m": scene.settle_report.max_penetration_m,
+            "success": bool(capture.scene["evaluation"]["success"]) if capture.scene else None,
+        }
+    finally:
+        scene.close()
