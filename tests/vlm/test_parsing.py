@@ -29,6 +29,8 @@ TABLE = [
     ('{"points": [{"name": "a", "point": [100, 200]}', OK),  # cut off after the point
     ('{"points": [{"name": "a", "point": [100, 200]}]} {"extra": 1}', OK),  # second object ignored
     ('[{"name": "a", "point": [100, 200]}]', OK),  # bare list of points
+    ('{"points": {"a": [100, 200]}}', OK),  # name -> point mapping
+    ('[{"point": [100, 200], "label": "a"}]', OK),  # Gemini-style label instead of name
     ('{"points": [{"name": "a", "point": null}]}', None),
     ('{"points": [{"name": "a", "point": [100, 20', "at least 2 items"),  # cut inside a number: not trusted
     ("", "empty"),

@@ -7,8 +7,9 @@ Steps, each tried only when the previous one fails:
      failing that, the first complete JSON value starting at that bracket;
   3. json-repair on that span (from the first bracket to the end when no closing one exists):
      trailing commas, single quotes, comments, unquoted keys, output cut off mid-way.
-Then the shape is normalized (a one-element list around the object is unwrapped; a bare list
-of points becomes {"points": [...]}), the backend's coordinate adapter converts points and
+Then the shape is normalized (a one-element list around the object is unwrapped; for points, a
+bare list becomes {"points": [...]}, a name -> point mapping becomes the list, and an entry's
+"label" stands in for a missing "name", as Gemini tends to write), the backend's coordinate adapter converts points and
 boxes to [y, x] 0..1000, the answer model validates types and ranges, and the query checks
 what only it knows (`query.answer_problems`). The problems are written so that they can be sent
 back to the model in a re-ask.
@@ -181,8 +182,19 @@ def _truncated(span: str) -> bool:
 def _normalize_shape(query: VLMQuery, data: Any) -> Any:
     if isinstance(data, list) and len(data) == 1 and isinstance(data[0], dict) and query.answer_type is not PointsAnswer:
         return data[0]
-    if isinstance(data, list) and query.answer_type is PointsAnswer and all(isinstance(d, dict) for d in data):
-        return {"points": data}
+    if query.answer_type is not PointsAnswer:
+        return data
+    if isinstance(data, list) and all(isinstance(d, dict) for d in data):
+        data = {"points": data}
+    if isinstance(data, dict) and isinstance(data.get("points"), dict):
+        # {"points": {"name": [y, x], ...}}: a mapping instead of a list
+        data = {**data, "points": [{"name": k, "point": v} for k, v in data["points"].items()]}
+    if isinstance(data, dict) and isinstance(data.get("points"), list):
+        # Gemini's habit: {"point": [y, x], "label": "..."} entries
+        data = {**data, "points": [
+            {**p, "name": p["label"]} if isinstance(p, dict) and "name" not in p and isinstance(p.get("label"), str) else p
+            for p in data["points"]
+        ]}
     return data
 
 
