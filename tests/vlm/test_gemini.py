@@ -194,3 +194,17 @@ def test_missing_key_is_a_config_error_and_google_key_is_a_fallback(monkeypatch,
     server = stub([StubReply(text=points_json())])
     GeminiBackend(base_url=server.url, retry=FAST_RETRY).ask_sync(view_points_query())
     assert server.requests[0].headers["x-goog-api-key"] == "google-fallback-key-123"
+
+
+def test_connection_refused_is_a_transport_error_after_retries():
+    import socket
+
+    from zerodex.vlm.errors import VLMTransportError
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    backend = GeminiBackend(api_key=FAKE_GEMINI_KEY, base_url=f"http://127.0.0.1:{port}", retry=FAST_RETRY)
+    with pytest.raises(VLMTransportError) as info:
+        backend.ask_sync(view_points_query())
+    assert info.value.retries == 3

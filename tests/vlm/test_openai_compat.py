@@ -170,3 +170,17 @@ def test_cache_replay_only_and_no_key_in_files(stub, tmp_path):
     for path in tmp_path.rglob("*"):
         if path.is_file():
             assert FAKE_OPENAI_KEY not in path.read_text()
+
+
+def test_connection_refused_is_a_transport_error_after_retries():
+    import socket
+
+    from zerodex.vlm.errors import VLMTransportError
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    backend = OpenAICompatBackend(model="m", base_url=f"http://127.0.0.1:{port}/v1", api_key=FAKE_OPENAI_KEY, retry=FAST_RETRY)
+    with pytest.raises(VLMTransportError) as info:
+        backend.ask_sync(view_points_query())
+    assert info.value.retries == 3
