@@ -108,3 +108,16 @@ def test_model_rejects_parts_that_do_not_match_its_pieces():
         ObjectModel("x", "thing", (piece,), 0.1, (1, 0.005, 0.0001), 0.0, ("body",))
     with pytest.raises(ObjectLibraryError, match="differ from the parts of its pieces"):
         ObjectModel("x", "thing", (piece,), 0.1, (1, 0.005, 0.0001), 0.0, ("body", "grasp"))
+
+
+def test_returned_meshes_and_centres_are_copies():
+    bin_ = build_object("trash_bin", "bin")
+    before = bin_.bounds_obj()
+    m = bin_.mesh_obj()
+    m.vertices += 1.0
+    bin_.part_mesh_obj("grasp").vertices[:] = 0.0
+    c = bin_.part_center_obj("grasp")
+    c[:] = 9.0
+    assert np.array_equal(bin_.bounds_obj(), before)
+    assert not np.allclose(bin_.part_center_obj("grasp"), 9.0)
+    assert bin_.part_mesh_obj("grasp").area > 0

@@ -114,18 +114,19 @@ class ObjectModel:
         face_attributes["part_index"] (F,) int indexes `part_names` (the primary part of the face's
         piece); face_attributes["piece_index"] (F,) int indexes `pieces`; metadata["part_names"].
         """
-        if "mesh" not in self._cache:
-            self._cache["mesh"] = _concatenate(self, range(len(self.pieces)))
-        return self._cache["mesh"].copy()
+        return self._full_mesh().copy()
 
     def face_part_labels(self) -> np.ndarray:
         """(F,) str: primary part name of each face of `mesh_obj()`."""
-        mesh = self.mesh_obj()
+        mesh = self._full_mesh()
         return np.asarray(self.part_names, dtype=object)[mesh.face_attributes["part_index"]]
 
     def part_mesh_obj(self, part: str) -> trimesh.Trimesh:
         """Meshes of the pieces of `part` concatenated, object frame."""
-        return _concatenate(self, self.piece_indices(part))
+        key = ("part_mesh", part)
+        if key not in self._cache:
+            self._cache[key] = _concatenate(self, self.piece_indices(part))
+        return self._cache[key].copy()
 
     def part_center_obj(self, part: str) -> np.ndarray:
         """(3,) centre of a part in the object frame, metres.
@@ -138,13 +139,21 @@ class ObjectModel:
         for r in self.regions:
             if r.part == part:
                 return np.asarray(r.center_obj, dtype=float)
-        mesh = self.part_mesh_obj(part)
-        areas = mesh.area_faces
-        return (mesh.triangles_center * areas[:, None]).sum(axis=0) / areas.sum()
+        key = ("part_center", part)
+        if key not in self._cache:
+            mesh = self.part_mesh_obj(part)
+            areas = mesh.area_faces
+            self._cache[key] = (mesh.triangles_center * areas[:, None]).sum(axis=0) / areas.sum()
+        return self._cache[key].copy()
 
     def bounds_obj(self) -> np.ndarray:
         """(2, 3) axis-aligned bounds of the whole object in the object frame."""
-        return self.mesh_obj().bounds
+        return self._full_mesh().bounds.copy()
+
+    def _full_mesh(self) -> trimesh.Trimesh:
+        if "mesh" not in self._cache:
+            self._cache["mesh"] = _concatenate(self, range(len(self.pieces)))
+        return self._cache["mesh"]
 
     def _check_part(self, part: str) -> None:
         if part not in self.part_names:
