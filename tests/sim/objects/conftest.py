@@ -12,13 +12,13 @@ from zerodex.sim.objects import ObjectModel, single_object_spec
 def _settle(obj: ObjectModel, seconds: float = 1.0, drop_height_m: float = 0.003):
     model = single_object_spec(obj, drop_height_m=drop_height_m).compile()
     data = mujoco.MjData(model)
-    for _ in range(int(round(seconds / model.opt.timestep))):
+    for _ in range(round(seconds / model.opt.timestep)):
         mujoco.mj_step(model, data)
     return model, data
 
 
 def _tilt_deg(quat_wxyz) -> float:
-    w, x, y, z = quat_wxyz
+    _, x, y, _ = quat_wxyz
     zz = 1.0 - 2.0 * (x * x + y * y)
     return float(np.degrees(np.arccos(np.clip(zz, -1.0, 1.0))))
 

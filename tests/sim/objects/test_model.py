@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 import trimesh
 
-from zerodex.sim.objects import ObjectLibraryError, ObjectModel, PartRegion, build_object, list_categories
+from zerodex.sim.objects import (
+    ObjectLibraryError,
+    ObjectModel,
+    PartRegion,
+    build_object,
+    list_categories,
+)
 from zerodex.sim.objects.model import REGION_PARTS
 from zerodex.sim.objects.pieces import GeomPiece
 

@@ -5,7 +5,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from zerodex.sim.objects import ObjectLibraryError, category_info, list_categories, param_ranges, sample_params
+from zerodex.sim.objects import (
+    ObjectLibraryError,
+    category_info,
+    list_categories,
+    param_ranges,
+    sample_params,
+)
 from zerodex.sim.objects.params import validate_params
 
 

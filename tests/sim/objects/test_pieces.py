@@ -55,16 +55,16 @@ def test_mesh_piece_keeps_object_frame_vertices_read_only():
 @pytest.mark.parametrize(
     "kwargs,match",
     [
-        (dict(kind="cone", size=(0.1,)), "kind 'cone'"),
-        (dict(kind="box", size=(0.1, 0.1)), "takes 3 size values"),
-        (dict(kind="sphere", size=(-0.1,)), "sizes must be > 0"),
-        (dict(kind="sphere", size=(0.1,), quat_obj_wxyz=(1.0, 1.0, 0.0, 0.0)), "unit quaternion"),
-        (dict(kind="mesh", size=()), "needs vertices_obj"),
-        (dict(kind="sphere", size=(0.1,), density_scale=0.0), "density_scale"),
+        ({"kind": "cone", "size": (0.1,)}, "kind 'cone'"),
+        ({"kind": "box", "size": (0.1, 0.1)}, "takes 3 size values"),
+        ({"kind": "sphere", "size": (-0.1,)}, "sizes must be > 0"),
+        ({"kind": "sphere", "size": (0.1,), "quat_obj_wxyz": (1.0, 1.0, 0.0, 0.0)}, "unit quaternion"),
+        ({"kind": "mesh", "size": ()}, "needs vertices_obj"),
+        ({"kind": "sphere", "size": (0.1,), "density_scale": 0.0}, "density_scale"),
     ],
 )
 def test_invalid_pieces_raise_with_the_field_named(kwargs, match):
-    base = dict(pos_obj=(0.0, 0.0, 0.0), quat_obj_wxyz=(1.0, 0.0, 0.0, 0.0), part="body", rgba=RED)
+    base = {"pos_obj": (0.0, 0.0, 0.0), "quat_obj_wxyz": (1.0, 0.0, 0.0, 0.0), "part": "body", "rgba": RED}
     base.update(kwargs)
     with pytest.raises(ObjectLibraryError, match=match):
         GeomPiece(**base)

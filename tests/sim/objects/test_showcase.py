@@ -4,10 +4,10 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from zerodex.sim.objects import list_categories  # noqa: E402
-from zerodex.sim.objects.showcase import render_showcase, showcase_spec  # noqa: E402
+from zerodex.sim.objects import list_categories
+from zerodex.sim.objects.showcase import render_showcase, showcase_spec
 
 
 def test_showcase_holds_one_fixed_object_per_category():

@@ -13,7 +13,12 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from zerodex.sim.objects.mujoco_spec import add_object_to_spec
-from zerodex.sim.objects.registry import GROUPS, build_object, category_info, list_categories
+from zerodex.sim.objects.registry import (
+    GROUPS,
+    build_object,
+    category_info,
+    list_categories,
+)
 
 _FOVY_DEG = 30.0
 DEFAULT_COLS = 8
@@ -94,7 +99,6 @@ def render_showcase(width: int = 1400, height: int = 760, seed: int = 0, categor
     draw = ImageDraw.Draw(image)
     font = ImageFont.load_default(size=max(10, height // 50))
     for cat in cats:
-        body = model.body(f"{cat}_0").id
         front = np.array([*xy[cats.index(cat)], 0.0]) + [0.0, -0.15, 0.0]  # a label spot in front of the cell
         p_cam = R.T @ (front - pos)  # MuJoCo camera frame: x right, y up, looking along -z
         u = 0.5 * width + f_px * p_cam[0] / -p_cam[2]

@@ -15,7 +15,13 @@ from zerodex.sim.objects.model import PartRegion
 from zerodex.sim.objects.palette import colour, palette, shade
 from zerodex.sim.objects.params import choice, ranged
 from zerodex.sim.objects.registry import Shape, pick_colour, register
-from zerodex.sim.objects.shapes import angle_within, box_piece, capsule_chain, disc_piece, revolved_wall
+from zerodex.sim.objects.shapes import (
+    angle_within,
+    box_piece,
+    capsule_chain,
+    disc_piece,
+    revolved_wall,
+)
 
 BASKET_COLOURS = {"blue": colour("blue"), "red": colour("red")}
 

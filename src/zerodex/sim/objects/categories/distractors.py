@@ -13,7 +13,13 @@ import numpy as np
 from zerodex.sim.objects.palette import colour, palette, shade
 from zerodex.sim.objects.params import ranged
 from zerodex.sim.objects.registry import Shape, pick_colour, register
-from zerodex.sim.objects.shapes import angle_within, box_piece, capsule_between, cylinder_between, revolved_wall
+from zerodex.sim.objects.shapes import (
+    angle_within,
+    box_piece,
+    capsule_between,
+    cylinder_between,
+    revolved_wall,
+)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,11 @@ import numpy as np
 from zerodex.sim.objects.palette import colour, palette
 from zerodex.sim.objects.params import ranged
 from zerodex.sim.objects.registry import Shape, pick_colour, register
-from zerodex.sim.objects.shapes import capsule_between, cylinder_between, ellipsoid_piece
+from zerodex.sim.objects.shapes import (
+    capsule_between,
+    cylinder_between,
+    ellipsoid_piece,
+)
 
 FRUIT_FRICTION = (0.9, 0.01, 0.002)
 

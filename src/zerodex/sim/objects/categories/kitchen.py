@@ -22,7 +22,6 @@ from zerodex.sim.objects.shapes import (
     capsule_chain,
     cylinder_between,
     disc_piece,
-    mesh_piece,
     revolved_wall,
     solid_of_revolution,
 )

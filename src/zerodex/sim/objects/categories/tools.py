@@ -14,7 +14,12 @@ from zerodex.sim.objects.model import PartRegion
 from zerodex.sim.objects.palette import colour, palette, shade
 from zerodex.sim.objects.params import ranged
 from zerodex.sim.objects.registry import Shape, pick_colour, register
-from zerodex.sim.objects.shapes import box_piece, capsule_between, disc_piece, mesh_piece
+from zerodex.sim.objects.shapes import (
+    box_piece,
+    capsule_between,
+    disc_piece,
+    mesh_piece,
+)
 
 
 def _prism(outline_xy, z0: float, z1: float) -> np.ndarray:

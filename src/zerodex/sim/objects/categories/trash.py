@@ -13,10 +13,16 @@ import numpy as np
 import trimesh
 
 from zerodex.sim.objects.palette import palette, shade
-from zerodex.sim.objects.pieces import quat_wxyz_from_z_to, quat_wxyz_to_matrix
 from zerodex.sim.objects.params import choice, ranged
+from zerodex.sim.objects.pieces import quat_wxyz_from_z_to, quat_wxyz_to_matrix
 from zerodex.sim.objects.registry import Shape, pick_colour, register
-from zerodex.sim.objects.shapes import box_piece, disc_piece, ellipsoid_piece, lumpy_blob_vertices, mesh_piece
+from zerodex.sim.objects.shapes import (
+    box_piece,
+    disc_piece,
+    ellipsoid_piece,
+    lumpy_blob_vertices,
+    mesh_piece,
+)
 
 
 def stable_blob_vertices(blobs: list[np.ndarray], flat_fraction: float = 0.12) -> list[np.ndarray]:
