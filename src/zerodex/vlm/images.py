@@ -1,10 +1,11 @@
 """How query images are sent to a remote model: the resize policy and the encoding.
 
 Policy (`ResizePolicy`): an image whose longest side exceeds `max_side_px` (default 1024) is
-scaled down, aspect ratio kept, with Lanczos filtering; smaller images are never scaled up.
+scaled down, aspect ratio kept, with area interpolation (OpenCV INTER_AREA); smaller images are never scaled up.
 With `multiple_of` > 1 (28 for Qwen2.5-VL, whose processor snaps sizes to multiples of 28)
 each side is then rounded to the nearest multiple, so the model sees exactly the image we sent
-and its pixel coordinates refer to that size. Images are sent as PNG (lossless), except encoded
+and its pixel coordinates refer to that size. Images are sent as PNG (lossless, zlib level 1:
+fast, and within a few per cent of the best size on camera images), except encoded
 inputs that already fit the policy, which are sent unchanged.
 
 Coordinates: our [y, x] 0..1000 is normalized per axis, so it is the same on the image as sent
@@ -14,7 +15,6 @@ records and the coordinate adapter uses.
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,15 +73,15 @@ def prepare_image(image: QueryImage, policy: ResizePolicy) -> SentImage:
         mime = _mime_of(image.encoded)
         if mime is not None:
             return SentImage(image.view, image.encoded, mime, image.width, image.height, image.width, image.height)
-    from PIL import Image
+    import cv2
 
-    rgb = image.to_rgb()
-    pil = Image.fromarray(np.asarray(rgb, dtype=np.uint8), mode="RGB")
+    rgb = np.asarray(image.to_rgb(), dtype=np.uint8)
     if target != (image.width, image.height):
-        pil = pil.resize(target, Image.Resampling.LANCZOS)
-    buf = io.BytesIO()
-    pil.save(buf, format="PNG", optimize=False, compress_level=1)  # fast; higher levels gain ~3 % here
-    return SentImage(image.view, buf.getvalue(), "image/png", target[0], target[1], image.width, image.height)
+        rgb = cv2.resize(rgb, target, interpolation=cv2.INTER_AREA)
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    if not ok:
+        raise VLMQueryError(f"QueryImage '{image.view}': PNG encoding failed for a {target[0]}x{target[1]} image")
+    return SentImage(image.view, buf.tobytes(), "image/png", target[0], target[1], image.width, image.height)
 
 
 def _mime_of(data: bytes) -> str | None:
