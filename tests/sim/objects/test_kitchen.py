@@ -28,7 +28,7 @@ def test_mug_handle_leaves_room_for_fingers(seed):
     p = mug.params
     gap = p.handle_reach_m - p.handle_tube_radius_m - 0.5 * p.wall_m
     assert gap >= 0.02
-    assert 0.016 <= 2 * p.handle_tube_radius_m <= 0.02
+    assert 0.02 <= 2 * p.handle_tube_radius_m <= 0.024
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -46,6 +46,7 @@ def test_pot_and_pan_handles_point_to_plus_x(seed):
     assert pot.part_center_obj("grasp")[0] > pot.params.radius_m
     assert pot.part_center_obj("handle_secondary")[0] < -pot.params.radius_m
     assert pan.part_center_obj("grasp")[0] > pan.params.radius_m + 0.05
+    assert 0.02 <= 2 * pot.params.handle_tube_radius_m <= 0.024
     assert 0.022 <= 2 * pan.params.handle_radius_m <= 0.03
 
 

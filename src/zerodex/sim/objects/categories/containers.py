@@ -72,7 +72,7 @@ class BasketParams:
     width_m: float = ranged(0.18, 0.26)
     height_m: float = ranged(0.09, 0.14)
     wall_m: float = ranged(0.006, 0.01)
-    handle_tube_radius_m: float = ranged(0.008, 0.01)
+    handle_tube_radius_m: float = ranged(0.010, 0.012)
     mass_kg: float = ranged(0.25, 0.5)
     colour_name: str = choice("blue", "red")
 
@@ -108,7 +108,7 @@ def build_basket(p: BasketParams, rng, rgba) -> Shape:
     zh = H - 0.02
     hw = min(0.045, 0.3 * W)
     for sx, part in ((1.0, "grasp"), (-1.0, "handle_secondary")):
-        x0, x1 = sx * (L / 2 - t + p.handle_tube_radius_m + 0.001), sx * (L / 2 + 0.032)
+        x0, x1 = sx * (L / 2 - t + p.handle_tube_radius_m + 0.001), sx * (L / 2 + 0.036)
         pts = [(x0, -hw, zh), (x1, -hw, zh), (x1, hw, zh), (x0, hw, zh)]
         pieces += capsule_chain(pts, p.handle_tube_radius_m, lambda i, part=part: part, rim_c)
     inner = (L / 2 - t, W / 2 - t)

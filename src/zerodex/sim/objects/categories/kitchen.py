@@ -62,8 +62,8 @@ class MugParams:
     height_m: float = ranged(0.09, 0.11)
     radius_m: float = ranged(0.038, 0.045)
     wall_m: float = ranged(0.004, 0.006)
-    handle_tube_radius_m: float = ranged(0.008, 0.010)
-    handle_reach_m: float = ranged(0.034, 0.042)
+    handle_tube_radius_m: float = ranged(0.010, 0.012)
+    handle_reach_m: float = ranged(0.036, 0.044)
     mass_kg: float = ranged(0.28, 0.38)
 
 
@@ -203,8 +203,8 @@ class PotParams:
     radius_m: float = ranged(0.08, 0.11)
     height_m: float = ranged(0.08, 0.13)
     wall_m: float = ranged(0.004, 0.006)
-    handle_tube_radius_m: float = ranged(0.008, 0.011)
-    handle_reach_m: float = ranged(0.035, 0.045)
+    handle_tube_radius_m: float = ranged(0.010, 0.012)
+    handle_reach_m: float = ranged(0.038, 0.046)
     mass_kg: float = ranged(0.8, 1.4)
 
 
