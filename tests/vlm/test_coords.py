@@ -67,3 +67,11 @@ def test_adapter_guess_from_model_names():
     assert adapter_for_model("gpt-4o") == "yx1000"
     with pytest.raises(VLMConfigError, match="known"):
         get_adapter("florence")
+
+
+@pytest.mark.parametrize("name", sorted(ADAPTERS))
+def test_inverse_conversion_round_trips(name):
+    adapter = get_adapter(name)
+    for yx in ([0.0, 0.0], [250.0, 750.0], [1000.0, 1000.0], [333.3, 12.5]):
+        native = adapter.yx1000_to_point(yx, W, H)
+        assert adapter.point_to_yx1000(native, W, H) == pytest.approx(yx)

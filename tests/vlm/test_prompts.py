@@ -69,3 +69,12 @@ def test_pixel_adapter_states_the_size_as_sent_and_drops_ranges_from_schema():
     assert "448 pixels wide" in text and "336 pixels high" in text and "[x, y]" in text
     assert '"maximum"' not in text
     assert '"maximum"' in render_prompt(q).text
+
+
+def test_grasp_hint_is_written_in_the_models_convention():
+    q = GraspAffordanceQuery(instruction="x", images=(image(w=64, h=48),), object_description="mug", part_description="handle", hint_yx_1000=[250.0, 750.0])
+    assert "[250.0, 750.0]" in render_prompt(q).text
+    assert "[75.0, 25.0]" in render_prompt(q, adapter=ADAPTERS["molmo"]).text
+    plain = GraspAffordanceQuery(instruction="x", images=(image(),), object_description="mug", part_description="handle")
+    assert "projects to" not in render_prompt(plain).text
+    assert load_template("grasp_affordance").version == 2
