@@ -22,7 +22,8 @@ from zerodex.sim.objects.registry import (
 
 _FOVY_DEG = 30.0
 DEFAULT_COLS = 8
-DEFAULT_SPACING_M = 0.36
+DEFAULT_SPACING_M = 0.42
+ROW_STRETCH = 1.25
 
 
 def showcase_categories() -> list[str]:
@@ -31,12 +32,15 @@ def showcase_categories() -> list[str]:
 
 
 def showcase_layout(categories: list[str], cols: int, spacing_m: float) -> list[tuple[float, float]]:
-    """World (x, y) of each category's object: row-major grid centred on the origin, first row at +y."""
+    """World (x, y) of each category's object: row-major grid centred on the origin, first row at +y.
+
+    Rows are ROW_STRETCH times further apart than columns, leaving room for the labels.
+    """
     rows = math.ceil(len(categories) / cols)
     out = []
     for k in range(len(categories)):
         r, c = divmod(k, cols)
-        out.append(((c - (cols - 1) / 2) * spacing_m, ((rows - 1) / 2 - r) * spacing_m))
+        out.append(((c - (cols - 1) / 2) * spacing_m, ((rows - 1) / 2 - r) * spacing_m * ROW_STRETCH))
     return out
 
 
@@ -68,7 +72,7 @@ def showcase_spec(categories: list[str] | None = None, seed: int = 0, cols: int 
         cx, cy = obj.bounds_obj()[:, :2].mean(axis=0)  # centre the footprint, not the origin, in its cell
         add_object_to_spec(spec.worldbody, obj, (x - cx, y - cy, obj.rest_height_m), free=False)
     e = math.radians(elevation_deg)
-    span_x, span_y = cols * spacing_m, rows * spacing_m
+    span_x, span_y = cols * spacing_m, rows * spacing_m * ROW_STRETCH
     t = math.tan(math.radians(_FOVY_DEG) / 2)
     dist = max(span_y * math.sin(e) / (2 * t), span_x * height / width / (2 * t)) * 1.05 + 0.3
     spec.worldbody.add_camera(
@@ -99,7 +103,7 @@ def render_showcase(width: int = 1400, height: int = 760, seed: int = 0, categor
     draw = ImageDraw.Draw(image)
     font = ImageFont.load_default(size=max(10, height // 50))
     for cat in cats:
-        front = np.array([*xy[cats.index(cat)], 0.0]) + [0.0, -0.15, 0.0]  # a label spot in front of the cell
+        front = np.array([*xy[cats.index(cat)], 0.0]) + [0.0, -0.18, 0.0]  # a label spot in front of the cell
         p_cam = R.T @ (front - pos)  # MuJoCo camera frame: x right, y up, looking along -z
         u = 0.5 * width + f_px * p_cam[0] / -p_cam[2]
         v = 0.5 * height - f_px * p_cam[1] / -p_cam[2]
