@@ -54,3 +54,78 @@ def vlm(
     console.print(report_table(report))
     console.print(machine_line(), highlight=False)
     console.print(summary_line(report), highlight=False)
+
+
+@app.command("grounding")
+def grounding(
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of tables."),
+    episodes: int = typer.Option(2, "--episodes", min=1, help="Seeds per scenario (0..N-1)."),
+    views: str = typer.Option("2,3,5", "--views", help="Comma-separated view counts for ours (2 to 5)."),
+    profile: str = typer.Option("default", "--profile", help="Simulated-VLM noise profile (default, perfect, hard or a TOML path)."),
+    scenarios: str = typer.Option("", "--scenarios", help="Comma-separated scenario names (default: the whole suite)."),
+    latency_s: float = typer.Option(0.2, "--latency-s", min=0.001, help="Latency per call in the timed runs (reported at 1 s)."),
+    timed_episodes: int = typer.Option(1, "--timed-episodes", min=0, help="Episodes per scenario also run with latency, for wall time."),
+) -> None:
+    """Multi-view grounding vs the single-view RGB-D baseline over the scenario suite, with the simulated VLM."""
+    from rich.progress import Progress
+
+    from zerodex.bench.grounding import affordance_table, footer_lines, report_table, report_to_json, run_grounding_bench, scenario_table, summary_line
+    from zerodex.bench.machine import machine_info, machine_line
+    from zerodex.cli.common import console, err_console, fail, print_json
+
+    try:
+        view_counts = [int(v) for v in views.split(",") if v.strip()]
+    except ValueError:
+        fail(f"--views must be comma-separated integers, got {views!r}")
+    names = [s.strip() for s in scenarios.split(",") if s.strip()] or None
+    with Progress(console=err_console, transient=True) as bar:
+        task = bar.add_task("grounding episodes", total=None)
+
+        def progress(done: int, total: int, what: str) -> None:
+            bar.update(task, completed=done, total=total, description=f"grounding: {what}")
+
+        report = run_grounding_bench(
+            scenarios=names, episodes=episodes, views=view_counts, profile=profile,
+            latency_s=latency_s, timed_episodes=timed_episodes, progress=progress,
+        )
+    machine = machine_info()
+    if json_out:
+        print_json(report_to_json(report, machine))
+        return
+    console.print(report_table(report))
+    console.print(scenario_table(report))
+    console.print(affordance_table(report))
+    for line in footer_lines(report):
+        console.print(line, highlight=False)
+    console.print(machine_line(machine), highlight=False)
+    console.print(summary_line(report), highlight=False)
+
+
+@app.command("render")
+def render(
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+    scenario: str = typer.Option("throw_away_trash", "--scenario", help="Scenario to render (default: the default scenario)."),
+    rounds: int = typer.Option(10, "--rounds", min=1, help="Renders of every camera per mode."),
+    cameras: int = typer.Option(5, "--cameras", min=1, max=6, help="Cameras of the default rig."),
+    shadows: bool = typer.Option(False, "--shadows", help="Render with shadows (off by default)."),
+) -> None:
+    """Camera-frames per second at 640x480 for RGB and RGB+depth on a simulated scene."""
+    from rich.progress import Progress
+
+    from zerodex.bench.machine import machine_info, machine_line
+    from zerodex.bench.render import report_table, report_to_json, run_render_bench, summary_line
+    from zerodex.cli.common import console, err_console, print_json
+
+    with Progress(console=err_console, transient=True) as bar:
+        task = bar.add_task("rendering", total=None)
+        report = run_render_bench(
+            scenario=scenario, n_cameras=cameras, rounds=rounds, shadows=shadows,
+            progress=lambda done, total: bar.update(task, completed=done, total=total),
+        )
+    machine = machine_info()
+    if json_out:
+        print_json(report_to_json(report, machine))
+        return
+    console.print(report_table(report))
+    console.print(machine_line(machine), highlight=False)
+    console.print(summary_line(report), highlight=False)

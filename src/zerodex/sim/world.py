@@ -35,6 +35,8 @@ WORKSPACE_CENTER_WORLD = (0.05, 0.0, TABLE_TOP_Z_M)
 MAX_PENETRATION_M = 1e-3
 #: Contact time constant of the table and the objects (seconds; MuJoCo's default is 0.02).
 CONTACT_TIMECONST_S = 0.005
+#: Cell size of the vertex clustering that simplifies the robot's visual-only meshes, metres.
+VISUAL_MESH_CELL_M = 0.0025
 #: Speeds under which an object counts as at rest.
 REST_LINEAR_SPEED_M_S = 2e-3
 REST_ANGULAR_SPEED_RAD_S = 2e-2
@@ -237,6 +239,7 @@ def build_world(
     robot_binding = None
     if include_robot:
         robot_binding = _add_robot(spec)
+        _simplify_visual_meshes(spec, ROBOT_PREFIX, VISUAL_MESH_CELL_M)
     names = [p.obj.name for p in objects]
     if len(set(names)) != len(names):
         raise SimError(f"object names must be unique in a scene, got {names}")
@@ -386,6 +389,59 @@ def _add_robot(spec: mujoco.MjSpec):
         return robot
 
     return bind
+
+
+def _simplify_visual_meshes(spec: mujoco.MjSpec, prefix: str, cell_m: float) -> None:
+    """Simplify the meshes of visual-only robot geoms (no contacts, no mass) by vertex clustering.
+
+    The Inspire hand's visual meshes carry about 110k triangles, which cost llvmpipe about as much as
+    the rest of the scene together, for a hand that covers a few thousand pixels. Clustering the
+    vertices on a `cell_m` grid (2.5 mm: about one pixel at 1 m with the default cameras) keeps its
+    look and cuts that cost by ten. Collision meshes and everything physical are left untouched.
+    """
+    for geom in spec.geoms:
+        if not geom.name.startswith(prefix) or geom.type != mujoco.mjtGeom.mjGEOM_MESH:
+            continue
+        if geom.contype != 0 or geom.conaffinity != 0 or not (geom.mass == 0.0 or geom.density == 0.0):
+            continue
+        mesh = spec.mesh(geom.meshname)
+        if mesh is None or not mesh.file:
+            continue
+        verts, faces = _clustered_mesh(mesh.file, tuple(float(x) for x in mesh.scale), cell_m)
+        mesh.file = ""
+        mesh.scale = [1.0, 1.0, 1.0]
+        mesh.uservert = verts.reshape(-1).tolist()
+        mesh.userface = faces.reshape(-1).tolist()
+
+
+_CLUSTERED_MESHES: dict[tuple[str, tuple[float, ...], float], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _clustered_mesh(path: str, scale: tuple[float, ...], cell_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(V, 3) vertices and (F, 3) faces of the mesh file, scaled and simplified by vertex clustering."""
+    key = (path, scale, cell_m)
+    if key not in _CLUSTERED_MESHES:
+        import trimesh
+
+        loaded = trimesh.load(path, force="mesh", process=False)
+        v = np.asarray(loaded.vertices, dtype=np.float64) * np.asarray(scale)
+        f = np.asarray(loaded.faces, dtype=np.int64)
+        cells = np.floor((v - v.min(axis=0)) / cell_m).astype(np.int64)
+        _, cluster, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
+        cluster = cluster.reshape(-1)
+        centres = np.zeros((counts.size, 3))
+        np.add.at(centres, cluster, v)
+        centres /= counts[:, None]
+        g = cluster[f]
+        keep = (g[:, 0] != g[:, 1]) & (g[:, 1] != g[:, 2]) & (g[:, 0] != g[:, 2])
+        g = g[keep]
+        _, first = np.unique(np.sort(g, axis=1), axis=0, return_index=True)
+        g = g[np.sort(first)]
+        used = np.unique(g)
+        remap = np.full(counts.size, -1, dtype=np.int64)
+        remap[used] = np.arange(used.size)
+        _CLUSTERED_MESHES[key] = (centres[used], remap[g])
+    return _CLUSTERED_MESHES[key]
 
 
 def _hide_duplicate_collision_geoms(model: mujoco.MjModel) -> None:
