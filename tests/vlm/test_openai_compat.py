@@ -184,3 +184,11 @@ def test_connection_refused_is_a_transport_error_after_retries():
     with pytest.raises(VLMTransportError) as info:
         backend.ask_sync(view_points_query())
     assert info.value.retries == 3
+
+
+def test_backend_serves_successive_event_loops(stub):
+    server = stub([StubReply(text=points_json())])
+    backend = _backend(server, model="gpt-4o")
+    for _ in range(3):
+        assert backend.ask_sync(view_points_query()).points[0].point == [100.0, 200.0]
+    assert len(server.requests) == 3

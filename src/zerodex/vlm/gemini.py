@@ -9,8 +9,8 @@ each preceded by a line naming its camera, then the rendered prompt; JSON output
 limit are configurable (None: the server's default). Gemini speaks our [y, x] 0..1000 natively,
 which is normalized and so independent of the resize. `base_url` points the client elsewhere
 (a proxy, or the loopback stub of the tests); the SDK's own retries are left off, ours apply.
-The client object is kept referenced for the backend's lifetime (an unreferenced
-`genai.Client` closes itself).
+One client per event loop, kept referenced while in use (an unreferenced `genai.Client`
+closes itself).
 """
 
 from __future__ import annotations
@@ -80,15 +80,23 @@ class GeminiBackend(RemoteBackend):
         from google.genai import types
 
         self._types = types
-        http_options = types.HttpOptions(
+        self._genai = genai
+        self._key = key
+        self._http_options = types.HttpOptions(
             base_url=base_url,
             api_version=api_version,
             timeout=int((self.timeout_s + 5.0) * 1000),  # ms; our own wait_for fires first
         )
+        self._sdk_client = self._make_client()  # fail early on bad configuration
+
+    def _make_client(self) -> Any:
         try:
-            self._client = genai.Client(api_key=key, http_options=http_options)
+            return self._genai.Client(api_key=self._key, http_options=self._http_options)
         except Exception as exc:
             raise VLMConfigError(f"gemini: cannot create the client: {type(exc).__name__}") from None
+
+    async def _close_client(self, client: Any) -> None:
+        await client.aio.aclose()
 
     def _generation_settings(self) -> dict[str, Any]:
         return {
@@ -127,7 +135,7 @@ class GeminiBackend(RemoteBackend):
         return contents
 
     async def _generate(self, request: GenerationRequest) -> RawOutput:
-        response = await self._client.aio.models.generate_content(
+        response = await self._client().aio.models.generate_content(
             model=self.model, contents=self._contents(request), config=self._config(request)
         )
         try:
@@ -152,8 +160,3 @@ class GeminiBackend(RemoteBackend):
             return failure
         return Failure(VLMBackendError(f"{backend}: {type(exc).__name__}: {exc}", backend=backend), retryable=False)
 
-    async def aclose(self) -> None:
-        try:
-            await self._client.aio.aclose()
-        except Exception:
-            pass

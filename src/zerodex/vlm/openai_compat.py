@@ -88,14 +88,19 @@ class OpenAICompatBackend(RemoteBackend):
         self.base_url = base_url
         key = api_key or api_key_from_env(OPENAI_KEY_ENV) or "EMPTY"
         register_secret(key)
+        self._key = key
+        self._sdk_client = self._make_client()  # fail early on bad configuration
+
+    def _make_client(self) -> Any:
         import openai
 
         try:
-            self._client = openai.AsyncOpenAI(
-                base_url=base_url, api_key=key, max_retries=0, timeout=self.timeout_s + 5.0
-            )
+            return openai.AsyncOpenAI(base_url=self.base_url, api_key=self._key, max_retries=0, timeout=self.timeout_s + 5.0)
         except Exception as exc:
             raise VLMConfigError(f"openai: cannot create the client: {type(exc).__name__}") from None
+
+    async def _close_client(self, client: Any) -> None:
+        await client.close()
 
     def _generation_settings(self) -> dict[str, Any]:
         return {"temperature": self.temperature, "max_tokens": self.max_tokens, "response_format": self.response_format}
@@ -158,7 +163,7 @@ class OpenAICompatBackend(RemoteBackend):
         # base64 image string and costs ~10 ms per call; the body is already plain JSON.
         from openai.types.chat import ChatCompletion
 
-        return await self._client.post("/chat/completions", body=body, cast_to=ChatCompletion)
+        return await self._client().post("/chat/completions", body=body, cast_to=ChatCompletion)
 
     def _classify(self, exc: BaseException) -> Failure:
         import openai
@@ -175,8 +180,3 @@ class OpenAICompatBackend(RemoteBackend):
             return failure
         return Failure(VLMBackendError(f"{backend}: {type(exc).__name__}: {exc}", backend=backend), retryable=False)
 
-    async def aclose(self) -> None:
-        try:
-            await self._client.close()
-        except Exception:
-            pass

@@ -87,6 +87,8 @@ class RemoteBackend(VLMBackend):
         self.cache = cache
         self.reask = reask
         self._rng = random.Random(self.retry.seed)
+        self._sdk_client: Any = None
+        self._client_loop: asyncio.AbstractEventLoop | None = None
 
     # ---- per API -----------------------------------------------------------------------------
 
@@ -97,6 +99,31 @@ class RemoteBackend(VLMBackend):
     @abstractmethod
     def _classify(self, exc: BaseException) -> Failure:
         """Map an exception raised by `_generate` to a typed, possibly retryable failure."""
+
+    @abstractmethod
+    def _make_client(self) -> Any:
+        """A new SDK client (raise `VLMConfigError` when it cannot be made)."""
+
+    async def _close_client(self, client: Any) -> None:
+        """Close an SDK client; the default does nothing."""
+
+    def _client(self) -> Any:
+        """The SDK client of the running event loop. SDK async clients hold connections bound to
+        the loop that opened them, so each new loop (each `ask_sync`, say) gets its own client; the
+        current one is kept referenced (an unreferenced genai.Client closes itself)."""
+        loop = asyncio.get_running_loop()
+        if self._sdk_client is None or (self._client_loop is not None and self._client_loop is not loop):
+            self._sdk_client = self._make_client()
+        self._client_loop = loop
+        return self._sdk_client
+
+    async def aclose(self) -> None:
+        client, self._sdk_client, self._client_loop = self._sdk_client, None, None
+        if client is not None:
+            try:
+                await self._close_client(client)
+            except Exception:  # closing is best effort; nothing is lost if it fails
+                pass
 
     def _generation_settings(self) -> dict[str, Any]:
         """API-specific generation settings for the cache key (no secrets)."""
