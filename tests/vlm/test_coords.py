@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from zerodex.vlm.coords import (
     ADAPTERS,
@@ -69,9 +71,13 @@ def test_adapter_guess_from_model_names():
         get_adapter("florence")
 
 
-@pytest.mark.parametrize("name", sorted(ADAPTERS))
-def test_inverse_conversion_round_trips(name):
+@settings(max_examples=40)
+@given(
+    name=st.sampled_from(sorted(ADAPTERS)),
+    yx=st.tuples(st.floats(0, 1000), st.floats(0, 1000)),
+    size=st.tuples(st.integers(16, 2048), st.integers(16, 2048)),
+)
+def test_inverse_conversion_round_trips(name, yx, size):
     adapter = get_adapter(name)
-    for yx in ([0.0, 0.0], [250.0, 750.0], [1000.0, 1000.0], [333.3, 12.5]):
-        native = adapter.yx1000_to_point(yx, W, H)
-        assert adapter.point_to_yx1000(native, W, H) == pytest.approx(yx)
+    native = adapter.yx1000_to_point(list(yx), *size)
+    assert adapter.point_to_yx1000(native, *size) == pytest.approx(list(yx), abs=1e-6)
