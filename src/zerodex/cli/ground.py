@@ -28,6 +28,8 @@ def ground(
     seed: int = typer.Option(0, "--seed", help="sim: noise seed."),
     affordance: str | None = typer.Option(None, "--affordance", help="conditioned, plan_only or off (default: the Grounder's)."),
     refine: bool = typer.Option(True, "--refine/--no-refine", help="Collision-aware refinement of placement and terminal points."),
+    cache: Path | None = typer.Option(None, "--cache", help="Response cache folder (gemini/openai): repeated runs reuse answers."),
+    cache_mode: str = typer.Option("read-write", "--cache-mode", help="read-write, or replay-only (a cache miss is an error)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (the grounding.json summary) instead of tables."),
 ) -> None:
     """Ground an instruction on a capture: 3D keypoints, affordance region and refined placements.
@@ -47,7 +49,8 @@ def ground(
 
         scene = rebuild_scene(cap)
     run_dir = out or Path("runs") / f"ground-{time.strftime('%Y%m%d-%H%M%S')}"
-    backend = _backend(vlm, scene, run_dir, model=model, base_url=base_url, adapter=adapter, profile=profile, seed=seed)
+    backend = _backend(vlm, scene, run_dir, model=model, base_url=base_url, adapter=adapter, profile=profile, seed=seed,
+                       cache=cache, cache_mode=cache_mode)
     truth = scene.targets_world() if scene is not None else None
     _run_and_report(cap, known, backend, run_dir, instruction, affordance, refine, json_out, truth)
 
@@ -104,17 +107,16 @@ def _select_views(cap: Any, views: str | None) -> Any:
 def _backend(vlm: str, scene: Any, run_dir: Path, **kw: Any) -> Any:
     from zerodex.vlm.calllog import CallLog
 
+    from zerodex.vlm.factory import make_backend
+
     log = CallLog(Path(run_dir) / "vlm_calls.jsonl")
-    if vlm == "sim":
-        from zerodex.sim.sim_vlm import SimulatedVLM
+    cache = None
+    if kw.get("cache") is not None and vlm != "sim":
+        from zerodex.vlm.cache import ResponseCache
 
-        backend = SimulatedVLM(scene, profile=kw.get("profile", "default"), seed=kw.get("seed", 0), call_log=log)
-    else:
-        from zerodex.vlm.cli import make_backend
-
-        backend = make_backend(vlm, model=kw.get("model"), base_url=kw.get("base_url"), adapter=kw.get("adapter"))
-        backend.call_log = log
-    return backend
+        cache = ResponseCache(kw["cache"], mode=kw.get("cache_mode", "read-write"))
+    return make_backend(vlm, model=kw.get("model"), base_url=kw.get("base_url"), adapter=kw.get("adapter"), call_log=log,
+                        cache=cache, truth=scene, profile=kw.get("profile", "default"), seed=kw.get("seed", 0))
 
 
 def _run_and_report(cap, known, backend, run_dir: Path, instruction, affordance, refine, json_out, truth) -> None:
