@@ -168,12 +168,12 @@ class SimScene:
     ) -> dict[str, SimView]:
         """Render the rig's cameras (all by default) at the rig's image size."""
         names = list(cameras) if cameras is not None else list(self.rig.names)
-        cam0 = self.rig[names[0]]
-        renderer = self.world.renderer(cam0.width, cam0.height, shadows=shadows, reflections=reflections)
         mujoco.mj_forward(self.world.model, self.world.data)
         lut = np.concatenate([[0], self.world.geom_label]).astype(np.int32)
         out = {}
         for name in names:
+            cam = self.rig[name]  # each camera at its own size (one cached renderer per size)
+            renderer = self.world.renderer(cam.width, cam.height, shadows=shadows, reflections=reflections)
             v = renderer.render(self.world.data, name, rgb=True, depth=depth, segmentation=segmentation)
             labels = lut[v.geom_ids + 1] if v.geom_ids is not None else None
             out[name] = SimView(name, v.rgb, v.depth_m, labels, v.geom_ids)
