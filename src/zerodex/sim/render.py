@@ -8,8 +8,10 @@ when no EGL library can be loaded; `MUJOCO_GL=osmesa` forces OSMesa.
 
 from __future__ import annotations
 
+import atexit
 import ctypes.util
 import os
+import weakref
 from dataclasses import dataclass
 
 import mujoco
@@ -87,6 +89,7 @@ class Renderer:
         self.reflections = bool(reflections)
         self._rgb_buf = np.empty((self.height, self.width, 3), dtype=np.uint8)
         self._depth_buf = np.empty((self.height, self.width), dtype=np.float32)
+        _LIVE_RENDERERS.add(self)
         extent = float(model.stat.extent)
         self.near_m = float(model.vis.map.znear) * extent
         self.far_m = float(model.vis.map.zfar) * extent
@@ -196,6 +199,20 @@ class Renderer:
                 lut[g.segid + 1] = g.objid
         segid = np.clip(segid, 0, ngeom)
         return lut[segid]
+
+
+#: Renderers still open; closed at exit, before the OpenGL bindings are torn down (OSMesa's context
+#: cannot be freed during interpreter shutdown and prints a traceback otherwise).
+_LIVE_RENDERERS: "weakref.WeakSet[Renderer]" = weakref.WeakSet()
+
+
+@atexit.register
+def _close_live_renderers() -> None:
+    for renderer in list(_LIVE_RENDERERS):
+        try:
+            renderer.close()
+        except Exception:  # best effort at exit
+            pass
 
 
 def gl_backend() -> str:
