@@ -19,6 +19,7 @@ $(STAMP): pyproject.toml Makefile scripts/install-system-deps.sh
 	$(PY) -m pip install -q -e '.[dev]'
 	$(PY) -m pip install -q --no-deps robosuite==1.5.2
 	-$(PY) -m pip install -q 'pycolmap>=3.10' || echo "pycolmap unavailable: the triangulation benchmark skips it"
+	-$(PY) -m pip install -q 'rerun-sdk>=0.20' || echo "rerun-sdk unavailable: runs are written without a rerun recording"
 	@touch $(STAMP)
 
 demo: $(STAMP)

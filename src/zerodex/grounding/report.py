@@ -6,6 +6,7 @@
     markers/<kp>/<view>.png  the numbered ray-voting candidates shown to the VLM
     contact_sheet.png      all overlays tiled
     scene_3d.png           keypoints among the known meshes (perspective and top view)
+    recording.rrd          a rerun recording, when the optional extra rerun-sdk is installed
 """
 
 from __future__ import annotations
@@ -92,6 +93,10 @@ def write_grounding_run(
     lines = [f"instruction: {result.instruction}", f"reference view: {result.reference_view}", f"mode: {result.mode}"]
     lines += [f"round {r['round']}: {', '.join(r['queries'])} ({r['calls']} calls, {r['wall_s']:.3f} s)" for r in result.rounds]
     lines += [f"failure: {f}" for f in result.failures]
+    from zerodex.grounding.recording import write_rerun_recording
+
+    recording = write_rerun_recording(root / "recording.rrd", result, capture, known_objects)
+    lines.append("rerun recording: " + ("recording.rrd" if recording else "not written (pip install rerun-sdk to get one)"))
     write_text_atomic(root / "log.txt", "\n".join(lines) + "\n")
     return write_json_atomic(root / "grounding.json", doc)
 
