@@ -98,4 +98,5 @@ def test_every_scenario_renders_for_five_seeds(name):
             assert names & seen, f"{name} seed {seed}: role {role} ({sorted(names)}) seen by no camera"
         assert scene.settle_report.max_penetration_m <= 1e-3 and scene.settle_report.at_rest
         assert scene.evaluate()["success"] is False
+        assert scene.robot.robot_contacts() == []  # the robot at home touches nothing
         scene.close()
