@@ -7,7 +7,11 @@ import pytest
 from PIL import Image
 
 from zerodex.capture import Capture, CaptureError, load_capture, save_capture
-from zerodex.geometry.camera import Camera, T_world_cam_look_at, intrinsics_from_vertical_fov
+from zerodex.geometry.camera import (
+    Camera,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
 from zerodex.geometry.rig import Rig, StereoPair
 
 
@@ -27,7 +31,7 @@ def _capture(rig=None, **kw) -> Capture:
     depth = {"left": rng.uniform(0.5, 2.0, (rig["left"].height, rig["left"].width)).astype(np.float32)}
     depth["left"][0, 0] = np.nan
     depth["left"][0, 1] = 0.0
-    args = dict(rig=rig, images=images, depth=depth, instruction="throw away the trash", scene={"scenario": "x", "seed": 3})
+    args = {"rig": rig, "images": images, "depth": depth, "instruction": "throw away the trash", "scene": {"scenario": "x", "seed": 3}}
     args.update(kw)
     return Capture(**args)
 

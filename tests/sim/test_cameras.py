@@ -6,7 +6,11 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from zerodex.geometry.camera import Camera, T_world_cam_look_at, intrinsics_from_vertical_fov
+from zerodex.geometry.camera import (
+    Camera,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
 from zerodex.sim.cameras import (
     R_MJCAM_CVCAM,
     T_world_cam_from_T_world_mjcam,

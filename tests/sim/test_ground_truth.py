@@ -5,7 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from zerodex.geometry.camera import Camera, T_world_cam_look_at, intrinsics_from_vertical_fov
+from zerodex.geometry.camera import (
+    Camera,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
 from zerodex.geometry.rig import Rig
 from zerodex.sim.ground_truth import object_truths, view_truth
 from zerodex.sim.objects import build_object

@@ -4,7 +4,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from zerodex.geometry.camera import Camera, T_world_cam_look_at, intrinsics_from_vertical_fov
+from zerodex.geometry.camera import (
+    Camera,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
 from zerodex.geometry.rig import Rig
 from zerodex.sim.cameras import add_camera_to_spec, camera_from_mujoco
 from zerodex.sim.errors import SimError
@@ -69,7 +73,7 @@ def scene():
 
 
 def test_rgb_depth_and_segmentation_have_the_documented_types(scene):
-    rig, model, data, renderer = scene
+    _, _, data, renderer = scene
     view = renderer.render(data, "oblique", segmentation=True)
     assert view.rgb.shape == (H, W, 3) and view.rgb.dtype == np.uint8
     assert view.depth_m.shape == (H, W) and view.depth_m.dtype == np.float32
@@ -83,7 +87,7 @@ def test_rig_projection_lands_on_the_pixel_the_segmentation_shows(scene):
     for cam in rig:
         view = renderer.render(data, cam.name, rgb=False, depth=False, segmentation=True)
         u, v = cam.project(MARKER_WORLD[None]).uv_px[0]
-        assert view.geom_ids[int(round(v)), int(round(u))] == marker_id
+        assert view.geom_ids[round(v), round(u)] == marker_id
         rows, cols = np.nonzero(view.geom_ids == marker_id)
         # the silhouette of a sphere is centred on its projected centre up to perspective (<0.3 px here)
         assert abs(cols.mean() - u) < 0.5 and abs(rows.mean() - v) < 0.5
@@ -106,11 +110,11 @@ def test_depth_is_metric_z_along_the_optical_axis(scene):
     # the marker's nearest surface point is at its centre's depth minus the radius
     u, v = cam.project(MARKER_WORLD[None]).uv_px[0]
     z_centre = cam.transform_world_to_cam(MARKER_WORLD[None])[0, 2]
-    assert view.depth_m[int(round(v)), int(round(u))] == pytest.approx(z_centre - MARKER_RADIUS_M, abs=2e-3)
+    assert view.depth_m[round(v), round(u)] == pytest.approx(z_centre - MARKER_RADIUS_M, abs=2e-3)
 
 
 def test_rendering_is_deterministic_and_shadows_are_optional(scene):
-    rig, model, data, renderer = scene
+    _, model, data, renderer = scene
     a = renderer.render(data, "side")
     b = renderer.render(data, "side")
     assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth_m, b.depth_m)
@@ -123,7 +127,7 @@ def test_rendering_is_deterministic_and_shadows_are_optional(scene):
 
 
 def test_unknown_camera_and_oversized_images_raise_sim_errors(scene):
-    rig, model, data, renderer = scene
+    _, model, data, renderer = scene
     with pytest.raises(SimError, match="no camera named 'nope'"):
         renderer.render(data, "nope")
     with pytest.raises(SimError, match="offscreen buffer"):

@@ -5,7 +5,12 @@ import pytest
 
 from zerodex.sim.errors import SimError
 from zerodex.sim.objects import build_object, list_categories
-from zerodex.sim.scenarios import SUITE_ORDER, get_scenario, list_scenarios, load_scenario_file
+from zerodex.sim.scenarios import (
+    SUITE_ORDER,
+    get_scenario,
+    list_scenarios,
+    load_scenario_file,
+)
 from zerodex.sim.scene import make_scene
 
 W, H = 160, 120
@@ -42,7 +47,7 @@ def test_scenario_categories_parts_and_regions_exist_in_the_object_library(name)
             m.region(cond.part)  # raises if the container has no such region
         if cond.kind == "pouring":
             assert all(cond.tip_part in m.part_names for m in options(cond.objects[0]))
-    for role, o in spec.roles.items():
+    for o in spec.roles.values():
         assert o in by_group
 
 

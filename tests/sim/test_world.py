@@ -7,7 +7,12 @@ import pytest
 from zerodex.sim.cameras import default_rig
 from zerodex.sim.errors import SimError
 from zerodex.sim.objects import build_object
-from zerodex.sim.world import MAX_PENETRATION_M, TABLE_TOP_Z_M, PlacedObject, build_world
+from zerodex.sim.world import (
+    MAX_PENETRATION_M,
+    TABLE_TOP_Z_M,
+    PlacedObject,
+    build_world,
+)
 
 RIG = default_rig(n_cameras=2, width=160, height=120)
 

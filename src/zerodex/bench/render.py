@@ -8,8 +8,9 @@ The scene is built and one warm-up round rendered before the clock starts.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import Any, Callable
+from typing import Any
 
 from zerodex.sim.scenarios import DEFAULT_SCENARIO
 

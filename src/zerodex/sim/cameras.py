@@ -14,7 +14,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from zerodex.geometry.camera import Camera, T_world_cam_look_at, intrinsics_from_vertical_fov
+from zerodex.geometry.camera import (
+    Camera,
+    T_world_cam_look_at,
+    intrinsics_from_vertical_fov,
+)
 from zerodex.geometry.rig import Rig, StereoPair
 from zerodex.sim.errors import SimError
 

@@ -146,7 +146,7 @@ class Renderer:
             self._gl.free()
             self._gl = None
 
-    def __enter__(self) -> "Renderer":
+    def __enter__(self) -> Renderer:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -203,7 +203,7 @@ class Renderer:
 
 #: Renderers still open; closed at exit, before the OpenGL bindings are torn down (OSMesa's context
 #: cannot be freed during interpreter shutdown and prints a traceback otherwise).
-_LIVE_RENDERERS: "weakref.WeakSet[Renderer]" = weakref.WeakSet()
+_LIVE_RENDERERS: weakref.WeakSet[Renderer] = weakref.WeakSet()
 
 
 @atexit.register

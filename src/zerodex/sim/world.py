@@ -7,8 +7,9 @@ up, its origin on the floor under the table centre; the table top is at `TABLE_T
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
@@ -53,7 +54,7 @@ BACKGROUND_LABEL = ("background", "")
 class PlacedObject:
     """An object of the library and where its origin goes (world frame; quaternion w, x, y, z)."""
 
-    obj: "ObjectModel"
+    obj: ObjectModel
     pos_world: tuple[float, float, float]
     quat_world_wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     free: bool = True
@@ -80,7 +81,7 @@ class World:
     model: mujoco.MjModel
     data: mujoco.MjData
     rig: Rig
-    objects: dict[str, "ObjectModel"]
+    objects: dict[str, ObjectModel]
     object_body_ids: dict[str, int]
     labels: tuple[tuple[str, str], ...]
     geom_label: np.ndarray
@@ -120,8 +121,8 @@ class World:
         """Step until every free object is at rest (or `max_time_s`), then measure interpenetration."""
         steps = 0
         dt = float(self.model.opt.timestep)
-        max_steps = int(round(max_time_s / dt))
-        min_steps = int(round(min_time_s / dt))
+        max_steps = round(max_time_s / dt)
+        min_steps = round(min_time_s / dt)
         lin = ang = float("inf")
         at_rest = False
         self._hold_robot()
@@ -449,9 +450,9 @@ def _hide_duplicate_collision_geoms(model: mujoco.MjModel) -> None:
     geom group 3, which is not rendered: drawing both doubles the triangles and the colours clash."""
     names = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "": g for g in range(model.ngeom)}
     for name, g in names.items():
-        if name.startswith(ROBOT_PREFIX) and name.endswith("_col") and name[:-4] + "_vis" in names:
-            if model.geom_group[g] in DEFAULT_RENDERED_GROUPS:
-                model.geom_group[g] = HIDDEN_GEOM_GROUP
+        duplicate = name.startswith(ROBOT_PREFIX) and name.endswith("_col") and name[:-4] + "_vis" in names
+        if duplicate and model.geom_group[g] in DEFAULT_RENDERED_GROUPS:
+            model.geom_group[g] = HIDDEN_GEOM_GROUP
 
 
 def _stiffen_object_contacts(model: mujoco.MjModel, object_names: list[str]) -> None:

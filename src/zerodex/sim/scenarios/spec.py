@@ -11,7 +11,14 @@ import tomllib
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from zerodex.sim.errors import SimError
 
@@ -51,7 +58,7 @@ class ObjectEntry(_Strict):
         return v
 
     @model_validator(mode="after")
-    def _ranges_ok(self) -> "ObjectEntry":
+    def _ranges_ok(self) -> ObjectEntry:
         for label, (lo, hi) in (("x_m", self.x_m), ("y_m", self.y_m), ("yaw_deg", self.yaw_deg)):
             if hi < lo:
                 raise ValueError(f"object '{self.name}': {label} range [{lo}, {hi}] is empty")
@@ -123,7 +130,7 @@ class ScenarioSpec(_Strict):
     success: list[Condition]
 
     @model_validator(mode="after")
-    def _references_ok(self) -> "ScenarioSpec":
+    def _references_ok(self) -> ScenarioSpec:
         if not self.instructions:
             raise ValueError("instructions must not be empty")
         groups = [o.name for o in self.objects]
