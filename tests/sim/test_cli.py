@@ -40,6 +40,10 @@ def test_render_writes_a_capture_and_a_contact_sheet(tmp_path):
     assert set(capture.depth) == {"front_left", "front_right"}
     assert capture.scene["scenario"] == "place_pot_on_stove" and capture.scene["seed"] == 2
     assert "pot" in capture.scene["objects"] and "visible_fraction" in capture.scene
+    from zerodex.known_objects import load_known_objects
+
+    known = {o.name: o for o in load_known_objects(out)}
+    assert "pot" in known and known["table"].fixed and not known["pot"].fixed
     sheet = np.asarray(Image.open(out / "contact_sheet.png"))
     assert sheet.shape == (120, 320, 3)
     # the sheet holds the images (the caption covers a corner of each)

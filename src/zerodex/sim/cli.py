@@ -137,6 +137,8 @@ def render_scene_to(
 ) -> dict[str, Any]:
     """Build, render and save one scene as a capture folder with its contact sheet; returns a summary."""
     from zerodex.capture import contact_sheet, save_capture, save_png
+    from zerodex.known_objects import save_known_objects
+    from zerodex.sim.known import known_objects_from_scene
     from zerodex.sim.scene import make_scene
 
     scene = make_scene(scenario, seed, n_cameras=n_cameras, width=width, height=height)
@@ -144,6 +146,7 @@ def render_scene_to(
         views = scene.render(depth=depth, segmentation=True, shadows=shadows)
         capture = scene.capture(views, depth=depth)
         save_capture(capture, folder)
+        save_known_objects(known_objects_from_scene(scene), folder)
         save_png(folder / CONTACT_SHEET_FILE, contact_sheet(capture, columns=3))
         return {
             "scenario": scenario,
