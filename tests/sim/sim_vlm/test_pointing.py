@@ -214,3 +214,17 @@ def test_group_is_aimed_at_the_centroid_of_its_visible_pixels_even_between_insta
     out = point_in_view(ViewTruth(cam, labels), debris, PERFECT, query_rng(0, "g"))
     np.testing.assert_allclose(out.uv_px, [204.5, 104.5])
     assert out.surface_label == 0  # the table between the two pieces
+
+
+def test_group_with_members_counts_each_instance_once_not_by_its_pixels():
+    from zerodex.sim.sim_vlm.truth import SurfaceTruth, ViewTruth
+
+    from .sim_vlm_toy import make_camera
+
+    cam = make_camera("top", np.array([0.0, 0.01, 1.0]), np.array([0.0, 0.0, 0.0]))
+    labels = np.zeros((480, 640), np.int32)
+    labels[100:130, 100:130] = 3  # a big piece (900 px) centred at (114.5, 114.5)
+    labels[100:110, 300:310] = 4  # a small one (100 px) centred at (304.5, 104.5)
+    debris = SurfaceTruth("debris", None, (3, 4), np.zeros(3), {"top": 1.0}, aim="centroid", members=((3,), (4,)))
+    out = point_in_view(ViewTruth(cam, labels), debris, PERFECT, query_rng(0, "g"))
+    np.testing.assert_allclose(out.uv_px, [209.5, 109.5])

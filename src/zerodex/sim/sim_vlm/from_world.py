@@ -3,8 +3,8 @@
 Label maps keep the world's segmentation labels ((object, primary part) ids); a part's labels are
 those of the pieces that make it up, including pieces that carry it as an extra part. A role
 naming a group of several instances (the debris a broom sweeps) becomes one group surface whose
-centre is the scenario's evaluation target and whose points aim at the centroid of the instances'
-visible pixels. Region parts ('opening', 'support') aim at their projected centre. The task comes from the scenario's spec: mode, roles,
+centre is the scenario's evaluation target and whose points aim at the mean of the visible
+instances' centroids (each instance once, as in that target). Region parts ('opening', 'support') aim at their projected centre. The task comes from the scenario's spec: mode, roles,
 and the parts its evaluation targets name.
 """
 
@@ -216,13 +216,14 @@ def _group(objects: dict[str, ObjectTruth], group: str, names: list[str], target
         surfaces = [m.parts[part] for m in members]
         centre = np.mean([s.centre_world for s in surfaces], axis=0)
         labels = tuple(sorted({lbl for s in surfaces for lbl in s.labels}))
-        parts[part] = SurfaceTruth(group, part, labels, centre, _mean_fraction(surfaces), aim="centroid")
+        instance_labels = tuple(s.labels for s in surfaces)
+        parts[part] = SurfaceTruth(group, part, labels, centre, _mean_fraction(surfaces), aim="centroid", members=instance_labels)
     wholes = [m.whole for m in members]
     centre = targets_world.get(centre_of_target) if centre_of_target else None
     if centre is None:
         centre = np.mean([w.centre_world for w in wholes], axis=0)
     labels = tuple(sorted({lbl for w in wholes for lbl in w.labels}))
-    whole = SurfaceTruth(group, None, labels, np.asarray(centre), _mean_fraction(wholes), aim="centroid")
+    whole = SurfaceTruth(group, None, labels, np.asarray(centre), _mean_fraction(wholes), aim="centroid", members=tuple(w.labels for w in wholes))
     objects[group] = ObjectTruth(group, GROUP_CATEGORY_PREFIX + members[0].category, whole, parts)
     return group
 

@@ -65,7 +65,8 @@ def point_in_view(
 ) -> PointOutcome:
     """Where the simulated VLM points for `surface` in `view` (the issue's occlusion rule, plus noise).
 
-    Surfaces (aim "visible_centre"; "centroid" for groups, the unsnapped centroid of the visible pixels):
+    Surfaces (aim "visible_centre"; "centroid" for groups, the unsnapped centroid of the visible pixels,
+    or with `members` the mean of the visible instances' centroids):
     - visible fraction >= threshold and visible pixels exist: aim at the visible centre;
     - otherwise, if the surface's projected centre is in the image: with probability
       `occluder_probability` aim at that pixel (whatever surface is seen there, usually the
@@ -87,7 +88,12 @@ def point_in_view(
         visible = centre_px is not None and view.label_at(centre_px) in surface.owner_labels
         aimed = centre_px if visible else None
     elif surface.fraction_in(view.name) >= profile.occlusion.visible_fraction_threshold:
-        aimed = view.visible_centre(surface.labels) if surface.aim == "visible_centre" else view.visible_centroid(surface.labels)
+        if surface.aim == "visible_centre":
+            aimed = view.visible_centre(surface.labels)
+        elif surface.members:
+            aimed = view.members_centroid(surface.members)
+        else:
+            aimed = view.visible_centroid(surface.labels)
     if aimed is not None:
         reason = "visible"
     elif centre_px is None:

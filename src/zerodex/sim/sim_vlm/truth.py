@@ -83,6 +83,12 @@ class ViewTruth:
         vs, us = np.nonzero(self.mask(labels))
         return np.array([us.mean(), vs.mean()])
 
+    def members_centroid(self, members: tuple[tuple[int, ...], ...]) -> np.ndarray | None:
+        """(2,) mean of the visible centroids of several label sets (instances), each counted once;
+        instances with no visible pixel are left out; None when none is visible."""
+        centres = [c for c in (self.visible_centroid(m) for m in members) if c is not None]
+        return np.mean(centres, axis=0) if centres else None
+
     def label_at(self, uv_px: np.ndarray) -> int:
         """Label of the pixel containing (u, v); the point must lie in the image."""
         u = int(np.clip(np.rint(uv_px[0]), 0, self.camera.width - 1))
@@ -100,6 +106,9 @@ class SurfaceTruth:
     "region" for places ('opening', 'support': the centre of a cavity or a top, seen through the
     object's own surfaces, whose labels are `owner_labels`); "centroid" for a group of instances
     (the centroid of their visible pixels, which may fall between them).
+    members: for a group, each instance's labels; then the group is aimed at the mean of the
+    visible instances' centroids, each instance counted once as in the group's centre (the mean
+    of the instances' centres), not weighted by how many pixels it covers.
     """
 
     object_name: str
@@ -109,6 +118,7 @@ class SurfaceTruth:
     visible_fraction: Mapping[str, float]
     aim: Aim = "visible_centre"
     owner_labels: tuple[int, ...] = ()
+    members: tuple[tuple[int, ...], ...] = ()
 
     def __post_init__(self) -> None:
         centre = np.asarray(self.centre_world, dtype=np.float64).reshape(-1)
@@ -125,6 +135,7 @@ class SurfaceTruth:
             raise SimVLMError(f"{self.key}: aim must be visible_centre, region or centroid, got {self.aim!r}")
         object.__setattr__(self, "labels", tuple(int(v) for v in self.labels))
         object.__setattr__(self, "owner_labels", tuple(int(v) for v in (self.owner_labels or self.labels)))
+        object.__setattr__(self, "members", tuple(tuple(int(v) for v in m) for m in self.members))
         object.__setattr__(self, "visible_fraction", MappingProxyType({k: float(v) for k, v in self.visible_fraction.items()}))
 
     @property
