@@ -90,7 +90,7 @@ class GrounderConfig:
     depth_step_m: float = 0.05
     top_m: int = 3
     min_vote_markers: int = 5
-    affordance: AffordanceMode = "conditioned"
+    affordance: AffordanceMode = "plan_only"
     affordance_tau: float = 0.65
     refine: bool = True
     refine_tolerance_m: float = 0.001
