@@ -52,7 +52,7 @@ from zerodex.vlm.latency import LatencyBackend
 from zerodex.vlm.queries import PointsAnswer, QueryImage, ReferencePointsQuery, RolesPlanAnswer, RolesPlanQuery, point_targets_from_plan
 
 DEFAULT_VIEWS = (2, 3, 5)
-DEFAULT_EPISODES = 2
+DEFAULT_EPISODES = 3
 DEFAULT_LATENCY_S = 0.2
 DEFAULT_TIMED_EPISODES = 1
 AFFORDANCE_MODES = ("conditioned", "plan_only")
@@ -129,6 +129,9 @@ class GroundingBenchReport:
     view_sets: dict[int, tuple[str, ...]] = field(default_factory=dict)
     stereo_view: str = ""
     elapsed_s: float = 0.0
+    #: view count -> triangulation_floor at the profile's pointing noise
+    noise_floor: dict[int, dict[str, float | None]] = field(default_factory=dict)
+    sigma_px: float = 0.0
 
 
 # ---------------------------------------------------------------------------- running
@@ -193,6 +196,11 @@ def run_grounding_bench(
             report.affordance.extend(aff)
             report.stereo_view = stereo_view
             done += 1
+    from zerodex.sim.cameras import DEFAULT_HEIGHT, DEFAULT_WIDTH
+    from zerodex.sim.sim_vlm.profile import load_profile
+
+    report.sigma_px = load_profile(profile).point_sigma_px(DEFAULT_WIDTH, DEFAULT_HEIGHT)
+    report.noise_floor = {n: triangulation_floor(names_n, report.sigma_px) for n, names_n in vsets.items()}
     if progress is not None:
         progress(done, total, "done")
     report.elapsed_s = time.perf_counter() - t_start
@@ -302,6 +310,40 @@ class WaitClock(VLMBackend):
 
     def settings(self) -> dict[str, Any]:
         return self.inner.settings()
+
+
+def triangulation_floor(
+    view_names: Sequence[str], sigma_px: float, n_points: int = 300, seed: int = 0
+) -> dict[str, float | None]:
+    """The error our lift cannot go below with a given pointing noise, on the benchmark's rig.
+
+    Points are drawn uniformly on the workspace (x -0.05..0.20 m, y -0.25..0.25 m, z 0.80 m,
+    where scenario objects stand); every view answers each point's exact projection plus
+    isotropic Gaussian noise of `sigma_px` per coordinate (the simulated VLM's pointing noise, no
+    occlusion, no confusion, no part-centre offsets), and the robust lift runs with the Grounder's
+    default acceptance rule. Returns the mean and median error (cm) of the accepted points and the
+    accepted fraction.
+    """
+    from zerodex.geometry.robust_lift import accepted, robust_lift
+    from zerodex.sim.cameras import default_rig
+
+    cfg = GrounderConfig()
+    rig = default_rig(n_cameras=FULL_RIG_CAMERAS).subset(tuple(view_names))
+    rng = np.random.default_rng(seed)
+    errors = []
+    n_accepted = 0
+    for _ in range(n_points):
+        point = np.array([rng.uniform(-0.05, 0.20), rng.uniform(-0.25, 0.25), 0.80])
+        obs = {cam.name: cam.project(point[None, :]).uv_px[0] + rng.standard_normal(2) * sigma_px for cam in rig}
+        lift = robust_lift(rig, obs, epsilon_px=cfg.epsilon_px)
+        if accepted(lift, cfg.tau_frac, getattr(cfg, "min_triangulation_angle_deg", 0.0)):
+            n_accepted += 1
+            errors.append(float(np.linalg.norm(np.asarray(lift.point_world) - point)))
+    return {
+        "mean_cm": _cm(mean_or_none(errors)),
+        "median_cm": _cm(median_or_none(errors)),
+        "accepted_frac": n_accepted / n_points,
+    }
 
 
 # ---------------------------------------------------------------------------- evaluation
@@ -624,6 +666,11 @@ def report_to_json(report: GroundingBenchReport, machine: dict[str, Any]) -> dic
             "results": rows,
             "affordance": affordance_rows(report),
             "details": details,
+            "noise_floor": {
+                "sigma_px": report.sigma_px,
+                "rule": "robust lift of exact projections + Gaussian noise on the workspace, every view answering (triangulation_floor)",
+                "by_views": {str(n): f for n, f in report.noise_floor.items()},
+            },
             "setup": setup_dict(report),
             "machine": machine,
         }
@@ -668,7 +715,7 @@ def report_table(report: GroundingBenchReport):
             _f(row["L_grasp_cm_mean"]), _f(row["L_grasp_cm_median"]), _f(row["L_apply_cm_mean"]), _f(row["L_place_cm_mean"]),
             _f(row["phi_m_mm_mean"], "{:.1f}"), _f(row["collision_free_frac"], "{:.0%}"),
             _f(row["triangulation_accepted_frac"], "{:.0%}") if row["method"] == "ours" else "-",
-            f"{d['grasp_failures']}",
+            f"{d['grasp_failures']}/{d['apply_failures'] + d['place_failures']}",
             _f(row["vlm_calls_per_subtask"], "{:.1f}"), _f(row["wall_s_per_subtask"]), _f(row["sequential_s_per_subtask"], "{:.1f}"),
         )
     return t
@@ -722,7 +769,11 @@ def footer_lines(report: GroundingBenchReport) -> list[str]:
         f"wall s: per subtask at 1 s per call, from {s['timed_episodes_per_scenario']} timed episode(s) per scenario at "
         f"{report.latency_s:g} s per call: waiting / {report.latency_s:g} + computation (waiting = time with calls in flight); seq. s = calls x 1 s; "
         f"client cap {BENCH_MAX_CONCURRENCY} calls in flight.",
-        "fail: episodes whose grasp point failed (excluded from the means); phi_m and coll.-free: the manipulated object at the "
+        "noise floor of the lift at the profile's pointing noise ("
+        + f"{report.sigma_px:g} px, every view answering, no occlusion): "
+        + ", ".join(f"{n} views {_f(f['mean_cm'])} cm mean / {_f(f['median_cm'])} median" for n, f in report.noise_floor.items())
+        + ".",
+        "fail: episodes whose grasp / apply-or-place point failed (no lift, or no valid depth), excluded from the means; phi_m and coll.-free: the manipulated object at the "
         "placement (WAYPOINT before RELEASE, pick tasks), collision free at <= 1 mm; refine=no rows score the lifted points of the same runs.",
     ]
 
