@@ -20,9 +20,16 @@ from zerodex.bench.metrics import (
     wall_at_latency,
 )
 from zerodex.cli.app import app
+from zerodex.errors import ZeroDexError
 from zerodex.grounding.refinement import PlacedShape, SceneGeometry
 from zerodex.vlm.backend import VLMBackend, VLMReply
-from zerodex.vlm.queries import LocatedPoint, PointsAnswer, PointTarget, QueryImage, ViewPointsQuery
+from zerodex.vlm.queries import (
+    LocatedPoint,
+    PointsAnswer,
+    PointTarget,
+    QueryImage,
+    ViewPointsQuery,
+)
 
 SCENARIO = "cluttered_precise_pick_place"
 
@@ -132,7 +139,7 @@ def test_view_sets_are_named_subsets_of_the_five_camera_rig():
     assert sets[2] == ("front_left", "left")
     assert sets[3] == ("front_left", "front_right", "left")
     assert len(sets[5]) == 5 and set(sets[3]) <= set(sets[5])
-    with pytest.raises(Exception):
+    with pytest.raises(ZeroDexError, match="2 to 5"):
         gb.view_sets([1])
 
 

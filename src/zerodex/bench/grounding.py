@@ -25,8 +25,9 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -44,15 +45,27 @@ from zerodex.capture import Capture
 from zerodex.errors import ZeroDexError
 from zerodex.grounding.baseline_rgbd import lift_pixel_with_depth, stereo_depth_sgbm
 from zerodex.grounding.errors import GroundingError
-from zerodex.grounding.grounder import Grounder, GrounderConfig, GroundingResult, scene_geometry
+from zerodex.grounding.grounder import (
+    Grounder,
+    GrounderConfig,
+    GroundingResult,
+    scene_geometry,
+)
 from zerodex.grounding.refinement import PlacedShape, SceneGeometry
 from zerodex.vlm.backend import VLMBackend
 from zerodex.vlm.errors import VLMError
 from zerodex.vlm.latency import LatencyBackend
-from zerodex.vlm.queries import PointsAnswer, QueryImage, ReferencePointsQuery, RolesPlanAnswer, RolesPlanQuery, point_targets_from_plan
+from zerodex.vlm.queries import (
+    PointsAnswer,
+    QueryImage,
+    ReferencePointsQuery,
+    RolesPlanAnswer,
+    RolesPlanQuery,
+    point_targets_from_plan,
+)
 
 DEFAULT_VIEWS = (2, 3, 5)
-DEFAULT_EPISODES = 3
+DEFAULT_EPISODES = 5
 DEFAULT_LATENCY_S = 0.2
 DEFAULT_TIMED_EPISODES = 1
 AFFORDANCE_MODES = ("conditioned", "plan_only")
@@ -169,7 +182,7 @@ def run_grounding_bench(
         raise ZeroDexError(f"bench grounding: --episodes must be at least 1, got {episodes}")
     if not latency_s > 0:
         raise ZeroDexError(f"bench grounding: --latency-s must be positive, got {latency_s}")
-    vsets = view_sets(sorted(set(int(v) for v in views)))
+    vsets = view_sets(sorted({int(v) for v in views}))
     default_mode = GrounderConfig().affordance
     report = GroundingBenchReport(
         profile=profile,
@@ -363,7 +376,7 @@ class _Evaluation:
     on_grasp_part: np.ndarray
 
     @staticmethod
-    def of(scene, gt, truth, known) -> "_Evaluation":
+    def of(scene, gt, truth, known) -> _Evaluation:
         task = truth.task
         mode = scene.scenario.spec.mode
         manip = task.manipulated
@@ -439,7 +452,7 @@ class _Evaluation:
         n_vertices = 0
         failure = None if aff is None else aff.failure
         if region is not None:
-            n_vertices = int(len(region.vertex_indices))
+            n_vertices = len(region.vertex_indices)
             if right:
                 centroid_err, on_part = region_accuracy(
                     region.vertex_indices, self.vertices_world, self.on_grasp_part, self.grasp_world, region.centroid_world
@@ -519,7 +532,7 @@ def _baseline_samples(
                     lifted[target.name] = None
                     own_failures.append(f"{method} {target.name}: {exc}")
 
-        def get(label: str) -> np.ndarray | None:
+        def get(label: str, lifted=lifted, labels=labels) -> np.ndarray | None:
             return lifted.get(labels[label]) if label in labels else None
 
         s.grasp_err_m = point_error_m(get("GRASP"), ev.grasp_world)
@@ -704,9 +717,9 @@ def report_table(report: GroundingBenchReport):
 
     rows, details = report_rows(report)
     t = Table(title=f"Grounding benchmark (sim:{report.profile}, {report.episodes} episode(s) x {len(report.scenarios)} scenario(s))")
-    for col in ("method", "views", "refine", "L_grasp cm mean", "median", "L_apply cm", "L_place cm", "phi_m mm", "coll.-free",
+    for col in ("method", "views", "refine", "L_grasp cm", "median", "L_apply cm", "L_place cm", "phi_m mm", "coll-free",
                 "triang.", "fail", "calls", "wall s", "seq. s"):
-        t.add_column(col, justify="left" if col == "method" else "right")
+        t.add_column(col, justify="left" if col == "method" else "right", no_wrap=col == "method")
     for row, d in zip(rows, details):
         if row["scenario"] != "all":
             continue
@@ -728,7 +741,7 @@ def scenario_table(report: GroundingBenchReport):
     rows, _ = report_rows(report)
     keys = [(m, v) for (m, v, r) in _group_keys(report.samples) if not r]
     t = Table(title="L_grasp mean (cm) per scenario; L_apply / L_place in brackets")
-    t.add_column("scenario")
+    t.add_column("scenario", no_wrap=True)
     for m, v in keys:
         t.add_column(f"{m} {v}v" if m == "ours" else m, justify="right")
     for scenario in report.scenarios:
@@ -749,7 +762,7 @@ def affordance_table(report: GroundingBenchReport):
 
     t = Table(title="Affordance region: boxes conditioned on the lifted grasp point vs from the plan alone")
     for col in ("variant", "views", "found", "right obj.", "centroid-part cm", "median", "on part", "vertices", "calls", "rounds", "wall s"):
-        t.add_column(col, justify="left" if col == "variant" else "right")
+        t.add_column(col, justify="left" if col == "variant" else "right", no_wrap=col == "variant")
     for a in affordance_rows(report):
         t.add_row(
             a["mode"] + (" (default)" if a["default"] else ""), str(a["views"]), _f(a["region_found_frac"], "{:.0%}"),
@@ -766,15 +779,16 @@ def footer_lines(report: GroundingBenchReport) -> list[str]:
     return [
         "note: the VLM is simulated (a seeded noise model answering from simulator ground truth, not a VLM).",
         f"views: {views}; baselines use one view, {report.stereo_view} (the stereo pair's left camera), its plan and points.",
-        f"wall s: per subtask at 1 s per call, from {s['timed_episodes_per_scenario']} timed episode(s) per scenario at "
+        (f"wall s: per subtask at 1 s per call, from {s['timed_episodes_per_scenario']} timed episode(s) per scenario at "
         f"{report.latency_s:g} s per call: waiting / {report.latency_s:g} + computation (waiting = time with calls in flight); seq. s = calls x 1 s; "
-        f"client cap {BENCH_MAX_CONCURRENCY} calls in flight.",
+        f"client cap {BENCH_MAX_CONCURRENCY} calls in flight."),
         "noise floor of the lift at the profile's pointing noise ("
         + f"{report.sigma_px:g} px, every view answering, no occlusion): "
         + ", ".join(f"{n} views {_f(f['mean_cm'])} cm mean / {_f(f['median_cm'])} median" for n, f in report.noise_floor.items())
         + ".",
-        "fail: episodes whose grasp / apply-or-place point failed (no lift, or no valid depth), excluded from the means; phi_m and coll.-free: the manipulated object at the "
-        "placement (WAYPOINT before RELEASE, pick tasks), collision free at <= 1 mm; refine=no rows score the lifted points of the same runs.",
+        ("fail: episodes whose grasp / apply-or-place point failed (no lift, or no valid depth), excluded from the means; phi_m and "
+         "coll.-free: the manipulated object at the placement (WAYPOINT before RELEASE, pick tasks), collision free at <= 1 mm; "
+         "refine=no rows score the lifted points of the same runs."),
     ]
 
 

@@ -59,7 +59,7 @@ def vlm(
 @app.command("grounding")
 def grounding(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of tables."),
-    episodes: int = typer.Option(3, "--episodes", min=1, help="Seeds per scenario (0..N-1)."),
+    episodes: int = typer.Option(5, "--episodes", min=1, help="Seeds per scenario (0..N-1)."),
     views: str = typer.Option("2,3,5", "--views", help="Comma-separated view counts for ours (2 to 5)."),
     profile: str = typer.Option("default", "--profile", help="Simulated-VLM noise profile (default, perfect, hard or a TOML path)."),
     scenarios: str = typer.Option("", "--scenarios", help="Comma-separated scenario names (default: the whole suite)."),
