@@ -6,11 +6,16 @@ Pure functions over arrays and the refinement module's geometry; nothing here re
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from zerodex.grounding.refinement import DEFAULT_TOLERANCE_M, PlacedShape, SceneGeometry, penetration
+from zerodex.grounding.refinement import (
+    DEFAULT_TOLERANCE_M,
+    PlacedShape,
+    SceneGeometry,
+    penetration,
+)
 
 
 def point_error_m(point_world: np.ndarray | None, target_world: np.ndarray) -> float | None:
