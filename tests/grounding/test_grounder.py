@@ -71,8 +71,9 @@ class OracleVLM(VLMBackend):
 
     name = "oracle"
 
-    def __init__(self, rig, points_world, null_views=(), wrong_views=(), best_view="cam0", vote=True):
+    def __init__(self, rig, points_world, null_views=(), wrong_views=(), best_view="cam0", vote=True, tool=False):
         super().__init__(model="oracle")
+        self.tool = tool
         self.rig, self.points_world = rig, points_world
         self.null_views, self.wrong_views, self.best_view, self.vote = set(null_views), set(wrong_views), best_view, vote
         self.kinds = []
@@ -82,7 +83,19 @@ class OracleVLM(VLMBackend):
 
     async def respond(self, query):
         self.kinds.append(query.kind)
-        if isinstance(query, RolesPlanQuery):
+        if isinstance(query, RolesPlanQuery) and self.tool:
+            plan = [
+                PlanStep(label="GRASP", moving_ref_kind="FUNCTIONAL_TIP", moving_ref_description="the stick's tip", geometric_meaning="the stick's handle"),
+                PlanStep(label="APPLY_ACTION", moving_ref_kind="FUNCTIONAL_TIP", moving_ref_description="the stick's tip", geometric_meaning="the spot to press"),
+                PlanStep(label="HOLD", moving_ref_kind="FUNCTIONAL_TIP", moving_ref_description="the stick's tip", geometric_meaning="keep holding"),
+            ]
+            views = list(query.view_names)
+            ans = RolesPlanAnswer(
+                view_descriptions=[ViewDescription(view=v, description="a stick") for v in views], need_tool=True,
+                tool=RoleObject(name="stick", visible_in=views), target=RoleObject(name="spot", visible_in=views), destination=None,
+                best_view=self.best_view, best_view_reason="clear", recipe=None, plan=plan,
+            )
+        elif isinstance(query, RolesPlanQuery):
             plan = [
                 PlanStep(label="GRASP", moving_ref_kind="TARGET_BODY_REF", moving_ref_description="mug body", geometric_meaning="the mug handle"),
                 PlanStep(label="WAYPOINT", moving_ref_kind="TARGET_BODY_REF", moving_ref_description="mug bottom", geometric_meaning="free table spot"),
@@ -201,3 +214,33 @@ def test_object_match_and_scene_geometry():
     assert match_object(known, HANDLE_WORLD, 0.05).name == "mug_0"
     scene = scene_geometry(known, exclude=("mug_0",))
     assert scene.table_height_m == pytest.approx(TABLE_Z) and scene.obstacles == ()
+
+
+STICK_TIP = np.array([0.0, -0.12, 0.01])
+TOOL_POINTS = {"GRASP": np.array([0.0, -0.02, 0.01]), "FUNCTIONAL_TIP": STICK_TIP, "APPLY_ACTION": np.array([0.1, 0.1, 0.0])}
+
+
+def _known_tool():
+    stick = trimesh.creation.box((0.02, 0.26, 0.02))
+    T = np.eye(4)
+    T[:3, 3] = [0.0, 0.0, 0.01]
+    table = _known()[1]
+    return [KnownObject("stick", "stick", stick, T), table]
+
+
+@pytest.mark.parametrize("refine_terminal", [False, True])
+def test_tool_terminal_points_are_refined_only_when_asked(refine_terminal):
+    rig = _rig()
+    vlm = OracleVLM(rig, TOOL_POINTS, tool=True)
+    cfg = GrounderConfig(affordance="off", refine_terminal=refine_terminal)
+    result = Grounder(vlm, cfg).ground_sync(_capture(rig), _known_tool())
+    assert result.mode == "tool" and result.manipulated_object == "stick"
+    tip = result.keypoint("FUNCTIONAL_TIP")
+    assert np.linalg.norm(tip.point_world - STICK_TIP) < 1e-6
+    if not refine_terminal:
+        assert result.refinements == ()
+        return
+    (ref,) = result.refinements
+    # The stick moved so that its tip is at the apply point pokes 1 cm into the table: lifted 2 cm.
+    assert ref.kind == "terminal" and ref.refinement.penetration_before_m == pytest.approx(0.01, abs=1e-3)
+    assert np.allclose(ref.refinement.move_m, [0.0, 0.0, 0.02])

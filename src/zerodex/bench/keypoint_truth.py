@@ -6,12 +6,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
-#: Keypoint label -> name of the scenario's evaluation target (sim/scenarios/data/*.toml).
-TRUTH_TARGET_OF_LABEL: dict[str, str] = {
-    "GRASP": "grasp",
-    "FUNCTIONAL_TIP": "functional_tip",
-    "APPLY_ACTION": "tool_action",
-    "WAYPOINT": "destination",
+#: Keypoint label -> the scenario evaluation targets it is measured against, first present wins
+#: (sim/scenarios/data/*.toml; a pouring task's apply point is its destination, the mug opening).
+TRUTH_TARGETS_OF_LABEL: dict[str, tuple[str, ...]] = {
+    "GRASP": ("grasp",),
+    "FUNCTIONAL_TIP": ("functional_tip",),
+    "APPLY_ACTION": ("tool_action", "destination"),
+    "WAYPOINT": ("destination",),
 }
 
 
@@ -23,8 +24,8 @@ def keypoint_errors(result: Any, targets_world: Mapping[str, np.ndarray]) -> lis
     """
     rows = []
     for k in result.keypoints:
-        target = TRUTH_TARGET_OF_LABEL.get(k.target.label)
-        truth = None if target is None else targets_world.get(target)
+        target = next((t for t in TRUTH_TARGETS_OF_LABEL.get(k.target.label, ()) if t in targets_world), None)
+        truth = None if target is None else targets_world[target]
         final = result.refined_point(k.target.name)
         err = None if truth is None or final is None else float(np.linalg.norm(np.asarray(final) - truth))
         raw = None if truth is None or k.point_world is None else float(np.linalg.norm(np.asarray(k.point_world) - truth))

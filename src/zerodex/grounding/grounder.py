@@ -78,7 +78,10 @@ class GrounderConfig:
     bunches them up) is not asked to vote: its choice says little about depth. affordance: "conditioned" (boxes asked after the lift,
     with the projected grasp point as a hint), "plan_only" (boxes asked with the points, from the
     plan alone) or "off". affordance_tau: multi-view inclusion threshold. refine: run
-    collision-aware refinement of placement and terminal points. object_match_radius_m: the known
+    collision-aware refinement of placement points; refine_terminal: also of tool terminal
+    points (off by default: the tool's orientation at the terminal point is the atomic action's
+    choice, and checking the tool in its resting orientation there, as the benchmark measured,
+    raised L_apply by 0.4 to 0.9 cm on sweeping and found no free spot at all for pouring). object_match_radius_m: the known
     object nearest the lifted grasp point is the manipulated one if its surface is this close.
     """
 
@@ -93,6 +96,7 @@ class GrounderConfig:
     affordance: AffordanceMode = "plan_only"
     affordance_tau: float = 0.65
     refine: bool = True
+    refine_terminal: bool = False
     refine_tolerance_m: float = 0.001
     object_match_radius_m: float = 0.05
 
@@ -450,7 +454,8 @@ class Grounder:
         failures: list[str],
     ) -> list[RefinementResult]:
         out: list[RefinementResult] = []
-        to_refine = [k for k in keypoints if k.target.label in ("WAYPOINT", "APPLY_ACTION") and k.point_world is not None]
+        labels = ("WAYPOINT", "APPLY_ACTION") if self.config.refine_terminal else ("WAYPOINT",)
+        to_refine = [k for k in keypoints if k.target.label in labels and k.point_world is not None]
         if not to_refine:
             return out
         if manip_obj is None:
