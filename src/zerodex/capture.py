@@ -163,30 +163,13 @@ def load_capture(directory: str | os.PathLike[str]) -> Capture:
 
 
 def contact_sheet(capture: Capture, columns: int = 3, max_width_px: int | None = None) -> np.ndarray:
-    """(H, W, 3) uint8 grid of every camera's image in rig order, each captioned with its name.
-
-    max_width_px: scale the sheet down (never up) to at most this width.
-    """
-    from PIL import ImageDraw
+    """(H, W, 3) uint8 grid of every camera's image in rig order, each captioned with its name
+    (and "+depth" where the capture has depth). max_width_px: scale down to at most this width."""
+    from zerodex.contact_sheet import contact_sheet as tile
 
     names = list(capture.rig.names)
-    cols = max(1, min(columns, len(names)))
-    rows = (len(names) + cols - 1) // cols
-    cell_w = max(capture.rig[n].width for n in names)
-    cell_h = max(capture.rig[n].height for n in names)
-    sheet = Image.new("RGB", (cols * cell_w, rows * cell_h), (24, 24, 24))
-    draw = ImageDraw.Draw(sheet)
-    for i, name in enumerate(names):
-        x, y = (i % cols) * cell_w, (i // cols) * cell_h
-        sheet.paste(Image.fromarray(capture.images[name]), (x, y))
-        label = f"{name}" + (" +depth" if name in capture.depth else "")
-        box = draw.textbbox((x + 6, y + 4), label)
-        draw.rectangle((box[0] - 3, box[1] - 2, box[2] + 3, box[3] + 2), fill=(0, 0, 0))
-        draw.text((x + 6, y + 4), label, fill=(255, 255, 255))
-    if max_width_px is not None and sheet.width > max_width_px:
-        scale = max_width_px / sheet.width
-        sheet = sheet.resize((max_width_px, max(1, round(sheet.height * scale))), Image.Resampling.LANCZOS)
-    return np.asarray(sheet)
+    captions = {n: n + (" +depth" if n in capture.depth else "") for n in names}
+    return tile({n: capture.images[n] for n in names}, columns=columns, max_width_px=max_width_px, captions=captions)
 
 
 def save_png(path: str | os.PathLike[str], rgb: np.ndarray) -> Path:

@@ -1,56 +1,50 @@
-"""Contact sheets: several labelled images tiled into one, for a quick look at every view of a run."""
+"""Contact sheets: several named images tiled into one, for a quick look at every view of a run."""
 
 from __future__ import annotations
 
-import math
 from typing import Mapping
 
-import cv2
 import numpy as np
+from PIL import Image, ImageDraw
+
+BACKGROUND_RGB = (24, 24, 24)
+TITLE_HEIGHT_PX = 28
 
 
 def contact_sheet(
     images: Mapping[str, np.ndarray],
-    columns: int | None = None,
-    tile_width_px: int = 480,
+    columns: int = 3,
+    max_width_px: int | None = None,
     title: str | None = None,
-    background_rgb: tuple[int, int, int] = (24, 24, 24),
+    captions: Mapping[str, str] | None = None,
 ) -> np.ndarray:
-    """Tile named (H, W, 3) uint8 RGB images, each resized to `tile_width_px` wide and captioned.
-
-    Returns one (H', W', 3) uint8 RGB image; `title`, when given, is a header line across the top.
-    """
+    """(H, W, 3) uint8 grid of (H, W, 3) uint8 RGB images in the given order, each captioned in its
+    top-left corner (its name, or `captions[name]`); `title` adds a header line. The sheet is
+    scaled down (never up) to at most `max_width_px` wide."""
     if not images:
-        raise ValueError("contact sheet needs at least one image")
+        raise ValueError("a contact sheet needs at least one image")
     names = list(images)
-    cols = columns or min(3, len(names))
-    rows = math.ceil(len(names) / cols)
-    tiles = []
     for name in names:
         img = np.asarray(images[name])
         if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
             raise ValueError(f"contact sheet: image '{name}' must be (H, W, 3) uint8, got {img.shape} {img.dtype}")
-        scale = tile_width_px / img.shape[1]
-        tile = cv2.resize(img, (tile_width_px, max(1, int(round(img.shape[0] * scale)))), interpolation=cv2.INTER_AREA)
-        tiles.append((name, tile))
-    tile_h = max(t.shape[0] for _, t in tiles)
-    caption_h = 26
-    header_h = 34 if title else 0
-    sheet = np.full((header_h + rows * (tile_h + caption_h), cols * tile_width_px, 3), background_rgb, np.uint8)
+    cols = max(1, min(columns, len(names)))
+    rows = (len(names) + cols - 1) // cols
+    cell_w = max(images[n].shape[1] for n in names)
+    cell_h = max(images[n].shape[0] for n in names)
+    top = TITLE_HEIGHT_PX if title else 0
+    sheet = Image.new("RGB", (cols * cell_w, top + rows * cell_h), BACKGROUND_RGB)
+    draw = ImageDraw.Draw(sheet)
     if title:
-        cv2.putText(sheet, title, (10, 23), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (235, 235, 235), 1, cv2.LINE_AA)
-    for i, (name, tile) in enumerate(tiles):
-        r, c = divmod(i, cols)
-        y0 = header_h + r * (tile_h + caption_h)
-        x0 = c * tile_width_px
-        sheet[y0 + caption_h : y0 + caption_h + tile.shape[0], x0 : x0 + tile_width_px] = tile
-        cv2.putText(sheet, name, (x0 + 8, y0 + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (235, 235, 235), 1, cv2.LINE_AA)
-    return sheet
-
-
-def encode_png(image: np.ndarray) -> bytes:
-    """PNG bytes of an (H, W, 3) uint8 RGB image."""
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2BGR))
-    if not ok:
-        raise ValueError("PNG encoding failed")
-    return buf.tobytes()
+        draw.text((8, 8), title, fill=(235, 235, 235))
+    for i, name in enumerate(names):
+        x, y = (i % cols) * cell_w, top + (i // cols) * cell_h
+        sheet.paste(Image.fromarray(np.ascontiguousarray(images[name])), (x, y))
+        label = (captions or {}).get(name, name)
+        box = draw.textbbox((x + 6, y + 4), label)
+        draw.rectangle((box[0] - 3, box[1] - 2, box[2] + 3, box[3] + 2), fill=(0, 0, 0))
+        draw.text((x + 6, y + 4), label, fill=(255, 255, 255))
+    if max_width_px is not None and sheet.width > max_width_px:
+        scale = max_width_px / sheet.width
+        sheet = sheet.resize((max_width_px, max(1, round(sheet.height * scale))), Image.Resampling.LANCZOS)
+    return np.asarray(sheet)

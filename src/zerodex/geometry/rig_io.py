@@ -17,6 +17,7 @@ from zerodex.atomic import write_json_atomic
 from zerodex.geometry.camera import Camera
 from zerodex.geometry.errors import RigError
 from zerodex.geometry.rig import Rig, StereoPair
+from zerodex.geometry.se3 import invert, quat_wxyz_to_matrix
 
 RIG_FORMAT = "zerodex-rig"
 RIG_VERSION = 1
@@ -172,7 +173,7 @@ def load_opencv_file(path: str | os.PathLike[str]) -> Rig:
             T_cam2_cam1[:3, :3], T_cam2_cam1[:3, 3] = R, t
             _check_rotation(R, source, name2, "R")
             cam1 = _make_camera(source, name1, K1, width, height, np.eye(4), D1)
-            cam2 = _make_camera(source, name2, K2, width, height, _invert_rigid(T_cam2_cam1), D2)
+            cam2 = _make_camera(source, name2, K2, width, height, invert(T_cam2_cam1), D2)
             return Rig((cam1, cam2), (StereoPair(name1, name2),), source)
         name = _fs_string(nodes, "name") or p.stem
         K = _fs_mat(nodes, ("K", "camera_matrix"), (3, 3), source, name)
@@ -185,7 +186,7 @@ def load_opencv_file(path: str | os.PathLike[str]) -> Rig:
             if t.size != 3:
                 raise RigError(f"{source}: camera '{name}': field 't' must have 3 elements, got {t.size}")
             T_cam_world[:3, :3], T_cam_world[:3, 3] = R, t
-        return Rig((_make_camera(source, name, K, width, height, _invert_rigid(T_cam_world), D),), (), source)
+        return Rig((_make_camera(source, name, K, width, height, invert(T_cam_world), D),), (), source)
     finally:
         fs.release()
 
@@ -252,9 +253,9 @@ def load_colmap_text(path: str | os.PathLike[str]) -> Rig:
             raise RigError(f"{where}: image '{image_name}': quaternion is not unit length (|q| = {norm:.4g})")
         K, dist, width, height = intrinsics[cam_id]
         T_cam_world = np.eye(4)
-        T_cam_world[:3, :3] = _quat_wxyz_to_matrix(q / norm)
+        T_cam_world[:3, :3] = quat_wxyz_to_matrix(q / norm)
         T_cam_world[:3, 3] = t
-        cameras.append(_make_camera(str(root), name, K, width, height, _invert_rigid(T_cam_world), dist))
+        cameras.append(_make_camera(str(root), name, K, width, height, invert(T_cam_world), dist))
         i += 2  # each image takes two lines: pose, then its 2D points (possibly empty)
     if not cameras:
         raise RigError(f"{img_file}: no images registered")
@@ -353,24 +354,6 @@ def _check_rotation(R: np.ndarray, source: str, label: str, field: str) -> None:
     err = float(np.max(np.abs(R.T @ R - np.eye(3))))
     if err > 1e-6:
         raise RigError(f"{source}: camera '{label}': field '{field}': rotation is not orthonormal (max |R^T R - I| = {err:.1e})")
-
-
-def _invert_rigid(T: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3] = T[:3, :3].T
-    out[:3, 3] = -T[:3, :3].T @ T[:3, 3]
-    return out
-
-
-def _quat_wxyz_to_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def _colmap_intrinsics(model: str, p: list[float]) -> tuple[np.ndarray, np.ndarray]:

@@ -16,9 +16,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from zerodex.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
-from zerodex.capture import Capture
-from zerodex.contact_sheet import contact_sheet, encode_png
+from zerodex.atomic import write_json_atomic, write_text_atomic
+from zerodex.capture import Capture, save_png
+from zerodex.contact_sheet import contact_sheet
 from zerodex.grounding.grounder import GroundingResult, KeypointResult
 from zerodex.grounding.overlays import draw_view_overlay, keypoint_colour
 from zerodex.grounding.scene_picture import render_scene_picture
@@ -79,17 +79,17 @@ def write_grounding_run(
         kps = [(k.target.name, k.target.label, k.answers_yx_1000.get(view), _final_point(result, k), k.method) for k in result.keypoints]
         title = f"{view}{' (reference)' if view == result.reference_view else ''} {label}".strip()
         overlays[view] = draw_view_overlay(capture.images[view], capture.rig[view], kps, boxes.get(view), title)
-        write_bytes_atomic(root / "overlays" / f"{view}.png", encode_png(overlays[view]))
+        save_png(root / "overlays" / f"{view}.png", overlays[view])
     for kp_name, views in result.marked_views.items():
         for view, marked in views.items():
-            write_bytes_atomic(root / "markers" / kp_name / f"{view}.png", encode_png(marked.image))
-    sheet = contact_sheet(overlays, title=f"{result.instruction}  [{label}]" if label else result.instruction)
-    write_bytes_atomic(root / "contact_sheet.png", encode_png(sheet))
+            save_png(root / "markers" / kp_name / f"{view}.png", marked.image)
+    sheet = contact_sheet(overlays, max_width_px=1440, title=f"{result.instruction}  [{label}]" if label else result.instruction)
+    save_png(root / "contact_sheet.png", sheet)
     if known_objects:
         pts = [(k.target.label.lower(), _final_point(result, k), keypoint_colour(k.target.label)) for k in result.keypoints if k.point_world is not None]
         region = result.affordance.region.points_world if result.affordance is not None and result.affordance.region is not None else None
         picture = render_scene_picture(known_objects, pts, region, title=result.instruction)
-        write_bytes_atomic(root / "scene_3d.png", encode_png(picture))
+        save_png(root / "scene_3d.png", picture)
     lines = [f"instruction: {result.instruction}", f"reference view: {result.reference_view}", f"mode: {result.mode}"]
     lines += [f"round {r['round']}: {', '.join(r['queries'])} ({r['calls']} calls, {r['wall_s']:.3f} s)" for r in result.rounds]
     lines += [f"failure: {f}" for f in result.failures]
