@@ -165,7 +165,13 @@ def _run_and_report(cap, known, backend, run_dir: Path, instruction, affordance,
     for i, k in enumerate(result.keypoints):
         p = "failed: " + (k.failure or "") if k.point_world is None else "(" + ", ".join(f"{x:+.3f}" for x in k.point_world) + ")"
         mv = moves.get(k.target.name)
-        row = [k.target.name, k.method, f"{k.lift.support}/{k.lift.num_views}", p, "-" if mv is None else ", ".join(f"{x * 100:+.0f}" for x in mv)]
+        if mv is None:
+            move = "-"
+        elif not any(mv):
+            move = "none needed"
+        else:
+            move = ", ".join(f"{x * 100:+.0f}" for x in mv)
+        row = [k.target.name, k.method, f"{k.lift.support}/{k.lift.num_views}", p, move]
         if errors:
             e = errors[i]["error_m"]
             row.append("-" if e is None else f"{e * 100:.2f}")
