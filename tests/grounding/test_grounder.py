@@ -71,9 +71,10 @@ class OracleVLM(VLMBackend):
 
     name = "oracle"
 
-    def __init__(self, rig, points_world, null_views=(), wrong_views=(), best_view="cam0", vote=True, tool=False):
+    def __init__(self, rig, points_world, null_views=(), wrong_views=(), best_view="cam0", vote=True, tool=False, null_labels=()):
         super().__init__(model="oracle")
         self.tool = tool
+        self.null_labels = set(null_labels)
         self.rig, self.points_world = rig, points_world
         self.null_views, self.wrong_views, self.best_view, self.vote = set(null_views), set(wrong_views), best_view, vote
         self.kinds = []
@@ -111,7 +112,7 @@ class OracleVLM(VLMBackend):
             pts = []
             for t in query.targets:
                 p = self.points_world[t.label]
-                if isinstance(query, ViewPointsQuery) and v in self.null_views:
+                if isinstance(query, ViewPointsQuery) and v in self.null_views and (not self.null_labels or t.label in self.null_labels):
                     pts.append(LocatedPoint(name=t.name, point=None))
                 elif v in self.wrong_views:
                     pts.append(LocatedPoint(name=t.name, point=[100.0, 900.0]))
@@ -244,3 +245,22 @@ def test_tool_terminal_points_are_refined_only_when_asked(refine_terminal):
     # The stick moved so that its tip is at the apply point pokes 1 cm into the table: lifted 2 cm.
     assert ref.kind == "terminal" and ref.refinement.penetration_before_m == pytest.approx(0.01, abs=1e-3)
     assert np.allclose(ref.refinement.move_m, [0.0, 0.0, 0.02])
+
+
+def test_conditioned_boxes_go_out_with_the_votes_when_the_grasp_point_was_triangulated():
+    rig = _rig()
+    vlm = OracleVLM(rig, POINTS, null_views={"cam2", "cam3", "cam4"}, null_labels={"WAYPOINT"})
+    result = Grounder(vlm, GrounderConfig(affordance="conditioned", refine=False)).ground_sync(_capture(rig), _known())
+    assert result.keypoint("GRASP").method == "triangulation" and result.keypoint("WAYPOINT").method == "ray_voting"
+    assert [r["round"] for r in result.rounds] == [1, 2, 3]
+    assert result.rounds[2]["queries"] == ["ray_vote", "grasp_affordance"]
+    assert result.affordance.region is not None
+
+
+def test_conditioned_boxes_wait_for_a_voted_grasp_point():
+    rig = _rig()
+    vlm = OracleVLM(rig, POINTS, null_views={"cam2", "cam3", "cam4"})
+    result = Grounder(vlm, GrounderConfig(affordance="conditioned", refine=False)).ground_sync(_capture(rig), _known())
+    assert result.keypoint("GRASP").method == "ray_voting"
+    assert [r["queries"] for r in result.rounds[2:]] == [["ray_vote"], ["grasp_affordance"]]
+    assert [r["round"] for r in result.rounds] == [1, 2, 3, 4]

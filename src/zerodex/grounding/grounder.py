@@ -308,11 +308,20 @@ class Grounder:
                     )
                 )
                 vote_slots.append((target.name, v))
+        # Conditioned boxes need the lifted grasp point: when triangulation gave it, they go out
+        # together with the votes; when the grasp point itself needs voting, in a round after.
         grasp_lift_point = None
         if grasp_target is not None and lifted[grasp_target.name][2]:
             grasp_lift_point = lifted[grasp_target.name][1].point_world
+        conditioned_early = cfg.affordance == "conditioned" and grasp_lift_point is not None
+        cond_queries = self._conditioned_queries(text, rig, images, views, grasp_lift_point, manip.name, part_desc) if conditioned_early else []
         n_vote_queries = len(round3)
-        answers3 = await self.backend.ask_many(round3, return_errors=True) if round3 else []
+        batch = round3 + cond_queries
+        answers_batch = await self.backend.ask_many(batch, return_errors=True) if batch else []
+        answers3, conditioned_answers = answers_batch[:n_vote_queries], answers_batch[n_vote_queries:]
+        if batch:
+            kinds = (["ray_vote"] if n_vote_queries else []) + (["grasp_affordance"] if cond_queries else [])
+            rounds.append({"round": 3, "queries": kinds, "calls": len(batch), "wall_s": time.perf_counter() - t0})
 
         keypoints: list[KeypointResult] = []
         for target in targets:
@@ -349,37 +358,11 @@ class Grounder:
         grasp_kp = next((k for k in keypoints if k.target.label == "GRASP"), None)
         if grasp_lift_point is None and grasp_kp is not None:
             grasp_lift_point = grasp_kp.point_world
-
-        conditioned_answers: list[Any] = []
-        if cfg.affordance == "conditioned" and grasp_lift_point is not None:
-            cond_queries = []
-            for v in views:
-                proj = rig[v].project(np.asarray(grasp_lift_point)[None, :])
-                hint = None
-                if proj.in_image[0]:
-                    hint = [float(x) for x in np.clip(rig[v].pixels_to_yx_1000(proj.uv_px)[0], 0, 1000)]
-                cond_queries.append(
-                    GraspAffordanceQuery(
-                        instruction=text,
-                        images=(images[v],),
-                        object_description=manip.name,
-                        part_description=part_desc,
-                        hint_yx_1000=hint,
-                    )
-                )
-            # Conditioned boxes need the lifted grasp point: they go out after the vote round when
-            # the grasp point itself needed voting, otherwise together with the votes.
-            if grasp_kp is not None and grasp_kp.method == "ray_voting":
-                rounds.append({"round": 3, "queries": ["ray_vote"], "calls": n_vote_queries, "wall_s": time.perf_counter() - t0})
-                t0 = time.perf_counter()
-                conditioned_answers = await self.backend.ask_many(cond_queries, return_errors=True)
-                rounds.append({"round": 4, "queries": ["grasp_affordance"], "calls": len(cond_queries), "wall_s": time.perf_counter() - t0})
-            else:
-                conditioned_answers = await self.backend.ask_many(cond_queries, return_errors=True)
-                kinds = (["ray_vote"] if n_vote_queries else []) + ["grasp_affordance"]
-                rounds.append({"round": 3, "queries": kinds, "calls": n_vote_queries + len(cond_queries), "wall_s": time.perf_counter() - t0})
-        elif n_vote_queries:
-            rounds.append({"round": 3, "queries": ["ray_vote"], "calls": n_vote_queries, "wall_s": time.perf_counter() - t0})
+        if cfg.affordance == "conditioned" and not conditioned_early and grasp_lift_point is not None:
+            t0 = time.perf_counter()
+            cond_queries = self._conditioned_queries(text, rig, images, views, grasp_lift_point, manip.name, part_desc)
+            conditioned_answers = await self.backend.ask_many(cond_queries, return_errors=True)
+            rounds.append({"round": len(rounds) + 1, "queries": ["grasp_affordance"], "calls": len(cond_queries), "wall_s": time.perf_counter() - t0})
 
         # ---- the manipulated object, the affordance region
         known = list(known_objects)
@@ -415,6 +398,23 @@ class Grounder:
         )
 
     # ------------------------------------------------------------------------ stages 5 and 6
+    @staticmethod
+    def _conditioned_queries(text, rig, images, views, grasp_point_world, object_description, part_description) -> list[GraspAffordanceQuery]:
+        """One box query per view, hinted with the lifted grasp point's projection (None off-image)."""
+        queries = []
+        for v in views:
+            proj = rig[v].project(np.asarray(grasp_point_world, dtype=float)[None, :])
+            hint = None
+            if proj.in_image[0]:
+                hint = [float(x) for x in np.clip(rig[v].pixels_to_yx_1000(proj.uv_px)[0], 0, 1000)]
+            queries.append(
+                GraspAffordanceQuery(
+                    instruction=text, images=(images[v],), object_description=object_description,
+                    part_description=part_description, hint_yx_1000=hint,
+                )
+            )
+        return queries
+
     def _affordance(
         self,
         capture: Capture,
