@@ -11,6 +11,7 @@ from zerodex.vlm.errors import (
     VLMTransportError,
 )
 from zerodex.vlm.reliability import Failure
+from zerodex.vlm.secrets import redact_secrets
 
 
 def _httpx_modules() -> list[Any]:
@@ -40,7 +41,8 @@ def classify_transport(exc: BaseException, backend: str) -> Failure | None:
 def classify_status(status: int, message: str, backend: str, headers: Any = None) -> Failure:
     """429 and 5xx are retryable (429 as `VLMRateLimitError`); other statuses are final."""
     retry_after = _retry_after_s(headers)
-    text = f"{backend}: HTTP {status}: {message[:300]}"
+    # scrub before cutting: a key cut in two by the limit would no longer match and would leak its prefix
+    text = f"{backend}: HTTP {status}: {redact_secrets(message)[:300]}"
     if status == 429:
         return Failure(VLMRateLimitError(text, status=status, backend=backend), retryable=True, retry_after_s=retry_after)
     if status >= 500 or status == 408:
