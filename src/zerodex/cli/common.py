@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 
 #: Human output (tables, summaries) goes to stdout; progress and warnings to stderr.
 #: Wide enough for tables when the output is a file or a pipe (rich would assume 80 columns).
@@ -21,6 +22,6 @@ def print_json(obj: Any) -> None:
 
 
 def fail(message: str, code: int = 2) -> None:
-    """Print one red line on stderr and exit with `code`."""
-    err_console.print(f"[bold red]error:[/] {message}", highlight=False, markup=True, soft_wrap=True)
+    """Print one red line on stderr and exit with `code`; `message` is shown verbatim, not as markup."""
+    err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, markup=True, soft_wrap=True)
     raise SystemExit(code)
