@@ -1,8 +1,8 @@
 """Rebuild the simulated scene behind a saved simulated capture, from its scene.json.
 
 A saved capture holds no segmentation, so the simulated VLM cannot answer from it alone; the
-scene is deterministic in (scenario, seed, cameras, image size), so it is rebuilt and checked
-against the saved images.
+scene is deterministic in (scenario, seed, cameras, image size), so it is rebuilt, rendered as
+the capture was (shadows, reflections) and checked against the saved images.
 """
 
 from __future__ import annotations
@@ -35,7 +35,9 @@ def rebuild_scene(capture: Capture):
     except (KeyError, TypeError, ValueError):
         raise SimError(f"{capture.source}: scene.json lacks 'scenario' or 'seed'") from None
     scene = make_scene(scenario, seed, rig=capture.rig)
-    views = scene.render(depth=False, segmentation=False)
+    views = scene.render(  # as the capture was rendered: shadows change the images
+        depth=False, segmentation=False, shadows=bool(doc.get("shadows")), reflections=bool(doc.get("reflections"))
+    )
     for name, view in views.items():
         diff = float(np.mean(np.abs(view.rgb.astype(np.int16) - capture.images[name].astype(np.int16))))
         if diff > IMAGE_MATCH_TOLERANCE:

@@ -61,13 +61,16 @@ LAYOUT_TRIES = 6
 @dataclass(frozen=True, eq=False)
 class SimView:
     """One camera's render. rgb (H, W, 3) uint8; depth_m (H, W) float32 (0 = no hit);
-    labels (H, W) int32 index into `SimScene.labels` ((object, part); 0 background), or None."""
+    labels (H, W) int32 index into `SimScene.labels` ((object, part); 0 background), or None;
+    shadows / reflections: whether they were rendered (a capture records them, so it can be rebuilt)."""
 
     camera: str
     rgb: np.ndarray
     depth_m: np.ndarray | None
     labels: np.ndarray | None
     geom_ids: np.ndarray | None
+    shadows: bool = False
+    reflections: bool = False
 
 
 @dataclass(frozen=True)
@@ -176,7 +179,7 @@ class SimScene:
             renderer = self.world.renderer(cam.width, cam.height, shadows=shadows, reflections=reflections)
             v = renderer.render(self.world.data, name, rgb=True, depth=depth, segmentation=segmentation)
             labels = lut[v.geom_ids + 1] if v.geom_ids is not None else None
-            out[name] = SimView(name, v.rgb, v.depth_m, labels, v.geom_ids)
+            out[name] = SimView(name, v.rgb, v.depth_m, labels, v.geom_ids, bool(shadows), bool(reflections))
         return out
 
     def ground_truth(self, views: dict[str, SimView] | None = None) -> GroundTruth:
@@ -245,6 +248,8 @@ class SimScene:
             "format": "zerodex-sim-scene",
             "version": 1,
             "n_cameras": len(self.rig),
+            "shadows": any(v.shadows for v in views.values()),
+            "reflections": any(v.reflections for v in views.values()),
             "settle": dataclasses.asdict(self.settle_report),
             "layout": [dataclasses.asdict(o) for o in self.layout],
             **truth.to_dict(),
