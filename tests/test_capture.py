@@ -125,3 +125,11 @@ def test_a_real_rig_capture_needs_no_depth_or_scene(tmp_path):
     back = load_capture(tmp_path)
     assert back.depth == {} and back.scene is None and back.instruction == ""
     assert json.loads((tmp_path / "rig.json").read_text())["format"] == "zerodex-rig"
+
+
+@pytest.mark.parametrize("name", ["instruction.txt", "scene.json"])
+def test_a_text_file_that_is_not_utf8_raises_a_capture_error_naming_it(tmp_path, name):
+    save_capture(_capture(), tmp_path)
+    (tmp_path / name).write_bytes(b"\xff\xfe not utf-8")
+    with pytest.raises(CaptureError, match=rf"{name}: not UTF-8 text"):
+        load_capture(tmp_path)

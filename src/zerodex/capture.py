@@ -149,12 +149,12 @@ def load_capture(directory: str | os.PathLike[str]) -> Capture:
     _reject_unknown(root / IMAGES_DIR, ".png", rig, "image")
     _reject_unknown(root / DEPTH_DIR, ".npy", rig, "depth map")
     instr_path = root / INSTRUCTION_FILE
-    instruction = instr_path.read_text(encoding="utf-8").strip() if instr_path.is_file() else ""
+    instruction = _read_text(instr_path).strip() if instr_path.is_file() else ""
     scene = None
     scene_path = root / SCENE_FILE
     if scene_path.is_file():
         try:
-            scene = json.loads(scene_path.read_text(encoding="utf-8"))
+            scene = json.loads(_read_text(scene_path))
         except json.JSONDecodeError as exc:
             raise CaptureError(f"{scene_path}: not valid JSON: {exc}") from None
         if not isinstance(scene, dict):
@@ -226,6 +226,15 @@ def _read_png(path: Path, camera: str) -> np.ndarray:
         raise
     except (OSError, ValueError) as exc:
         raise CaptureError(f"{path}: camera '{camera}': cannot read image: {exc}") from None
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise CaptureError(f"{path}: not UTF-8 text: {exc}") from None
+    except OSError as exc:
+        raise CaptureError(f"{path}: cannot read: {exc}") from None
 
 
 def _remove_stale(folder: Path, suffix: str, keep: set[str]) -> None:
