@@ -41,3 +41,34 @@ def test_missing_mesh_file_is_named(tmp_path):
     (tmp_path / "objects" / "a.ply").unlink()
     with pytest.raises(KnownObjectsError, match="cannot read mesh"):
         load_known_objects(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda T: T.__setitem__((0, 0), -1.0), "reflection"),
+        (lambda T: T.__setitem__((3, 3), 2.0), r"last row must be \[0, 0, 0, 1\]"),
+    ],
+)
+def test_a_pose_that_is_not_rigid_is_rejected(edit, match):
+    T = _pose(0.0)
+    edit(T)
+    with pytest.raises(KnownObjectsError, match=rf"object 'a'.*{match}"):
+        KnownObject("a", "box", trimesh.creation.box((0.1, 0.1, 0.1)), T)
+
+
+def test_objects_json_that_is_not_utf8_is_named(tmp_path):
+    save_known_objects([KnownObject("a", "box", trimesh.creation.box((0.1, 0.1, 0.1)), _pose(0))], tmp_path)
+    (tmp_path / "objects" / "objects.json").write_bytes(b"\xff\xfe{}")
+    with pytest.raises(KnownObjectsError, match=r"objects.json: cannot read"):
+        load_known_objects(tmp_path)
+
+
+def test_duplicate_object_names_on_load_are_named(tmp_path):
+    save_known_objects([KnownObject("a", "box", trimesh.creation.box((0.1, 0.1, 0.1)), _pose(0))], tmp_path)
+    path = tmp_path / "objects" / "objects.json"
+    doc = json.loads(path.read_text())
+    doc["objects"].append(dict(doc["objects"][0]))
+    path.write_text(json.dumps(doc))
+    with pytest.raises(KnownObjectsError, match=r"objects\[1\]: duplicate object name 'a'"):
+        load_known_objects(tmp_path)

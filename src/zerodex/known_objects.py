@@ -50,6 +50,10 @@ class KnownObject:
             raise KnownObjectsError(f"object '{self.name}': T_world_obj must be a finite 4x4 matrix")
         if float(np.max(np.abs(T[:3, :3].T @ T[:3, :3] - np.eye(3)))) > 1e-6:
             raise KnownObjectsError(f"object '{self.name}': T_world_obj rotation is not orthonormal")
+        if np.linalg.det(T[:3, :3]) < 0:
+            raise KnownObjectsError(f"object '{self.name}': T_world_obj rotation has determinant -1 (a reflection)")
+        if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
+            raise KnownObjectsError(f"object '{self.name}': T_world_obj last row must be [0, 0, 0, 1], got {T[3].tolist()}")
         if len(self.mesh_obj.faces) == 0:
             raise KnownObjectsError(f"object '{self.name}': mesh has no faces")
         object.__setattr__(self, "T_world_obj", T)
@@ -85,7 +89,7 @@ def load_known_objects(capture_dir: str | os.PathLike[str]) -> tuple[KnownObject
         return ()
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise KnownObjectsError(f"{path}: cannot read: {exc}") from None
     if not isinstance(doc, dict) or doc.get("format") != OBJECTS_FORMAT or not isinstance(doc.get("objects"), list):
         raise KnownObjectsError(f"{path}: not a '{OBJECTS_FORMAT}' document with an 'objects' list")
@@ -97,6 +101,8 @@ def load_known_objects(capture_dir: str | os.PathLike[str]) -> tuple[KnownObject
         for key in ("name", "category", "mesh", "T_world_obj"):
             if key not in entry:
                 raise KnownObjectsError(f"{where}: missing field '{key}'")
+        if any(o.name == str(entry["name"]) for o in out):
+            raise KnownObjectsError(f"{where}: duplicate object name '{entry['name']}'")
         mesh_path = folder / str(entry["mesh"])
         try:
             mesh = trimesh.load(io.BytesIO(mesh_path.read_bytes()), file_type=mesh_path.suffix.lstrip(".") or "ply", force="mesh", process=False)
