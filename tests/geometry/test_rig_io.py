@@ -164,3 +164,21 @@ def test_unknown_path_and_type_are_clear(tmp_path):
     other.write_text("x")
     with pytest.raises(RigError, match="unknown rig file type"):
         load_rig(other)
+
+
+@pytest.mark.parametrize(
+    "name, text",
+    [("broken.yaml", "%YAML:1.0\n---\nK: [1, 2\n"), ("broken.xml", '<?xml version="1.0"?>\n<opencv_storage><K>1 2</opencv_storage>')],
+)
+def test_opencv_file_that_does_not_parse_is_a_rig_error_naming_it(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    with pytest.raises(RigError, match=rf"{name}: cannot parse as an OpenCV FileStorage file"):
+        load_rig(path)
+
+
+def test_colmap_file_that_is_not_utf8_is_a_rig_error_naming_it(tmp_path):
+    (tmp_path / "cameras.txt").write_bytes(b"\xff\xfe 1 PINHOLE 640 480 500 500 320 240\n")
+    (tmp_path / "images.txt").write_text("")
+    with pytest.raises(RigError, match=r"cameras.txt: cannot read"):
+        load_rig(tmp_path)

@@ -150,7 +150,12 @@ def load_opencv_file(path: str | os.PathLike[str]) -> Rig:
     import cv2
 
     p = Path(path)
-    fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_AUTO)
+    try:
+        fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_AUTO)
+    except (cv2.error, SystemError) as exc:  # OpenCV's parser raises (wrapped as SystemError) on syntax errors
+        lines = str(exc.__cause__ or exc).strip().splitlines() or [type(exc).__name__]
+        detail = lines[-1]
+        raise RigError(f"{p}: cannot parse as an OpenCV FileStorage file: {detail}") from None
     try:
         if not fs.isOpened():
             raise RigError(f"{p}: cannot open as an OpenCV FileStorage file")
@@ -372,7 +377,7 @@ def _colmap_intrinsics(model: str, p: list[float]) -> tuple[np.ndarray, np.ndarr
 def _data_lines(path: Path, keep_empty: bool = False) -> list[tuple[int, str]]:
     try:
         text = path.read_text(encoding="utf-8")
-    except OSError as exc:
+    except (OSError, UnicodeDecodeError) as exc:
         raise RigError(f"{path}: cannot read: {exc}") from None
     out = []
     for lineno, raw in enumerate(text.splitlines(), start=1):
