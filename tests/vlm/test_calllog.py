@@ -49,3 +49,14 @@ def test_unreadable_log_line_is_a_typed_error(tmp_path):
     (tmp_path / "c.jsonl").write_text('{"backend": 1}\n')
     with pytest.raises(VLMError, match="c.jsonl:1"):
         CallLog.read(tmp_path / "c.jsonl")
+
+
+@pytest.mark.parametrize("what", ["missing", "folder", "not utf-8"])
+def test_unreadable_log_file_is_a_typed_error_naming_it(tmp_path, what):
+    path = tmp_path / "vlm_calls.jsonl"
+    if what == "folder":
+        path.mkdir()
+    elif what == "not utf-8":
+        path.write_bytes(b"\xff\xfe{}\n")
+    with pytest.raises(VLMError, match="vlm_calls.jsonl"):
+        CallLog.read(path)

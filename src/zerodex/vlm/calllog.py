@@ -68,8 +68,12 @@ class CallLog:
         """Read a JSONL call log back (blank lines skipped)."""
         from zerodex.vlm.errors import VLMError
 
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise VLMError(f"{path}: cannot read the call log: {getattr(exc, 'strerror', None) or exc}") from None
         records = []
-        for lineno, line in enumerate(Path(path).read_text(encoding="utf-8").splitlines(), start=1):
+        for lineno, line in enumerate(text.splitlines(), start=1):
             if not line.strip():
                 continue
             try:
