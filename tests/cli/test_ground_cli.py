@@ -76,3 +76,61 @@ def test_unknown_view_name_is_a_clear_error(tmp_path):
     assert _select_views(cap, "b").rig.names == ("b",)
     with pytest.raises(ZeroDexError, match="unknown camera"):
         _select_views(cap, "a,zz")
+
+
+def _two_camera_capture():
+    from zerodex.capture import Capture
+    from zerodex.geometry import Rig
+    from tests.geometry.helpers import make_camera
+
+    return Capture(rig=Rig((make_camera("a"), make_camera("b", eye=(1, 1, 1)))), images={n: np.zeros((480, 640, 3), np.uint8) for n in "ab"},
+                   instruction="throw away the trash")
+
+
+@pytest.mark.parametrize("views, match", [("a,a", r"--views: camera 'a' is named more than once"), (" , ", r"--views: no camera named in ' , '")])
+def test_views_naming_a_camera_twice_or_none_is_an_error_about_the_option(views, match):
+    from zerodex.cli.ground import _select_views
+    from zerodex.errors import ZeroDexError
+
+    with pytest.raises(ZeroDexError, match=match):
+        _select_views(_two_camera_capture(), views)
+
+
+def _main_exit(args, capsys):
+    from zerodex.cli.app import main
+    import sys
+
+    argv = sys.argv
+    sys.argv = ["zerodex", *args]
+    try:
+        with pytest.raises(SystemExit) as info:
+            main()
+    finally:
+        sys.argv = argv
+    return info.value.code, capsys.readouterr().err
+
+
+def test_ground_with_out_naming_a_file_exits_2_in_one_line(tmp_path, capsys):
+    from zerodex.capture import save_capture
+
+    save_capture(_two_camera_capture(), tmp_path / "cap")
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    for out in (blocker, blocker / "run"):
+        code, err = _main_exit(["ground", "--capture", str(tmp_path / "cap"), "--vlm", "openai", "--model", "m",
+                                "--base-url", "http://127.0.0.1:9/v1", "--out", str(out)], capsys)
+        assert code == 2 and "--out" in err and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("views", ["1", "7"])
+def test_demo_views_outside_2_to_6_exits_2_before_rendering(tmp_path, capsys, views):
+    code, err = _main_exit(["demo", "--views", views, "--out", str(tmp_path / "d")], capsys)
+    assert code == 2 and "--views" in err and "2 to 6" in err, err
+    assert not (tmp_path / "d").exists()
+
+
+def test_demo_with_out_naming_a_file_exits_2_in_one_line(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    code, err = _main_exit(["demo", "--views", "2", "--out", str(blocker)], capsys)
+    assert code == 2 and "--out" in err and "Traceback" not in err, err

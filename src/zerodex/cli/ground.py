@@ -49,7 +49,7 @@ def ground(
         from zerodex.sim.rebuild import rebuild_scene
 
         scene = rebuild_scene(cap)
-    run_dir = out or Path("runs") / f"ground-{time.strftime('%Y%m%d-%H%M%S')}"
+    run_dir = _prepare_run_dir(out or Path("runs") / f"ground-{time.strftime('%Y%m%d-%H%M%S')}")
     backend = _backend(vlm, scene, run_dir, model=model, base_url=base_url, adapter=adapter, profile=profile, seed=seed,
                        cache=cache, cache_mode=cache_mode)
     truth = scene.targets_world() if scene is not None else None
@@ -71,7 +71,12 @@ def demo(
     from zerodex.sim.scenarios import DEFAULT_SCENARIO
     from zerodex.sim.scene import make_scene
 
+    from zerodex.errors import ZeroDexError
+
+    if not 2 <= views <= 6:
+        raise ZeroDexError(f"--views {views}: the demo renders 2 to 6 cameras")
     name = scenario or DEFAULT_SCENARIO
+    out = _prepare_run_dir(out)
     with err_console.status(f"rendering scenario '{name}' seed {seed} with {views} cameras"):
         scene = make_scene(name, seed, n_cameras=views)
         cap = scene.capture()
@@ -97,12 +102,30 @@ def _select_views(cap: Any, views: str | None) -> Any:
         chosen = names[:n]
     else:
         chosen = [v.strip() for v in views.split(",") if v.strip()]
+        if not chosen:
+            raise ZeroDexError(f"--views: no camera named in {views!r} (capture has {', '.join(names)})")
         unknown = [v for v in chosen if v not in names]
         if unknown:
             raise ZeroDexError(f"--views: unknown camera(s) {', '.join(unknown)} (capture has {', '.join(names)})")
+        twice = sorted({v for v in chosen if chosen.count(v) > 1})
+        if twice:
+            raise ZeroDexError(f"--views: camera {', '.join(repr(v) for v in twice)} is named more than once")
     rig = cap.rig.subset(chosen)
     return Capture(rig=rig, images={n: cap.images[n] for n in chosen}, depth={n: d for n, d in cap.depth.items() if n in chosen},
                    instruction=cap.instruction, scene=cap.scene, source=cap.source)
+
+
+def _prepare_run_dir(run_dir: Path) -> Path:
+    """Create the run directory, or say in one line why `--out` cannot be one."""
+    from zerodex.errors import ZeroDexError
+
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ZeroDexError(f"--out {run_dir}: exists and is not a directory")
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ZeroDexError(f"--out {run_dir}: cannot create the run directory: {exc}") from None
+    return run_dir
 
 
 def _backend(vlm: str, scene: Any, run_dir: Path, **kw: Any) -> Any:
