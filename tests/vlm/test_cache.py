@@ -54,6 +54,11 @@ def test_off_mode_neither_reads_nor_writes(tmp_path):
     rw.put(key, raw_text="x", tokens_in=None, tokens_out=None, meta={})
     off = ResponseCache(tmp_path, "off")
     assert off.get(key) is None
+    other = cache_key(**{**BASE, "prompt_text": "another prompt"})
+    assert off.put(other, raw_text="y", tokens_in=None, tokens_out=None, meta={}) is None
+    assert not off.path_for(other).exists()
+    assert [p.name for p in tmp_path.rglob("*.json")] == [f"{key}.json"]
+    assert (off.hits, off.misses) == (0, 0)
 
 
 def test_corrupt_entry_and_bad_mode_are_typed(tmp_path):
