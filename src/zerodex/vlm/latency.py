@@ -4,8 +4,9 @@
 (asyncio.sleep, so concurrent calls overlap as real network calls do) and then asking `inner`
 (its `respond`, so the inner backend's own concurrency cap and call log are not involved).
 It models a server with a constant response time and unlimited parallelism; the wrapper's own
-`max_concurrency` is the client-side cap. The simulated VLM (zerodex.sim) uses it for its
-optional latency model, and `zerodex bench vlm` uses it to time the orchestration.
+`max_concurrency` is the client-side cap. `zerodex bench vlm` and `zerodex bench grounding` use
+it to time the orchestration (the simulated VLM's own optional latency model sleeps in its
+`respond` and does not go through this wrapper).
 """
 
 from __future__ import annotations
