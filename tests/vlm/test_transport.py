@@ -18,8 +18,8 @@ def test_a_key_cut_by_the_message_limit_leaves_no_fragment():
     assert not failure.retryable
 
 
-def test_429_and_5xx_are_retryable_other_4xx_are_final():
+def test_429_408_and_5xx_are_retryable_other_4xx_are_final():
     assert isinstance(classify_status(429, "quota", "b").error, VLMRateLimitError)
     assert classify_status(429, "quota", "b", {"retry-after": "7"}).retry_after_s == 7.0
-    assert classify_status(503, "down", "b").retryable
+    assert classify_status(503, "down", "b").retryable and classify_status(408, "slow", "b").retryable
     assert [classify_status(s, "", "b").retryable for s in (400, 401, 403, 404, 422)] == [False] * 5

@@ -1,7 +1,7 @@
 """Reliability of remote calls: per-call timeout, retries with backoff and jitter, rate limits.
 
 `call_with_retries` runs one request coroutine factory under `asyncio.wait_for(timeout_s)`
-and, when the backend's classifier calls a failure retryable (HTTP 429, 5xx, transport errors
+and, when the backend's classifier calls a failure retryable (HTTP 429, 408, 5xx, transport errors
 and timeouts), waits and tries again, at most `RetryPolicy.max_retries` times. The wait before
 retry k (k = 0, 1, ...) is min(max_delay_s, base_delay_s * 2**k) scaled by a factor drawn
 uniformly in [1 - jitter, 1 + jitter] from a `random.Random(seed)` (seeded: same seed, same

@@ -39,7 +39,7 @@ def classify_transport(exc: BaseException, backend: str) -> Failure | None:
 
 
 def classify_status(status: int, message: str, backend: str, headers: Any = None) -> Failure:
-    """429 and 5xx are retryable (429 as `VLMRateLimitError`); other statuses are final."""
+    """429, 408 (request timeout) and 5xx are retryable (429 as `VLMRateLimitError`); other statuses are final."""
     retry_after = _retry_after_s(headers)
     # scrub before cutting: a key cut in two by the limit would no longer match and would leak its prefix
     text = f"{backend}: HTTP {status}: {redact_secrets(message)[:300]}"
