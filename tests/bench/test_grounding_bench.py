@@ -143,6 +143,11 @@ def test_view_sets_are_named_subsets_of_the_five_camera_rig():
         gb.view_sets([1])
 
 
+def test_an_empty_views_list_is_refused_before_any_episode_runs():
+    with pytest.raises(ZeroDexError, match="--views needs at least one view count"):
+        gb.run_grounding_bench(scenarios=["throw_away_trash"], episodes=1, views=[], timed_episodes=0)
+
+
 @pytest.mark.slow
 def test_cli_json_has_the_promised_shape():
     args = ["bench", "grounding", "--json", "--episodes", "1", "--scenarios", SCENARIO, "--views", "3",

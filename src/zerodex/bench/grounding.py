@@ -153,6 +153,8 @@ def view_sets(views: Sequence[int]) -> dict[int, tuple[str, ...]]:
     cameras of the default rig (3 = front_left, front_right, left; 5 = + right, back)."""
     from zerodex.sim.cameras import default_rig
 
+    if not views:
+        raise ZeroDexError(f"bench grounding: --views needs at least one view count (2 to {FULL_RIG_CAMERAS})")
     full = default_rig(n_cameras=FULL_RIG_CAMERAS).names
     out = {}
     for n in views:
