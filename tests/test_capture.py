@@ -133,3 +133,12 @@ def test_a_text_file_that_is_not_utf8_raises_a_capture_error_naming_it(tmp_path,
     (tmp_path / name).write_bytes(b"\xff\xfe not utf-8")
     with pytest.raises(CaptureError, match=rf"{name}: not UTF-8 text"):
         load_capture(tmp_path)
+
+
+def test_a_16_bit_rgb_png_is_refused_not_silently_reduced_to_8_bits(tmp_path):
+    import cv2
+
+    save_capture(_capture(), tmp_path)
+    cv2.imwrite(str(tmp_path / "images" / "right.png"), np.full((24, 32, 3), 4000, np.uint16))
+    with pytest.raises(CaptureError, match=r"right.png: camera 'right': image has 16 bits per channel"):
+        load_capture(tmp_path)

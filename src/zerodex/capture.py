@@ -219,6 +219,12 @@ def _read_png(path: Path, camera: str) -> np.ndarray:
             im.load()
             if im.mode in ("I;16", "I;16B", "I", "F") or im.mode.startswith("I;"):
                 raise CaptureError(f"{path}: camera '{camera}': image is {im.mode} (not 8-bit); save 8-bit RGB PNGs")
+            # Pillow opens 16-bit RGB(A) PNGs as 8-bit RGB(A) without a word: read the bit depth
+            # from the IHDR chunk (byte 24 of the file, after the signature).
+            with open(path, "rb") as handle:
+                head = handle.read(25)
+            if head[:8] == b"\x89PNG\r\n\x1a\n" and len(head) == 25 and head[24] == 16:
+                raise CaptureError(f"{path}: camera '{camera}': image has 16 bits per channel (not 8-bit); save 8-bit RGB PNGs")
             if im.mode != "RGB":
                 im = im.convert("RGB")
             return np.asarray(im, dtype=np.uint8)
