@@ -85,3 +85,11 @@ def test_calls_summarizes_a_log(tmp_path):
     assert doc["rows"][-1]["calls"] == 2 and doc["rows"][-1]["failed"] == 1
     result = runner.invoke(app, ["vlm", "calls", str(path)])
     assert "2 call(s), 1 failed, 1 cache hit(s)" in result.output
+
+
+def test_the_vlm_cli_module_imports_on_its_own():
+    import subprocess
+
+    # a fresh interpreter, so that no earlier import of zerodex.cli hides an import cycle
+    done = subprocess.run([sys.executable, "-c", "import zerodex.vlm.cli"], check=False, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr[-500:]
