@@ -28,6 +28,8 @@ TABLE = [
     ("{'points': [{'name': 'a', 'point': [100, 200]}]}", OK),  # single quotes
     ('{"points": [{"name": "a", "point": [100, 200]}', OK),  # cut off after the point
     ('{"points": [{"name": "a", "point": [100, 200]}]} {"extra": 1}', OK),  # second object ignored
+    ('Points are [y, x] in 0..1000: {"points": [{"name": "a", "point": [100, 200]}]}', OK),  # brackets in prose
+    ('As asked (see [1]), {"points": [{"name": "a", "point": [100, 200]}]}', OK),  # a JSON-like list in prose
     ('[{"name": "a", "point": [100, 200]}]', OK),  # bare list of points
     ('{"points": {"a": [100, 200]}}', OK),  # name -> point mapping
     ('[{"point": [100, 200], "label": "a"}]', OK),  # Gemini-style label instead of name

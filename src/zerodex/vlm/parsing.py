@@ -3,9 +3,11 @@
 Steps, each tried only when the previous one fails:
   1. the text of the first fenced block (```json ... ``` or ``` ... ```) if there is one,
      otherwise the whole text, parsed as strict JSON;
-  2. the span from the first '{' (or '[') to the last '}' (or ']'): prose around the JSON;
-     failing that, the first complete JSON value starting at that bracket;
-  3. json-repair on that span (from the first bracket to the end when no closing one exists):
+  2. the spans from the first '{' to the last '}' and from the first '[' to the last ']': prose
+     around the JSON; failing that, the first complete JSON value starting at that bracket; when
+     both spans give a value, an object (or a list of objects) wins, so brackets in the prose
+     ("[y, x]") do not hide the answer;
+  3. json-repair on those spans (from the bracket to the end when no closing one exists):
      trailing commas, single quotes, comments, unquoted keys, output cut off mid-way.
 Then the shape is normalized (a one-element list around the object is unwrapped; for points, a
 bare list becomes {"points": [...]}, a name -> point mapping becomes the list, and an entry's
@@ -60,20 +62,18 @@ def extract_json(text: str) -> tuple[Any, str | None]:
         except ValueError:
             pass
     for cand in candidates:
-        span = _bracket_span(cand)
-        if span is None:
-            continue
-        try:
-            return json.loads(span), None
-        except ValueError:
-            pass
-        try:  # the first complete value, ignoring whatever follows it
-            return json.JSONDecoder().raw_decode(span)[0], None
-        except ValueError:
-            pass
-        repaired = _repair(span)
-        if repaired is not None:
-            return repaired, None
+        # a span from the first '{' and one from the first '[': prose before the JSON may hold a
+        # bracket ("points are [y, x]: {...}"), so a value with an answer's shape is preferred
+        spans = _bracket_spans(cand)
+        found: list[Any] = []
+        for span in spans:
+            value = _strict_value(span)
+            if value is not None:
+                found.append(value[0])
+        if not found:
+            found = [v for v in (_repair(span) for span in spans) if v is not None]
+        if found:
+            return next((v for v in found if _answer_shaped(v)), found[0]), None
     return None, "no JSON object found in the answer"
 
 
@@ -128,14 +128,31 @@ def reask_text(problems: tuple[str, ...]) -> str:
     )
 
 
-def _bracket_span(text: str) -> str | None:
-    starts = [i for i in (text.find("{"), text.find("[")) if i >= 0]
-    if not starts:
+def _bracket_spans(text: str) -> list[str]:
+    """From the first '{' and from the first '[' (earlier one first) to the last matching closer."""
+    spans = []
+    for start in sorted(i for i in (text.find("{"), text.find("[")) if i >= 0):
+        close = "}" if text[start] == "{" else "]"
+        end = text.rfind(close)
+        spans.append(text[start : end + 1] if end > start else text[start:])
+    return spans
+
+
+def _strict_value(span: str) -> tuple[Any] | None:
+    """(value,) of the span as strict JSON, else of its first complete value; None if neither parses."""
+    try:
+        return (json.loads(span),)
+    except ValueError:
+        pass
+    try:  # the first complete value, ignoring whatever follows it
+        return (json.JSONDecoder().raw_decode(span)[0],)
+    except ValueError:
         return None
-    start = min(starts)
-    close = "}" if text[start] == "{" else "]"
-    end = text.rfind(close)
-    return text[start : end + 1] if end > start else text[start:]
+
+
+def _answer_shaped(value: Any) -> bool:
+    """True for what an answer can be: an object, or a non-empty list of objects."""
+    return isinstance(value, dict) or (isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value))
 
 
 def _repair(span: str) -> Any:
