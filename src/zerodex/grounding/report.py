@@ -73,23 +73,25 @@ def write_grounding_run(
     if extra:
         doc.update(extra)
     label = (vlm or {}).get("label", "")
+    written: set[Path] = set()
     overlays = {}
     boxes = result.affordance.boxes_yx_1000 if result.affordance is not None else {}
     for view in result.views:
         kps = [(k.target.name, k.target.label, k.answers_yx_1000.get(view), _final_point(result, k), k.method) for k in result.keypoints]
         title = f"{view}{' (reference)' if view == result.reference_view else ''} {label}".strip()
         overlays[view] = draw_view_overlay(capture.images[view], capture.rig[view], kps, boxes.get(view), title)
-        save_png(root / "overlays" / f"{view}.png", overlays[view])
+        written.add(save_png(root / "overlays" / f"{view}.png", overlays[view]))
     for kp_name, views in result.marked_views.items():
         for view, marked in views.items():
-            save_png(root / "markers" / kp_name / f"{view}.png", marked.image)
+            written.add(save_png(root / "markers" / kp_name / f"{view}.png", marked.image))
     sheet = contact_sheet(overlays, max_width_px=1440, title=f"{result.instruction}  [{label}]" if label else result.instruction)
     save_png(root / "contact_sheet.png", sheet)
     if known_objects:
         pts = [(k.target.label.lower(), _final_point(result, k), keypoint_colour(k.target.label)) for k in result.keypoints if k.point_world is not None]
         region = result.affordance.region.points_world if result.affordance is not None and result.affordance.region is not None else None
         picture = render_scene_picture(known_objects, pts, region, title=result.instruction)
-        save_png(root / "scene_3d.png", picture)
+        written.add(save_png(root / "scene_3d.png", picture))
+    _remove_stale_pictures(root, written)
     lines = [f"instruction: {result.instruction}", f"reference view: {result.reference_view}", f"mode: {result.mode}"]
     lines += [f"round {r['round']}: {', '.join(r['queries'])} ({r['calls']} calls, {r['wall_s']:.3f} s)" for r in result.rounds]
     lines += [f"failure: {f}" for f in result.failures]
@@ -99,6 +101,21 @@ def write_grounding_run(
     lines.append("rerun recording: " + ("recording.rrd" if recording else "not written (pip install rerun-sdk to get one)"))
     write_text_atomic(root / "log.txt", "\n".join(lines) + "\n")
     return write_json_atomic(root / "grounding.json", doc)
+
+
+def _remove_stale_pictures(root: Path, written: set[Path]) -> None:
+    """Delete pictures an earlier run left in `root` (overlays of views, marker images of keypoints,
+    a 3D picture) that this run did not write, so the directory describes this run only."""
+    stale = [p for folder in ("overlays", "markers") if (root / folder).is_dir() for p in (root / folder).rglob("*.png")]
+    stale += [root / "scene_3d.png"] if (root / "scene_3d.png").is_file() else []
+    for p in stale:
+        if p not in written:
+            p.unlink()
+    markers = root / "markers"
+    if markers.is_dir():
+        for folder in sorted(markers.iterdir()):
+            if folder.is_dir() and not any(folder.iterdir()):
+                folder.rmdir()
 
 
 def _final_point(result: GroundingResult, k: KeypointResult) -> np.ndarray | None:
