@@ -123,3 +123,10 @@ def test_look_at_rejects_degenerate_input():
         T_world_cam_look_at(np.zeros(3), np.zeros(3))
     with pytest.raises(GeometryError):
         T_world_cam_look_at(np.zeros(3), np.array([0.0, 0.0, 1.0]))
+
+
+@pytest.mark.parametrize("name", ["cams/left", "..\\left", "..", "."])
+def test_camera_names_that_are_not_plain_file_names_are_rejected(name):
+    # Camera names become file names in captures and run directories (images/<name>.png).
+    with pytest.raises(RigError, match="camera name"):
+        Camera(name, [[500.0, 0, 320], [0, 500, 240], [0, 0, 1]], 640, 480, np.eye(4))

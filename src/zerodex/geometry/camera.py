@@ -56,6 +56,9 @@ class Camera:
         where = f"camera '{self.name}'"
         if not isinstance(self.name, str) or not self.name:
             raise RigError(f"camera name must be a non-empty string, got {self.name!r}")
+        if "/" in self.name or "\\" in self.name or self.name in (".", ".."):
+            # Names become file names: images/<name>.png in captures, overlays/<name>.png in runs.
+            raise RigError(f"camera name must be a plain file name (no '/' or '\\', not '.' or '..'), got {self.name!r}")
         K = _as_matrix(self.K, (3, 3), where, "K")
         T = _as_matrix(self.T_world_cam, (4, 4), where, "T_world_cam")
         dist = np.asarray(self.dist, dtype=np.float64).reshape(-1)
