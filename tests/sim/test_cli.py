@@ -67,3 +67,12 @@ def test_render_needs_exactly_one_of_scenario_and_all():
     assert result.exit_code == 2 and "--scenario NAME or --all" in result.output
     result = runner.invoke(app, ["sim", "render", "--scenario", "nope"])
     assert isinstance(result.exception, SimError) and "unknown scenario 'nope'" in str(result.exception)
+
+
+def test_render_into_an_unwritable_folder_is_a_sim_error_naming_it(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    args = ["sim", "render", "--scenario", "throw_away_trash", "--out", str(blocker / "cap")]
+    result = runner.invoke(app, [*args, "--cameras", "1", "--width", "64", "--height", "48", "--no-depth"])
+    assert isinstance(result.exception, SimError), result.exception
+    assert str(blocker / "cap") in str(result.exception) and "cannot write" in str(result.exception)

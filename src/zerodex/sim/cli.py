@@ -138,6 +138,7 @@ def render_scene_to(
     """Build, render and save one scene as a capture folder with its contact sheet; returns a summary."""
     from zerodex.capture import contact_sheet, save_capture, save_png
     from zerodex.known_objects import save_known_objects
+    from zerodex.sim.errors import SimError
     from zerodex.sim.known import known_objects_from_scene
     from zerodex.sim.scene import make_scene
 
@@ -145,9 +146,12 @@ def render_scene_to(
     try:
         views = scene.render(depth=depth, segmentation=True, shadows=shadows)
         capture = scene.capture(views, depth=depth)
-        save_capture(capture, folder)
-        save_known_objects(known_objects_from_scene(scene), folder)
-        save_png(folder / CONTACT_SHEET_FILE, contact_sheet(capture, columns=3))
+        try:
+            save_capture(capture, folder)
+            save_known_objects(known_objects_from_scene(scene), folder)
+            save_png(folder / CONTACT_SHEET_FILE, contact_sheet(capture, columns=3))
+        except OSError as exc:  # a user's --out that cannot hold a folder: one line, not a traceback
+            raise SimError(f"{folder}: cannot write the capture: {exc.strerror or exc}") from None
         return {
             "scenario": scenario,
             "seed": seed,
