@@ -100,8 +100,8 @@ class Condition(_Strict):
       'support') of object `region_of`.
     fraction_in_region: at least `fraction` of `objects` do.
     pouring: object `objects[0]` is tilted by at least `min_tilt_deg` from upright and its
-      `tip_part` lies above the `part` region of `region_of` (horizontally inside it, 0 to
-      `max_height_above_m` above its top).
+      `tip_part` lies over the `part` region of `region_of` (horizontally inside it, and from the
+      region's bottom up to `max_height_above_m` above its top: a spout dipped into the opening counts).
     """
 
     kind: Literal["in_region", "fraction_in_region", "pouring"]
