@@ -111,3 +111,11 @@ def test_default_rig_sizes_and_counts():
     assert len(default_rig(n_cameras=1).stereo_pairs) == 0
     with pytest.raises(SimError, match="n_cameras"):
         default_rig(n_cameras=7)
+
+
+def test_default_cameras_aim_just_above_the_workspace_centre():
+    from zerodex.sim.cameras import DEFAULT_LOOK_AT_WORLD
+    from zerodex.sim.world import TABLE_TOP_Z_M, WORKSPACE_CENTER_WORLD
+
+    assert DEFAULT_LOOK_AT_WORLD[:2] == WORKSPACE_CENTER_WORLD[:2]
+    assert 0.0 < DEFAULT_LOOK_AT_WORLD[2] - TABLE_TOP_Z_M <= 0.1

@@ -32,8 +32,9 @@ DEFAULT_VFOV_DEG = 60.0
 #: Horizontal baseline of the default stereo pair, metres.
 DEFAULT_STEREO_BASELINE_M = 0.10
 
-#: Centre of the workspace the default cameras look at (world frame, metres): the middle of the
-#: table region where scenarios place objects. Must agree with `zerodex.sim.world.WORKSPACE_CENTER_WORLD`.
+#: Centre of the workspace the default cameras look at (world frame, metres): 5 cm above the middle
+#: of the table region where scenarios place objects. Its x, y must agree with
+#: `zerodex.sim.world.WORKSPACE_CENTER_WORLD` (which lies on the table top).
 DEFAULT_LOOK_AT_WORLD = (0.05, 0.0, 0.80)
 
 
