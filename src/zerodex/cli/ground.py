@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from zerodex.cli.common import console, err_console, print_json
@@ -182,7 +183,7 @@ def _run_and_report(cap, known, backend, run_dir: Path, instruction, affordance,
         doc["run_dir"] = str(run_dir)
         print_json(doc)
         return
-    table = Table(title=f"Grounded keypoints ({label})")
+    table = Table(title=escape(f"Grounded keypoints ({label})"))
     for col in ("keypoint", "method", "support", "world point (m)", "refined move (cm)") + (("error vs truth (cm)",) if errors else ()):
         table.add_column(col)
     moves = {r.keypoint: r.refinement.move_m for r in result.refinements if r.refinement is not None}
@@ -199,18 +200,18 @@ def _run_and_report(cap, known, backend, run_dir: Path, instruction, affordance,
         if errors:
             e = errors[i]["error_m"]
             row.append("-" if e is None else f"{e * 100:.2f}")
-        table.add_row(*row)
+        table.add_row(*(escape(c) for c in row))
     console.print(table)
     aff = result.affordance
     if aff is not None:
         if aff.region is not None:
-            console.print(f"affordance region ({aff.mode}): {len(aff.region.vertex_indices)} vertices of '{aff.object_name}' "
-                          f"from {len(aff.region.views_used)} views")
+            console.print(escape(f"affordance region ({aff.mode}): {len(aff.region.vertex_indices)} vertices of '{aff.object_name}' "
+                          f"from {len(aff.region.views_used)} views"))
         else:
-            console.print(f"affordance region ({aff.mode}): none ({aff.failure})")
+            console.print(escape(f"affordance region ({aff.mode}): none ({aff.failure})"))
     for f in result.failures:
-        console.print(f"[yellow]note:[/] {f}", highlight=False)
+        console.print(f"[yellow]note:[/] {escape(f)}", highlight=False)
     console.print(f"{len(result.keypoints)} keypoint(s), reference view '{result.reference_view}', mode {result.mode}, "
                   f"{result.vlm_calls} VLM calls in {len(result.rounds)} rounds, {wall_s:.2f} s"
-                  + (f"  [{SIM_LABEL}: a seeded noise model of a VLM, not a VLM]" if simulated else ""), highlight=False)
+                  + (f"  [{SIM_LABEL}: a seeded noise model of a VLM, not a VLM]" if simulated else ""), highlight=False, markup=False)
     console.print(str(path.parent), highlight=False, markup=False)
