@@ -26,7 +26,7 @@ def test_demo_writes_the_run_directory_and_prints_its_path_last(demo_run):
     for rel in ("grounding.json", "contact_sheet.png", "scene_3d.png", "log.txt", "vlm_calls.jsonl", "capture/rig.json", "capture/objects/objects.json"):
         assert (out / rel).exists(), rel
     assert result.output.strip().splitlines()[-1] == str(out)
-    assert "simulated VLM" in result.output and "a seeded noise model of a VLM, not a VLM" in result.output
+    assert "simulated VLM" in result.output and "a seeded noise model of a VLM, not a VLM" in " ".join(result.output.split())
     doc = json.loads((out / "grounding.json").read_text())
     assert doc["vlm"]["simulated"] is True and len(doc["views"]) == 3
     assert len(list((out / "overlays").glob("*.png"))) == 3
