@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from zerodex.bench.keypoint_truth import truth_target
 from zerodex.bench.metrics import (
     collision_free,
     fraction,
@@ -383,12 +384,12 @@ class _Evaluation:
         mode = scene.scenario.spec.mode
         manip = task.manipulated
         targets = gt.targets_world
-        grasp = np.asarray(targets["grasp"], dtype=np.float64)
+        grasp = np.asarray(targets[truth_target("GRASP", targets)], dtype=np.float64)
         apply_pt = place = None
         if mode == "tool":
-            apply_pt = np.asarray(targets["tool_action"] if "tool_action" in targets else targets["destination"], dtype=np.float64)
+            apply_pt = np.asarray(targets[truth_target("APPLY_ACTION", targets)], dtype=np.float64)
         else:
-            place = np.asarray(targets["destination"], dtype=np.float64)
+            place = np.asarray(targets[truth_target("WAYPOINT", targets)], dtype=np.float64)
         obj = gt.objects[manip]
         model = obj.model
         mesh = model.mesh_obj()

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from zerodex.geometry.errors import GeometryError, RigError
+from zerodex.geometry.se3 import invert
 from zerodex.geometry.vlm_coords import pixels_to_yx_1000, yx_1000_to_pixels
 
 #: Reference image size at which the paper's reprojection threshold (20 px) is stated.
@@ -98,9 +99,7 @@ class Camera:
             object.__setattr__(self, attr, value)
         object.__setattr__(self, "width", int(self.width))
         object.__setattr__(self, "height", int(self.height))
-        T_cam_world = np.eye(4)
-        T_cam_world[:3, :3] = R.T
-        T_cam_world[:3, 3] = -R.T @ T[:3, 3]
+        T_cam_world = invert(T)
         T_cam_world.setflags(write=False)
         object.__setattr__(self, "_T_cam_world", T_cam_world)
 

@@ -19,6 +19,7 @@ import numpy as np
 import trimesh
 
 from zerodex.geometry.camera import Camera
+from zerodex.geometry.se3 import transform_points
 from zerodex.sim.errors import SimError
 from zerodex.sim.scenarios.spec import Condition, ScenarioSpec
 from zerodex.sim.world import World
@@ -119,7 +120,7 @@ def object_truths(world: World, groups: dict[str, str]) -> dict[str, ObjectTruth
     out = {}
     for name, obj in world.objects.items():
         T = world.T_world_obj(name)
-        centers = {p: _apply(T, obj.part_center_obj(p)) for p in obj.part_names}
+        centers = {p: transform_points(T, obj.part_center_obj(p)) for p in obj.part_names}
         bounds = obj.bounds_obj()
         out[name] = ObjectTruth(
             name=name,
@@ -128,7 +129,7 @@ def object_truths(world: World, groups: dict[str, str]) -> dict[str, ObjectTruth
             T_world_obj=T,
             part_names=tuple(obj.part_names),
             part_centers_world=centers,
-            center_world=_apply(T, bounds.mean(axis=0)),
+            center_world=transform_points(T, bounds.mean(axis=0)),
             fixed=_is_fixed(world, name),
             model=obj,
         )
@@ -203,7 +204,7 @@ def region_contains(world: World, container: str, part: str, points_world: np.nd
 def object_center_world(world: World, name: str) -> np.ndarray:
     """(3,) world centre of an object's bounding box (what region checks test)."""
     obj = world.objects[name]
-    return _apply(world.T_world_obj(name), obj.bounds_obj().mean(axis=0))
+    return transform_points(world.T_world_obj(name), obj.bounds_obj().mean(axis=0))
 
 
 # ---------------------------------------------------------------------------- private
@@ -222,7 +223,7 @@ def _evaluate_condition(world: World, cond: Condition, instances: dict[str, list
     (pourer,) = names[:1]
     T = world.T_world_obj(pourer)
     tilt_deg = float(np.degrees(np.arccos(np.clip(T[2, 2], -1.0, 1.0))))
-    tip_world = _apply(T, world.objects[pourer].part_center_obj(cond.tip_part))
+    tip_world = transform_points(T, world.objects[pourer].part_center_obj(cond.tip_part))
     region = world.objects[container].region(cond.part)
     Tc = world.T_world_obj(container)
     tip_c = (tip_world - Tc[:3, 3]) @ Tc[:3, :3]
@@ -242,7 +243,7 @@ def _evaluate_condition(world: World, cond: Condition, instances: dict[str, list
 def _piece_silhouette(camera: Camera, T_world_obj: np.ndarray, piece) -> np.ndarray | None:
     """(H, W) bool: pixels whose centre lies inside the convex hull of a convex piece's projection
     (OpenGL's coverage rule, so it matches the render's pixels); None if out of view or behind."""
-    verts_world = _apply(T_world_obj, np.asarray(piece.mesh_obj().vertices))
+    verts_world = transform_points(T_world_obj, np.asarray(piece.mesh_obj().vertices))
     proj = camera.project(verts_world)
     if not np.all(proj.in_front):
         return None  # a piece straddling the camera plane: not a case of this tabletop
@@ -273,11 +274,6 @@ def _is_fixed(world: World, name: str) -> bool:
     bid = world.object_body_ids[name]
     jnt = world.model.body_jntadr[bid]
     return bool(jnt < 0 or world.model.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE)
-
-
-def _apply(T: np.ndarray, p: np.ndarray) -> np.ndarray:
-    p = np.asarray(p, dtype=np.float64)
-    return p @ T[:3, :3].T + T[:3, 3]
 
 
 def _r(v: np.ndarray) -> list[float]:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
+from zerodex.geometry.se3 import quat_wxyz_to_matrix
 from zerodex.sim.objects.errors import ObjectLibraryError
 
 PIECE_KINDS = ("box", "sphere", "capsule", "cylinder", "ellipsoid", "mesh")
@@ -103,18 +104,6 @@ class GeomPiece:
             return z - abs(axis_z) * s[1] - s[0]
         # cylinder: lowest point of the end disc that lies lower
         return z - abs(axis_z) * s[1] - s[0] * float(np.sqrt(max(0.0, 1.0 - axis_z**2)))
-
-
-def quat_wxyz_to_matrix(quat_wxyz) -> np.ndarray:
-    """3x3 rotation matrix of a unit quaternion given w, x, y, z."""
-    w, x, y, z = (float(c) for c in quat_wxyz)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def quat_wxyz_from_z_to(direction) -> tuple[float, float, float, float]:
