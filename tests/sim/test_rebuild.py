@@ -9,7 +9,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import pytest
 
 from zerodex.capture import load_capture
-from zerodex.sim.cli import render_scene_to
+from zerodex.cli.sim import render_scene_to
 from zerodex.sim.errors import SimError
 from zerodex.sim.rebuild import rebuild_scene
 

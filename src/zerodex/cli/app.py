@@ -6,10 +6,10 @@ import typer
 
 from zerodex.cli import bench, rig
 from zerodex.cli import ground as ground_cli
+from zerodex.cli import sim as sim_cli
+from zerodex.cli import vlm as vlm_cli
 from zerodex.cli.common import fail
 from zerodex.errors import ZeroDexError
-from zerodex.sim import cli as sim_cli
-from zerodex.vlm import cli as vlm_cli
 
 app = typer.Typer(
     name="zerodex",

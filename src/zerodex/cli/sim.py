@@ -7,6 +7,8 @@ from typing import Any
 
 import typer
 
+from zerodex.cli.common import console, err_console, fail, print_json
+
 app = typer.Typer(help="The simulated tabletop: scenarios, captures and contact sheets.", no_args_is_help=True)
 
 #: Where `sim render` writes when no --out is given.
@@ -19,7 +21,6 @@ def list_cmd(json_out: bool = typer.Option(False, "--json", help="Print one JSON
     """Table of the registered scenarios: mode, instruction, objects and success condition."""
     from rich.table import Table
 
-    from zerodex.cli.common import console, print_json
     from zerodex.sim.scenarios import get_scenario, list_scenarios
 
     scenarios = [get_scenario(n) for n in list_scenarios()]
@@ -83,7 +84,6 @@ def render_cmd(
     )
     from rich.table import Table
 
-    from zerodex.cli.common import console, err_console, fail, print_json
     from zerodex.sim.scenarios import get_scenario, list_scenarios
 
     if all_scenarios == (scenario is not None):

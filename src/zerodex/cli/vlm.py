@@ -20,6 +20,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
+from zerodex.cli.common import console, print_json
 from zerodex.vlm.backend import VLMBackend
 from zerodex.vlm.errors import VLMConfigError, VLMError
 from zerodex.vlm.factory import BACKENDS, make_backend
@@ -53,8 +54,6 @@ def ping(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
 ) -> None:
     """Send one small query to a backend and report the answer, latency and tokens."""
-    # imported here, not at the top: zerodex.cli imports this module
-    from zerodex.cli.common import console, print_json
     from zerodex.vlm.reliability import RetryPolicy
 
     if backend not in BACKENDS:
@@ -107,7 +106,6 @@ def calls(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
 ) -> None:
     """Summarize a run's VLM call log: calls, failures, cache hits, retries, latency, tokens."""
-    from zerodex.cli.common import console, print_json
     from zerodex.vlm.calllog import CallLog, summarize_calls, summary_table
 
     records = CallLog.read(path)
