@@ -15,6 +15,7 @@ from zerodex.geometry.camera import (
     T_world_cam_look_at,
     intrinsics_from_vertical_fov,
 )
+from zerodex.sim.sim_vlm.seed_key import SeedKey
 from zerodex.sim.sim_vlm.truth import (
     ObjectTruth,
     SimTruth,
@@ -109,7 +110,17 @@ def build_truth(
         whole_frac = {c: float(np.average([fractions[c][p.label] for p in obj_parts], weights=weights)) for c in fractions}
         whole = SurfaceTruth(obj_name, None, tuple(p.label for p in obj_parts), centre, whole_frac)
         objects[obj_name] = ObjectTruth(obj_name, obj_parts[0].category, whole, surfaces)
-    return SimTruth(tuple(views), objects, task, source="toy")
+    return SimTruth(tuple(views), objects, task, source="toy", seed_key=toy_seed_key(parts))
+
+
+def toy_seed_key(parts: tuple[ToyPart, ...] = TOY_PARTS) -> SeedKey:
+    """The toy's seed key: each object posed at its parts' mean centre, unrotated."""
+    poses = {}
+    for obj_name in dict.fromkeys(p.object_name for p in parts):
+        T = np.eye(4)
+        T[:3, 3] = np.mean([p.centre_world for p in parts if p.object_name == obj_name], axis=0)
+        poses[obj_name] = T
+    return SeedKey("toy", 0, poses)
 
 
 PICK_TASK = TaskTruth(

@@ -201,7 +201,7 @@ def test_a_changed_scene_gets_fresh_noise_and_a_rebuilt_one_the_same(toy_truth):
     targets = grasp_target(toy_truth)
     q = ViewPointsQuery(instruction="x", images=(img("front"),), targets=targets)
     same = build_truth(toy_cameras(), task=PICK_TASK)
-    assert same.fingerprint == toy_truth.fingerprint
+    assert same.seed_key.digest == toy_truth.seed_key.digest
     assert answer_query(same, DEFAULT, 0, q) == answer_query(toy_truth, DEFAULT, 0, q)
     moved = tuple(replace(p, centre_world=(0.5, 0.3, 0.01)) if p.object_name == "tray_0" else p for p in TOY_PARTS)
     changed = build_truth(toy_cameras(), moved, task=PICK_TASK)

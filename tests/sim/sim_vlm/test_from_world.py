@@ -115,8 +115,28 @@ def test_default_noise_on_a_scene_is_seeded_and_differs_by_view(pick_truth):
 
 def test_a_simulated_capture_is_answered_from_its_rebuilt_scene(pick_capture, pick_truth):
     rebuilt = SimulatedVLM(pick_capture, "default", seed=2)
-    assert rebuilt.truth.fingerprint == pick_truth.fingerprint
+    assert rebuilt.truth.seed_key.digest == pick_truth.seed_key.digest
     assert ask_all_views(rebuilt)[2] == ask_all_views(SimulatedVLM(pick_truth, "default", seed=2))[2]
+
+
+def test_the_seed_key_holds_scenario_seed_and_poses_not_the_rendering(pick_scene, pick_truth):
+    from zerodex.sim.sim_vlm.from_world import truth_from_ground_truth
+    from zerodex.sim.sim_vlm.seed_key import POSITION_PRECISION_M
+
+    key = pick_truth.seed_key
+    assert (key.scenario, key.episode_seed) == ("cluttered_precise_pick_place", 0)
+    assert set(key.T_world_obj) == set(pick_scene.world.objects)
+    shadowed = pick_scene.ground_truth(pick_scene.render(depth=False, shadows=True))
+    assert truth_from_ground_truth(shadowed, pick_scene.rig).seed_key.digest == key.digest
+    T = pick_scene.world.T_world_obj("mug")
+    moved = T.copy()
+    moved[0, 3] += 3 * POSITION_PRECISION_M
+    try:
+        pick_scene.world.set_object_pose("mug", moved)
+        assert SimulatedVLM(pick_scene).truth.seed_key.digest != key.digest
+    finally:
+        pick_scene.world.set_object_pose("mug", T)
+    assert SimulatedVLM(pick_scene).truth.seed_key.digest == key.digest
 
 
 def test_a_capture_without_simulator_ground_truth_is_refused(pick_scene, pick_capture):

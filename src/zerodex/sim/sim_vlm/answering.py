@@ -1,8 +1,10 @@
 """The simulated VLM's answer to each query kind, computed from ground truth and a noise profile.
 
 `answer_query(truth, profile, seed, query)` dispatches on `query.kind`. Each random decision
-draws from its own stream `query_rng(seed, scene fingerprint, kind, view, what)`, so answers are
-reproducible and independent of the order and concurrency of calls; views are answered independently.
+draws from its own stream `query_rng(seed, seed key, kind, view, what)`, the seed key being the
+scene's scenario, episode seed and rounded object poses (`seed_key`), so answers are reproducible,
+independent of the order and concurrency of calls and of how the scene was rendered; views are
+answered independently.
 """
 
 from __future__ import annotations
@@ -67,8 +69,9 @@ def answer_query(truth: SimTruth, profile: NoiseProfile, seed: int, query: VLMQu
 
 
 def _rng(seed: int, truth: SimTruth, *identity: object) -> np.random.Generator:
-    """The stream of one random decision: seed, scene state and what is decided."""
-    return query_rng(seed, truth.fingerprint, *identity)
+    """The stream of one random decision: the VLM's seed, the scene's seed key (scenario, episode
+    seed, rounded object poses) and what is decided (query kind, view, what is drawn)."""
+    return query_rng(seed, truth.seed_key.digest, *identity)
 
 
 # -------------------------------------------------------------------------------- points

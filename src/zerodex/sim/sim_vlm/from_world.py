@@ -4,8 +4,9 @@ Label maps keep the world's segmentation labels ((object, primary part) ids); a 
 those of the pieces that make it up, including pieces that carry it as an extra part. A role
 naming a group of several instances (the debris a broom sweeps) becomes one group surface whose
 centre is the scenario's evaluation target and whose points aim at the mean of the visible
-instances' centroids (each instance once, as in that target). Region parts ('opening', 'support') aim at their projected centre. The task comes from the scenario's spec: mode, roles,
-and the parts its evaluation targets name.
+instances' centroids (each instance once, as in that target). Region parts ('opening', 'support')
+aim at their projected centre. The task comes from the scenario's spec: mode, roles, and the parts
+its evaluation targets name. The seed key holds the scenario, its seed and every object's pose.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 
 from zerodex.geometry.rig import Rig
 from zerodex.sim.sim_vlm.errors import MissingGroundTruthError, SimVLMError
+from zerodex.sim.sim_vlm.seed_key import SeedKey
 from zerodex.sim.sim_vlm.truth import (
     ObjectTruth,
     SimTruth,
@@ -100,7 +102,12 @@ def truth_from_ground_truth(
         spec = _registered_spec(getattr(gt, "scenario", None))
     if spec is not None:
         task = _task(gt, spec, objects, success, holding)
-    return SimTruth(tuple(views), objects, task, source=source)
+    seed_key = SeedKey(
+        scenario=str(getattr(gt, "scenario", "<memory>")),
+        episode_seed=int(getattr(gt, "seed", 0)),
+        T_world_obj={name: obj.T_world_obj for name, obj in gt.objects.items()},
+    )
+    return SimTruth(tuple(views), objects, task, source=source, seed_key=seed_key)
 
 
 # ---------------------------------------------------------------------------- private

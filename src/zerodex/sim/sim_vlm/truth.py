@@ -7,7 +7,6 @@ there (a part of an object, or 0 for anything unlabelled: table, robot, backgrou
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -17,6 +16,7 @@ import numpy as np
 
 from zerodex.geometry.camera import Camera
 from zerodex.sim.sim_vlm.errors import SimVLMError
+from zerodex.sim.sim_vlm.seed_key import SeedKey
 
 #: Label of pixels that show no object part.
 UNLABELLED = 0
@@ -212,12 +212,17 @@ class TaskTruth:
 
 @dataclass(frozen=True, eq=False)
 class SimTruth:
-    """Everything the simulated VLM knows about one scene state."""
+    """Everything the simulated VLM knows about one scene state.
+
+    seed_key: scenario, episode seed and object poses, the scene half of every random stream's
+    identity (see `seed_key`); hand-built truths without one share the empty key.
+    """
 
     views: tuple[ViewTruth, ...]
     objects: Mapping[str, ObjectTruth]
     task: TaskTruth | None = None
     source: str = "<memory>"
+    seed_key: SeedKey = field(default_factory=SeedKey)
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.views]
@@ -253,33 +258,6 @@ class SimTruth:
         """Other objects of the same category as `name`, sorted by name."""
         category = self.object(name).category
         return tuple(sorted(o.name for o in self.objects.values() if o.category == category and o.name != name))
-
-    @property
-    def fingerprint(self) -> str:
-        """Hex sha256 of the scene state (cameras, label maps, surfaces, task); cached.
-
-        The simulated VLM mixes it into every random stream, so a changed scene gets fresh noise
-        while the same state, rebuilt, gets the same answers.
-        """
-        cached = self.__dict__.get("_fingerprint")
-        if cached is None:
-            h = hashlib.sha256()
-            for view in self.views:
-                cam = view.camera
-                h.update(f"view:{cam.name}:{cam.width}x{cam.height}".encode())
-                h.update(np.ascontiguousarray(cam.K).tobytes())
-                h.update(np.ascontiguousarray(cam.T_world_cam).tobytes())
-                h.update(view.labels.tobytes())
-            for name in sorted(self.objects):
-                obj = self.objects[name]
-                for surface in (obj.whole, *(obj.parts[p] for p in sorted(obj.parts))):
-                    h.update(f"surface:{surface.key}:{obj.category}:{surface.labels}".encode())
-                    h.update(surface.centre_world.tobytes())
-                    h.update(repr(sorted(surface.visible_fraction.items())).encode())
-            h.update(repr(self.task).encode())
-            cached = h.hexdigest()
-            object.__setattr__(self, "_fingerprint", cached)
-        return cached
 
     @property
     def label_groups(self) -> Mapping[int, tuple[int, ...]]:
