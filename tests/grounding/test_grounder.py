@@ -264,3 +264,19 @@ def test_conditioned_boxes_wait_for_a_voted_grasp_point():
     assert result.keypoint("GRASP").method == "ray_voting"
     assert [r["queries"] for r in result.rounds[2:]] == [["ray_vote"], ["grasp_affordance"]]
     assert [r["round"] for r in result.rounds] == [1, 2, 3, 4]
+
+
+def test_ground_keypoint_regrounds_one_point_as_ground_does():
+    rig = _rig()
+    vlm = OracleVLM(rig, POINTS, null_views={"cam2", "cam3", "cam4"})
+    grounder = Grounder(vlm, GrounderConfig(affordance="off", refine=False))
+    full = grounder.ground_sync(_capture(rig), _known())
+    grasp = full.keypoint("GRASP")
+    vlm.kinds.clear()
+    import asyncio
+
+    again = asyncio.run(grounder.ground_keypoint(_capture(rig), grasp.target, full.reference_view))
+    assert again.keypoint.method == grasp.method == "ray_voting"
+    assert np.allclose(again.keypoint.point_world, grasp.point_world)
+    assert sorted(set(vlm.kinds)) == ["ray_vote", "reference_points", "view_points"]
+    assert [r["round"] for r in again.rounds] == [1, 2] and again.marked_views

@@ -10,6 +10,13 @@ Queries are scheduled by dependency, not by stage number:
              conditioned on the projected lifted grasp point), all concurrently
     then     affordance region on the manipulated object's mesh, collision-aware refinement
 
+Each stage is a method or function with small typed inputs and outputs, so that a caller (the
+closed loop) can re-run one of them: `Grounder.plan` -> PlanStage, `Grounder.localize` ->
+Localization, `lift_keypoint` -> LiftedKeypoint, `vote_request` -> VoteRequest (the ray-vote
+queries of one keypoint), `resolve_keypoint` -> KeypointOutcome, `Grounder.manipulated_object`,
+`Grounder.affordance_region`, `Grounder.refine`. `Grounder.ground_keypoint` re-grounds ONE
+semantic point (localize, lift, vote) without re-asking the plan.
+
 The Grounder depends only on the capture (rig, images, optional depth), the known objects
 (meshes and poses) and a `VLMBackend`; it never reads simulator ground truth.
 """
@@ -19,13 +26,14 @@ from __future__ import annotations
 import asyncio
 import time
 from dataclasses import dataclass, field
-from typing import Any, Literal, Sequence
+from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 import trimesh
 
 from zerodex.capture import Capture
 from zerodex.geometry.rays import RayCandidates, ray_candidates
+from zerodex.geometry.rig import Rig
 from zerodex.geometry.robust_lift import LiftResult, accepted, robust_lift
 from zerodex.grounding.affordance import AffordanceRegion, AffordanceView, vote_affordance_region
 from zerodex.grounding.errors import (
@@ -52,6 +60,7 @@ from zerodex.vlm.queries import (
     RayVoteAnswer,
     RayVoteQuery,
     ReferencePointsQuery,
+    RoleObject,
     RolesPlanAnswer,
     RolesPlanQuery,
     ViewPointsQuery,
@@ -189,6 +198,74 @@ class GroundingResult:
         return int(sum(r["calls"] for r in self.rounds))
 
 
+# ------------------------------------------------------------------ values passed between stages
+@dataclass(frozen=True, eq=False)
+class PlanStage:
+    """Round 1's outcome: the plan, its reference view, the points to localize and the object to
+    manipulate. `plan` and `manipulated` are None only when one keypoint is re-grounded alone."""
+
+    text: str
+    plan: RolesPlanAnswer | None
+    reference_view: str
+    targets: tuple[PointTarget, ...]
+    manipulated: RoleObject | None
+    grasp_target: PointTarget | None
+
+    @property
+    def part_description(self) -> str:
+        return self.grasp_target.description if self.grasp_target else "the part the hand should hold"
+
+
+@dataclass(frozen=True, eq=False)
+class Localization:
+    """Round 2's outcome: each view's PointsAnswer (None: the query failed), the plan-only box
+    answers in rig order (empty unless asked), and what failed, in words."""
+
+    reference_view: str
+    per_view: Mapping[str, PointsAnswer | None]
+    plan_only_boxes: tuple[Any, ...] = ()
+    failures: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class LiftedKeypoint:
+    """One target's per-view answers ([y, x] in 0..1000 or None) and their robust lift."""
+
+    target: PointTarget
+    answers_yx_1000: dict[str, tuple[float, float] | None]
+    lift: LiftResult
+    accepted: bool
+
+
+@dataclass(frozen=True, eq=False)
+class VoteRequest:
+    """Ray voting for one keypoint: the candidates, the marked views and one query per marked view
+    (same order as `marked`)."""
+
+    target: PointTarget
+    candidates: RayCandidates
+    marked: dict[str, MarkedView]
+    queries: tuple[RayVoteQuery, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class KeypointOutcome:
+    """A keypoint's result and the failure lines it adds to the grounding."""
+
+    keypoint: KeypointResult
+    failures: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class KeypointGrounding:
+    """`Grounder.ground_keypoint`'s result: the keypoint, the rounds it took, its marked views."""
+
+    keypoint: KeypointResult
+    rounds: tuple[dict[str, Any], ...]
+    marked_views: dict[str, MarkedView]
+    failures: tuple[str, ...] = ()
+
+
 class Grounder:
     """Runs stages 1-6 on a capture through `backend` (see the module docstring)."""
 
@@ -203,23 +280,138 @@ class Grounder:
         return asyncio.run(self.ground(capture, known_objects, instruction))
 
     async def ground(self, capture: Capture, known_objects: Sequence[KnownObject] = (), instruction: str | None = None) -> GroundingResult:
+        """Stages 1 to 6 on `capture` (see the module docstring for the rounds)."""
         cfg = self.config
-        text = (instruction or capture.instruction or "").strip()
-        if not text:
-            raise GroundingError(f"{capture.source}: no instruction given and the capture has none")
-        rig = capture.rig
-        views = rig.names
-        images = {name: QueryImage(name, pixels=capture.images[name]) for name in views}
+        text = instruction_text(capture, instruction)
+        images = query_images(capture)
         rounds: list[dict[str, Any]] = []
         failures: list[str] = []
 
-        # ---- round 1: roles and plan
+        plan = await self.plan(capture, text, images, rounds)
+        loc = await self.localize(capture, text, plan, plan.targets, images, rounds, with_boxes=cfg.affordance == "plan_only")
+        failures += loc.failures
+        lifted = {t.name: lift_keypoint(capture.rig, t, loc.per_view, cfg) for t in plan.targets}
+
+        # ---- round 3: ray votes for unaccepted keypoints (+ conditioned affordance boxes)
+        t0 = time.perf_counter()
+        requests = {
+            name: req for name, lk in lifted.items() if not lk.accepted
+            for req in [vote_request(capture, text, plan.reference_view, lk, cfg)] if req is not None
+        }
+        # Conditioned boxes need the lifted grasp point: when triangulation gave it, they go out
+        # together with the votes; when the grasp point itself needs voting, in a round after.
+        grasp_lift_point = None
+        if plan.grasp_target is not None and lifted[plan.grasp_target.name].accepted:
+            grasp_lift_point = lifted[plan.grasp_target.name].lift.point_world
+        conditioned_early = cfg.affordance == "conditioned" and grasp_lift_point is not None
+        cond_queries = conditioned_box_queries(text, capture.rig, images, grasp_lift_point, plan) if conditioned_early else []
+        vote_queries = [q for req in requests.values() for q in req.queries]
+        batch = vote_queries + cond_queries
+        answers_batch = await self.backend.ask_many(batch, return_errors=True) if batch else []
+        vote_answers, conditioned_answers = answers_batch[: len(vote_queries)], answers_batch[len(vote_queries) :]
+        if batch:
+            kinds = (["ray_vote"] if vote_queries else []) + (["grasp_affordance"] if cond_queries else [])
+            rounds.append({"round": 3, "queries": kinds, "calls": len(batch), "wall_s": time.perf_counter() - t0})
+        answers_of: dict[str, list[Any]] = {}
+        start = 0
+        for name, req in requests.items():
+            answers_of[name] = list(vote_answers[start : start + len(req.queries)])
+            start += len(req.queries)
+
+        keypoints: list[KeypointResult] = []
+        for target in plan.targets:
+            outcome = resolve_keypoint(lifted[target.name], requests.get(target.name), answers_of.get(target.name, []), cfg)
+            keypoints.append(outcome.keypoint)
+            failures += outcome.failures
+
+        grasp_kp = next((k for k in keypoints if k.target.label == "GRASP"), None)
+        if grasp_lift_point is None and grasp_kp is not None:
+            grasp_lift_point = grasp_kp.point_world
+        if cfg.affordance == "conditioned" and not conditioned_early and grasp_lift_point is not None:
+            t0 = time.perf_counter()
+            cond_queries = conditioned_box_queries(text, capture.rig, images, grasp_lift_point, plan)
+            conditioned_answers = await self.backend.ask_many(cond_queries, return_errors=True)
+            rounds.append({"round": len(rounds) + 1, "queries": ["grasp_affordance"], "calls": len(cond_queries), "wall_s": time.perf_counter() - t0})
+
+        # ---- the manipulated object, the affordance region
+        known = list(known_objects)
+        manip_obj = self.manipulated_object(known, grasp_lift_point, failures)
+        affordance = None
+        if cfg.affordance != "off":
+            box_answers = loc.plan_only_boxes if cfg.affordance == "plan_only" else conditioned_answers
+            affordance = self.affordance_region(capture, box_answers, manip_obj, known, failures)
+
+        # ---- collision-aware refinement of placement and terminal points
+        refinements: list[RefinementResult] = []
+        if cfg.refine:
+            refinements = self.refine(plan.plan, keypoints, manip_obj, known, failures)
+
+        return GroundingResult(
+            instruction=text,
+            views=capture.rig.names,
+            plan=plan.plan,
+            mode="tool" if plan.plan.need_tool else "pick",
+            reference_view=plan.reference_view,
+            keypoints=tuple(keypoints),
+            manipulated_object=None if manip_obj is None else manip_obj.name,
+            affordance=affordance,
+            refinements=tuple(refinements),
+            rounds=tuple(rounds),
+            marked_views={name: dict(req.marked) for name, req in requests.items()},
+            failures=tuple(failures),
+        )
+
+    async def ground_keypoint(
+        self,
+        capture: Capture,
+        target: PointTarget,
+        reference_view: str,
+        instruction: str | None = None,
+        localization: Localization | None = None,
+    ) -> KeypointGrounding:
+        """Ground ONE semantic point again (the closed loop's re-grounding of a keypoint).
+
+        Asks the reference and per-view points for `target` alone (unless `localization` holds
+        them already), lifts them, and runs ray voting when the lift is not accepted. The rounds
+        are numbered from 1 within this call.
+        """
+        cfg = self.config
+        text = instruction_text(capture, instruction)
+        if reference_view not in capture.rig:
+            raise GroundingError(f"reference view {reference_view!r} is not a camera of the rig ({', '.join(capture.rig.names)})")
+        images = query_images(capture)
+        rounds: list[dict[str, Any]] = []
+        failures: list[str] = []
+        if localization is None:
+            stage = PlanStage(text=text, plan=None, reference_view=reference_view, targets=(target,), manipulated=None, grasp_target=None)
+            localization = await self.localize(capture, text, stage, (target,), images, rounds, with_boxes=False)
+        failures += localization.failures
+        lk = lift_keypoint(capture.rig, target, localization.per_view, cfg)
+        req = None if lk.accepted else vote_request(capture, text, reference_view, lk, cfg)
+        answers: list[Any] = []
+        if req is not None and req.queries:
+            t0 = time.perf_counter()
+            answers = await self.backend.ask_many(list(req.queries), return_errors=True)
+            rounds.append({"round": len(rounds) + 1, "queries": ["ray_vote"], "calls": len(req.queries), "wall_s": time.perf_counter() - t0})
+        outcome = resolve_keypoint(lk, req, answers, cfg)
+        return KeypointGrounding(
+            keypoint=outcome.keypoint,
+            rounds=tuple(rounds),
+            marked_views={} if req is None else dict(req.marked),
+            failures=tuple(failures + list(outcome.failures)),
+        )
+
+    # ------------------------------------------------------------------------ stages 1 to 3
+    async def plan(self, capture: Capture, text: str, images: Mapping[str, QueryImage], rounds: list[dict[str, Any]]) -> PlanStage:
+        """Round 1: roles, reference view and plan from every view; the points the plan asks for."""
+        rig = capture.rig
+        views = rig.names
         t0 = time.perf_counter()
         try:
             plan = await self.backend.ask(RolesPlanQuery(instruction=text, images=tuple(images[v] for v in views)))
         except VLMError as exc:
             raise PlanError(f"reference grounding (roles and plan) failed: {exc}") from exc
-        rounds.append({"round": 1, "queries": ["roles_plan"], "calls": 1, "wall_s": time.perf_counter() - t0})
+        rounds.append({"round": len(rounds) + 1, "queries": ["roles_plan"], "calls": 1, "wall_s": time.perf_counter() - t0})
         assert isinstance(plan, RolesPlanAnswer)
         ref_view = plan.best_view
         if ref_view not in rig:
@@ -231,200 +423,70 @@ class Grounder:
         if manip is None:
             raise PlanError("the plan names no object to manipulate (no tool in tool mode, no target in pick mode)")
         grasp_target = next((t for t in targets if t.label == "GRASP"), None)
-        others = [v for v in views if v != ref_view]
+        return PlanStage(text=text, plan=plan, reference_view=ref_view, targets=tuple(targets), manipulated=manip, grasp_target=grasp_target)
 
-        # ---- round 2: reference points, per-view points (and plan-only affordance boxes)
+    async def localize(
+        self,
+        capture: Capture,
+        text: str,
+        plan: PlanStage,
+        targets: Sequence[PointTarget],
+        images: Mapping[str, QueryImage],
+        rounds: list[dict[str, Any]],
+        with_boxes: bool,
+    ) -> Localization:
+        """Round 2: `targets` on the reference view and on every other view (+ plan-only boxes).
+
+        A failed reference query raises PlanError; a failed query of another view counts as a
+        null answer there and is listed in `Localization.failures`.
+        """
+        ref_view = plan.reference_view
+        others = [v for v in capture.rig.names if v != ref_view]
         t0 = time.perf_counter()
-        round2: list[Any] = [ReferencePointsQuery(instruction=text, images=(images[ref_view],), targets=targets)]
-        round2 += [ViewPointsQuery(instruction=text, images=(images[v],), targets=targets, reference_view=ref_view) for v in others]
-        part_desc = grasp_target.description if grasp_target else "the part the hand should hold"
-        if cfg.affordance == "plan_only":
-            round2 += [
-                GraspAffordanceQuery(instruction=text, images=(images[v],), object_description=manip.name, part_description=part_desc)
-                for v in views
+        queries: list[Any] = [ReferencePointsQuery(instruction=text, images=(images[ref_view],), targets=tuple(targets))]
+        queries += [ViewPointsQuery(instruction=text, images=(images[v],), targets=tuple(targets), reference_view=ref_view) for v in others]
+        if with_boxes:
+            queries += [
+                GraspAffordanceQuery(instruction=text, images=(images[v],), object_description=plan.manipulated.name, part_description=plan.part_description)
+                for v in capture.rig.names
             ]
-        answers2 = await self.backend.ask_many(round2, return_errors=True)
-        rounds.append({"round": 2, "queries": sorted({q.kind for q in round2}), "calls": len(round2), "wall_s": time.perf_counter() - t0})
-        ref_answer = answers2[0]
+        answers = await self.backend.ask_many(queries, return_errors=True)
+        rounds.append({"round": len(rounds) + 1, "queries": sorted({q.kind for q in queries}), "calls": len(queries), "wall_s": time.perf_counter() - t0})
+        ref_answer = answers[0]
         if isinstance(ref_answer, VLMError):
             raise PlanError(f"reference view '{ref_view}': localization failed: {ref_answer}")
         per_view: dict[str, PointsAnswer | None] = {ref_view: ref_answer}
-        for v, ans in zip(others, answers2[1 : 1 + len(others)]):
+        failures: list[str] = []
+        for v, ans in zip(others, answers[1 : 1 + len(others)]):
             if isinstance(ans, VLMError):
                 failures.append(f"view '{v}': point localization failed ({type(ans).__name__}); treated as null")
                 per_view[v] = None
             else:
                 per_view[v] = ans
-        boxes_plan_only = answers2[1 + len(others) :]
-
-        # ---- lift every keypoint
-        lifted: dict[str, tuple[dict[str, tuple[float, float] | None], LiftResult, bool]] = {}
-        for target in targets:
-            answers: dict[str, tuple[float, float] | None] = {}
-            observations: dict[str, np.ndarray | None] = {}
-            for v in views:
-                ans = per_view.get(v)
-                yx = None if ans is None else ans.by_name().get(target.name)
-                answers[v] = None if yx is None else (float(yx[0]), float(yx[1]))
-                observations[v] = None if yx is None else rig[v].yx_1000_to_pixels(np.array(yx, dtype=float).reshape(1, 2))[0]
-            lift = robust_lift(rig, observations, epsilon_px=cfg.epsilon_px)
-            lifted[target.name] = (answers, lift, accepted(lift, cfg.tau_frac, cfg.min_triangulation_angle_deg))
-
-        # ---- round 3: ray votes for unaccepted keypoints (+ conditioned affordance boxes)
-        t0 = time.perf_counter()
-        round3: list[Any] = []
-        vote_slots: list[tuple[str, str]] = []
-        candidates_by_kp: dict[str, RayCandidates] = {}
-        marked: dict[str, dict[str, MarkedView]] = {}
-        for target in targets:
-            answers, lift, ok = lifted[target.name]
-            if ok or not others:
-                continue
-            ref_yx = answers[ref_view]
-            assert ref_yx is not None  # the reference answer has no nulls
-            uv_ref = rig[ref_view].yx_1000_to_pixels(np.array(ref_yx, dtype=float).reshape(1, 2))[0]
-            cands = ray_candidates(
-                rig, ref_view, uv_ref, min_depth_m=cfg.min_depth_m, max_depth_m=cfg.max_depth_m, step_m=cfg.depth_step_m
-            )
-            candidates_by_kp[target.name] = cands
-            marked[target.name] = {}
-            for v in others:
-                mv = draw_ray_candidates(capture.images[v], cands, v)
-                if len(mv.markers) < max(1, cfg.min_vote_markers):
-                    continue
-                marked[target.name][v] = mv
-                markers = tuple(
-                    Marker(index=m.index, yx_1000=[float(x) for x in np.clip(rig[v].pixels_to_yx_1000(np.array(m.uv_px, dtype=float).reshape(1, 2))[0], 0, 1000)])
-                    for m in mv.markers
-                )
-                round3.append(
-                    RayVoteQuery(
-                        instruction=text,
-                        images=(QueryImage(v, pixels=mv.image, overlay="markers"),),
-                        target=target,
-                        markers=markers,
-                        top_m=cfg.top_m,
-                        reference_view=ref_view,
-                    )
-                )
-                vote_slots.append((target.name, v))
-        # Conditioned boxes need the lifted grasp point: when triangulation gave it, they go out
-        # together with the votes; when the grasp point itself needs voting, in a round after.
-        grasp_lift_point = None
-        if grasp_target is not None and lifted[grasp_target.name][2]:
-            grasp_lift_point = lifted[grasp_target.name][1].point_world
-        conditioned_early = cfg.affordance == "conditioned" and grasp_lift_point is not None
-        cond_queries = self._conditioned_queries(text, rig, images, views, grasp_lift_point, manip.name, part_desc) if conditioned_early else []
-        n_vote_queries = len(round3)
-        batch = round3 + cond_queries
-        answers_batch = await self.backend.ask_many(batch, return_errors=True) if batch else []
-        answers3, conditioned_answers = answers_batch[:n_vote_queries], answers_batch[n_vote_queries:]
-        if batch:
-            kinds = (["ray_vote"] if n_vote_queries else []) + (["grasp_affordance"] if cond_queries else [])
-            rounds.append({"round": 3, "queries": kinds, "calls": len(batch), "wall_s": time.perf_counter() - t0})
-
-        keypoints: list[KeypointResult] = []
-        for target in targets:
-            answers, lift, ok = lifted[target.name]
-            if ok:
-                keypoints.append(KeypointResult(target, np.asarray(lift.point_world), "triangulation", answers, lift, True))
-                continue
-            cands = candidates_by_kp.get(target.name)
-            if cands is None:
-                reason = f"triangulation not accepted (support {lift.support}/{lift.num_views}) and no other view to vote"
-                keypoints.append(KeypointResult(target, None, "failed", answers, lift, False, failure=reason))
-                failures.append(f"{target.name}: {reason}")
-                continue
-            ballots = []
-            for (kp_name, v), ans in zip(vote_slots, answers3):
-                if kp_name != target.name:
-                    continue
-                if isinstance(ans, VLMError):
-                    failures.append(f"{target.name}: view '{v}': ray vote failed ({type(ans).__name__})")
-                    continue
-                assert isinstance(ans, RayVoteAnswer)
-                ballots.append(Ballot(v, tuple(ans.candidates), marked[target.name][v].drawn_indices))
-            try:
-                vote = tally_votes(ballots, cands.points_world, top_m=cfg.top_m, depths_m=cands.depths_m)
-            except NoVotesError as exc:
-                keypoints.append(
-                    KeypointResult(target, None, "failed", answers, lift, False, candidates=cands, ballots=tuple(ballots), failure=str(exc))
-                )
-                failures.append(f"{target.name}: ray voting found no winner: {exc}")
-                continue
-            keypoints.append(
-                KeypointResult(target, np.asarray(vote.point_world), "ray_voting", answers, lift, False, vote, cands, tuple(ballots))
-            )
-        grasp_kp = next((k for k in keypoints if k.target.label == "GRASP"), None)
-        if grasp_lift_point is None and grasp_kp is not None:
-            grasp_lift_point = grasp_kp.point_world
-        if cfg.affordance == "conditioned" and not conditioned_early and grasp_lift_point is not None:
-            t0 = time.perf_counter()
-            cond_queries = self._conditioned_queries(text, rig, images, views, grasp_lift_point, manip.name, part_desc)
-            conditioned_answers = await self.backend.ask_many(cond_queries, return_errors=True)
-            rounds.append({"round": len(rounds) + 1, "queries": ["grasp_affordance"], "calls": len(cond_queries), "wall_s": time.perf_counter() - t0})
-
-        # ---- the manipulated object, the affordance region
-        known = list(known_objects)
-        manip_obj = None
-        if grasp_lift_point is not None and known:
-            try:
-                manip_obj = match_object(known, np.asarray(grasp_lift_point), cfg.object_match_radius_m)
-            except ObjectMatchError as exc:
-                failures.append(str(exc))
-        affordance = None
-        if cfg.affordance != "off":
-            box_answers = boxes_plan_only if cfg.affordance == "plan_only" else conditioned_answers
-            affordance = self._affordance(capture, views, box_answers, manip_obj, known, failures)
-
-        # ---- collision-aware refinement of placement and terminal points
-        refinements: list[RefinementResult] = []
-        if cfg.refine:
-            refinements = self._refine(plan, keypoints, manip_obj, known, failures)
-
-        return GroundingResult(
-            instruction=text,
-            views=views,
-            plan=plan,
-            mode="tool" if plan.need_tool else "pick",
-            reference_view=ref_view,
-            keypoints=tuple(keypoints),
-            manipulated_object=None if manip_obj is None else manip_obj.name,
-            affordance=affordance,
-            refinements=tuple(refinements),
-            rounds=tuple(rounds),
-            marked_views=marked,
-            failures=tuple(failures),
-        )
+        return Localization(reference_view=ref_view, per_view=per_view, plan_only_boxes=tuple(answers[1 + len(others) :]), failures=tuple(failures))
 
     # ------------------------------------------------------------------------ stages 5 and 6
-    @staticmethod
-    def _conditioned_queries(text, rig, images, views, grasp_point_world, object_description, part_description) -> list[GraspAffordanceQuery]:
-        """One box query per view, hinted with the lifted grasp point's projection (None off-image)."""
-        queries = []
-        for v in views:
-            proj = rig[v].project(np.asarray(grasp_point_world, dtype=float)[None, :])
-            hint = None
-            if proj.in_image[0]:
-                hint = [float(x) for x in np.clip(rig[v].pixels_to_yx_1000(proj.uv_px)[0], 0, 1000)]
-            queries.append(
-                GraspAffordanceQuery(
-                    instruction=text, images=(images[v],), object_description=object_description,
-                    part_description=part_description, hint_yx_1000=hint,
-                )
-            )
-        return queries
+    def manipulated_object(self, known: Sequence[KnownObject], grasp_point_world: np.ndarray | None, failures: list[str]) -> KnownObject | None:
+        """The movable known object the grasp point lies on (None, with a failure line, if none)."""
+        if grasp_point_world is None or not known:
+            return None
+        try:
+            return match_object(known, np.asarray(grasp_point_world), self.config.object_match_radius_m)
+        except ObjectMatchError as exc:
+            failures.append(str(exc))
+            return None
 
-    def _affordance(
+    def affordance_region(
         self,
         capture: Capture,
-        views: tuple[str, ...],
-        box_answers: list[Any],
+        box_answers: Sequence[Any],
         manip_obj: KnownObject | None,
-        known: list[KnownObject],
+        known: Sequence[KnownObject],
         failures: list[str],
     ) -> AffordanceResult:
+        """Stage 5: the boxes of every view (in rig order) voted onto the manipulated object's mesh."""
         mode = self.config.affordance
+        views = capture.rig.names
         boxes: dict[str, tuple[float, float, float, float] | None] = {}
         for v, ans in zip(views, box_answers):
             if isinstance(ans, GraspAffordanceAnswer) and ans.box_2d is not None:
@@ -445,14 +507,15 @@ class Grounder:
             return AffordanceResult(mode, boxes, None, manip_obj.name, f"{exc.reason}: {exc}")
         return AffordanceResult(mode, boxes, region, manip_obj.name)
 
-    def _refine(
+    def refine(
         self,
         plan: RolesPlanAnswer,
-        keypoints: list[KeypointResult],
+        keypoints: Sequence[KeypointResult],
         manip_obj: KnownObject | None,
-        known: list[KnownObject],
+        known: Sequence[KnownObject],
         failures: list[str],
     ) -> list[RefinementResult]:
+        """Stage 6: placement (and, with refine_terminal, tool terminal) points moved out of collision."""
         out: list[RefinementResult] = []
         labels = ("WAYPOINT", "APPLY_ACTION") if self.config.refine_terminal else ("WAYPOINT",)
         to_refine = [k for k in keypoints if k.target.label in labels and k.point_world is not None]
@@ -482,6 +545,119 @@ class Grounder:
                 failures.append(f"{k.target.name}: refinement: {exc}")
                 out.append(RefinementResult(k.target.name, kind, None, str(exc)))
         return out
+
+
+# ---------------------------------------------------------------------------- stage functions
+def instruction_text(capture: Capture, instruction: str | None) -> str:
+    """The instruction to ground: the one given, else the capture's (GroundingError when neither has one)."""
+    text = (instruction or capture.instruction or "").strip()
+    if not text:
+        raise GroundingError(f"{capture.source}: no instruction given and the capture has none")
+    return text
+
+
+def query_images(capture: Capture) -> dict[str, QueryImage]:
+    """Every view's image as a QueryImage, by view name."""
+    return {name: QueryImage(name, pixels=capture.images[name]) for name in capture.rig.names}
+
+
+def lift_keypoint(rig: Rig, target: PointTarget, per_view: Mapping[str, PointsAnswer | None], cfg: GrounderConfig) -> LiftedKeypoint:
+    """Stage 4, first half: the robust lift of one target's answers over every view of `rig`."""
+    answers: dict[str, tuple[float, float] | None] = {}
+    observations: dict[str, np.ndarray | None] = {}
+    for v in rig.names:
+        ans = per_view.get(v)
+        yx = None if ans is None else ans.by_name().get(target.name)
+        answers[v] = None if yx is None else (float(yx[0]), float(yx[1]))
+        observations[v] = None if yx is None else rig[v].yx_1000_to_pixels(np.array(yx, dtype=float).reshape(1, 2))[0]
+    lift = robust_lift(rig, observations, epsilon_px=cfg.epsilon_px)
+    return LiftedKeypoint(target, answers, lift, accepted(lift, cfg.tau_frac, cfg.min_triangulation_angle_deg))
+
+
+def vote_request(capture: Capture, text: str, reference_view: str, lifted: LiftedKeypoint, cfg: GrounderConfig) -> VoteRequest | None:
+    """Stage 4, ray voting: candidates along the reference ray and one vote query per view where
+    at least `min_vote_markers` of them can be drawn; None when the rig has no other view."""
+    rig = capture.rig
+    others = [v for v in rig.names if v != reference_view]
+    if not others:
+        return None
+    ref_yx = lifted.answers_yx_1000[reference_view]
+    assert ref_yx is not None  # the reference answer has no nulls
+    uv_ref = rig[reference_view].yx_1000_to_pixels(np.array(ref_yx, dtype=float).reshape(1, 2))[0]
+    cands = ray_candidates(rig, reference_view, uv_ref, min_depth_m=cfg.min_depth_m, max_depth_m=cfg.max_depth_m, step_m=cfg.depth_step_m)
+    marked: dict[str, MarkedView] = {}
+    queries: list[RayVoteQuery] = []
+    for v in others:
+        mv = draw_ray_candidates(capture.images[v], cands, v)
+        if len(mv.markers) < max(1, cfg.min_vote_markers):
+            continue
+        marked[v] = mv
+        queries.append(ray_vote_query(text, rig, v, mv, lifted.target, reference_view, cfg.top_m))
+    return VoteRequest(lifted.target, cands, marked, tuple(queries))
+
+
+def ray_vote_query(text: str, rig: Rig, view: str, marked: MarkedView, target: PointTarget, reference_view: str, top_m: int) -> RayVoteQuery:
+    """The vote query of one view showing `marked`'s numbered markers."""
+    markers = tuple(
+        Marker(index=m.index, yx_1000=[float(x) for x in np.clip(rig[view].pixels_to_yx_1000(np.array(m.uv_px, dtype=float).reshape(1, 2))[0], 0, 1000)])
+        for m in marked.markers
+    )
+    return RayVoteQuery(
+        instruction=text,
+        images=(QueryImage(view, pixels=marked.image, overlay="markers"),),
+        target=target,
+        markers=markers,
+        top_m=top_m,
+        reference_view=reference_view,
+    )
+
+
+def resolve_keypoint(lifted: LiftedKeypoint, request: VoteRequest | None, vote_answers: Sequence[Any], cfg: GrounderConfig) -> KeypointOutcome:
+    """Stage 4, second half: the keypoint from its lift and, when the lift was not accepted, the
+    answers to its vote queries (in `request.queries` order)."""
+    target, answers, lift = lifted.target, lifted.answers_yx_1000, lifted.lift
+    if lifted.accepted:
+        return KeypointOutcome(KeypointResult(target, np.asarray(lift.point_world), "triangulation", answers, lift, True))
+    if request is None:
+        reason = f"triangulation not accepted (support {lift.support}/{lift.num_views}) and no other view to vote"
+        return KeypointOutcome(KeypointResult(target, None, "failed", answers, lift, False, failure=reason), (f"{target.name}: {reason}",))
+    failures: list[str] = []
+    ballots = []
+    for query, ans in zip(request.queries, vote_answers):
+        v = query.view
+        if isinstance(ans, VLMError):
+            failures.append(f"{target.name}: view '{v}': ray vote failed ({type(ans).__name__})")
+            continue
+        assert isinstance(ans, RayVoteAnswer)
+        ballots.append(Ballot(v, tuple(ans.candidates), request.marked[v].drawn_indices))
+    cands = request.candidates
+    try:
+        vote = tally_votes(ballots, cands.points_world, top_m=cfg.top_m, depths_m=cands.depths_m)
+    except NoVotesError as exc:
+        failures.append(f"{target.name}: ray voting found no winner: {exc}")
+        kp = KeypointResult(target, None, "failed", answers, lift, False, candidates=cands, ballots=tuple(ballots), failure=str(exc))
+        return KeypointOutcome(kp, tuple(failures))
+    kp = KeypointResult(target, np.asarray(vote.point_world), "ray_voting", answers, lift, False, vote, cands, tuple(ballots))
+    return KeypointOutcome(kp, tuple(failures))
+
+
+def conditioned_box_queries(
+    text: str, rig: Rig, images: Mapping[str, QueryImage], grasp_point_world: np.ndarray, plan: PlanStage
+) -> list[GraspAffordanceQuery]:
+    """One box query per view, hinted with the lifted grasp point's projection (None off-image)."""
+    queries = []
+    for v in rig.names:
+        proj = rig[v].project(np.asarray(grasp_point_world, dtype=float)[None, :])
+        hint = None
+        if proj.in_image[0]:
+            hint = [float(x) for x in np.clip(rig[v].pixels_to_yx_1000(proj.uv_px)[0], 0, 1000)]
+        queries.append(
+            GraspAffordanceQuery(
+                instruction=text, images=(images[v],), object_description=plan.manipulated.name,
+                part_description=plan.part_description, hint_yx_1000=hint,
+            )
+        )
+    return queries
 
 
 def match_object(known: Sequence[KnownObject], point_world: np.ndarray, radius_m: float) -> KnownObject:
