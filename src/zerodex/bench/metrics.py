@@ -39,6 +39,11 @@ def median_or_none(values: Iterable[float | None]) -> float | None:
     return float(np.median(vals)) if vals else None
 
 
+def cm(value_m: float | None) -> float | None:
+    """Metres to centimetres, None kept."""
+    return None if value_m is None else 100.0 * value_m
+
+
 def fraction(flags: Iterable[bool]) -> float | None:
     """Share of True among the flags (None for an empty sequence)."""
     vals = [bool(f) for f in flags]

@@ -69,7 +69,8 @@ def grounding(
     """Multi-view grounding vs the single-view RGB-D baseline over the scenario suite, with the simulated VLM."""
     from rich.progress import Progress
 
-    from zerodex.bench.grounding import affordance_table, footer_lines, report_table, report_to_json, run_grounding_bench, scenario_table, summary_line
+    from zerodex.bench.grounding_runner import run_grounding_bench
+    from zerodex.bench.grounding_tables import affordance_table, footer_lines, report_table, report_to_json, scenario_table, summary_line
     from zerodex.bench.machine import machine_info, machine_line
     from zerodex.cli.common import console, err_console, fail, print_json
 
