@@ -227,3 +227,119 @@ def test_narrow_baseline_agreement_is_not_accepted_with_an_angle_floor():
     obs["side"] = side.project_points(target[None])[0]
     wide = robust_lift([left, right, side], obs)
     assert wide.triangulation_angle_deg > 60 and accepted(wide, 0.5, min_angle_deg=10.0)
+
+
+# --- the triangulation-angle floor applied while scoring ----------------------------------------
+def stereo_and_side_rig(half_baseline_m=0.04):
+    """A stereo pair 1 m in front of the target (rays about 4.5 degrees apart) and one side view."""
+    K = intrinsics_from_vertical_fov(640, 480, np.deg2rad(60))
+    left = Camera("left", K, 640, 480, T_world_cam_look_at(np.array([-half_baseline_m, -1.0, 0.4]), STEREO_TARGET))
+    right = Camera("right", K, 640, 480, T_world_cam_look_at(np.array([half_baseline_m, -1.0, 0.4]), STEREO_TARGET))
+    side = Camera("side", K, 640, 480, T_world_cam_look_at(np.array([0.9, -0.3, 0.5]), STEREO_TARGET))
+    return left, right, side
+
+
+STEREO_TARGET = np.array([0.0, 0.0, 0.1])
+
+
+def stereo_misfit_observations(cams, depth_offset_m, side_offset_px):
+    """Left and side see the target (side off by `side_offset_px`); right sees the point
+    `depth_offset_m` along the left ray towards the left camera. The left and right rays then meet
+    exactly at that wrong point (zero error, support 2), while the left + side candidate has support
+    2 with a small error: the error tie-break alone picks the narrow pair."""
+    left, right, side = cams
+    ray = STEREO_TARGET - left.T_world_cam[:3, 3]
+    wrong = STEREO_TARGET - depth_offset_m * ray / np.linalg.norm(ray)
+    obs = {
+        "left": left.project_points(STEREO_TARGET[None])[0],
+        "right": right.project_points(wrong[None])[0],
+        "side": side.project_points(STEREO_TARGET[None])[0] + np.asarray(side_offset_px, float),
+    }
+    return obs, wrong
+
+
+def test_angle_floor_picks_the_wide_pair_where_the_error_tie_break_picks_the_stereo_pair():
+    cams = stereo_and_side_rig()
+    obs, wrong = stereo_misfit_observations(cams, 0.55, (3.0, 0.0))
+    plain = robust_lift(cams, obs)
+    assert plain.seed_pair == ("left", "right") and plain.support_views == ("left", "right")
+    assert np.linalg.norm(plain.point_world - wrong) < 1e-6  # 55 cm off the target
+    assert plain.triangulation_angle_deg < 10.0 and not accepted(plain, 0.5, min_angle_deg=10.0)
+
+    floored = robust_lift(cams, obs, min_angle_deg=10.0)
+    assert floored.seed_pair == ("left", "side") and floored.support_views == ("left", "side")
+    assert floored.outlier_views == ("right",)
+    assert np.linalg.norm(floored.point_world - STEREO_TARGET) < 0.01
+    assert floored.triangulation_angle_deg > 60.0
+    assert accepted(floored, 0.5, min_angle_deg=10.0)
+
+
+@given(
+    depth_offset_m=st.floats(0.45, 0.7),
+    side_dir=st.floats(0.0, 2 * np.pi),
+    side_px=st.floats(0.5, 4.0),
+    min_angle_deg=st.floats(15.0, 40.0),  # the narrow pair spans at most 13 degrees at its wrong point
+)
+def test_angle_floor_recovers_the_target_from_any_narrow_misfit(depth_offset_m, side_dir, side_px, min_angle_deg):
+    cams = stereo_and_side_rig()
+    obs, _ = stereo_misfit_observations(cams, depth_offset_m, side_px * np.array([np.cos(side_dir), np.sin(side_dir)]))
+    lift = robust_lift(cams, obs, min_angle_deg=min_angle_deg)
+    assert "side" in lift.support_views and lift.support == 2
+    assert np.linalg.norm(lift.point_world - STEREO_TARGET) < 0.015  # 4 px at 1 m: about 1 cm
+    assert lift.triangulation_angle_deg >= min_angle_deg and accepted(lift, 0.5, min_angle_deg=min_angle_deg)
+
+
+def test_among_equal_support_a_wide_seed_beats_a_narrow_one():
+    # All three views agree (support 3 for every pair, every inlier set spans the side view); the
+    # floor prefers a seed pair whose own rays are wide. Refined on the same inliers, the point is
+    # the same as without the floor.
+    cams = stereo_and_side_rig()
+    rng = np.random.default_rng(3)
+    obs = {c.name: c.project_points(STEREO_TARGET[None])[0] + rng.normal(0.0, 1.0, 2) for c in cams}
+    plain = robust_lift(cams, obs)
+    floored = robust_lift(cams, obs, min_angle_deg=10.0)
+    assert plain.support == floored.support == 3
+    assert "side" in floored.seed_pair
+    assert np.allclose(floored.point_world, plain.point_world, atol=1e-6)
+
+
+@given(seed=st.integers(0, 2**16), min_angle_deg=st.floats(1e-6, 5.0))
+def test_a_floor_every_ring_pair_clears_leaves_the_result_unchanged(seed, min_angle_deg):
+    # Ring views are 60 degrees apart: every candidate with two or more inliers qualifies, so the
+    # ranking reduces to the paper's (support, then error), the behaviour of min_angle_deg = 0.
+    rig = ring_rig(6)
+    rng = np.random.default_rng(seed)
+    obs = {name: uv + rng.normal(0.0, 4.0, 2) for name, uv in exact_observations(rig, POINT).items()}
+    for name in rng.choice(rig.names, size=int(rng.integers(0, 4)), replace=False):
+        obs[str(name)] = rng.uniform([0, 0], [640, 480])
+    if rng.random() < 0.3:
+        obs["view0"] = None
+    base = robust_lift(rig, obs)
+    floored = robust_lift(rig, obs, min_angle_deg=min_angle_deg)
+    assert np.array_equal(base.point_world, floored.point_world)
+    assert base.seed_pair == floored.seed_pair and base.support_views == floored.support_views
+    assert dict(base.errors_px) == dict(floored.errors_px)
+    assert base.triangulation_angle_deg == floored.triangulation_angle_deg
+
+
+@given(perm=st.permutations(list(range(5))), seed=st.integers(0, 2**16), min_angle_deg=st.floats(0.0, 60.0))
+def test_lift_with_an_angle_floor_is_invariant_to_view_order(perm, seed, min_angle_deg):
+    left, right, side = stereo_and_side_rig()
+    ring = ring_rig(2).cameras
+    cams = (left, right, side) + ring
+    rng = np.random.default_rng(seed)
+    obs = {c.name: c.project_points(STEREO_TARGET[None])[0] + rng.normal(0.0, 5.0, 2) for c in cams}
+    for name in rng.choice([c.name for c in cams], size=2, replace=False):
+        obs[str(name)] = rng.uniform([0, 0], [640, 480])
+    base = robust_lift(cams, obs, min_angle_deg=min_angle_deg)
+    shuffled = tuple(cams[i] for i in perm)
+    other = robust_lift(shuffled, {c.name: obs[c.name] for c in reversed(shuffled)}, min_angle_deg=min_angle_deg)
+    assert np.array_equal(base.point_world, other.point_world)
+    assert base.support_views == other.support_views and base.seed_pair == other.seed_pair
+    assert base.triangulation_angle_deg == other.triangulation_angle_deg
+
+
+@pytest.mark.parametrize("bad", [-1.0, 180.0, float("nan")])
+def test_a_bad_angle_floor_raises(bad):
+    with pytest.raises(GeometryError, match="min_angle_deg"):
+        robust_lift(ring_rig(2), {}, min_angle_deg=bad)

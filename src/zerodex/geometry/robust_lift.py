@@ -4,7 +4,25 @@ by pairwise triangulation and reprojection consensus over all views.
 For every pair of observed views a candidate is triangulated (closed-form ray midpoint), scored
 by how many views reproject within epsilon, the best-supported candidate is kept (ties: lower
 summed inlier error), refined by Gauss-Newton on its inliers, and re-scored until its inlier set
-stops changing. The caller accepts it or not with `accepted(result, tau_frac)`.
+stops changing. The caller accepts it or not with `accepted(result, tau_frac, min_angle_deg)`.
+
+With a triangulation-angle floor (`min_angle_deg > 0`) the angle is part of the scoring, not a
+test applied to the winner afterwards. Candidates are ranked by, in order:
+1. angle-qualified: the rays of the candidate's supporting views span at least `min_angle_deg`
+   at the candidate (a qualified candidate beats any unqualified one, whatever their support:
+   an unqualified one could not be accepted under the same floor);
+2. support (number of views within their threshold);
+3. the seed pair's own rays span at least `min_angle_deg` (among equal support, a hypothesis
+   seeded by two near-parallel rays, whose depth is barely constrained, yields to a wide seed);
+4. lower summed inlier error.
+Why: two near-parallel rays meet within any pixel threshold at some depth, so a narrow pair
+agreeing is weak evidence, while a wide pair must also satisfy the epipolar constraint. On a
+3-view rig with a stereo pair every pair may reach support 2, and the error tie-break alone
+prefers the stereo pair (its rays nearly intersect) although its depth is the worst known.
+With `min_angle_deg = 0` every candidate qualifies on 1 and 3, and the ranking is the paper's
+(support, then error), exactly as without the floor. When no candidate qualifies, the
+best-supported one is still returned (its `triangulation_angle_deg` tells the caller why it
+fails `accepted`).
 """
 
 from __future__ import annotations
@@ -92,12 +110,15 @@ def robust_lift(
     observations_px: Mapping[str, object],
     *,
     epsilon_px: float = DEFAULT_EPSILON_PX_AT_640X480,
+    min_angle_deg: float = 0.0,
 ) -> LiftResult:
     """Lift per-view answers to one world point by pairwise triangulation and reprojection consensus.
 
     cameras: the rig (M views). observations_px: camera name -> (u, v) distorted pixel, or None
     for a null answer; views missing from the mapping count as null. epsilon_px: the consensus
-    threshold at 640x480, scaled per view by `Camera.scaled_threshold_px`.
+    threshold at 640x480, scaled per view by `Camera.scaled_threshold_px`. min_angle_deg: the
+    triangulation-angle floor applied while ranking the pair candidates (module docstring); pass
+    the same value to `accepted`. 0 ranks by support and error alone.
     The result does not depend on the order of the views (they are processed sorted by name).
     """
     cams = tuple(cameras)
@@ -108,6 +129,8 @@ def robust_lift(
         by_name[cam.name] = cam
     if not epsilon_px > 0:
         raise GeometryError(f"robust lift: epsilon_px must be positive, got {epsilon_px}")
+    if not 0.0 <= min_angle_deg < 180.0:
+        raise GeometryError(f"robust lift: min_angle_deg must be in [0, 180), got {min_angle_deg}")
     unknown = sorted(set(observations_px) - set(by_name))
     if unknown:
         raise GeometryError(f"robust lift: no camera named {', '.join(map(repr, unknown))} (cameras: {', '.join(by_name)})")
@@ -154,7 +177,14 @@ def robust_lift(
             n, len(cams), None, False, reason="no pair of answers triangulates in front of both cameras",
         )
     inlier_cost = np.where(inlier, errors, 0.0).sum(axis=1)
-    top = np.flatnonzero(support == support.max())
+    if min_angle_deg > 0.0:
+        wide = valid & (_span_cosines(centres, candidates, inlier) <= np.cos(np.radians(min_angle_deg)))
+        wide_seed = np.einsum("pi,pi->p", dirs[ia], dirs[ib]) <= np.cos(np.radians(min_angle_deg))
+        # Lexicographic (qualified, support, wide seed): one integer key, larger is better.
+        rank = np.where(valid, (wide * (n + 1) + support) * 2 + wide_seed, -1)
+    else:
+        rank = support
+    top = np.flatnonzero(rank == rank.max())
     best = int(top[np.argmin(inlier_cost[top])])
     point = candidates[best]
     point_inliers = inlier[best]
@@ -194,6 +224,17 @@ def _widest_angle_deg(centres: np.ndarray, point: np.ndarray) -> float:
     rays /= np.linalg.norm(rays, axis=1, keepdims=True)
     cosines = np.clip(rays @ rays.T, -1.0, 1.0)
     return float(np.degrees(np.arccos(cosines.min())))
+
+
+def _span_cosines(centres: np.ndarray, points: np.ndarray, inlier: np.ndarray) -> np.ndarray:
+    """(C,) cosine of the widest angle at each of C points between the rays from the (V, 3) camera
+    centres of its inlier views ((C, V) bool); 1 (angle 0) where fewer than two views are inliers."""
+    rays = points[:, None, :] - centres[None, :, :]  # (C, V, 3)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a point at a centre: NaN, never qualifies
+        rays /= np.linalg.norm(rays, axis=2, keepdims=True)
+    cosines = np.einsum("cvi,cwi->cvw", rays, rays)
+    both = inlier[:, :, None] & inlier[:, None, :]
+    return np.where(both, cosines, 1.0).min(axis=(1, 2))
 
 
 @dataclass(frozen=True, eq=False)
