@@ -130,9 +130,8 @@ def _prepare_run_dir(run_dir: Path) -> Path:
 
 
 def _backend(vlm: str, scene: Any, run_dir: Path, **kw: Any) -> Any:
+    from zerodex.cli.backends import make_backend
     from zerodex.vlm.calllog import CallLog
-
-    from zerodex.vlm.factory import make_backend
 
     log = CallLog(Path(run_dir) / "vlm_calls.jsonl")
     cache = None

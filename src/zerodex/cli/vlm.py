@@ -5,8 +5,8 @@ latency and the tokens. Without `--capture` the query is synthetic: a 320x240 gr
 red disc at a known place, and the backend is asked for the disc's centre (the report gives the
 error in 0..1000 units, a quick check of the coordinate convention). With `--capture DIR` it is
 the roles-and-plan query on that capture's images and instruction. The simulated VLM (`sim`,
-from `zerodex.sim.sim_vlm`, imported only when asked for) answers from a simulated capture's
-ground truth, so it needs `--capture`.
+from `zerodex.sim.sim_vlm`, imported only when asked for; see `backends.py`) answers from a
+simulated capture's ground truth, so it needs `--capture`.
 """
 
 from __future__ import annotations
@@ -20,10 +20,10 @@ import numpy as np
 import typer
 from rich.table import Table
 
+from zerodex.cli.backends import BACKENDS, make_backend
 from zerodex.cli.common import console, print_json
 from zerodex.vlm.backend import VLMBackend
 from zerodex.vlm.errors import VLMConfigError, VLMError
-from zerodex.vlm.factory import BACKENDS, make_backend
 from zerodex.vlm.queries import (
     PointsAnswer,
     PointTarget,

@@ -21,7 +21,7 @@ from zerodex.vlm.errors import (
     VLMTimeoutError,
     VLMTransportError,
 )
-from zerodex.vlm.factory import BACKENDS, make_backend
+from zerodex.vlm.factory import make_backend
 from zerodex.vlm.gemini import DEFAULT_GEMINI_MODEL, GeminiBackend
 from zerodex.vlm.images import ResizePolicy
 from zerodex.vlm.latency import LatencyBackend
@@ -52,12 +52,20 @@ from zerodex.vlm.queries import (
     VLMQuery,
     point_targets_from_plan,
 )
+from zerodex.vlm.registry import (
+    BackendBuilder,
+    BackendOptions,
+    register_backend,
+    registered_backends,
+    unregister_backend,
+)
 from zerodex.vlm.reliability import RateLimiter, RetryPolicy
 from zerodex.vlm.schema import answer_schema
 
 __all__ = [
     "ADAPTERS",
-    "BACKENDS",
+    "BackendBuilder",
+    "BackendOptions",
     "DEFAULT_GEMINI_MODEL",
     "CoordinateAdapter",
     "GeminiBackend",
@@ -77,6 +85,9 @@ __all__ = [
     "load_template",
     "make_backend",
     "parse_answer",
+    "register_backend",
+    "registered_backends",
+    "unregister_backend",
     "render_prompt",
     "QUERY_TYPES",
     "CallLog",

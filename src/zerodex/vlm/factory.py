@@ -1,7 +1,8 @@
 """Build a backend by family name ("gemini", "openai", "sim") with the shared options.
 
-The simulated VLM comes from `zerodex.sim.sim_vlm`, imported only when asked for (`vlm/` does not
-depend on `sim/`); it answers from a simulated scene or capture's ground truth (`truth`).
+The remote families (gemini, openai) are registered here; the simulated VLM ("sim") registers
+itself when `zerodex.sim.sim_vlm` is imported (`vlm/` never imports `sim/`: the `zerodex`
+command, which offers every backend, imports it). See `registry.py`.
 """
 
 from __future__ import annotations
@@ -12,10 +13,8 @@ from zerodex.vlm.backend import VLMBackend
 from zerodex.vlm.cache import ResponseCache
 from zerodex.vlm.calllog import CallLog
 from zerodex.vlm.errors import VLMConfigError
+from zerodex.vlm.registry import BackendOptions, backend_builder, register_backend, registered_backends
 from zerodex.vlm.reliability import RetryPolicy
-
-BACKENDS: tuple[str, ...] = ("gemini", "openai", "sim")
-
 
 def make_backend(
     backend: str,
@@ -37,29 +36,36 @@ def make_backend(
 
     gemini: `model` (default gemini-robotics-er-2-preview), `base_url`; key from the environment.
     openai: `model` (required), `base_url`, `adapter`; key from OPENAI_API_KEY if the server wants one.
-    sim: `truth` (a simulated scene or capture), `profile`, `seed`; no cache (answers are seeded).
+    sim (once `zerodex.sim.sim_vlm` is imported): `truth` (a simulated scene or capture),
+    `profile`, `seed`; no cache (answers are seeded).
     """
-    remote = dict(timeout_s=timeout_s, retry=retry, requests_per_minute=requests_per_minute,
-                  max_concurrency=max_concurrency, cache=cache, call_log=call_log)
-    if backend == "gemini":
-        from zerodex.vlm.gemini import DEFAULT_GEMINI_MODEL, GeminiBackend
+    build = backend_builder(backend)
+    options = BackendOptions(
+        model=model, base_url=base_url, adapter=adapter, timeout_s=timeout_s, retry=retry,
+        requests_per_minute=requests_per_minute, max_concurrency=max_concurrency, cache=cache,
+        call_log=call_log, truth=truth, profile=profile, seed=seed,
+    )
+    return build(options)
 
-        return GeminiBackend(model=model or DEFAULT_GEMINI_MODEL, base_url=base_url, **remote)  # type: ignore[arg-type]
-    if backend == "openai":
-        from zerodex.vlm.openai_compat import OpenAICompatBackend
 
-        if not model:
-            raise VLMConfigError("openai: --model is needed (the model name the server serves)")
-        return OpenAICompatBackend(model=model, base_url=base_url, adapter=adapter, **remote)  # type: ignore[arg-type]
-    if backend == "sim":
-        if truth is None:
-            raise VLMConfigError(
-                "sim: the simulated VLM answers from a simulated capture's ground truth; pass --capture DIR "
-                "(a capture written by the simulator)"
-            )
-        try:
-            from zerodex.sim.sim_vlm import SimulatedVLM
-        except ImportError as exc:
-            raise VLMConfigError(f"sim: the simulated VLM (zerodex.sim.sim_vlm) is not available: {exc}") from None
-        return SimulatedVLM(truth, profile=profile, seed=seed, max_concurrency=max_concurrency, call_log=call_log)
-    raise VLMConfigError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
+def _remote_options(o: BackendOptions) -> dict[str, Any]:
+    return dict(timeout_s=o.timeout_s, retry=o.retry, requests_per_minute=o.requests_per_minute,
+                max_concurrency=o.max_concurrency, cache=o.cache, call_log=o.call_log)
+
+
+def _build_gemini(o: BackendOptions) -> VLMBackend:
+    from zerodex.vlm.gemini import DEFAULT_GEMINI_MODEL, GeminiBackend
+
+    return GeminiBackend(model=o.model or DEFAULT_GEMINI_MODEL, base_url=o.base_url, **_remote_options(o))
+
+
+def _build_openai(o: BackendOptions) -> VLMBackend:
+    from zerodex.vlm.openai_compat import OpenAICompatBackend
+
+    if not o.model:
+        raise VLMConfigError("openai: --model is needed (the model name the server serves)")
+    return OpenAICompatBackend(model=o.model, base_url=o.base_url, adapter=o.adapter, **_remote_options(o))
+
+
+register_backend("gemini", _build_gemini)
+register_backend("openai", _build_openai)
