@@ -1,5 +1,6 @@
 """The simulated VLM: answers VLM queries from simulator ground truth through a seeded noise profile."""
 
+from zerodex.sim.sim_vlm import registration as _registration  # noqa: F401  (registers "sim" with zerodex.vlm)
 from zerodex.sim.sim_vlm.backend import SimulatedVLM, coerce_truth
 from zerodex.sim.sim_vlm.errors import (
     MissingGroundTruthError,
@@ -12,33 +13,25 @@ from zerodex.sim.sim_vlm.profile import (
     parse_profile,
     profile_names,
 )
-from zerodex.sim.sim_vlm.seed_key import (
-    POSITION_PRECISION_M,
-    QUATERNION_PRECISION,
-    SeedKey,
-)
 from zerodex.sim.sim_vlm.truth import (
-    LabelledView,
-    ObjectSurfaces,
+    ObjectTruth,
     SimTruth,
     SurfaceTruth,
     TaskTruth,
+    ViewTruth,
 )
 
 __all__ = [
-    "POSITION_PRECISION_M",
-    "QUATERNION_PRECISION",
-    "LabelledView",
     "MissingGroundTruthError",
     "NoiseProfile",
-    "ObjectSurfaces",
+    "ObjectTruth",
     "ProfileError",
-    "SeedKey",
     "SimTruth",
     "SimVLMError",
     "SimulatedVLM",
     "SurfaceTruth",
     "TaskTruth",
+    "ViewTruth",
     "coerce_truth",
     "load_profile",
     "parse_profile",
