@@ -17,11 +17,11 @@ from zerodex.geometry.camera import (
 )
 from zerodex.sim.sim_vlm.seed_key import SeedKey
 from zerodex.sim.sim_vlm.truth import (
-    ObjectTruth,
+    LabelledView,
+    ObjectSurfaces,
     SimTruth,
     SurfaceTruth,
     TaskTruth,
-    ViewTruth,
 )
 
 
@@ -94,9 +94,9 @@ def build_truth(
     fractions: dict[str, dict[int, float]] = {}
     for cam in cameras:
         labels, frac = render_discs(cam, parts)
-        views.append(ViewTruth(cam, labels))
+        views.append(LabelledView(cam, labels))
         fractions[cam.name] = frac
-    objects: dict[str, ObjectTruth] = {}
+    objects: dict[str, ObjectSurfaces] = {}
     for obj_name in dict.fromkeys(p.object_name for p in parts):
         obj_parts = [p for p in parts if p.object_name == obj_name]
         surfaces = {
@@ -109,7 +109,7 @@ def build_truth(
         centre = np.average(np.array([p.centre_world for p in obj_parts]), axis=0, weights=weights)
         whole_frac = {c: float(np.average([fractions[c][p.label] for p in obj_parts], weights=weights)) for c in fractions}
         whole = SurfaceTruth(obj_name, None, tuple(p.label for p in obj_parts), centre, whole_frac)
-        objects[obj_name] = ObjectTruth(obj_name, obj_parts[0].category, whole, surfaces)
+        objects[obj_name] = ObjectSurfaces(obj_name, obj_parts[0].category, whole, surfaces)
     return SimTruth(tuple(views), objects, task, source="toy", seed_key=toy_seed_key(parts))
 
 

@@ -175,7 +175,7 @@ def test_ray_votes_are_the_nearest_visible_candidates_best_first(toy_truth):
 
 def _region_view(seen_label: int) -> tuple:
     """A 640x480 view whose centre pixel shows `seen_label`; a container (labels 1 rim, 2 floor) fills the middle."""
-    from zerodex.sim.sim_vlm.truth import SurfaceTruth, ViewTruth
+    from zerodex.sim.sim_vlm.truth import LabelledView, SurfaceTruth
 
     from .sim_vlm_toy import make_camera
 
@@ -184,7 +184,7 @@ def _region_view(seen_label: int) -> tuple:
     labels[140:340, 220:420] = 1
     labels[235:245, 315:325] = seen_label
     opening = SurfaceTruth("bin_0", "opening", (2,), np.zeros(3), {"top": 0.02}, aim="region", owner_labels=(1, 2))
-    return ViewTruth(cam, labels), opening
+    return LabelledView(cam, labels), opening
 
 
 def test_region_is_aimed_at_its_projected_centre_through_its_own_walls():
@@ -202,7 +202,7 @@ def test_region_hidden_by_another_object_follows_the_occlusion_rule():
 
 
 def test_group_is_aimed_at_the_centroid_of_its_visible_pixels_even_between_instances():
-    from zerodex.sim.sim_vlm.truth import SurfaceTruth, ViewTruth
+    from zerodex.sim.sim_vlm.truth import LabelledView, SurfaceTruth
 
     from .sim_vlm_toy import make_camera
 
@@ -211,13 +211,13 @@ def test_group_is_aimed_at_the_centroid_of_its_visible_pixels_even_between_insta
     labels[100:110, 100:110] = 3
     labels[100:110, 300:310] = 4
     debris = SurfaceTruth("debris", None, (3, 4), np.zeros(3), {"top": 1.0}, aim="centroid")
-    out = point_in_view(ViewTruth(cam, labels), debris, PERFECT, query_rng(0, "g"))
+    out = point_in_view(LabelledView(cam, labels), debris, PERFECT, query_rng(0, "g"))
     np.testing.assert_allclose(out.uv_px, [204.5, 104.5])
     assert out.surface_label == 0  # the table between the two pieces
 
 
 def test_group_with_members_counts_each_instance_once_not_by_its_pixels():
-    from zerodex.sim.sim_vlm.truth import SurfaceTruth, ViewTruth
+    from zerodex.sim.sim_vlm.truth import LabelledView, SurfaceTruth
 
     from .sim_vlm_toy import make_camera
 
@@ -226,5 +226,5 @@ def test_group_with_members_counts_each_instance_once_not_by_its_pixels():
     labels[100:130, 100:130] = 3  # a big piece (900 px) centred at (114.5, 114.5)
     labels[100:110, 300:310] = 4  # a small one (100 px) centred at (304.5, 104.5)
     debris = SurfaceTruth("debris", None, (3, 4), np.zeros(3), {"top": 1.0}, aim="centroid", members=((3,), (4,)))
-    out = point_in_view(ViewTruth(cam, labels), debris, PERFECT, query_rng(0, "g"))
+    out = point_in_view(LabelledView(cam, labels), debris, PERFECT, query_rng(0, "g"))
     np.testing.assert_allclose(out.uv_px, [209.5, 109.5])

@@ -15,11 +15,11 @@ from zerodex.sim.sim_vlm.seed_key import (
     SeedKey,
     rounded_pose,
 )
-from zerodex.sim.sim_vlm.truth import SimTruth, ViewTruth
+from zerodex.sim.sim_vlm.truth import LabelledView, SimTruth
 from zerodex.vlm.queries import (
+    Marker,
     QueryImage,
     RayVoteQuery,
-    Marker,
     RolesPlanQuery,
     ViewPointsQuery,
     point_targets_from_plan,
@@ -53,7 +53,7 @@ def all_answers(truth: SimTruth, profile, seed: int) -> list:
     return out
 
 
-def with_views(truth: SimTruth, views: tuple[ViewTruth, ...]) -> SimTruth:
+def with_views(truth: SimTruth, views: tuple[LabelledView, ...]) -> SimTruth:
     return SimTruth(views, truth.objects, truth.task, source=truth.source, seed_key=truth.seed_key)
 
 
@@ -124,7 +124,7 @@ def test_changed_label_maps_with_the_same_poses_keep_every_draw(toy_truth):
         labels = view.labels.copy()
         labels[:12, :] = 0  # a strip of the image re-rendered as background
         labels[-6:, -40:] = 5  # and a sliver of the box drawn where the table was
-        perturbed.append(ViewTruth(view.camera, labels))
+        perturbed.append(LabelledView(view.camera, labels))
     other = with_views(toy_truth, tuple(perturbed))
     assert other.seed_key.digest == toy_truth.seed_key.digest
     for seed in range(5):

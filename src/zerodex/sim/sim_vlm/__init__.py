@@ -13,25 +13,33 @@ from zerodex.sim.sim_vlm.profile import (
     parse_profile,
     profile_names,
 )
+from zerodex.sim.sim_vlm.seed_key import (
+    POSITION_PRECISION_M,
+    QUATERNION_PRECISION,
+    SeedKey,
+)
 from zerodex.sim.sim_vlm.truth import (
-    ObjectTruth,
+    LabelledView,
+    ObjectSurfaces,
     SimTruth,
     SurfaceTruth,
     TaskTruth,
-    ViewTruth,
 )
 
 __all__ = [
+    "POSITION_PRECISION_M",
+    "QUATERNION_PRECISION",
+    "LabelledView",
     "MissingGroundTruthError",
     "NoiseProfile",
-    "ObjectTruth",
+    "ObjectSurfaces",
     "ProfileError",
+    "SeedKey",
     "SimTruth",
     "SimVLMError",
     "SimulatedVLM",
     "SurfaceTruth",
     "TaskTruth",
-    "ViewTruth",
     "coerce_truth",
     "load_profile",
     "parse_profile",

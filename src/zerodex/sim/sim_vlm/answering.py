@@ -29,7 +29,7 @@ from zerodex.sim.sim_vlm.pointing import (
 )
 from zerodex.sim.sim_vlm.profile import NoiseProfile
 from zerodex.sim.sim_vlm.rng import query_rng
-from zerodex.sim.sim_vlm.truth import SimTruth, SurfaceTruth, TaskTruth, ViewTruth
+from zerodex.sim.sim_vlm.truth import LabelledView, SimTruth, SurfaceTruth, TaskTruth
 from zerodex.vlm.queries import (
     GraspAffordanceAnswer,
     GraspAffordanceQuery,
@@ -90,7 +90,7 @@ def confused_surface(truth: SimTruth, profile: NoiseProfile, surface: SurfaceTru
     return truth.object(others[pick % len(others)]).surface(surface.part_name)
 
 
-def forced_point(view: ViewTruth, surface: SurfaceTruth, profile: NoiseProfile, rng: np.random.Generator) -> PointOutcome:
+def forced_point(view: LabelledView, surface: SurfaceTruth, profile: NoiseProfile, rng: np.random.Generator) -> PointOutcome:
     """A point that is never null (the reference view must get one): where the occlusion rule says
     null, the model points at the surface's projected centre, clipped into the image (the image
     centre when the surface is behind the camera), with the same pointing noise."""
@@ -183,7 +183,7 @@ def answer_grasp_affordance(
     return GraspAffordanceAnswer(description=what, point=[yx[0], yx[1]], box_2d=list(box))
 
 
-def _object_at_hint(truth: SimTruth, view: ViewTruth, hint_yx_1000: list[float] | None) -> str | None:
+def _object_at_hint(truth: SimTruth, view: LabelledView, hint_yx_1000: list[float] | None) -> str | None:
     """Name of the object whose surface is seen at the hint pixel, or None (no hint, nothing labelled)."""
     if hint_yx_1000 is None:
         return None

@@ -19,11 +19,11 @@ from zerodex.geometry.rig import Rig
 from zerodex.sim.sim_vlm.errors import MissingGroundTruthError, SimVLMError
 from zerodex.sim.sim_vlm.seed_key import SeedKey
 from zerodex.sim.sim_vlm.truth import (
-    ObjectTruth,
+    LabelledView,
+    ObjectSurfaces,
     SimTruth,
     SurfaceTruth,
     TaskTruth,
-    ViewTruth,
 )
 
 #: Category prefix of group surfaces (several instances answered as one), so that groups are
@@ -74,8 +74,8 @@ def truth_from_ground_truth(
     for cam_name, view in gt.views.items():
         if cam_name not in rig:
             raise SimVLMError(f"{source}: ground truth has view '{cam_name}' that the rig lacks ({', '.join(rig.names)})")
-        views.append(ViewTruth(rig[cam_name], np.asarray(view.labels_map)))
-    objects: dict[str, ObjectTruth] = {}
+        views.append(LabelledView(rig[cam_name], np.asarray(view.labels_map)))
+    objects: dict[str, ObjectSurfaces] = {}
     for name, obj in gt.objects.items():
         all_labels = tuple(sorted({lbl for part in obj.part_names for lbl in _part_labels(obj, part, label_index)}))
         if not all_labels:
@@ -96,7 +96,7 @@ def truth_from_ground_truth(
                 owner_labels=all_labels,
             )
         whole = SurfaceTruth(name, None, all_labels, obj.center_world, {c: _object_fraction(v, name, obj.part_names) for c, v in gt.views.items()})
-        objects[name] = ObjectTruth(name, obj.category, whole, parts)
+        objects[name] = ObjectSurfaces(name, obj.category, whole, parts)
     task = None
     if spec is None:
         spec = _registered_spec(getattr(gt, "scenario", None))
@@ -150,7 +150,7 @@ def _object_fraction(view: Any, name: str, part_names: tuple[str, ...]) -> float
     return float(min(1.0, seen / sum(full)))
 
 
-def _task(gt: Any, spec: Any, objects: dict[str, ObjectTruth], success: bool | None, holding: str | None) -> TaskTruth:
+def _task(gt: Any, spec: Any, objects: dict[str, ObjectSurfaces], success: bool | None, holding: str | None) -> TaskTruth:
     roles: dict[str, tuple[str, ...]] = {k: tuple(v) for k, v in gt.roles.items()}
     targets = spec.targets
 
@@ -211,7 +211,7 @@ def _task(gt: Any, spec: Any, objects: dict[str, ObjectTruth], success: bool | N
     )
 
 
-def _group(objects: dict[str, ObjectTruth], group: str, names: list[str], targets_world: dict, role: str) -> str:
+def _group(objects: dict[str, ObjectSurfaces], group: str, names: list[str], targets_world: dict, role: str) -> str:
     """Add (once) a group surface over several instances; returns its name (the scenario group name)."""
     if group in objects:
         return group
@@ -231,7 +231,7 @@ def _group(objects: dict[str, ObjectTruth], group: str, names: list[str], target
         centre = np.mean([w.centre_world for w in wholes], axis=0)
     labels = tuple(sorted({lbl for w in wholes for lbl in w.labels}))
     whole = SurfaceTruth(group, None, labels, np.asarray(centre), _mean_fraction(wholes), aim="centroid", members=tuple(w.labels for w in wholes))
-    objects[group] = ObjectTruth(group, GROUP_CATEGORY_PREFIX + members[0].category, whole, parts)
+    objects[group] = ObjectSurfaces(group, GROUP_CATEGORY_PREFIX + members[0].category, whole, parts)
     return group
 
 
@@ -240,7 +240,7 @@ def _mean_fraction(surfaces: list[SurfaceTruth]) -> dict[str, float]:
     return {v: float(np.mean([s.fraction_in(v) for s in surfaces])) for v in views}
 
 
-def _part_or_none(objects: dict[str, ObjectTruth], name: str | None, part: str | None) -> str | None:
+def _part_or_none(objects: dict[str, ObjectSurfaces], name: str | None, part: str | None) -> str | None:
     if name is None or part is None:
         return None
     return part if part in objects[name].parts else None

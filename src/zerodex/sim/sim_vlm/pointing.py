@@ -14,7 +14,7 @@ import numpy as np
 
 from zerodex.geometry.camera import Camera
 from zerodex.sim.sim_vlm.profile import NoiseProfile
-from zerodex.sim.sim_vlm.truth import UNLABELLED, SurfaceTruth, ViewTruth
+from zerodex.sim.sim_vlm.truth import UNLABELLED, LabelledView, SurfaceTruth
 
 PointReason = Literal["visible", "surface_at_centre", "occluded_null", "out_of_frame"]
 
@@ -61,7 +61,7 @@ def visible_centre_px(mask: np.ndarray) -> np.ndarray | None:
 
 
 def point_in_view(
-    view: ViewTruth, surface: SurfaceTruth, profile: NoiseProfile, rng: np.random.Generator
+    view: LabelledView, surface: SurfaceTruth, profile: NoiseProfile, rng: np.random.Generator
 ) -> PointOutcome:
     """Where the simulated VLM points for `surface` in `view` (the issue's occlusion rule, plus noise).
 
@@ -110,7 +110,7 @@ def point_in_view(
     return PointOutcome(uv, aimed, reason, label)
 
 
-def _projected_centre_px(view: ViewTruth, surface: SurfaceTruth) -> np.ndarray | None:
+def _projected_centre_px(view: LabelledView, surface: SurfaceTruth) -> np.ndarray | None:
     """(2,) the pixel (integer u, v) containing the surface's projected centre, or None out of frame."""
     camera = view.camera
     proj = camera.project(surface.centre_world[None, :])
@@ -155,7 +155,7 @@ def noisy_box_yx_1000(
 
 
 def box_in_view(
-    view: ViewTruth,
+    view: LabelledView,
     point: PointOutcome,
     surface: SurfaceTruth,
     surface_of_label: Mapping[int, tuple[int, ...]],

@@ -26,8 +26,9 @@ Aim = Literal["visible_centre", "region", "centroid"]
 
 
 @dataclass(frozen=True, eq=False)
-class ViewTruth:
-    """One camera's rendered view: the camera and an (H, W) int32 map of surface labels."""
+class LabelledView:
+    """One camera's rendered view as the simulated VLM sees it: the camera and an (H, W) int32 map
+    of surface labels (not `zerodex.sim.ground_truth.ViewTruth`, the simulator's fuller record)."""
 
     camera: Camera
     labels: np.ndarray
@@ -147,8 +148,9 @@ class SurfaceTruth:
 
 
 @dataclass(frozen=True, eq=False)
-class ObjectTruth:
-    """A known object: unique name, category, its parts by part name, and the object as a whole."""
+class ObjectSurfaces:
+    """An object as the surfaces a query can point at: unique name, category, its parts by part name,
+    and the object as a whole (not `zerodex.sim.ground_truth.ObjectTruth`, which holds pose and meshes)."""
 
     name: str
     category: str
@@ -218,8 +220,8 @@ class SimTruth:
     identity (see `seed_key`); hand-built truths without one share the empty key.
     """
 
-    views: tuple[ViewTruth, ...]
-    objects: Mapping[str, ObjectTruth]
+    views: tuple[LabelledView, ...]
+    objects: Mapping[str, ObjectSurfaces]
     task: TaskTruth | None = None
     source: str = "<memory>"
     seed_key: SeedKey = field(default_factory=SeedKey)
@@ -242,13 +244,13 @@ class SimTruth:
     def view_names(self) -> tuple[str, ...]:
         return tuple(v.name for v in self.views)
 
-    def view(self, name: str) -> ViewTruth:
+    def view(self, name: str) -> LabelledView:
         for v in self.views:
             if v.name == name:
                 return v
         raise SimVLMError(f"{self.source}: no view named '{name}' (views: {', '.join(self.view_names)})")
 
-    def object(self, name: str) -> ObjectTruth:
+    def object(self, name: str) -> ObjectSurfaces:
         try:
             return self.objects[name]
         except KeyError:
