@@ -1,7 +1,8 @@
 """The known objects of a simulated scene: what a real rig would get from scanning and pose estimation.
 
-Each library object's own mesh at its current pose, and the table top as a fixed box. This is the
-scene geometry the pipeline may use; part labels, segmentation and evaluation targets stay in sim/.
+Each library object's own mesh at its current pose, and the table top as a fixed box: the simulated
+table's slab (same extent and thickness). This is the scene geometry the pipeline may use; part
+labels, segmentation and evaluation targets stay in sim/.
 """
 
 from __future__ import annotations
@@ -10,10 +11,7 @@ import numpy as np
 import trimesh
 
 from zerodex.known_objects import KnownObject
-from zerodex.sim.world import TABLE_HALF_SIZE_XY_M, TABLE_TOP_Z_M
-
-#: Thickness of the table box handed to the pipeline (only its top face matters).
-TABLE_THICKNESS_M = 0.05
+from zerodex.sim.world import TABLE_HALF_SIZE_XY_M, TABLE_THICKNESS_M, TABLE_TOP_Z_M
 
 
 def known_objects_from_scene(scene) -> tuple[KnownObject, ...]:

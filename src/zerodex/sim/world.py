@@ -25,6 +25,7 @@ if TYPE_CHECKING:  # the object library is another module's; only its interface 
 TABLE_TOP_Z_M = 0.75
 #: Half extents of the table top (x, y), metres; the table is centred on the world origin.
 TABLE_HALF_SIZE_XY_M = (0.60, 0.45)
+#: Thickness of the table top slab, metres (its top face at TABLE_TOP_Z_M; legs below it).
 TABLE_THICKNESS_M = 0.04
 #: Robot base on the table, at the back edge, facing +x.
 ROBOT_BASE_POS_WORLD = (-0.40, 0.0, TABLE_TOP_Z_M)
