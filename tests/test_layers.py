@@ -15,8 +15,8 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "zerodex"
 
-#: Imported by everyone: the error root and atomic file writes.
-FOUNDATION = frozenset({"errors", "atomic"})
+#: Imported by everyone: the error root, atomic file writes and folders written as one unit.
+FOUNDATION = frozenset({"errors", "atomic", "run_folder"})
 #: Values every layer and environment passes around (a capture, its known objects, its picture).
 LOW_FLOOR = frozenset({"capture", "known_objects", "contact_sheet"})
 _BASE = FOUNDATION | {"geometry"}
@@ -28,6 +28,7 @@ ALLOWED: dict[str, frozenset[str]] = {
     "__init__": FOUNDATION,
     "errors": frozenset(),
     "atomic": frozenset({"errors"}),
+    "run_folder": frozenset({"errors", "atomic"}),
     "geometry": FOUNDATION,
     "robot": _BASE,
     "contact_sheet": _BASE | LOW_FLOOR,

@@ -4,9 +4,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from zerodex.robot.arm import HOME_QPOS_ARM
 from zerodex.sim import robot as robot_mod
 from zerodex.sim.errors import SimError
-from zerodex.sim.robot import HOME_QPOS_ARM, Robot, add_robot, build_robot_only_model
+from zerodex.sim.robot import Robot, add_robot, build_robot_only_model
 
 DT = 0.002
 # A second arm pose, inside the limits and collision-free, moved to from home in the tracking test.
@@ -233,7 +234,7 @@ def test_binding_with_the_wrong_prefix_names_the_missing_element(robot_model):
 
 @pytest.mark.parametrize(
     ("T", "match"),
-    [(np.eye(3), "4x4"), (np.diag([1.0, 1.0, -1.0, 1.0]), "orthonormal"), (np.diag([2.0, 1, 1, 1]), "orthonormal")],
+    [(np.eye(3), "4x4"), (np.diag([1.0, 1.0, -1.0, 1.0]), "reflection"), (np.diag([2.0, 1, 1, 1]), "orthonormal")],
 )
 def test_add_robot_rejects_bad_base_poses(T, match):
     with pytest.raises(SimError, match=match):

@@ -41,6 +41,35 @@ class AnchorAlignment:
     degenerate: bool
 
 
+def rigid_transform(T: np.ndarray, name: str = "T") -> np.ndarray:
+    """(4, 4) float64 copy of `T` once checked to be a rigid transform; GeometryError naming `name`.
+
+    Checked: shape (4, 4), finite, last row [0, 0, 0, 1] (within 1e-9), rotation orthonormal
+    within `ORTHONORMAL_TOLERANCE` and of determinant +1. The one validator of 4x4 transforms:
+    layers that take a pose call it and re-raise with their own context and error type.
+    """
+    arr = np.array(T, dtype=np.float64)
+    if arr.shape != (4, 4) or not np.all(np.isfinite(arr)):
+        raise GeometryError(f"{name} must be a finite 4x4 rigid transform, got shape {arr.shape}")
+    if np.any(np.abs(arr[3] - [0.0, 0.0, 0.0, 1.0]) > 1e-9):
+        raise GeometryError(f"{name}: last row must be [0, 0, 0, 1], got {arr[3].tolist()}")
+    rotation_matrix(arr[:3, :3], f"{name}'s rotation")
+    return arr
+
+
+def rotation_matrix(R: np.ndarray, name: str = "R") -> np.ndarray:
+    """(3, 3) float64 copy of `R` once checked to be a rotation (orthonormal, determinant +1)."""
+    arr = np.array(R, dtype=np.float64)
+    if arr.shape != (3, 3) or not np.all(np.isfinite(arr)):
+        raise GeometryError(f"{name} must be a finite 3x3 rotation, got shape {arr.shape}")
+    err = float(np.max(np.abs(arr.T @ arr - np.eye(3))))
+    if err > ORTHONORMAL_TOLERANCE:
+        raise GeometryError(f"{name} is not orthonormal (max |R^T R - I| = {err:.1e})")
+    if np.linalg.det(arr) < 0:
+        raise GeometryError(f"{name} has determinant -1 (a reflection)")
+    return arr
+
+
 def T_from_R_t(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     """4x4 rigid transform from a (3, 3) rotation and a (3,) translation (checked orthonormal, det +1)."""
     R = _rotation(R, "R")
@@ -252,15 +281,7 @@ def _transform(T: np.ndarray) -> np.ndarray:
 
 
 def _rotation(R: np.ndarray, name: str) -> np.ndarray:
-    arr = np.asarray(R, dtype=np.float64)
-    if arr.shape != (3, 3) or not np.all(np.isfinite(arr)):
-        raise GeometryError(f"{name} must be a finite 3x3 rotation, got shape {arr.shape}")
-    err = float(np.max(np.abs(arr.T @ arr - np.eye(3))))
-    if err > ORTHONORMAL_TOLERANCE:
-        raise GeometryError(f"{name} is not orthonormal (max |R^T R - I| = {err:.1e})")
-    if np.linalg.det(arr) < 0:
-        raise GeometryError(f"{name} has determinant -1 (a reflection)")
-    return arr
+    return rotation_matrix(R, name)
 
 
 def _vector(v: np.ndarray, name: str) -> np.ndarray:

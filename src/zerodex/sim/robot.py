@@ -1,8 +1,12 @@
-"""The xArm7 arm with the Inspire right hand at its flange: model building and runtime control.
+"""The simulated xArm7 with the Inspire right hand: servos on the robot description, runtime control.
 
-`add_robot` composes the robot into a world `mujoco.MjSpec` (the scene builder adds table,
-objects and cameras to the same spec); after compiling, `Robot` binds to (model, data) and gives
-joint and actuator bookkeeping, commands, the home pose and frame getters.
+The robot itself (assembly from robosuite's assets, joint names and limits, home pose, the
+hand's linkage, the mount and frames) is described in `zerodex.robot`. `build_robot_spec` adds
+what the simulated plant needs: position servos with their gains, rotor inertia, gravity
+compensation and the hand's drive (`zerodex.sim.hand`). `add_robot` composes the robot into a
+world `mujoco.MjSpec` (the scene builder adds table, objects and cameras to the same spec);
+after compiling, `Robot` binds to (model, data) and gives joint and actuator bookkeeping,
+commands, the home pose and frame getters.
 
 Arm control: one position servo per joint (``tau = kp (ctrl - q) - kv qdot``) with gravity
 compensated on every robot body, as the real controller does. `Robot.set_arm_targets` feeds a
@@ -14,17 +18,20 @@ servo a PD on both the position and the velocity error. Requires an implicit int
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from zerodex.sim import hand as hand_mod
-from zerodex.sim.assets import robot_assets
+from zerodex.geometry.errors import GeometryError
+from zerodex.geometry.se3 import matrix_to_quat_wxyz, rigid_transform
+from zerodex.robot import hand as hand_mod
+from zerodex.robot.arm import ARM_JOINT_NAMES, ARM_TORQUE_LIMIT_NM, BASE_BODY, HOME_QPOS_ARM
+from zerodex.robot.errors import RobotError
+from zerodex.robot.hand_command import check_command_rad, normalized_to_rad
+from zerodex.robot.mjcf import HAND_ROOT_BODY, arm_description, hand_description, mount_hand
+from zerodex.robot.mounting import FINGERTIP_SITES, FLANGE_SITE, HAND_PREFIX, PALM_SITE
 from zerodex.sim.errors import SimError
-
-ARM_JOINT_NAMES: tuple[str, ...] = tuple(f"joint{i}" for i in range(1, 8))
-"""The arm's joints as named in robosuite's xarm7/robot.xml (before the robot prefix)."""
+from zerodex.sim.hand import add_hand_servos
 
 ARM_KP: tuple[float, ...] = (3000.0, 3000.0, 2000.0, 2000.0, 1000.0, 1000.0, 500.0)
 """Position gains of the arm servos (N m/rad)."""
@@ -32,41 +39,6 @@ ARM_KV: tuple[float, ...] = (60.0, 60.0, 40.0, 40.0, 20.0, 20.0, 10.0)
 """Velocity gains of the arm servos (N m s/rad); kv/kp = 0.02 s for every joint."""
 ARM_ARMATURE: tuple[float, ...] = (0.1, 0.1, 0.05, 0.05, 0.02, 0.02, 0.01)
 """Reflected rotor inertia of the harmonic drives (kg m^2)."""
-ARM_TORQUE_LIMIT_NM: tuple[float, ...] = (50.0, 50.0, 32.0, 32.0, 32.0, 20.0, 20.0)
-"""xArm7 joint torque limits (N m), on top of the gravity compensation."""
-
-HOME_QPOS_ARM: tuple[float, ...] = (0.0, -0.35, 0.0, 0.9, 0.0, 1.25, 0.0)
-"""Home: arm raised in front of the base, hand open pointing down (rad)."""
-
-HAND_PREFIX = "hand/"
-"""Name prefix of the hand's elements inside the robot (after the robot prefix)."""
-FLANGE_SITE = "flange"
-PALM_SITE = HAND_PREFIX + "palm"
-FINGERTIP_SITES: dict[str, str] = {
-    "little": HAND_PREFIX + "tip_little",
-    "ring": HAND_PREFIX + "tip_ring",
-    "middle": HAND_PREFIX + "tip_middle",
-    "index": HAND_PREFIX + "tip_index",
-    "thumb": HAND_PREFIX + "tip_thumb",
-}
-BASE_BODY = "base"
-
-# Rotation from link7 (flange, z out of the arm) to the palm mesh frame of robosuite's hand,
-# whose fingers point along -y and whose palm faces -x: fingers along the flange axis.
-_R_LINK7_PALMMESH = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, -1.0, 0.0]])
-# Palm frame in the palm mesh frame: x towards the fingertips, z out of the palm (the approach
-# direction of a grasp), y towards the little finger. Origin on the palm surface, at its centre.
-_R_PALMMESH_PALM = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-_P_PALMMESH_PALM = np.array([-0.02, -0.065, -0.003])
-# Fingertip points in their distal bodies (centres of the mesh tips), metres.
-_FINGERTIPS = {
-    "tip_little": ("r_pinky_distal", (0.0, 0.034, -0.005)),
-    "tip_ring": ("r_ring_distal", (-0.0007, 0.042, -0.005)),
-    "tip_middle": ("r_middle_distal", (-0.0012, 0.045, -0.005)),
-    "tip_index": ("r_index_distal", (-0.0011, 0.042, -0.005)),
-    "tip_thumb": ("r_thumb_distal", (0.019, 0.0106, -0.006)),
-}
-
 
 @dataclass(frozen=True)
 class RobotSpecHandle:
@@ -85,23 +57,14 @@ class RobotSpecHandle:
 
 
 def build_robot_spec() -> mujoco.MjSpec:
-    """A standalone spec of the arm with the coupled Inspire hand at its flange (root: ``base``).
+    """A standalone spec of the simulated arm with the coupled Inspire hand at its flange (root: ``base``).
 
-    robosuite's torque motors, cameras and end-effector marker bodies are removed; position
-    servos, gravity compensation, armature, the flange, palm and fingertip sites, and the
-    base/link1 contact exclusion are added. Raises SimError when robosuite is not installed.
+    The robot description (`zerodex.robot.mjcf`) gets position servos (gains `ARM_KP`, `ARM_KV`,
+    torque limits `ARM_TORQUE_LIMIT_NM`), rotor inertia, the hand's drive and gravity
+    compensation on every body. Raises RobotError when robosuite is not installed.
     """
-    assets = robot_assets()
-    arm = _load_spec(assets.arm_xml)
-    hand = _load_spec(assets.hand_xml)
-    if arm.compiler.degree or hand.compiler.degree:
-        raise SimError("robot assets: robosuite's arm and hand XMLs are expected to use radians")
-
-    for actuator in list(arm.actuators):
-        arm.delete(actuator)
-    for camera in list(arm.cameras):
-        arm.delete(camera)
-    arm.delete(arm.body("right_hand"))
+    arm = arm_description()
+    hand = hand_description()
     for name, kp, kv, armature, limit in zip(
         ARM_JOINT_NAMES, ARM_KP, ARM_KV, ARM_ARMATURE, ARM_TORQUE_LIMIT_NM
     ):
@@ -113,33 +76,8 @@ def build_robot_spec() -> mujoco.MjSpec:
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         act.forcerange = np.array([-limit, limit])
         act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    arm.add_exclude(name="base_link1", bodyname1=BASE_BODY, bodyname2="link1")
-
-    link7 = arm.body("link7")
-    # robosuite's xarm7 leaves link7 (the 28 mm flange disc) without a geom; restore it.
-    if not any(g.type == mujoco.mjtGeom.mjGEOM_MESH for g in link7.geoms):
-        link7.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="link7", material="white", group=1)
-    link7.add_site(name=FLANGE_SITE, pos=[0.0, 0.0, 0.0], size=[0.005, 0, 0], group=4)
-
-    hand_mod.couple_hand_spec(hand)
-    hand_mod.set_real_hand_masses(hand)
-    for geom in hand.geoms:  # collision meshes duplicate the visual ones: hide them (group 3)
-        if geom.contype != 0 or geom.conaffinity != 0:
-            geom.group = 3
-    hand.delete(hand.body("eef"))
-    palm_body = hand.body("r_palm")
-    palm_body.add_site(
-        name="palm", pos=_P_PALMMESH_PALM, quat=_mat_to_quat(_R_PALMMESH_PALM),
-        size=[0.005, 0, 0], group=4,
-    )
-    for site_name, (body_name, pos) in _FINGERTIPS.items():
-        hand.body(body_name).add_site(name=site_name, pos=list(pos), size=[0.004, 0, 0], group=4)
-    hand_root = hand.body("right_hand")
-    hand_root.quat = np.array([1.0, 0.0, 0.0, 0.0])
-    hand.option.integrator = arm.option.integrator
-    mount = link7.add_frame(pos=[0.0, 0.0, 0.0], quat=_mat_to_quat(_R_LINK7_PALMMESH))
-    mount.attach_body(hand_root, HAND_PREFIX, "")
-
+    add_hand_servos(hand)
+    mount_hand(arm, hand)
     for body in arm.bodies:
         if body.name != "world":
             body.gravcomp = 1.0
@@ -163,7 +101,7 @@ def add_robot(
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     robot.option.integrator = spec.option.integrator
     robot.option.timestep = spec.option.timestep
-    frame = spec.worldbody.add_frame(pos=T[:3, 3], quat=_mat_to_quat(T[:3, :3]))
+    frame = spec.worldbody.add_frame(pos=T[:3, 3], quat=matrix_to_quat_wxyz(T[:3, :3]))
     frame.attach_body(robot.body(BASE_BODY), prefix, "")
     return RobotSpecHandle(prefix=prefix, T_world_base=T.copy())
 
@@ -218,7 +156,7 @@ class Robot:
         self.base_body_id = self._id(mujoco.mjtObj.mjOBJ_BODY, prefix + BASE_BODY)
         self.body_ids = _subtree_bodies(model, self.base_body_id)
         self.geom_ids = np.flatnonzero(np.isin(model.geom_bodyid, self.body_ids))
-        self.hand_body_ids = _subtree_bodies(model, self._id(mujoco.mjtObj.mjOBJ_BODY, hp + "right_hand"))
+        self.hand_body_ids = _subtree_bodies(model, self._id(mujoco.mjtObj.mjOBJ_BODY, hp + HAND_ROOT_BODY))
         self.hand_geom_ids = np.flatnonzero(np.isin(model.geom_bodyid, self.hand_body_ids))
         self.flange_site_id = self._id(mujoco.mjtObj.mjOBJ_SITE, prefix + FLANGE_SITE)
         self.palm_site_id = self._id(mujoco.mjtObj.mjOBJ_SITE, prefix + PALM_SITE)
@@ -248,11 +186,11 @@ class Robot:
     def set_hand_command(self, command_rad: np.ndarray, data: mujoco.MjData | None = None) -> None:
         """Command the 6 hand DoF (order `hand_dof_names`) with driving-joint angles in radians."""
         d = self.data if data is None else data
-        d.ctrl[self.hand_actuator_ids] = hand_mod.check_command_rad(command_rad)
+        d.ctrl[self.hand_actuator_ids] = _sim_error(check_command_rad, command_rad)
 
     def set_hand_command_normalized(self, command_01: np.ndarray, data: mujoco.MjData | None = None) -> None:
         """Command the 6 hand DoF in 0 (open) .. 1 (closed; thumb rotation: fully opposed)."""
-        self.set_hand_command(hand_mod.normalized_to_rad(command_01), data)
+        self.set_hand_command(_sim_error(normalized_to_rad, command_01), data)
 
     def reset_home(self, data: mujoco.MjData | None = None) -> None:
         """Put the arm at home and the hand open, at rest, with the servos holding there."""
@@ -264,7 +202,7 @@ class Robot:
         """Teleport arm and hand (coupled joints consistent) at rest, servos holding, then mj_forward."""
         d = self.data if data is None else data
         q = self._check_arm(q_arm_rad, "arm configuration")
-        cmd = hand_mod.check_command_rad(hand_command_rad)
+        cmd = _sim_error(check_command_rad, hand_command_rad)
         d.qpos[self.arm_qpos_adr] = q
         d.qvel[self.arm_dof_adr] = 0.0
         angles = hand_mod.coupled_joint_angles(cmd)
@@ -393,19 +331,6 @@ class Robot:
         return int(i)
 
 
-def _load_spec(path: Path) -> mujoco.MjSpec:
-    """Load an XML as a spec, making mesh paths absolute so it can be attached anywhere."""
-    try:
-        spec = mujoco.MjSpec.from_file(str(path))
-    except Exception as exc:  # mujoco raises ValueError with the parser's message
-        raise SimError(f"robot assets: cannot parse {path}: {exc}") from exc
-    mesh_dir = (path.parent / (spec.meshdir or "")).resolve()
-    for mesh in spec.meshes:
-        mesh.file = str((mesh_dir / mesh.file).resolve())
-    spec.meshdir = ""
-    return spec
-
-
 def _subtree_bodies(model: mujoco.MjModel, root_id: int) -> np.ndarray:
     ids = []
     for b in range(model.nbody):
@@ -417,21 +342,16 @@ def _subtree_bodies(model: mujoco.MjModel, root_id: int) -> np.ndarray:
     return np.array(ids, dtype=np.int64)
 
 
-def _mat_to_quat(R: np.ndarray) -> np.ndarray:
-    """Rotation matrix -> quaternion w, x, y, z."""
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).reshape(9))
-    return q
+def _sim_error(check, value):
+    """`check(value)`, with the robot description's RobotError raised as the simulator's SimError."""
+    try:
+        return check(value)
+    except RobotError as exc:
+        raise SimError(str(exc)) from None
 
 
 def _check_transform(T: np.ndarray, what: str) -> np.ndarray:
-    T = np.asarray(T, dtype=np.float64)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise SimError(f"{what}: expected a finite 4x4 transform, got shape {T.shape}")
-    R = T[:3, :3]
-    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if err > 1e-6 or np.linalg.det(R) < 0:
-        raise SimError(f"{what}: rotation is not orthonormal (max |R^T R - I| = {err:.1e})")
-    if np.any(np.abs(T[3] - [0, 0, 0, 1]) > 1e-9):
-        raise SimError(f"{what}: last row must be [0, 0, 0, 1], got {T[3].tolist()}")
-    return T
+    try:
+        return rigid_transform(T, what)
+    except GeometryError as exc:
+        raise SimError(str(exc)) from None

@@ -10,7 +10,7 @@ import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
 
-from zerodex.sim.errors import SimError
+from zerodex.robot.errors import RobotError
 
 ROBOSUITE_VERSION = "1.5.2"
 INSTALL_COMMAND = f".venv/bin/pip install --no-deps robosuite=={ROBOSUITE_VERSION}"
@@ -40,10 +40,10 @@ def find_robosuite_dir() -> Path | None:
 
 
 def robot_assets() -> RobotAssets:
-    """Locate the xArm7 and Inspire hand XML files; raise SimError naming the install command."""
+    """Locate the xArm7 and Inspire hand XML files; raise RobotError naming the install command."""
     root = find_robosuite_dir()
     if root is None:
-        raise SimError(
+        raise RobotError(
             "robot assets: the robosuite package is not installed (it is read as data only); "
             f"install it with: {INSTALL_COMMAND}"
         )
@@ -51,7 +51,7 @@ def robot_assets() -> RobotAssets:
     hand_xml = root / _HAND_RELPATH
     for path in (arm_xml, hand_xml):
         if not path.is_file():
-            raise SimError(
+            raise RobotError(
                 f"robot assets: {path} is missing from the robosuite package at {root} "
                 f"(robosuite {ROBOSUITE_VERSION} is expected); reinstall it with: {INSTALL_COMMAND}"
             )

@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from zerodex.sim import assets
-from zerodex.sim.errors import SimError
+from zerodex.robot import assets
+from zerodex.robot.errors import RobotError
 
 
 def test_installed_assets_are_found_as_files():
@@ -17,9 +17,9 @@ def test_installed_assets_are_found_as_files():
     assert found.robosuite_dir == Path(importlib.util.find_spec("robosuite").origin).parent
 
 
-def test_missing_package_raises_sim_error_with_install_command(monkeypatch):
+def test_missing_package_raises_robot_error_with_install_command(monkeypatch):
     monkeypatch.setattr(assets, "find_robosuite_dir", lambda: None)
-    with pytest.raises(SimError) as info:
+    with pytest.raises(RobotError) as info:
         assets.robot_assets()
     message = str(info.value)
     assert ".venv/bin/pip install --no-deps robosuite==1.5.2" in message
@@ -29,7 +29,7 @@ def test_missing_package_raises_sim_error_with_install_command(monkeypatch):
 def test_package_without_the_xml_files_names_the_missing_file(monkeypatch, tmp_path):
     (tmp_path / "robosuite").mkdir()
     monkeypatch.setattr(assets, "find_robosuite_dir", lambda: tmp_path / "robosuite")
-    with pytest.raises(SimError) as info:
+    with pytest.raises(RobotError) as info:
         assets.robot_assets()
     message = str(info.value)
     assert "xarm7/robot.xml" in message
@@ -54,9 +54,9 @@ def test_locator_does_not_import_robosuite():
     assert "robosuite" not in sys.modules
 
 
-def test_building_the_robot_without_assets_raises_sim_error(monkeypatch):
-    from zerodex.sim import robot
+def test_building_the_robot_without_assets_raises_robot_error(monkeypatch):
+    from zerodex.robot import mjcf
 
     monkeypatch.setattr(assets, "find_robosuite_dir", lambda: None)
-    with pytest.raises(SimError, match="pip install --no-deps robosuite==1.5.2"):
-        robot.build_robot_only_model()
+    with pytest.raises(RobotError, match="pip install --no-deps robosuite==1.5.2"):
+        mjcf.build_robot_description()
