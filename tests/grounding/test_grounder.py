@@ -71,8 +71,12 @@ class OracleVLM(VLMBackend):
 
     name = "oracle"
 
-    def __init__(self, rig, points_world, null_views=(), wrong_views=(), best_view="cam0", vote=True, tool=False, null_labels=()):
+    def __init__(self, rig, points_world, null_views=(), wrong_views=(), best_view="cam0", vote=True, tool=False, null_labels=(),
+                 offsets_px=None, decline_views=(), decline_first_only=False):
         super().__init__(model="oracle")
+        self.offsets_px = dict(offsets_px or {})
+        self.decline_views, self.decline_first_only = set(decline_views), decline_first_only
+        self.vote_queries = []
         self.tool = tool
         self.null_labels = set(null_labels)
         self.rig, self.points_world = rig, points_world
@@ -80,7 +84,8 @@ class OracleVLM(VLMBackend):
         self.kinds = []
 
     def _yx(self, view, point):
-        return [float(v) for v in self.rig[view].pixels_to_yx_1000(self.rig[view].project_points(point[None])[0:1])[0]]
+        uv = self.rig[view].project_points(point[None])[0:1] + np.asarray(self.offsets_px.get(view, (0.0, 0.0)))
+        return [float(v) for v in self.rig[view].pixels_to_yx_1000(uv)[0]]
 
     async def respond(self, query):
         self.kinds.append(query.kind)
@@ -122,7 +127,10 @@ class OracleVLM(VLMBackend):
         elif isinstance(query, RayVoteQuery):
             truth = self._yx(query.view, self.points_world[query.target.label])
             d = [np.hypot(m.yx_1000[0] - truth[0], m.yx_1000[1] - truth[1]) for m in query.markers]
-            order = np.argsort(d)[: query.top_m] if self.vote else []
+            asked_before = any(q.view == query.view and q.target.name == query.target.name for q in self.vote_queries)
+            self.vote_queries.append(query)
+            declines = query.view in self.decline_views and not (self.decline_first_only and asked_before)
+            order = np.argsort(d)[: query.top_m] if self.vote and not declines else []
             ans = RayVoteAnswer(reasoning="nearest markers to the handle", candidates=[query.markers[i].index for i in order])
         elif isinstance(query, GraspAffordanceQuery):
             cam = self.rig[query.view]
@@ -280,3 +288,31 @@ def test_ground_keypoint_regrounds_one_point_as_ground_does():
     assert np.allclose(again.keypoint.point_world, grasp.point_world)
     assert sorted(set(vlm.kinds)) == ["ray_vote", "reference_points", "view_points"]
     assert [r["round"] for r in again.rounds] == [1, 2] and again.marked_views
+
+
+def _stereo_rig():
+    """A stereo pair (cam0, cam0b: 10 cm apart, parallel) and one side view (cam1) 90 degrees around."""
+    K = intrinsics_from_vertical_fov(640, 480, np.deg2rad(60))
+    target = np.array([0.0, 0.0, 0.05])
+    eye = np.array([0.8, 0.0, 0.6])
+    T0 = T_world_cam_look_at(eye, target)
+    shift = 0.10 * T0[:3, 0]  # along the left camera's x axis
+    return Rig((
+        Camera("cam0", K, 640, 480, T0),
+        Camera("cam0b", K, 640, 480, T_world_cam_look_at(eye + shift, target + shift)),
+        Camera("cam1", K, 640, 480, T_world_cam_look_at(np.array([0.0, 0.8, 0.6]), target)),
+    ))
+
+
+def test_a_stereo_pair_tie_is_won_by_the_wide_pair():
+    # The partner's answer is 25 px off along the baseline and the side view's 8 px off: every pair
+    # of views is supported by 2 of 3, and the stereo pair's near-parallel rays meet with the
+    # smallest error, 1.1 m from the handle; the wide pair (cam0, cam1) is 2.7 cm off.
+    rig = _stereo_rig()
+    vlm = OracleVLM(rig, POINTS, offsets_px={"cam0b": (25.0, 0.0), "cam1": (8.0, 8.0)})
+    result = Grounder(vlm, GrounderConfig(affordance="off", refine=False)).ground_sync(_capture(rig), _known())
+    grasp = result.keypoint("GRASP")
+    assert grasp.lift.support == 2 and set(grasp.lift.support_views) == {"cam0", "cam1"}
+    assert grasp.method == "triangulation" and grasp.accepted_triangulation
+    assert np.linalg.norm(grasp.point_world - HANDLE_WORLD) < 0.04
+    assert "ray_vote" not in vlm.kinds

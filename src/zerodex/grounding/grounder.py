@@ -570,7 +570,7 @@ def lift_keypoint(rig: Rig, target: PointTarget, per_view: Mapping[str, PointsAn
         yx = None if ans is None else ans.by_name().get(target.name)
         answers[v] = None if yx is None else (float(yx[0]), float(yx[1]))
         observations[v] = None if yx is None else rig[v].yx_1000_to_pixels(np.array(yx, dtype=float).reshape(1, 2))[0]
-    lift = robust_lift(rig, observations, epsilon_px=cfg.epsilon_px)
+    lift = robust_lift(rig, observations, epsilon_px=cfg.epsilon_px, min_angle_deg=cfg.min_triangulation_angle_deg)
     return LiftedKeypoint(target, answers, lift, accepted(lift, cfg.tau_frac, cfg.min_triangulation_angle_deg))
 
 
