@@ -142,3 +142,19 @@ def test_a_16_bit_rgb_png_is_refused_not_silently_reduced_to_8_bits(tmp_path):
     cv2.imwrite(str(tmp_path / "images" / "right.png"), np.full((24, 32, 3), 4000, np.uint16))
     with pytest.raises(CaptureError, match=r"right.png: camera 'right': image has 16 bits per channel"):
         load_capture(tmp_path)
+
+
+def test_a_subset_keeps_the_named_views_in_order_and_the_rest_of_the_capture():
+    cap = _capture()
+    sub = cap.subset(["right", "left"])
+    assert sub.camera_names == ("right", "left") and sub.rig.stereo_pairs == cap.rig.stereo_pairs
+    assert np.array_equal(sub.images["right"], cap.images["right"]) and set(sub.depth) == {"left"}
+    assert (sub.instruction, sub.scene, sub.source) == (cap.instruction, cap.scene, cap.source)
+    only = cap.subset(("right",))
+    assert only.camera_names == ("right",) and only.depth == {} and only.rig.stereo_pairs == ()
+
+
+@pytest.mark.parametrize(("names", "match"), [([], "at least one"), (["left", "top"], "'top'"), (["left", "left"], "more than once")])
+def test_a_subset_refuses_unknown_repeated_or_no_cameras(names, match):
+    with pytest.raises(CaptureError, match=match):
+        _capture().subset(names)

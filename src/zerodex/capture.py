@@ -83,6 +83,30 @@ class Capture:
     def has_depth(self, camera: str) -> bool:
         return camera in self.depth
 
+    def subset(self, names: list[str] | tuple[str, ...]) -> "Capture":
+        """The capture seen by `names` only (in that order): their cameras, images and depth maps.
+
+        Instruction, scene document and source are kept. An unknown or repeated name raises
+        CaptureError naming it; no name at all is refused too.
+        """
+        chosen = tuple(names)
+        if not chosen:
+            raise CaptureError(f"{self.source}: a subset of a capture needs at least one camera")
+        unknown = [n for n in chosen if n not in self.rig]
+        if unknown:
+            raise CaptureError(f"{self.source}: unknown camera(s) {', '.join(map(repr, unknown))} (rig: {', '.join(self.rig.names)})")
+        twice = sorted({n for n in chosen if chosen.count(n) > 1})
+        if twice:
+            raise CaptureError(f"{self.source}: camera(s) {', '.join(map(repr, twice))} named more than once")
+        return Capture(
+            rig=self.rig.subset(chosen),
+            images={n: self.images[n] for n in chosen},
+            depth={n: self.depth[n] for n in chosen if n in self.depth},
+            instruction=self.instruction,
+            scene=self.scene,
+            source=self.source,
+        )
+
 
 def save_capture(capture: Capture, directory: str | os.PathLike[str]) -> Path:
     """Write `capture` under `directory` (created if needed); every file is written atomically.

@@ -92,7 +92,6 @@ def demo(
 def _select_views(cap: Any, views: str | None) -> Any:
     if not views:
         return cap
-    from zerodex.capture import Capture
     from zerodex.errors import ZeroDexError
 
     names = list(cap.rig.names)
@@ -111,9 +110,7 @@ def _select_views(cap: Any, views: str | None) -> Any:
         twice = sorted({v for v in chosen if chosen.count(v) > 1})
         if twice:
             raise ZeroDexError(f"--views: camera {', '.join(repr(v) for v in twice)} is named more than once")
-    rig = cap.rig.subset(chosen)
-    return Capture(rig=rig, images={n: cap.images[n] for n in chosen}, depth={n: d for n, d in cap.depth.items() if n in chosen},
-                   instruction=cap.instruction, scene=cap.scene, source=cap.source)
+    return cap.subset(chosen)
 
 
 def _prepare_run_dir(run_dir: Path) -> Path:
