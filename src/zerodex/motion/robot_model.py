@@ -1,0 +1,548 @@
+"""The model motion planning checks against: the xArm7 + Inspire hand, the table and known objects.
+
+`build_planning_model(obstacles, T_world_base)` compiles one MuJoCo model from the robot
+description (`zerodex.robot`) and the obstacles the pipeline knows (the table as a box, every
+`KnownObject` as its mesh's convex hull), never from a simulator scene. `PlanningModel` answers
+forward kinematics and collision queries for an arm configuration under a `CollisionMode` (the
+hand's closure, the object carried in the palm, the object being grasped, which is not checked).
+
+Collision rules (what counts as a hit):
+    robot vs obstacle        closer than `clearance_m` (the clearance margin)
+    robot vs robot           penetrating, except adjacent links (MuJoCo's parent filter), pairs
+                             already touching at the home pose, and pairs inside the hand
+                             (closing the fingers is the grasp's business)
+    carried object vs robot  penetrating, except against the hand, which holds it
+    carried object vs scene  penetrating deeper than `attached_tolerance_m` (it starts and ends
+                             resting on a surface); asked as geom distances, since MuJoCo never
+                             collides a mocap body with a static one
+Meshes collide as their convex hulls (MuJoCo's rule): a bowl or a bin is a solid hull here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence, Union
+
+import mujoco
+import numpy as np
+
+from zerodex.known_objects import KnownObject
+from zerodex.motion.errors import MotionError
+from zerodex.robot import (
+    ARM_JOINT_NAMES,
+    BASE_BODY,
+    HAND_JOINTS,
+    HAND_PREFIX,
+    HOME_QPOS_ARM,
+    PALM_SITE,
+    build_robot_description,
+    coupled_joint_angles,
+    driver_ranges_rad,
+)
+
+XARM7_VELOCITY_LIMIT_RAD_S: tuple[float, ...] = (math.pi,) * 7
+"""xArm7 maximum joint speed, 180 deg/s on every joint (UFactory xArm7 data sheet; xarm_ros's
+MoveIt joint_limits.yaml uses 3.14 rad/s)."""
+XARM7_ACCELERATION_LIMIT_RAD_S2: tuple[float, ...] = (10.0,) * 7
+"""Planning joint acceleration limit. The data sheet gives none; UFactory's SDK is said to cap
+joint acceleration near 20 rad/s^2 (1145 deg/s^2), which we could not confirm: half of it is used."""
+
+ROBOT_PREFIX = "robot/"
+FIRST_LINK_BODY = "link1"
+ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 1
+OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 2, 1
+"""Robot geoms collide with each other and with obstacles; obstacles never with each other."""
+
+
+@dataclass(frozen=True)
+class ArmLimits:
+    """Per-joint limits of the 7 arm joints, (7,) float64 each: position (rad), speed, acceleration."""
+
+    lower_rad: np.ndarray
+    upper_rad: np.ndarray
+    velocity_rad_s: np.ndarray
+    acceleration_rad_s2: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("lower_rad", "upper_rad", "velocity_rad_s", "acceleration_rad_s2"):
+            value = np.array(getattr(self, name), dtype=np.float64)
+            if value.shape != (7,) or not np.all(np.isfinite(value)):
+                raise MotionError(f"arm limits: {name} must be 7 finite values, got {value.tolist()}")
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        if np.any(self.lower_rad >= self.upper_rad):
+            raise MotionError("arm limits: every lower position limit must lie under the upper one")
+        if np.any(self.velocity_rad_s <= 0) or np.any(self.acceleration_rad_s2 <= 0):
+            raise MotionError("arm limits: velocity and acceleration limits must be positive")
+
+    def first_violation(self, q_arm_rad: np.ndarray, tolerance_rad: float = 1e-6) -> int | None:
+        """Index of the first joint outside its position range, or None."""
+        q = np.asarray(q_arm_rad, dtype=np.float64)
+        bad = (q < self.lower_rad - tolerance_rad) | (q > self.upper_rad + tolerance_rad)
+        return int(np.flatnonzero(bad)[0]) if np.any(bad) else None
+
+
+@dataclass(frozen=True, eq=False)
+class BoxObstacle:
+    """A box in the scene: its centre pose `T_world_box` (4x4) and half extents (3,), metres."""
+
+    name: str
+    T_world_box: np.ndarray
+    half_extents_m: np.ndarray
+
+    def __post_init__(self) -> None:
+        if not self.name or "/" in self.name:
+            raise MotionError(f"box obstacle: name must be non-empty without '/', got {self.name!r}")
+        object.__setattr__(self, "T_world_box", _check_transform(self.T_world_box, f"box '{self.name}'"))
+        half = np.asarray(self.half_extents_m, dtype=np.float64)
+        if half.shape != (3,) or not np.all(np.isfinite(half)) or np.any(half <= 0):
+            raise MotionError(f"box '{self.name}': half extents must be 3 positive values, got {half.tolist()}")
+        object.__setattr__(self, "half_extents_m", half)
+
+
+Obstacle = Union[BoxObstacle, KnownObject]
+"""What the planner avoids: boxes (the table) and known objects (meshes at their poses)."""
+
+
+def table_box(
+    top_z_m: float,
+    half_size_xy_m: tuple[float, float],
+    thickness_m: float,
+    center_xy_m: tuple[float, float] = (0.0, 0.0),
+    name: str = "table",
+) -> BoxObstacle:
+    """The table top as a box whose top face lies at `top_z_m`."""
+    T = np.eye(4)
+    T[:3, 3] = [center_xy_m[0], center_xy_m[1], top_z_m - thickness_m / 2]
+    return BoxObstacle(name, T, np.array([half_size_xy_m[0], half_size_xy_m[1], thickness_m / 2]))
+
+
+@dataclass(frozen=True)
+class CollisionMode:
+    """What the hand and palm hold while a configuration is checked.
+
+    hand_rad     (6,) hand driver angles (rad, RH56 order), e.g. open or the grasp's closure
+    attached     name of the known object carried in the palm, or None
+    T_palm_obj   (4, 4) pose of the carried object in the palm frame (inverse of the grasp's
+                 T_obj_palm); required when `attached` is set
+    ignored      objects not checked at all (the one the hand is closing on)
+    """
+
+    hand_rad: np.ndarray
+    attached: str | None = None
+    T_palm_obj: np.ndarray | None = None
+    ignored: frozenset[str] = field(default_factory=frozenset)
+
+    def __post_init__(self) -> None:
+        hand = np.array(self.hand_rad, dtype=np.float64)
+        if hand.shape != (6,) or not np.all(np.isfinite(hand)):
+            raise MotionError(f"collision mode: hand_rad must be 6 finite angles, got {hand.tolist()}")
+        hand.setflags(write=False)
+        object.__setattr__(self, "hand_rad", hand)
+        if self.attached is not None:
+            if self.T_palm_obj is None:
+                raise MotionError(f"collision mode: carrying '{self.attached}' needs T_palm_obj")
+            object.__setattr__(self, "T_palm_obj", _check_transform(self.T_palm_obj, "T_palm_obj"))
+        object.__setattr__(self, "ignored", frozenset(self.ignored))
+
+
+@dataclass(frozen=True)
+class Collision:
+    """The first offending pair of a configuration: two geom labels and their signed distance (m)."""
+
+    geom_a: str
+    geom_b: str
+    distance_m: float
+
+    @property
+    def reason(self) -> str:
+        return f"collision:{self.geom_a}/{self.geom_b}"
+
+
+class PlanningModel:
+    """A compiled planning model with its own MjData; not thread-safe (one per thread).
+
+    Attributes: `model`, `data`, `limits` (ArmLimits), `home_q_arm_rad` (7,), `open_hand_rad`
+    (6,), `T_world_base` (4, 4), `clearance_m`, `attached_tolerance_m`, `obstacle_names`.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        T_world_base: np.ndarray,
+        obstacle_names: Sequence[str],
+        movable_names: Sequence[str],
+        limits: ArmLimits,
+        clearance_m: float,
+        attached_tolerance_m: float,
+    ):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.T_world_base = T_world_base.copy()
+        self.obstacle_names = tuple(obstacle_names)
+        self.movable_names = tuple(movable_names)
+        self.limits = limits
+        self.clearance_m = float(clearance_m)
+        self.attached_tolerance_m = float(attached_tolerance_m)
+        self.home_q_arm_rad = np.array(HOME_QPOS_ARM, dtype=np.float64)
+        ranges = driver_ranges_rad()
+        self.open_hand_rad = ranges[:, 0].copy()
+        self.closed_hand_rad = ranges[:, 1].copy()
+
+        m = model
+        jids = [_id(m, mujoco.mjtObj.mjOBJ_JOINT, ROBOT_PREFIX + n) for n in ARM_JOINT_NAMES]
+        self.arm_qpos_adr = m.jnt_qposadr[jids].copy()
+        self.arm_dof_adr = m.jnt_dofadr[jids].copy()
+        self._hand_qpos_adr = {
+            j.robosuite_joint: int(m.jnt_qposadr[_id(m, mujoco.mjtObj.mjOBJ_JOINT, ROBOT_PREFIX + HAND_PREFIX + j.robosuite_joint)])
+            for j in HAND_JOINTS
+        }
+        self.palm_site_id = _id(m, mujoco.mjtObj.mjOBJ_SITE, ROBOT_PREFIX + PALM_SITE)
+        base_id = _id(m, mujoco.mjtObj.mjOBJ_BODY, ROBOT_PREFIX + BASE_BODY)
+        hand_root = _id(m, mujoco.mjtObj.mjOBJ_BODY, ROBOT_PREFIX + HAND_PREFIX + "right_hand")
+        self.robot_body_ids = frozenset(_subtree(m, base_id))
+        self.hand_body_ids = frozenset(_subtree(m, hand_root))
+        self.robot_geom_ids = np.array(
+            [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in self.robot_body_ids and m.geom_contype[g]]
+        )
+        self._obstacle_geoms: dict[str, np.ndarray] = {}
+        self._object_of_body: dict[int, str] = {}
+        for name in self.obstacle_names:
+            bid = _id(m, mujoco.mjtObj.mjOBJ_BODY, "obstacle/" + name)
+            self._object_of_body[bid] = name
+            self._obstacle_geoms[name] = np.flatnonzero(m.geom_bodyid == bid)
+        self._labels = [self._label(g) for g in range(m.ngeom)]
+        self._mocap_id = {
+            name: int(m.body_mocapid[_id(m, mujoco.mjtObj.mjOBJ_BODY, "obstacle/" + name)]) for name in self.movable_names
+        }
+        self._mocap_home = (self.data.mocap_pos.copy(), self.data.mocap_quat.copy())
+        self._default_contype = m.geom_contype.copy()
+        self._default_conaffinity = m.geom_conaffinity.copy()
+        self._mode_key: tuple | None = None
+        self._mode: CollisionMode | None = None
+        self.excluded_body_pairs: frozenset[tuple[int, int]] = frozenset()
+        self.excluded_body_pairs = self._touching_at_home()
+
+    # --- kinematics ---------------------------------------------------------------------
+
+    def T_world_palm(self, q_arm_rad: np.ndarray) -> np.ndarray:
+        """(4, 4) palm pose at an arm configuration (the hand's joints do not move the palm)."""
+        self.data.qpos[self.arm_qpos_adr] = q_arm_rad
+        mujoco.mj_kinematics(self.model, self.data)
+        return self._palm_pose()
+
+    def default_mode(self) -> CollisionMode:
+        """Open hand, nothing carried, nothing ignored."""
+        return CollisionMode(self.open_hand_rad)
+
+    def set_configuration(self, q_arm_rad: np.ndarray, mode: CollisionMode) -> None:
+        """Put arm, hand and carried object of `mode` in `data` (kinematics only, no collision)."""
+        self._apply_mode(mode)
+        self.data.qpos[self.arm_qpos_adr] = q_arm_rad
+        mujoco.mj_kinematics(self.model, self.data)
+        if mode.attached is not None:
+            # The carried object is a mocap body: place it from the palm, then recompute.
+            T_world_obj = self._palm_pose() @ mode.T_palm_obj
+            mocap = self._mocap_id[mode.attached]
+            self.data.mocap_pos[mocap] = T_world_obj[:3, 3]
+            self.data.mocap_quat[mocap] = _mat_to_quat(T_world_obj[:3, :3])
+            mujoco.mj_kinematics(self.model, self.data)
+
+    # --- collision ----------------------------------------------------------------------
+
+    def first_collision(self, q_arm_rad: np.ndarray, mode: CollisionMode | None = None) -> Collision | None:
+        """The worst offending geom pair at `q_arm_rad` (7,) under `mode`, or None when free.
+
+        "Worst" is the pair deepest under its own threshold, so the answer does not depend on
+        MuJoCo's contact order.
+        """
+        mode = self.default_mode() if mode is None else mode
+        self.set_configuration(q_arm_rad, mode)
+        mujoco.mj_collision(self.model, self.data)
+        hit = self._worst_contact(mode)
+        if hit is None and mode.attached is not None:
+            hit = self._carried_hit(mode)
+        return hit
+
+    def is_free(self, q_arm_rad: np.ndarray, mode: CollisionMode | None = None) -> bool:
+        """Within joint limits and collision-free."""
+        if self.limits.first_violation(q_arm_rad) is not None:
+            return False
+        return self.first_collision(q_arm_rad, mode) is None
+
+    def min_clearance_m(
+        self, q_arm_rad: np.ndarray, mode: CollisionMode | None = None, distmax_m: float = 0.2
+    ) -> float:
+        """Smallest distance (m) between a robot geom (or the carried object) and an obstacle
+        that is checked under `mode`; `distmax_m` when nothing is that close."""
+        mode = self.default_mode() if mode is None else mode
+        self.set_configuration(q_arm_rad, mode)
+        m = self.model
+        movers = [g for g in self.robot_geom_ids if m.body_weldid[m.geom_bodyid[g]] != 0]
+        if mode.attached is not None:
+            movers += list(self._obstacle_geoms[mode.attached])
+        best = float(distmax_m)
+        for name in self.obstacle_names:
+            if name == mode.attached or name in mode.ignored:
+                continue
+            for g_obs in self._obstacle_geoms[name]:
+                for g in movers:
+                    d = mujoco.mj_geomDistance(self.model, self.data, int(g), int(g_obs), best, None)
+                    best = min(best, float(d))
+        return best
+
+    def object_names(self) -> tuple[str, ...]:
+        return self.obstacle_names
+
+    # --- helpers ------------------------------------------------------------------------
+
+    def _apply_mode(self, mode: CollisionMode) -> None:
+        key = (mode.hand_rad.tobytes(), mode.attached, mode.ignored)
+        self._mode = mode
+        if key == self._mode_key:
+            return
+        self._mode_key = key
+        angles = coupled_joint_angles(np.asarray(mode.hand_rad))
+        for joint, adr in self._hand_qpos_adr.items():
+            self.data.qpos[adr] = angles[joint]
+        self.data.mocap_pos[:] = self._mocap_home[0]
+        self.data.mocap_quat[:] = self._mocap_home[1]
+        m = self.model
+        m.geom_contype[:] = self._default_contype
+        m.geom_conaffinity[:] = self._default_conaffinity
+        for name in mode.ignored:
+            if name not in self._obstacle_geoms:
+                raise MotionError(f"collision mode: unknown object '{name}' (known: {list(self.obstacle_names)})")
+            m.geom_contype[self._obstacle_geoms[name]] = 0
+            m.geom_conaffinity[self._obstacle_geoms[name]] = 0
+        if mode.attached is not None:
+            if mode.attached not in self.movable_names:
+                raise MotionError(
+                    f"collision mode: '{mode.attached}' is not a movable known object (movable: {list(self.movable_names)})"
+                )
+            # A carried object collides with the robot and with the other obstacles.
+            m.geom_contype[self._obstacle_geoms[mode.attached]] = ROBOT_CONTYPE
+            m.geom_conaffinity[self._obstacle_geoms[mode.attached]] = ROBOT_CONAFFINITY | OBSTACLE_CONTYPE
+
+    def _worst_contact(self, mode: CollisionMode) -> Collision | None:
+        m, d = self.model, self.data
+        worst: tuple[float, int, int, float] | None = None
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if con.exclude != 0:
+                continue
+            g1, g2 = int(con.geom1), int(con.geom2)
+            threshold = self._threshold(g1, g2, mode)
+            if threshold is None or con.dist >= threshold:
+                continue
+            depth = float(con.dist) - threshold
+            if worst is None or depth < worst[0]:
+                worst = (depth, g1, g2, float(con.dist))
+        if worst is None:
+            return None
+        a, b = sorted((self._labels[worst[1]], self._labels[worst[2]]))
+        return Collision(a, b, worst[3])
+
+    def _carried_hit(self, mode: CollisionMode) -> Collision | None:
+        """The carried object against the other obstacles. MuJoCo never reports these contacts
+        (a mocap body and a static one are welded to the world alike), so ask for distances."""
+        limit = -self.attached_tolerance_m
+        for name in self.obstacle_names:
+            if name == mode.attached or name in mode.ignored:
+                continue
+            for g_obs in self._obstacle_geoms[name]:
+                for g in self._obstacle_geoms[mode.attached]:
+                    dist = mujoco.mj_geomDistance(self.model, self.data, int(g), int(g_obs), 0.01, None)
+                    if dist < limit:
+                        a, b = sorted((mode.attached, name))
+                        return Collision(a, b, float(dist))
+        return None
+
+    def _threshold(self, g1: int, g2: int, mode: CollisionMode) -> float | None:
+        """Distance under which the pair is a hit, or None when the pair is not checked."""
+        m = self.model
+        b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
+        r1, r2 = b1 in self.robot_body_ids, b2 in self.robot_body_ids
+        if r1 and r2:
+            if b1 in self.hand_body_ids and b2 in self.hand_body_ids:
+                return None
+            if (min(b1, b2), max(b1, b2)) in self.excluded_body_pairs:
+                return None
+            return 0.0
+        o1, o2 = self._object_of_body.get(b1), self._object_of_body.get(b2)
+        carried = mode.attached
+        if r1 or r2:
+            robot_body, obj = (b1, o2) if r1 else (b2, o1)
+            if obj == carried:
+                return None if robot_body in self.hand_body_ids else 0.0
+            return self.clearance_m
+        if carried is not None and carried in (o1, o2):
+            return -self.attached_tolerance_m
+        return None
+
+    def _touching_at_home(self) -> frozenset[tuple[int, int]]:
+        """Robot body pairs in contact at the home pose, open or closed hand: permanently excluded."""
+        pairs: set[tuple[int, int]] = set()
+        m = self.model
+        for hand in (self.open_hand_rad, self.closed_hand_rad):
+            self.set_configuration(self.home_q_arm_rad, CollisionMode(hand))
+            mujoco.mj_collision(m, self.data)
+            for i in range(self.data.ncon):
+                con = self.data.contact[i]
+                b1, b2 = int(m.geom_bodyid[con.geom1]), int(m.geom_bodyid[con.geom2])
+                if b1 in self.robot_body_ids and b2 in self.robot_body_ids and con.dist < 0:
+                    pairs.add((min(b1, b2), max(b1, b2)))
+        return frozenset(pairs)
+
+    def _palm_pose(self) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = self.data.site_xmat[self.palm_site_id].reshape(3, 3)
+        T[:3, 3] = self.data.site_xpos[self.palm_site_id]
+        return T
+
+    def _label(self, g: int) -> str:
+        """A geom's name in reasons: the robot body it belongs to, or the obstacle's name."""
+        m = self.model
+        bid = int(m.geom_bodyid[g])
+        if bid in self._object_of_body:
+            return self._object_of_body[bid]
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, bid) or f"body{bid}"
+        return name.removeprefix(ROBOT_PREFIX).removeprefix(HAND_PREFIX)
+
+
+def build_planning_model(
+    obstacles: Sequence[Obstacle],
+    T_world_base: np.ndarray,
+    clearance_m: float = 0.01,
+    attached_tolerance_m: float = 0.003,
+    limits: ArmLimits | None = None,
+) -> PlanningModel:
+    """Compile the robot (collision geometry only) with `obstacles` into a `PlanningModel`.
+
+    `T_world_base` (4, 4): the arm's base in the world. Fixed known objects and boxes are static;
+    the other known objects are mocap bodies so that one of them can be carried. Visual-only
+    geoms are dropped (they cost compile time and never collide).
+    """
+    T_base = _check_transform(T_world_base, "T_world_base")
+    if clearance_m < 0 or attached_tolerance_m < 0:
+        raise MotionError("clearance_m and attached_tolerance_m must be non-negative")
+    names = [o.name for o in obstacles]
+    if len(set(names)) != len(names):
+        raise MotionError(f"obstacles: duplicate names {names}")
+
+    spec = mujoco.MjSpec()
+    spec.modelname = "zerodex_planning"
+    spec.compiler.degree = False
+    robot = build_robot_description()
+    for geom in list(robot.geoms):
+        if geom.contype == 0 and geom.conaffinity == 0:
+            robot.delete(geom)
+    used = {g.meshname for g in robot.geoms}
+    for mesh in list(robot.meshes):
+        if mesh.name not in used:
+            robot.delete(mesh)
+    for geom in robot.geoms:
+        geom.contype, geom.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
+        geom.margin = 0.0
+    # Contacts inside the hand are never checked: exclude them in MuJoCo so it skips them.
+    hand_bodies = [b.name for b in robot.bodies if b.name.startswith(HAND_PREFIX) and len(b.geoms)]
+    for i, a in enumerate(hand_bodies):
+        for b in hand_bodies[i + 1:]:
+            robot.add_exclude(bodyname1=a, bodyname2=b)
+    spec.option.integrator = robot.option.integrator
+    frame = spec.worldbody.add_frame(pos=T_base[:3, 3], quat=_mat_to_quat(T_base[:3, :3]))
+    frame.attach_body(robot.body(BASE_BODY), ROBOT_PREFIX, "")
+
+    movable = []
+    for obs in obstacles:
+        if isinstance(obs, BoxObstacle):
+            T, fixed = obs.T_world_box, True
+        elif isinstance(obs, KnownObject):
+            T, fixed = obs.T_world_obj, obs.fixed
+        else:
+            raise MotionError(f"obstacles: expected BoxObstacle or KnownObject, got {type(obs).__name__}")
+        body = spec.worldbody.add_body(name="obstacle/" + obs.name, pos=T[:3, 3], quat=_mat_to_quat(T[:3, :3]))
+        if not fixed:
+            body.mocap = True
+            movable.append(obs.name)
+        geom = body.add_geom(name="obstacle/" + obs.name)
+        if isinstance(obs, BoxObstacle):
+            geom.type = mujoco.mjtGeom.mjGEOM_BOX
+            geom.size = obs.half_extents_m
+        else:
+            mesh = spec.add_mesh(name="mesh/" + obs.name)
+            mesh.uservert = np.asarray(obs.mesh_obj.vertices, dtype=np.float64).reshape(-1).tolist()
+            mesh.userface = np.asarray(obs.mesh_obj.faces, dtype=np.int64).reshape(-1).tolist()
+            geom.type = mujoco.mjtGeom.mjGEOM_MESH
+            geom.meshname = mesh.name
+        geom.contype, geom.conaffinity = OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY
+        geom.margin = clearance_m
+        if isinstance(obs, BoxObstacle) and _supports_base(obs, T_base):
+            # The surface the arm stands on always touches link1 (which spins on the base).
+            spec.add_exclude(bodyname1=ROBOT_PREFIX + FIRST_LINK_BODY, bodyname2=body.name)
+        geom.rgba = [0.6, 0.6, 0.65, 1.0]
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        raise MotionError(f"planning model: MuJoCo cannot compile it: {exc}") from exc
+
+    if limits is None:
+        jids = [_id(model, mujoco.mjtObj.mjOBJ_JOINT, ROBOT_PREFIX + n) for n in ARM_JOINT_NAMES]
+        limits = ArmLimits(
+            lower_rad=model.jnt_range[jids, 0],
+            upper_rad=model.jnt_range[jids, 1],
+            velocity_rad_s=np.array(XARM7_VELOCITY_LIMIT_RAD_S),
+            acceleration_rad_s2=np.array(XARM7_ACCELERATION_LIMIT_RAD_S2),
+        )
+    else:  # the IK's joint limits are the model's: make them the given ones
+        jids = [_id(model, mujoco.mjtObj.mjOBJ_JOINT, ROBOT_PREFIX + n) for n in ARM_JOINT_NAMES]
+        model.jnt_range[jids, 0] = limits.lower_rad
+        model.jnt_range[jids, 1] = limits.upper_rad
+    return PlanningModel(model, T_base, names, movable, limits, clearance_m, attached_tolerance_m)
+
+
+def _supports_base(box: BoxObstacle, T_world_base: np.ndarray, tolerance_m: float = 0.01) -> bool:
+    """True when the box's top face is at the base's height and under the base's origin."""
+    p_box = np.linalg.inv(box.T_world_box) @ np.append(T_world_base[:3, 3], 1.0)
+    h = box.half_extents_m
+    return bool(abs(p_box[2] - h[2]) <= tolerance_m and abs(p_box[0]) <= h[0] and abs(p_box[1]) <= h[1])
+
+
+def _check_transform(T: np.ndarray, what: str) -> np.ndarray:
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise MotionError(f"{what}: expected a finite 4x4 transform, got shape {T.shape}")
+    R = T[:3, :3]
+    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if err > 1e-6 or np.linalg.det(R) < 0:
+        raise MotionError(f"{what}: rotation is not orthonormal (max |R^T R - I| = {err:.1e})")
+    if np.any(np.abs(T[3] - [0, 0, 0, 1]) > 1e-9):
+        raise MotionError(f"{what}: last row must be [0, 0, 0, 1], got {T[3].tolist()}")
+    return T.copy()
+
+
+def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
+    i = mujoco.mj_name2id(model, obj, name)
+    if i < 0:
+        raise MotionError(f"planning model: no {obj.name.removeprefix('mjOBJ_').lower()} named {name!r}")
+    return int(i)
+
+
+def _subtree(model: mujoco.MjModel, root: int) -> list[int]:
+    out = []
+    for b in range(model.nbody):
+        a = b
+        while a > 0 and a != root:
+            a = int(model.body_parentid[a])
+        if a == root:
+            out.append(b)
+    return out
+
+
+def _mat_to_quat(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).reshape(9))
+    return q
+
+

@@ -1,0 +1,107 @@
+import math
+
+import numpy as np
+import pytest
+
+from zerodex.motion.errors import MotionError
+from zerodex.motion.robot_model import (
+    XARM7_VELOCITY_LIMIT_RAD_S,
+    ArmLimits,
+    BoxObstacle,
+    CollisionMode,
+    table_box,
+)
+from tests.motion.helpers import box_object, planning_model, table
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """Table, a block in front of the home palm and a movable cup-sized box on the table."""
+    block = box_object("block", (0.10, 0.0, 1.10), (0.04, 0.04, 0.10), fixed=True)
+    cup = box_object("cup", (0.10, 0.25, 0.80), (0.06, 0.06, 0.10))
+    return planning_model([table(), block, cup])
+
+
+def test_home_pose_is_free_and_no_arm_pair_is_excluded(scene):
+    assert scene.first_collision(scene.home_q_arm_rad) is None
+    hand = scene.hand_body_ids
+    assert all(a in hand and b in hand for a, b in scene.excluded_body_pairs)
+
+
+def test_arm_limits_follow_the_data_sheet():
+    pm = planning_model()
+    lim = pm.limits
+    deg = np.degrees
+    assert deg(lim.lower_rad[1]) == pytest.approx(-118, abs=0.5) and deg(lim.upper_rad[1]) == pytest.approx(120, abs=0.5)
+    assert deg(lim.lower_rad[3]) == pytest.approx(-11, abs=0.5) and deg(lim.upper_rad[3]) == pytest.approx(225, abs=0.5)
+    assert deg(lim.lower_rad[5]) == pytest.approx(-97, abs=0.5) and deg(lim.upper_rad[5]) == pytest.approx(180, abs=0.5)
+    assert np.allclose(lim.velocity_rad_s, XARM7_VELOCITY_LIMIT_RAD_S) and lim.velocity_rad_s[0] == pytest.approx(math.pi)
+    assert lim.first_violation(pm.home_q_arm_rad) is None
+    q = pm.home_q_arm_rad.copy()
+    q[3] = 4.0
+    assert lim.first_violation(q) == 3
+
+
+def test_palm_in_the_table_names_the_pair(scene):
+    q = scene.home_q_arm_rad.copy()
+    q[1] = 1.2  # shoulder forward: the hand goes through the table top
+    hit = scene.first_collision(q)
+    assert hit is not None and hit.reason.startswith("collision:") and "table" in hit.reason
+    assert hit.distance_m < 0
+    assert not scene.is_free(q)
+
+
+def test_clearance_margin_counts_a_near_miss_as_a_hit():
+    near = box_object("near", (0.10, 0.0, 1.10), (0.04, 0.04, 0.10), fixed=True)
+    loose = planning_model([table(), near], clearance_m=0.0)
+    q = loose.home_q_arm_rad
+    gap = loose.min_clearance_m(q)
+    assert 0.0 < gap < 0.2
+    assert loose.first_collision(q) is None
+    strict = planning_model([table(), near], clearance_m=gap + 0.005)
+    hit = strict.first_collision(q)
+    assert hit is not None and "near" in hit.reason and hit.distance_m > 0
+
+
+def test_carried_object_collides_with_the_table_but_not_with_the_hand(scene):
+    q = scene.home_q_arm_rad
+    T_palm_palm = np.eye(4)  # the box centred on the palm: overlaps the hand, which is allowed
+    holding = CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=T_palm_palm)
+    assert scene.first_collision(q, holding) is None
+    T_world_palm = scene.T_world_palm(q)
+    T_world_deep = np.eye(4)
+    T_world_deep[:3, 3] = T_world_palm[:3, 3]
+    T_world_deep[2, 3] = 0.74  # inside the table top
+    T_palm_deep = np.linalg.inv(T_world_palm) @ T_world_deep
+    hit = scene.first_collision(q, CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=T_palm_deep))
+    assert hit is not None and hit.reason == "collision:cup/table"
+    # Back to nothing carried: the cup is at its place on the table again, away from the arm.
+    assert scene.first_collision(q) is None
+
+
+def test_ignored_object_is_not_checked(scene):
+    T_world_palm = scene.T_world_palm(scene.home_q_arm_rad)
+    cup_at_palm = box_object("cup", tuple(T_world_palm[:3, 3]), (0.06, 0.06, 0.10))
+    pm = planning_model([table(), cup_at_palm])
+    q = pm.home_q_arm_rad
+    hit = pm.first_collision(q)
+    assert hit is not None and "cup" in hit.reason
+    assert pm.first_collision(q, CollisionMode(pm.open_hand_rad, ignored=frozenset({"cup"}))) is None
+
+
+def test_bad_inputs_raise_motion_errors(scene):
+    with pytest.raises(MotionError, match="half extents"):
+        BoxObstacle("b", np.eye(4), np.array([0.1, -0.1, 0.1]))
+    with pytest.raises(MotionError, match="not a movable"):
+        scene.first_collision(scene.home_q_arm_rad, CollisionMode(scene.open_hand_rad, attached="block", T_palm_obj=np.eye(4)))
+    with pytest.raises(MotionError, match="needs T_palm_obj"):
+        CollisionMode(scene.open_hand_rad, attached="cup")
+    with pytest.raises(MotionError, match="duplicate"):
+        planning_model([table(), table()])
+    with pytest.raises(MotionError, match="lower"):
+        ArmLimits(np.ones(7), np.zeros(7), np.ones(7), np.ones(7))
+
+
+def test_table_box_top_face_is_at_the_given_height():
+    box = table_box(0.75, (0.6, 0.45), 0.04)
+    assert box.T_world_box[2, 3] + box.half_extents_m[2] == pytest.approx(0.75)
