@@ -1,0 +1,143 @@
+"""Mesh-aware keypoints: invariance to the object frame, accuracy against the free lift, the checks."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from zerodex.geometry.rig import Rig
+from zerodex.geometry.robust_lift import robust_lift
+from zerodex.grounding.errors import GroundingError
+from zerodex.grounding.mesh_aware import MeshAwareConfig, mesh_aware_point, observations_from_answers
+from zerodex.known_objects import KnownObject
+
+from tests.grounding.helpers import ring_of_cameras
+
+SIGMA_PX = 8.0
+
+
+def _rig(n: int = 3) -> Rig:
+    return Rig(tuple(ring_of_cameras(n)), ())
+
+
+def _bar(centre_world: np.ndarray) -> trimesh.Trimesh:
+    """A 2 x 2 x 14 cm bar lying along y, centred at `centre_world` (a handle whose centre is the target)."""
+    bar = trimesh.creation.box((0.02, 0.14, 0.02))
+    bar.apply_translation(centre_world)
+    return bar
+
+
+def _noisy_observations(rig: Rig, point_world: np.ndarray, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    return {cam.name: cam.project(point_world[None, :]).uv_px[0] + rng.standard_normal(2) * SIGMA_PX for cam in rig}
+
+
+def _random_T(rng: np.random.Generator) -> np.ndarray:
+    q = rng.standard_normal(4)
+    T = trimesh.transformations.quaternion_matrix(q / np.linalg.norm(q))
+    T[:3, 3] = rng.uniform(-0.5, 0.5, 3)
+    return T
+
+
+def test_output_does_not_depend_on_the_frame_the_mesh_is_expressed_in():
+    rig = _rig()
+    target = np.array([0.02, -0.01, 0.04])
+    mesh_world = _bar(target)
+    table = trimesh.creation.box((0.8, 0.8, 0.04))
+    table.apply_translation([0.0, 0.0, 0.01])
+    rng = np.random.default_rng(3)
+    applied = 0
+    for draw in range(6):
+        obs = _noisy_observations(rig, target, rng)
+        free = robust_lift(rig, obs).point_world
+        base = mesh_aware_point(rig, obs, free, [KnownObject("bar", "thing", mesh_world, np.eye(4)), KnownObject("table", "table", table, np.eye(4), fixed=True)])
+        applied += base.applied
+        for _ in range(3):
+            objects = []
+            for name, mesh in (("bar", mesh_world), ("table", table)):
+                T = _random_T(rng)
+                mesh_obj = mesh.copy()
+                mesh_obj.apply_transform(np.linalg.inv(T))
+                objects.append(KnownObject(name, "thing", mesh_obj, T))
+            moved = mesh_aware_point(rig, obs, free, objects)
+            assert (moved.applied, moved.object_name, moved.reason[:8]) == (base.applied, base.object_name, base.reason[:8])
+            assert np.linalg.norm(moved.best_point_world - base.best_point_world) < 1e-3, draw
+    assert applied >= 3
+
+
+def test_the_solid_prior_beats_the_free_lift_on_a_thin_part():
+    rig = _rig()
+    target = np.array([0.0, 0.03, 0.05])
+    known = [KnownObject("bar", "thing", _bar(target), np.eye(4))]
+    rng = np.random.default_rng(0)
+    free_err, mesh_err = [], []
+    for _ in range(25):
+        obs = _noisy_observations(rig, target, rng)
+        free = np.asarray(robust_lift(rig, obs).point_world)
+        est = mesh_aware_point(rig, obs, free, known)
+        free_err.append(np.linalg.norm(free - target))
+        mesh_err.append(np.linalg.norm(est.best_point_world - target))
+    assert np.mean(mesh_err) < 0.7 * np.mean(free_err)
+
+
+def test_a_free_point_away_from_every_object_is_kept():
+    rig = _rig()
+    target = np.array([0.0, 0.0, 0.05])
+    far_bar = _bar(np.array([0.3, 0.3, 0.05]))
+    obs = _noisy_observations(rig, target, np.random.default_rng(1))
+    free = robust_lift(rig, obs).point_world
+    est = mesh_aware_point(rig, obs, free, [KnownObject("bar", "thing", far_bar, np.eye(4))])
+    assert not est.applied and "no known object" in est.reason
+    assert np.array_equal(est.best_point_world, np.asarray(free))
+
+
+def test_an_object_beside_the_rays_is_rejected_by_the_checks():
+    rig = _rig()
+    target = np.array([0.0, 0.0, 0.05])
+    # a small cube 4.5 cm beside the point: near enough to be considered, too far to explain the views
+    cube = trimesh.creation.box((0.01, 0.01, 0.01))
+    cube.apply_translation(target + [0.045, 0.0, 0.0])
+    obs = {cam.name: cam.project(target[None, :]).uv_px[0] for cam in rig}
+    free = robust_lift(rig, obs).point_world
+    est = mesh_aware_point(rig, obs, free, [KnownObject("cube", "thing", cube, np.eye(4))], MeshAwareConfig(max_free_distance_m=0.05))
+    assert not est.applied
+    assert est.reason.startswith("rejected") or "overlaps" in est.reason
+
+
+def test_answers_convert_to_pixels_and_nulls_stay_null():
+    rig = _rig()
+    obs = observations_from_answers(rig, {"cam0": (500.0, 500.0), "cam1": None})
+    assert obs["cam1"] is None
+    np.testing.assert_allclose(obs["cam0"], rig["cam0"].yx_1000_to_pixels(np.array([[500.0, 500.0]]))[0])
+
+
+def test_the_label_rule_and_bad_settings():
+    cfg = MeshAwareConfig()
+    assert cfg.applies_to("GRASP") and not cfg.applies_to("WAYPOINT")
+    with pytest.raises(GroundingError):
+        MeshAwareConfig(prior="volume")  # type: ignore[arg-type]
+    with pytest.raises(GroundingError):
+        MeshAwareConfig(max_shift_m=float("nan"))
+    with pytest.raises(GroundingError):
+        MeshAwareConfig(grid=(2, 9, 9))
+
+
+def test_a_grounder_keypoint_keeps_its_free_point_and_the_outcome():
+    from zerodex.grounding.grounder import KeypointResult
+    from zerodex.grounding.mesh_aware import apply_to_keypoint
+    from zerodex.vlm.queries import PointTarget
+
+    rig = _rig()
+    target = np.array([0.0, 0.03, 0.05])
+    obs = _noisy_observations(rig, target, np.random.default_rng(5))
+    answers = {cam.name: tuple(float(x) for x in cam.pixels_to_yx_1000(obs[cam.name][None, :])[0]) for cam in rig}
+    lift = robust_lift(rig, obs)
+    known = [KnownObject("bar", "thing", _bar(target), np.eye(4))]
+    for label, changed in (("GRASP", True), ("WAYPOINT", False)):
+        kp = KeypointResult(PointTarget(name="p", step_index=0, label=label, description="d"), np.asarray(lift.point_world),
+                            "triangulation", answers, lift, True)
+        out = apply_to_keypoint(kp, rig, known, MeshAwareConfig())
+        if changed:
+            assert out.mesh_aware is not None and out.mesh_aware.applied
+            np.testing.assert_array_equal(out.free_point_world, kp.point_world)
+            assert not np.allclose(out.point_world, kp.point_world)
+        else:
+            assert out is kp
