@@ -45,6 +45,8 @@ from zerodex.grounding.errors import (
     PlanError,
 )
 from zerodex.grounding.markers import MarkedView, draw_ray_candidates
+from zerodex.grounding.mesh_aware import DEFAULT_LABELS as MESH_AWARE_LABELS
+from zerodex.grounding.mesh_aware import MeshAwareConfig, MeshAwarePoint, apply_to_keypoint
 from zerodex.grounding.refinement import Obstacle, PlacedShape, Refinement, SceneGeometry, refine_placement
 from zerodex.grounding.voting import Ballot, VoteResult, tally_votes
 from zerodex.known_objects import KnownObject
@@ -108,6 +110,10 @@ class GrounderConfig:
     refine_terminal: bool = False
     refine_tolerance_m: float = 0.001
     object_match_radius_m: float = 0.05
+    #: Re-estimate keypoints of these labels on the known objects' meshes and poses after the
+    #: lift / vote, keeping the free point (grounding/mesh_aware.py; off by default).
+    mesh_aware: bool = False
+    mesh_aware_labels: tuple[str, ...] = MESH_AWARE_LABELS
 
     def __post_init__(self) -> None:
         if not 0.0 < self.tau_frac <= 1.0:
@@ -143,6 +149,9 @@ class KeypointResult:
     candidates: RayCandidates | None = None
     ballots: tuple[Ballot, ...] = ()
     failure: str | None = None
+    #: with GrounderConfig.mesh_aware: the free point (lift or vote) and the mesh-aware outcome
+    free_point_world: np.ndarray | None = None
+    mesh_aware: MeshAwarePoint | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -323,6 +332,9 @@ class Grounder:
             outcome = resolve_keypoint(lifted[target.name], requests.get(target.name), answers_of.get(target.name, []), cfg)
             keypoints.append(outcome.keypoint)
             failures += outcome.failures
+        if cfg.mesh_aware:
+            rule = MeshAwareConfig(labels=cfg.mesh_aware_labels, epsilon_px=cfg.epsilon_px)
+            keypoints = [apply_to_keypoint(k, capture.rig, list(known_objects), rule) for k in keypoints]
 
         grasp_kp = next((k for k in keypoints if k.target.label == "GRASP"), None)
         if grasp_lift_point is None and grasp_kp is not None:
