@@ -1,0 +1,274 @@
+"""Tracking IK: a joint trajectory whose palm follows a sequence of poses, or why there is none.
+
+`track_palm_poses(model, T_world_palm_traj, dt_s, q_seed_rad, mode)` runs warm-started
+differential IK with mink (a frame task on the palm site, a light posture task towards the seed,
+the joint position limits) waypoint by waypoint. The result is feasible when every waypoint is
+reached within `TrackingTolerances` (5 mm, 3 degrees by default), no joint limit or collision is
+violated (re-checked with the planning model's collision query, between waypoints too), and,
+for a binding segment, the joint steps stay within the velocity limits at the given rate.
+
+Early rejection: the first, middle and last waypoints are solved alone (from the seed) before the
+rest, so an unreachable end is found in three solves instead of a hundred.
+
+A waypoint that is not reached is classified by solving it again: reached without the joint
+limits -> `joint_limit`; the palm Jacobian nearly rank deficient -> `singular`; else `unreachable`.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass
+
+import mink
+import numpy as np
+
+from zerodex.motion.errors import MotionError
+from zerodex.motion.infeasible import Infeasible
+from zerodex.motion.robot_model import ROBOT_PREFIX, CollisionMode, PlanningModel
+from zerodex.robot import PALM_SITE
+
+
+@dataclass(frozen=True)
+class TrackingTolerances:
+    """How close a waypoint must be reached, and the IK's effort per waypoint.
+
+    position_m, orientation_rad     largest palm position / orientation error of a reached waypoint
+    max_joint_step_rad              largest joint change between two waypoints of a free segment
+                                    (a bigger one means the IK switched branches)
+    collision_step_rad              joint-space resolution of the collision check between waypoints
+    iterations, seed_iterations     IK iterations per warm-started waypoint / per cold solve
+    singular_sigma                  smallest singular value of the palm Jacobian that is not singular
+    """
+
+    position_m: float = 0.005
+    orientation_rad: float = math.radians(3.0)
+    max_joint_step_rad: float = 0.5
+    collision_step_rad: float = 0.02
+    iterations: int = 20
+    seed_iterations: int = 300
+    singular_sigma: float = 0.02
+
+    def __post_init__(self) -> None:
+        if min(self.position_m, self.orientation_rad, self.max_joint_step_rad, self.collision_step_rad) <= 0:
+            raise MotionError("tracking tolerances must be positive")
+        if self.iterations < 1 or self.seed_iterations < 1:
+            raise MotionError("tracking tolerances: iteration counts must be at least 1")
+
+
+@dataclass(frozen=True)
+class JointTrajectory:
+    """A tracked joint trajectory sampled at the targets' rate.
+
+    t_s (T,), q_rad (T, 7) arm angles, position_error_m (T,), orientation_error_rad (T,).
+    """
+
+    t_s: np.ndarray
+    q_rad: np.ndarray
+    position_error_m: np.ndarray
+    orientation_error_rad: np.ndarray
+
+    def __post_init__(self) -> None:
+        q = np.asarray(self.q_rad, dtype=np.float64)
+        n = len(q)
+        if q.ndim != 2 or q.shape[1] != 7 or n == 0:
+            raise MotionError(f"joint trajectory: q_rad must be (T, 7) with T >= 1, got {q.shape}")
+        for name in ("t_s", "position_error_m", "orientation_error_rad"):
+            v = np.asarray(getattr(self, name), dtype=np.float64)
+            if v.shape != (n,):
+                raise MotionError(f"joint trajectory: {name} must have shape ({n},), got {v.shape}")
+            object.__setattr__(self, name, v)
+        object.__setattr__(self, "q_rad", q)
+
+
+def track_palm_poses(
+    model: PlanningModel,
+    T_world_palm_traj: np.ndarray,
+    dt_s: float,
+    q_seed_rad: np.ndarray,
+    mode: CollisionMode | None = None,
+    binding: bool = False,
+    tolerances: TrackingTolerances = TrackingTolerances(),
+    early_rejection: bool = True,
+) -> JointTrajectory | Infeasible:
+    """Track (T, 4, 4) palm poses sampled every `dt_s` seconds, starting the IK at `q_seed_rad` (7,).
+
+    `binding`: the segment's timing is the skill's; joint steps faster than the velocity limits
+    make it `too_fast` (a free segment is re-timed later, so only its path must exist).
+    Returns the trajectory, or the first failure (the early-rejection waypoints come first).
+    """
+    targets = _check_poses(T_world_palm_traj)
+    if not dt_s > 0:
+        raise MotionError(f"tracking: dt_s must be positive, got {dt_s}")
+    q_seed = _check_q(model, q_seed_rad, "q_seed_rad")
+    mode = model.default_mode() if mode is None else mode
+    solver = _solver_for(model)
+    n = len(targets)
+
+    if early_rejection and n > 2:
+        for k in sorted({0, n // 2, n - 1}):
+            q, pos_err, rot_err = solver.solve(targets[k], q_seed, tolerances.seed_iterations, tolerances)
+            failure = _waypoint_failure(model, solver, targets[k], q_seed, q, pos_err, rot_err, k, mode, tolerances)
+            if failure is not None:
+                return failure
+
+    qs = np.zeros((n, 7))
+    pos_errs = np.zeros(n)
+    rot_errs = np.zeros(n)
+    q_prev = q_seed
+    for k in range(n):
+        iters = tolerances.seed_iterations if k == 0 else tolerances.iterations
+        q, pos_err, rot_err = solver.solve(targets[k], q_prev, iters, tolerances)
+        if not (pos_err <= tolerances.position_m and rot_err <= tolerances.orientation_rad) and k > 0:
+            # A warm start that lags (fast target) gets the full effort before it is rejected.
+            q, pos_err, rot_err = solver.solve(targets[k], q, tolerances.seed_iterations, tolerances)
+        failure = _waypoint_failure(model, solver, targets[k], q_prev, q, pos_err, rot_err, k, mode, tolerances)
+        if failure is not None:
+            return failure
+        if k > 0:
+            step = np.abs(q - q_prev)
+            if binding and np.any(step / dt_s > model.limits.velocity_rad_s * (1 + 1e-9)):
+                j = int(np.argmax(step / dt_s / model.limits.velocity_rad_s))
+                return Infeasible(
+                    "too_fast", k,
+                    detail=f"joint{j + 1} needs {step[j] / dt_s:.2f} rad/s (limit {model.limits.velocity_rad_s[j]:.2f})",
+                )
+            if float(np.max(step)) > tolerances.max_joint_step_rad:
+                return Infeasible("singular", k, detail=f"joint step {float(np.max(step)):.2f} rad: the IK switched branches")
+            hit = _first_collision_between(model, q_prev, q, mode, tolerances.collision_step_rad)
+            if hit is not None:
+                return Infeasible(hit, k, detail="between waypoints")
+        qs[k], pos_errs[k], rot_errs[k] = q, pos_err, rot_err
+        q_prev = q
+    return JointTrajectory(np.arange(n) * dt_s, qs, pos_errs, rot_errs)
+
+
+def solve_palm_pose(
+    model: PlanningModel,
+    T_world_palm: np.ndarray,
+    q_seed_rad: np.ndarray,
+    mode: CollisionMode | None = None,
+    tolerances: TrackingTolerances = TrackingTolerances(),
+) -> np.ndarray | Infeasible:
+    """One pose: the (7,) arm configuration reaching it (collision-free under `mode`), or why not."""
+    result = track_palm_poses(
+        model, np.asarray(T_world_palm)[None], 1.0, q_seed_rad, mode, tolerances=tolerances, early_rejection=False
+    )
+    return result if isinstance(result, Infeasible) else result.q_rad[0]
+
+
+def pose_errors(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
+    """Position (m) and rotation angle (rad) between two 4x4 poses."""
+    dp = float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]))
+    cos = (np.trace(T_a[:3, :3].T @ T_b[:3, :3]) - 1.0) / 2.0
+    return dp, float(math.acos(max(-1.0, min(1.0, cos))))
+
+
+class _Solver:
+    """mink's configuration and tasks for one planning model, reused across calls."""
+
+    def __init__(self, model: PlanningModel):
+        self.pm = model
+        m = model.model
+        self.configuration = mink.Configuration(m)
+        self.frame = mink.FrameTask(
+            ROBOT_PREFIX + PALM_SITE, "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3
+        )
+        self.posture = mink.PostureTask(m, cost=1e-3)
+        self.with_limits = [mink.ConfigurationLimit(m)]
+        self.q_full = self.configuration.q.copy()
+        self.ik_dt = 1.0
+
+    def solve(
+        self, T_target: np.ndarray, q_start: np.ndarray, iterations: int, tol: TrackingTolerances,
+        use_limits: bool = True,
+    ) -> tuple[np.ndarray, float, float]:
+        adr = self.pm.arm_qpos_adr
+        q_full = self.q_full.copy()
+        q_full[adr] = q_start
+        self.configuration.update(q_full)
+        self.frame.set_target(mink.SE3.from_matrix(T_target))
+        self.posture.set_target(q_full)
+        limits = self.with_limits if use_limits else []
+        pos_err = rot_err = math.inf
+        for _ in range(iterations):
+            pos_err, rot_err = self._errors(T_target)
+            if pos_err <= 0.2 * tol.position_m and rot_err <= 0.2 * tol.orientation_rad:
+                break
+            v = mink.solve_ik(self.configuration, [self.frame, self.posture], self.ik_dt, "daqp", 1e-6, limits=limits)
+            self.configuration.integrate_inplace(v, self.ik_dt)
+        pos_err, rot_err = self._errors(T_target)
+        return self.configuration.q[adr].copy(), pos_err, rot_err
+
+    def jacobian_sigma_min(self) -> float:
+        J = self.configuration.get_frame_jacobian(ROBOT_PREFIX + PALM_SITE, "site")[:, self.pm.arm_dof_adr]
+        return float(np.linalg.svd(J, compute_uv=False)[-1])
+
+    def _errors(self, T_target: np.ndarray) -> tuple[float, float]:
+        data = self.configuration.data
+        sid = self.pm.palm_site_id
+        dp = data.site_xpos[sid] - T_target[:3, 3]
+        R = data.site_xmat[sid]
+        Rt = T_target[:3, :3]
+        cos = 0.5 * (R[0] * Rt[0, 0] + R[1] * Rt[0, 1] + R[2] * Rt[0, 2] + R[3] * Rt[1, 0] + R[4] * Rt[1, 1]
+                     + R[5] * Rt[1, 2] + R[6] * Rt[2, 0] + R[7] * Rt[2, 1] + R[8] * Rt[2, 2] - 1.0)
+        return math.sqrt(float(dp @ dp)), math.acos(max(-1.0, min(1.0, cos)))
+
+
+_SOLVERS: "weakref.WeakKeyDictionary[PlanningModel, _Solver]" = weakref.WeakKeyDictionary()
+
+
+def _solver_for(model: PlanningModel) -> _Solver:
+    solver = _SOLVERS.get(model)
+    if solver is None:
+        solver = _SOLVERS[model] = _Solver(model)
+    return solver
+
+
+def _waypoint_failure(
+    model: PlanningModel, solver: _Solver, T_target: np.ndarray, q_start: np.ndarray, q: np.ndarray,
+    pos_err: float, rot_err: float, k: int, mode: CollisionMode, tol: TrackingTolerances,
+) -> Infeasible | None:
+    if not (pos_err <= tol.position_m and rot_err <= tol.orientation_rad):
+        detail = f"palm error {pos_err * 1000:.1f} mm, {math.degrees(rot_err):.1f} deg"
+        _, p_free, r_free = solver.solve(T_target, q_start, tol.seed_iterations, tol, use_limits=False)
+        if p_free <= tol.position_m and r_free <= tol.orientation_rad:
+            return Infeasible("joint_limit", k, detail=detail + "; reached without the joint limits")
+        if solver.jacobian_sigma_min() < tol.singular_sigma:
+            return Infeasible("singular", k, detail=detail + "; the palm Jacobian is rank deficient")
+        return Infeasible("unreachable", k, detail=detail)
+    j = model.limits.first_violation(q)
+    if j is not None:
+        return Infeasible("joint_limit", k, detail=f"joint{j + 1} = {q[j]:.3f} rad")
+    hit = model.first_collision(q, mode)
+    if hit is not None:
+        return Infeasible(hit.reason, k, detail=f"distance {hit.distance_m * 1000:.1f} mm")
+    return None
+
+
+def _first_collision_between(
+    model: PlanningModel, q_a: np.ndarray, q_b: np.ndarray, mode: CollisionMode, step_rad: float
+) -> str | None:
+    """Reason of the first collision strictly between two configurations (ends excluded)."""
+    steps = int(math.ceil(float(np.max(np.abs(q_b - q_a))) / step_rad))
+    for i in range(1, steps):
+        hit = model.first_collision(q_a + (q_b - q_a) * (i / steps), mode)
+        if hit is not None:
+            return hit.reason
+    return None
+
+
+def _check_poses(T: np.ndarray) -> np.ndarray:
+    T = np.asarray(T, dtype=np.float64)
+    if T.ndim != 3 or T.shape[1:] != (4, 4) or len(T) == 0:
+        raise MotionError(f"tracking: expected (T, 4, 4) poses with T >= 1, got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        raise MotionError("tracking: poses must be finite")
+    return T
+
+
+def _check_q(model: PlanningModel, q: np.ndarray, what: str) -> np.ndarray:
+    q = np.asarray(q, dtype=np.float64)
+    if q.shape != (7,) or not np.all(np.isfinite(q)):
+        raise MotionError(f"{what}: expected 7 finite joint angles (rad), got {np.asarray(q).tolist()}")
+    return q.copy()

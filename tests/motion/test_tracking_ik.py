@@ -1,0 +1,92 @@
+import math
+
+import numpy as np
+import pytest
+
+from zerodex.motion.errors import MotionError
+from zerodex.motion.infeasible import Infeasible
+from zerodex.motion.robot_model import ArmLimits
+from zerodex.motion.tracking_ik import (
+    JointTrajectory,
+    TrackingTolerances,
+    pose_errors,
+    solve_palm_pose,
+    track_palm_poses,
+)
+from tests.motion.helpers import line_of_poses, planning_model
+
+
+@pytest.fixture(scope="module")
+def pm():
+    return planning_model()
+
+
+def test_reachable_line_is_tracked_within_tolerances(pm):
+    q0 = pm.home_q_arm_rad
+    targets = line_of_poses(pm.T_world_palm(q0), (0.12, 0.05, -0.15), 30)
+    result = track_palm_poses(pm, targets, 0.05, q0)
+    assert isinstance(result, JointTrajectory), result
+    tol = TrackingTolerances()
+    assert result.position_error_m.max() <= tol.position_m
+    assert result.orientation_error_rad.max() <= tol.orientation_rad
+    for q, T in zip(result.q_rad, targets):  # independent check by forward kinematics
+        dp, dr = pose_errors(pm.T_world_palm(q), T)
+        assert dp <= tol.position_m and dr <= tol.orientation_rad
+        assert pm.limits.first_violation(q) is None and pm.first_collision(q) is None
+    assert np.allclose(np.diff(result.t_s), 0.05)
+
+
+def test_pose_a_metre_beyond_reach_is_unreachable_at_its_waypoint(pm):
+    q0 = pm.home_q_arm_rad
+    targets = line_of_poses(pm.T_world_palm(q0), (1.2, 0.0, 0.0), 10)
+    result = track_palm_poses(pm, targets, 0.05, q0)
+    assert isinstance(result, Infeasible) and result.reason == "unreachable"
+    assert result.waypoint in (5, 9)  # found by early rejection: the middle or the last waypoint
+
+
+def test_pose_inside_the_table_is_rejected_as_a_collision(pm):
+    q0 = pm.home_q_arm_rad
+    T = pm.T_world_palm(q0)
+    T[2, 3] = 0.74
+    result = solve_palm_pose(pm, T, q0)
+    assert isinstance(result, Infeasible) and result.reason.startswith("collision:") and result.reason.endswith("/table")
+
+
+def test_pose_past_a_joint_limit_is_rejected_as_joint_limit():
+    wide = planning_model()
+    q_goal = wide.home_q_arm_rad.copy()
+    q_goal[3] = 1.6
+    T_goal = wide.T_world_palm(q_goal)
+    lim = wide.limits
+    upper = lim.upper_rad.copy()
+    upper[3] = 1.2  # the elbow may not bend as far as the goal needs
+    narrow = planning_model(limits=ArmLimits(lim.lower_rad, upper, lim.velocity_rad_s, lim.acceleration_rad_s2))
+    result = solve_palm_pose(narrow, T_goal, narrow.home_q_arm_rad)
+    assert isinstance(result, Infeasible) and result.reason == "joint_limit", result
+
+
+def test_binding_segment_faster_than_the_joints_is_too_fast(pm):
+    q0 = pm.home_q_arm_rad
+    targets = line_of_poses(pm.T_world_palm(q0), (0.0, 0.15, 0.0), 5)
+    assert isinstance(track_palm_poses(pm, targets, 0.002, q0), JointTrajectory)  # free: timing is not ours
+    result = track_palm_poses(pm, targets, 0.002, q0, binding=True)
+    assert isinstance(result, Infeasible) and result.reason == "too_fast" and result.waypoint == 1
+
+
+def test_bad_inputs_raise(pm):
+    with pytest.raises(MotionError, match=r"\(T, 4, 4\)"):
+        track_palm_poses(pm, np.eye(4), 0.1, pm.home_q_arm_rad)
+    with pytest.raises(MotionError, match="dt_s"):
+        track_palm_poses(pm, np.eye(4)[None], 0.0, pm.home_q_arm_rad)
+    with pytest.raises(MotionError, match="7 finite"):
+        track_palm_poses(pm, np.eye(4)[None], 0.1, np.zeros(6))
+
+
+def test_pose_errors_measure_translation_and_angle():
+    T = np.eye(4)
+    U = np.eye(4)
+    U[:3, 3] = (0.003, 0.004, 0.0)
+    c, s = math.cos(0.1), math.sin(0.1)
+    U[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    dp, dr = pose_errors(T, U)
+    assert dp == pytest.approx(0.005) and dr == pytest.approx(0.1)
