@@ -30,6 +30,7 @@ def ground(
     affordance: str | None = typer.Option(None, "--affordance", help="conditioned, plan_only or off (default: the Grounder's)."),
     refine: bool = typer.Option(True, "--refine/--no-refine", help="Collision-aware refinement of placement points."),
     refine_terminal: bool = typer.Option(False, "--refine-terminal", help="Also refine tool terminal points (the tool kept in its current orientation)."),
+    mesh_aware: bool = typer.Option(False, "--mesh-aware", help="Re-estimate grasp and functional-tip points on the known objects' meshes (keeps the free point)."),
     cache: Path | None = typer.Option(None, "--cache", help="Response cache folder (gemini/openai): repeated runs reuse answers."),
     cache_mode: str = typer.Option("read-write", "--cache-mode", help="read-write, or replay-only (a cache miss is an error)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (the grounding.json summary) instead of tables."),
@@ -54,7 +55,7 @@ def ground(
     backend = _backend(vlm, scene, run_dir, model=model, base_url=base_url, adapter=adapter, profile=profile, seed=seed,
                        cache=cache, cache_mode=cache_mode)
     truth = scene.targets_world() if scene is not None else None
-    _run_and_report(cap, known, backend, run_dir, instruction, affordance, refine, json_out, truth, refine_terminal)
+    _run_and_report(cap, known, backend, run_dir, instruction, affordance, refine, json_out, truth, refine_terminal, mesh_aware)
 
 
 def demo(
@@ -140,14 +141,14 @@ def _backend(vlm: str, scene: Any, run_dir: Path, **kw: Any) -> Any:
                         cache=cache, truth=scene, profile=kw.get("profile", "default"), seed=kw.get("seed", 0))
 
 
-def _run_and_report(cap, known, backend, run_dir: Path, instruction, affordance, refine, json_out, truth, refine_terminal=False) -> None:
+def _run_and_report(cap, known, backend, run_dir: Path, instruction, affordance, refine, json_out, truth, refine_terminal=False, mesh_aware=False) -> None:
     import asyncio
 
     from zerodex.grounding.grounder import Grounder, GrounderConfig
     from zerodex.grounding.report import grounding_to_dict, write_grounding_run
     from zerodex.vlm.calllog import summarize_calls
 
-    cfg_kwargs: dict[str, Any] = {"refine": refine, "refine_terminal": refine_terminal}
+    cfg_kwargs: dict[str, Any] = {"refine": refine, "refine_terminal": refine_terminal, "mesh_aware": mesh_aware}
     if affordance:
         cfg_kwargs["affordance"] = affordance
     grounder = Grounder(backend, GrounderConfig(**cfg_kwargs))
