@@ -1,5 +1,6 @@
 """Cameras and rigs, projection, rays, triangulation and SE(3) helpers."""
 
+from zerodex.geometry.batched_lift import BatchLiftResult, robust_lift_batch
 from zerodex.geometry.camera import (
     Camera,
     Projection,
@@ -37,6 +38,7 @@ __all__ = [
     "pixels_to_yx_1000",
     "yx_1000_to_pixels",
     "AnchorAlignment",
+    "BatchLiftResult",
     "LiftResult",
     "RayCandidates",
     "T_from_R_t",
@@ -51,6 +53,7 @@ __all__ = [
     "quat_wxyz_to_matrix",
     "ray_candidates",
     "robust_lift",
+    "robust_lift_batch",
     "slerp_wxyz",
     "transform_points",
     "triangulate",
