@@ -135,6 +135,14 @@ def test_wait_clock_counts_overlapping_calls_once_and_not_the_computation(monkey
     assert clock.waiting_s == pytest.approx(3.5)
 
 
+def test_a_keypoint_fails_without_a_point_or_beyond_5_cm():
+    from zerodex.bench.grounding_scoring import Sample
+
+    s = Sample("ours", 3, False, "x", 0, "pick")
+    s.keypoint_errors = (("GRASP", 0.01), ("WAYPOINT", None), ("FUNCTIONAL_TIP", 0.07), ("APPLY_ACTION", 0.05))
+    assert (s.keypoints_scored, s.keypoints_failed, s.keypoints_gross) == (4, 2, 1)
+
+
 def test_view_sets_are_named_subsets_of_the_five_camera_rig():
     sets = view_sets([2, 3, 5])
     assert sets[2] == ("front_left", "left")
@@ -159,7 +167,8 @@ def test_cli_json_has_the_promised_shape():
     assert obj["vlm"] == "sim:default" and obj["episodes"] == 1
     rows = obj["results"]
     assert {(r["method"], r["views"], r["refine"]) for r in rows} == {
-        ("rgbd_stereo", 1, False), ("rgbd_exact", 1, False), ("ours", 3, False), ("ours", 3, True)
+        ("rgbd_stereo", 1, False), ("rgbd_exact", 1, False), ("ours", 3, False), ("ours", 3, True),
+        ("ours_mesh_aware", 3, False), ("ours_mesh_aware", 3, True),
     }
     assert {r["scenario"] for r in rows} == {"all", SCENARIO}
     for r in rows:
@@ -174,6 +183,14 @@ def test_cli_json_has_the_promised_shape():
     # two or more rounds of 1 s each (the computation between rounds depends on the machine's load,
     # so the comparison with calls one after another is left to the benchmark itself)
     assert ours["wall_s_per_subtask"] >= 2.0
+    for r in rows:
+        assert 0.0 <= r["keypoint_failure_frac"] <= 1.0 and 0.0 <= r["gross_error_frac"] <= r["keypoint_failure_frac"]
+    mesh = next(r for r in rows if r["method"] == "ours_mesh_aware" and r["refine"] and r["scenario"] == "all")
+    assert mesh["vlm_calls_per_subtask"] == ours["vlm_calls_per_subtask"]  # the same run, re-estimated
+    labels = {(r["label"], r["target"]) for r in obj["mesh_aware"]["by_label"]}
+    assert ("GRASP", "grasp") in labels
+    assert {f["label"] for f in obj["noise_floor"]["by_label"]} >= {"GRASP", "WAYPOINT"}
+    assert obj["setup"]["seeds"].startswith("0..0")
     base = next(r for r in rows if r["method"] == "rgbd_stereo" and r["scenario"] == "all")
     assert base["vlm_calls_per_subtask"] == 2.0
     assert {a["mode"] for a in obj["affordance"]} == set(grounding_runner.AFFORDANCE_MODES)

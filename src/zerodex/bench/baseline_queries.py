@@ -110,6 +110,8 @@ def baseline_samples(
         if wall_1s_ask is not None:
             s.wall_1s = wall_1s_ask + extra_s
         s.failures = tuple(failures + own_failures)
+        targets = point_targets_from_plan(plan) if plan is not None else ()
+        s.keypoint_errors = ev.keypoint_errors([(t.label, lifted.get(t.name)) for t in targets])
         out.append(s)
     return out
 

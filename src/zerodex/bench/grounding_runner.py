@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 from zerodex.bench.baseline_queries import baseline_samples
 from zerodex.bench.grounding_scoring import AffordanceSample, Evaluation, Sample
+from zerodex.bench.mesh_aware_study import LabelSample, default_config, floor_samples, study_result
 from zerodex.bench.metrics import wall_at_latency
 from zerodex.bench.noise_floor import triangulation_floor
 from zerodex.bench.view_sets import FULL_RIG_CAMERAS, view_sets
@@ -47,7 +48,7 @@ AFFORDANCE_MODES = ("conditioned", "plan_only")
 #: Client-side cap on calls in flight in the benchmark (the largest round, 5 views with plan-only
 #: boxes and votes, stays below it, so rounds are never split by the cap).
 BENCH_MAX_CONCURRENCY = 32
-METHODS = ("rgbd_stereo", "rgbd_exact", "ours")
+METHODS = ("rgbd_stereo", "rgbd_exact", "ours", "ours_mesh_aware")
 
 ProgressFn = Callable[[int, int, str], None]
 
@@ -69,6 +70,9 @@ class GroundingBenchReport:
     #: view count -> triangulation_floor at the profile's pointing noise
     noise_floor: dict[int, dict[str, float | None]] = field(default_factory=dict)
     sigma_px: float = 0.0
+    #: per keypoint: free vs mesh-aware errors on the ours run's answers, and the floors
+    label_samples: list[LabelSample] = field(default_factory=list)
+    first_seed: int = 0
 
 
 
@@ -105,6 +109,11 @@ def run_grounding_bench(
         default_affordance=default_mode,
         view_sets=vsets,
     )
+    from zerodex.sim.cameras import DEFAULT_HEIGHT, DEFAULT_WIDTH
+    from zerodex.sim.sim_vlm.profile import load_profile
+
+    report.sigma_px = load_profile(profile).point_sigma_px(DEFAULT_WIDTH, DEFAULT_HEIGHT)
+    report.first_seed = first_seed
     t_start = time.perf_counter()
     total = len(names) * episodes
     done = 0
@@ -113,17 +122,15 @@ def run_grounding_bench(
             seed = first_seed + k
             if progress is not None:
                 progress(done, total, f"{name} seed {seed}")
-            samples, aff, stereo_view = run_episode(
-                name, seed, vsets, profile, latency_s=latency_s, timed=k < timed_episodes, default_mode=default_mode
+            samples, aff, stereo_view, labelled = run_episode(
+                name, seed, vsets, profile, latency_s=latency_s, timed=k < timed_episodes, default_mode=default_mode,
+                sigma_px=report.sigma_px,
             )
             report.samples.extend(samples)
+            report.label_samples.extend(labelled)
             report.affordance.extend(aff)
             report.stereo_view = stereo_view
             done += 1
-    from zerodex.sim.cameras import DEFAULT_HEIGHT, DEFAULT_WIDTH
-    from zerodex.sim.sim_vlm.profile import load_profile
-
-    report.sigma_px = load_profile(profile).point_sigma_px(DEFAULT_WIDTH, DEFAULT_HEIGHT)
     report.noise_floor = {n: triangulation_floor(names_n, report.sigma_px) for n, names_n in vsets.items()}
     if progress is not None:
         progress(done, total, "done")
@@ -140,8 +147,10 @@ def run_episode(
     latency_s: float,
     timed: bool,
     default_mode: str,
-) -> tuple[list[Sample], list[AffordanceSample], str]:
-    """All methods on one scene; returns the samples, the affordance samples and the baseline's view."""
+    sigma_px: float = 8.0,
+) -> tuple[list[Sample], list[AffordanceSample], str, list[LabelSample]]:
+    """All methods on one scene; returns the samples, the affordance samples, the baseline's view
+    and the per-keypoint mesh-aware study (ours_mesh_aware re-estimates the ours run's keypoints)."""
     from zerodex.sim.known import known_objects_from_scene
     from zerodex.sim.scene import make_scene
     from zerodex.sim.sim_vlm.from_world import truth_from_ground_truth
@@ -173,6 +182,8 @@ def run_episode(
 
     samples: list[Sample] = []
     aff_samples: list[AffordanceSample] = []
+    labelled: list[LabelSample] = []
+    rule = default_config(sigma_px)
     for n, names in vsets.items():
         sub = _subset(capture, names)
         for mode in AFFORDANCE_MODES:
@@ -188,11 +199,20 @@ def run_episode(
                 wall_1s = wall_at_latency(time.perf_counter() - t0, clock.waiting_s, latency_s)
             aff_samples.append(ev.affordance_sample(result, mode, n, seed, compute, wall_1s))
             if mode == default_mode:
+                t0 = time.perf_counter()
+                replaced, study = study_result(result, sub.rig, known, ev, n, seed, rule)
+                mesh_s = time.perf_counter() - t0
+                labelled.extend(study)
                 for refine in (False, True):
                     samples.append(ev.ours_sample(result, n, refine, seed, compute, wall_1s))
+                    samples.append(
+                        ev.ours_sample(result, n, refine, seed, compute + mesh_s, None if wall_1s is None else wall_1s + mesh_s,
+                                       method="ours_mesh_aware", replaced=replaced)
+                    )
+        labelled.extend(floor_samples(sub.rig, known, ev, n, seed, sigma_px, rule))
     stereo_left = capture.rig.stereo_pairs[0].left
     samples.extend(baseline_samples(capture, ev, backend, stereo_left, seed, latency_s if timed else None))
-    return samples, aff_samples, stereo_left
+    return samples, aff_samples, stereo_left, labelled
 
 
 def _subset(capture: Capture, names: tuple[str, ...]) -> Capture:

@@ -4,7 +4,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,6 +38,28 @@ class Sample:
     compute_s: float = 0.0
     wall_1s: float | None = None
     failures: tuple[str, ...] = ()
+    #: (label, error in metres or None without a point) of every keypoint that has a target
+    keypoint_errors: tuple[tuple[str, float | None], ...] = ()
+    #: keypoints whose mesh-aware estimate replaced the free point (ours_mesh_aware rows)
+    mesh_applied: int = 0
+
+    @property
+    def keypoints_scored(self) -> int:
+        return len(self.keypoint_errors)
+
+    @property
+    def keypoints_failed(self) -> int:
+        """Keypoints with no 3D point or more than GROSS_ERROR_M from their target."""
+        return sum(e is None or e > GROSS_ERROR_M for _, e in self.keypoint_errors)
+
+    @property
+    def keypoints_gross(self) -> int:
+        """Keypoints with a 3D point more than GROSS_ERROR_M from their target, whatever the method."""
+        return sum(e is not None and e > GROSS_ERROR_M for _, e in self.keypoint_errors)
+
+
+#: A keypoint counts as failed when it has no 3D point or lies farther than this from its target.
+GROSS_ERROR_M = 0.05
 
 
 @dataclass
@@ -72,6 +95,7 @@ class Evaluation:
     shape: PlacedShape
     vertices_world: np.ndarray
     on_grasp_part: np.ndarray
+    targets_world: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     @staticmethod
     def of(scene, gt, truth, known) -> Evaluation:
@@ -107,7 +131,17 @@ class Evaluation:
             shape=PlacedShape.from_mesh(mesh_world, anchor="bottom_centre"),
             vertices_world=np.asarray(mesh_world.vertices, dtype=np.float64),
             on_grasp_part=on_part,
+            targets_world={k: np.asarray(v, dtype=np.float64) for k, v in targets.items()},
         )
+
+    def keypoint_errors(self, labelled_points: list[tuple[str, np.ndarray | None]]) -> tuple[tuple[str, float | None], ...]:
+        """(label, error in metres) of every (label, point) whose label has a target in this episode."""
+        out = []
+        for label, point in labelled_points:
+            target = truth_target(label, self.targets_world)
+            if target is not None:
+                out.append((label, point_error_m(point, self.targets_world[target])))
+        return tuple(out)
 
     def placement_penetration(self, point_world: np.ndarray | None) -> float | None:
         """Penetration of the manipulated object placed with its bottom centre at the placement point
@@ -117,15 +151,33 @@ class Evaluation:
             return None
         return placement_penetration_m(self.shape, point_world, self.scene_geometry)
 
-    def ours_sample(self, result: GroundingResult, views: int, refine: bool, seed: int, compute: float, wall_1s: float | None) -> Sample:
+    def ours_sample(
+        self,
+        result: GroundingResult,
+        views: int,
+        refine: bool,
+        seed: int,
+        compute: float,
+        wall_1s: float | None,
+        method: str = "ours",
+        replaced: Mapping[str, np.ndarray] | None = None,
+    ) -> Sample:
+        """A sample of `result`; `replaced`: keypoint name -> a point that replaces the lifted one
+        (the mesh-aware estimate; a replaced point is scored as it is, not refined)."""
+        replaced = dict(replaced or {})
+
+        def point_of(kp, refined: bool) -> np.ndarray | None:
+            if kp is None or kp.point_world is None:
+                return None
+            if kp.target.name in replaced:
+                return replaced[kp.target.name]
+            return result.refined_point(kp.target.name) if refined else kp.point_world
+
         grasp = result.keypoint("GRASP")
         target_label = "APPLY_ACTION" if self.mode == "tool" else "WAYPOINT"
-        kp = result.keypoint(target_label)
-        point = None
-        if kp is not None and kp.point_world is not None:
-            point = result.refined_point(kp.target.name) if refine else kp.point_world
-        s = Sample("ours", views, refine, self.scenario, seed, self.mode)
-        s.grasp_err_m = point_error_m(None if grasp is None else grasp.point_world, self.grasp_world)
+        point = point_of(result.keypoint(target_label), refine)
+        s = Sample(method, views, refine, self.scenario, seed, self.mode)
+        s.grasp_err_m = point_error_m(point_of(grasp, False), self.grasp_world)
         if self.mode == "tool":
             s.apply_err_m = point_error_m(point, self.apply_world)  # type: ignore[arg-type]
         else:
@@ -140,6 +192,8 @@ class Evaluation:
         s.compute_s = compute
         s.wall_1s = wall_1s
         s.failures = tuple(result.failures)
+        s.keypoint_errors = self.keypoint_errors([(k.target.label, point_of(k, refine)) for k in result.keypoints])
+        s.mesh_applied = sum(k.target.name in replaced for k in result.keypoints)
         return s
 
     def affordance_sample(self, result: GroundingResult, mode: str, views: int, seed: int, compute: float, wall_1s: float | None) -> AffordanceSample:

@@ -59,7 +59,8 @@ def vlm(
 @app.command("grounding")
 def grounding(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of tables."),
-    episodes: int = typer.Option(5, "--episodes", min=1, help="Seeds per scenario (0..N-1)."),
+    episodes: int = typer.Option(5, "--episodes", min=1, help="Seeds per scenario (first seed, first seed + 1, ...)."),
+    first_seed: int = typer.Option(0, "--first-seed", min=0, help="The first seed of every scenario."),
     views: str = typer.Option("2,3,5", "--views", help="Comma-separated view counts for ours (2 to 5)."),
     profile: str = typer.Option("default", "--profile", help="Simulated-VLM noise profile (default, perfect, hard or a TOML path)."),
     scenarios: str = typer.Option("", "--scenarios", help="Comma-separated scenario names (default: the whole suite)."),
@@ -70,7 +71,9 @@ def grounding(
     from rich.progress import Progress
 
     from zerodex.bench.grounding_runner import run_grounding_bench
-    from zerodex.bench.grounding_tables import affordance_table, footer_lines, report_table, report_to_json, scenario_table, summary_line
+    from zerodex.bench.grounding_tables import (
+        affordance_table, footer_lines, goals_table, mesh_aware_table, report_table, report_to_json, scenario_table, summary_line,
+    )
     from zerodex.bench.machine import machine_info, machine_line
     from zerodex.cli.common import console, err_console, fail, print_json
 
@@ -87,7 +90,7 @@ def grounding(
 
         report = run_grounding_bench(
             scenarios=names, episodes=episodes, views=view_counts, profile=profile,
-            latency_s=latency_s, timed_episodes=timed_episodes, progress=progress,
+            latency_s=latency_s, timed_episodes=timed_episodes, first_seed=first_seed, progress=progress,
         )
     machine = machine_info()
     if json_out:
@@ -95,6 +98,8 @@ def grounding(
         return
     console.print(report_table(report))
     console.print(scenario_table(report))
+    console.print(mesh_aware_table(report))
+    console.print(goals_table(report))
     console.print(affordance_table(report))
     for line in footer_lines(report):
         console.print(line, highlight=False)
