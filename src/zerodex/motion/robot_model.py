@@ -78,9 +78,10 @@ class ArmLimits:
 
     def first_violation(self, q_arm_rad: np.ndarray, tolerance_rad: float = 1e-6) -> int | None:
         """Index of the first joint outside its position range, or None."""
-        q = np.asarray(q_arm_rad, dtype=np.float64)
-        bad = (q < self.lower_rad - tolerance_rad) | (q > self.upper_rad + tolerance_rad)
-        return int(np.flatnonzero(bad)[0]) if np.any(bad) else None
+        for j, (v, lo, hi) in enumerate(zip(np.asarray(q_arm_rad).tolist(), self.lower_rad.tolist(), self.upper_rad.tolist())):
+            if v < lo - tolerance_rad or v > hi + tolerance_rad:
+                return j
+        return None
 
 
 @dataclass(frozen=True, eq=False)
@@ -221,6 +222,7 @@ class PlanningModel:
         self._default_conaffinity = m.geom_conaffinity.copy()
         self._mode_key: tuple | None = None
         self._mode: CollisionMode | None = None
+        self._default_mode: CollisionMode | None = None
         self.excluded_body_pairs: frozenset[tuple[int, int]] = frozenset()
         self.excluded_body_pairs = self._touching_at_home()
 
@@ -234,7 +236,9 @@ class PlanningModel:
 
     def default_mode(self) -> CollisionMode:
         """Open hand, nothing carried, nothing ignored."""
-        return CollisionMode(self.open_hand_rad)
+        if self._default_mode is None:
+            self._default_mode = CollisionMode(self.open_hand_rad)
+        return self._default_mode
 
     def set_configuration(self, q_arm_rad: np.ndarray, mode: CollisionMode) -> None:
         """Put arm, hand and carried object of `mode` in `data` (kinematics only, no collision)."""
@@ -298,6 +302,8 @@ class PlanningModel:
     # --- helpers ------------------------------------------------------------------------
 
     def _apply_mode(self, mode: CollisionMode) -> None:
+        if mode is self._mode:
+            return
         key = (mode.hand_rad.tobytes(), mode.attached, mode.ignored)
         self._mode = mode
         if key == self._mode_key:

@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+from zerodex.motion.errors import MotionError
+from zerodex.motion.infeasible import Infeasible
+from zerodex.motion.transit import JointPath, TransitSettings, check_path_densely, plan_transit
+from tests.motion.helpers import box_object, planning_model, table
+
+
+@pytest.fixture(scope="module")
+def ends():
+    free = planning_model()
+    q0 = free.home_q_arm_rad
+    qa, qb = q0.copy(), q0.copy()
+    qa[0], qb[0] = 0.8, -0.8  # swing the arm from one side to the other through home
+    return free, qa, qb
+
+
+def test_free_straight_line_is_taken_as_is(ends):
+    free, qa, qb = ends
+    path = plan_transit(free, qa, qb)
+    assert isinstance(path, JointPath) and path.planner == "straight"
+    assert np.allclose(path.q_rad, [qa, qb])
+
+
+def test_blocked_line_is_planned_around_and_the_path_passes_a_finer_check(ends):
+    free, qa, qb = ends
+    palm = free.T_world_palm(free.home_q_arm_rad)[:3, 3]
+    post = box_object("post", (palm[0], palm[1], palm[2] - 0.05), (0.06, 0.06, 0.30), fixed=True)
+    pm = planning_model([table(), post])
+    assert pm.first_collision(free.home_q_arm_rad) is not None  # the straight line is blocked
+    path = plan_transit(pm, qa, qb, seed=3)
+    assert isinstance(path, JointPath) and path.planner == "rrtconnect", path
+    assert np.allclose(path.q_rad[0], qa) and np.allclose(path.q_rad[-1], qb)
+    # Independent re-check at twice the dense resolution of the planner's own re-check.
+    assert check_path_densely(pm, path.q_rad, step_rad=0.0025) is None
+    assert path.length_rad >= np.linalg.norm(qb - qa) - 1e-9
+
+
+def test_goal_in_collision_is_rejected_with_the_pair(ends):
+    free, qa, _ = ends
+    q_low = free.home_q_arm_rad.copy()
+    q_low[1] = 1.2
+    result = plan_transit(free, qa, q_low)
+    assert isinstance(result, Infeasible) and result.waypoint == 1 and result.reason.endswith("/table")
+
+
+def test_goal_past_a_joint_limit_is_rejected(ends):
+    free, qa, _ = ends
+    q_bad = free.home_q_arm_rad.copy()
+    q_bad[3] = 4.5
+    result = plan_transit(free, qa, q_bad)
+    assert isinstance(result, Infeasible) and result.reason == "joint_limit" and result.waypoint == 1
+
+
+def test_dense_check_finds_a_collision_between_free_ends(ends):
+    free, qa, qb = ends
+    palm = free.T_world_palm(free.home_q_arm_rad)[:3, 3]
+    post = box_object("post", (palm[0], palm[1], palm[2] - 0.05), (0.06, 0.06, 0.30), fixed=True)
+    pm = planning_model([table(), post])
+    result = check_path_densely(pm, np.stack([qa, qb]))
+    assert isinstance(result, Infeasible) and "post" in result.reason and result.waypoint == 0
+
+
+def test_settings_and_inputs_are_validated(ends):
+    free, qa, _ = ends
+    with pytest.raises(MotionError):
+        TransitSettings(time_limit_s=0.0)
+    with pytest.raises(MotionError, match="7 finite"):
+        plan_transit(free, qa, np.zeros(3))
