@@ -19,6 +19,8 @@ import trimesh
 
 from zerodex.atomic import write_bytes_atomic, write_json_atomic
 from zerodex.errors import ZeroDexError
+from zerodex.geometry.errors import GeometryError
+from zerodex.geometry.se3 import rigid_transform
 
 OBJECTS_DIR = "objects"
 OBJECTS_FILE = "objects.json"
@@ -45,15 +47,10 @@ class KnownObject:
     def __post_init__(self) -> None:
         if not self.name or "/" in self.name:
             raise KnownObjectsError(f"object name must be non-empty and contain no '/', got {self.name!r}")
-        T = np.asarray(self.T_world_obj, dtype=np.float64)
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-            raise KnownObjectsError(f"object '{self.name}': T_world_obj must be a finite 4x4 matrix")
-        if float(np.max(np.abs(T[:3, :3].T @ T[:3, :3] - np.eye(3)))) > 1e-6:
-            raise KnownObjectsError(f"object '{self.name}': T_world_obj rotation is not orthonormal")
-        if np.linalg.det(T[:3, :3]) < 0:
-            raise KnownObjectsError(f"object '{self.name}': T_world_obj rotation has determinant -1 (a reflection)")
-        if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
-            raise KnownObjectsError(f"object '{self.name}': T_world_obj last row must be [0, 0, 0, 1], got {T[3].tolist()}")
+        try:
+            T = rigid_transform(self.T_world_obj, f"object '{self.name}': T_world_obj")
+        except GeometryError as exc:
+            raise KnownObjectsError(str(exc)) from None
         if len(self.mesh_obj.faces) == 0:
             raise KnownObjectsError(f"object '{self.name}': mesh has no faces")
         object.__setattr__(self, "T_world_obj", T)

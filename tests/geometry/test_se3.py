@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from zerodex.geometry import GeometryError
+from zerodex.geometry import GeometryError, se3
 from zerodex.geometry.se3 import (
     T_from_R_t,
     align_two_anchors,
@@ -199,3 +199,49 @@ def test_coincident_anchors_raise():
         align_two_anchors([0, 0, 0], [0, 0, 0], [0, 0, 0], [1, 0, 0])
     with pytest.raises(GeometryError, match="scene anchors coincide"):
         align_two_anchors([0, 0, 0], [1, 0, 0], [2, 0, 0], [2, 0, 0])
+
+
+@pytest.mark.parametrize(
+    ("T", "match"),
+    [
+        (np.eye(3), "4x4"),
+        (np.full((4, 4), np.nan), "4x4"),
+        (np.diag([1.0, 1.0, -1.0, 1.0]), "reflection"),
+        (np.diag([1.0, 1.0, 1.03, 1.0]), "not orthonormal"),
+        (np.vstack([np.eye(4)[:3], [0.0, 0.0, 0.1, 1.0]]), "last row"),
+    ],
+)
+def test_rigid_transform_names_what_is_wrong(T, match):
+    with pytest.raises(GeometryError, match=f"pose.*{match}|{match}"):
+        se3.rigid_transform(T, "pose")
+
+
+def test_rigid_transform_returns_a_float_copy():
+    T = np.eye(4, dtype=np.float32)
+    out = se3.rigid_transform(T)
+    assert out.dtype == np.float64 and out is not T
+
+
+def test_quaternion_helpers_agree_with_the_matrices():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q1, q2 = rng.normal(size=4), rng.normal(size=4)
+        q1, q2 = q1 / np.linalg.norm(q1), q2 / np.linalg.norm(q2)
+        product = se3.quat_wxyz_multiply(q1, q2)
+        np.testing.assert_allclose(se3.quat_wxyz_to_matrix(product),
+                                   se3.quat_wxyz_to_matrix(q1) @ se3.quat_wxyz_to_matrix(q2), atol=1e-12)
+        d = rng.normal(size=3)
+        R = se3.quat_wxyz_to_matrix(se3.quat_wxyz_from_z_to(d))
+        np.testing.assert_allclose(R @ [0.0, 0.0, 1.0], d / np.linalg.norm(d), atol=1e-12)
+    np.testing.assert_allclose(se3.quat_wxyz_to_matrix(se3.quat_wxyz_from_z_to([0, 0, -2.0])) @ [0, 0, 1.0], [0, 0, -1.0])
+    np.testing.assert_allclose(se3.quat_wxyz_to_matrix(se3.quat_wxyz_about_z(0.3))[:2, :2],
+                               [[np.cos(0.3), -np.sin(0.3)], [np.sin(0.3), np.cos(0.3)]], atol=1e-12)
+
+
+def test_nearest_rotation_projects_a_noisy_rotation_back():
+    R = se3.quat_wxyz_to_matrix([0.9, 0.1, -0.3, 0.2])
+    noisy = R + 1e-4 * np.random.default_rng(0).normal(size=(3, 3))
+    out = se3.nearest_rotation(noisy)
+    se3.rotation_matrix(out)
+    assert np.abs(out - R).max() < 1e-3
+    assert np.linalg.det(se3.nearest_rotation(np.diag([1.0, 1.0, -1.0]))) > 0

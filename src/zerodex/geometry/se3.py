@@ -147,6 +147,54 @@ def matrix_to_quat_wxyz(R: np.ndarray) -> np.ndarray:
     return -q if q[0] < 0 else q
 
 
+def quat_wxyz_multiply(q1_wxyz: np.ndarray, q2_wxyz: np.ndarray) -> np.ndarray:
+    """(4,) Hamilton product q1 * q2 of (w, x, y, z) quaternions: the rotation q2, then q1."""
+    w1, x1, y1, z1 = np.asarray(q1_wxyz, dtype=np.float64).reshape(4)
+    w2, x2, y2, z2 = np.asarray(q2_wxyz, dtype=np.float64).reshape(4)
+    return np.array([
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ])
+
+
+def quat_wxyz_about_z(angle_rad: float) -> np.ndarray:
+    """(4,) unit quaternion (w, x, y, z) of a rotation by `angle_rad` about +z."""
+    return np.array([np.cos(angle_rad / 2.0), 0.0, 0.0, np.sin(angle_rad / 2.0)])
+
+
+def quat_wxyz_from_z_to(direction: np.ndarray) -> np.ndarray:
+    """(4,) unit quaternion (w, x, y, z) of the shortest rotation taking +z onto `direction`.
+
+    For `direction` along -z (no unique shortest arc) the half turn about +x.
+    """
+    d = _vector(direction, "direction")
+    norm = float(np.linalg.norm(d))
+    if norm < MIN_ANCHOR_LENGTH_M:
+        raise GeometryError(f"direction must be non-zero, got {d.tolist()}")
+    d = d / norm
+    c = float(d[2])
+    if c < -1.0 + 1e-12:
+        return np.array([0.0, 1.0, 0.0, 0.0])
+    w = np.sqrt((1.0 + c) / 2.0)
+    q = np.array([w, *(np.cross([0.0, 0.0, 1.0], d) / (2.0 * w))])
+    return q / np.linalg.norm(q)
+
+
+def nearest_rotation(M: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation nearest to `M` in the Frobenius norm (SVD projection, determinant +1)."""
+    arr = np.asarray(M, dtype=np.float64)
+    if arr.shape != (3, 3) or not np.all(np.isfinite(arr)):
+        raise GeometryError(f"M must be a finite 3x3 matrix, got shape {arr.shape}")
+    u, _, vt = np.linalg.svd(arr)
+    out = u @ vt
+    if np.linalg.det(out) < 0:
+        u[:, -1] *= -1
+        out = u @ vt
+    return out
+
+
 def slerp_wxyz(q0_wxyz: np.ndarray, q1_wxyz: np.ndarray, alpha: float | np.ndarray) -> np.ndarray:
     """Spherical interpolation of unit quaternions (w, x, y, z) along the shorter arc.
 

@@ -20,6 +20,7 @@ from zerodex.geometry.camera import (
     intrinsics_from_vertical_fov,
 )
 from zerodex.geometry.rig import Rig, StereoPair
+from zerodex.geometry.se3 import matrix_to_quat_wxyz, nearest_rotation
 from zerodex.sim.errors import SimError
 
 #: Rotation taking OpenCV-camera coordinates to MuJoCo-camera coordinates (and back: it is its own inverse).
@@ -66,9 +67,7 @@ def T_world_cam_from_T_world_mjcam(T_world_mjcam: np.ndarray) -> np.ndarray:
 def mujoco_pose_from_camera(camera: Camera) -> tuple[np.ndarray, np.ndarray]:
     """(pos (3,), quat_wxyz (4,)) of a world-attached MuJoCo camera equivalent to `camera`'s pose."""
     T = T_world_mjcam_from_T_world_cam(camera.T_world_cam)
-    quat_wxyz = np.zeros(4)
-    mujoco.mju_mat2Quat(quat_wxyz, np.ascontiguousarray(T[:3, :3]).reshape(-1))
-    return T[:3, 3].copy(), quat_wxyz
+    return T[:3, 3].copy(), matrix_to_quat_wxyz(T[:3, :3])
 
 
 def fovy_deg_from_camera(camera: Camera, tolerance_px: float = 1e-3) -> float:
@@ -113,7 +112,7 @@ def camera_from_mujoco(model: mujoco.MjModel, data: mujoco.MjData, name: str, wi
     T_world_mjcam[:3, :3] = data.cam_xmat[cam_id].reshape(3, 3)
     T_world_mjcam[:3, 3] = data.cam_xpos[cam_id]
     T_world_cam = T_world_cam_from_T_world_mjcam(T_world_mjcam)
-    T_world_cam[:3, :3] = _orthonormalize(T_world_cam[:3, :3])
+    T_world_cam[:3, :3] = nearest_rotation(T_world_cam[:3, :3])
     K = intrinsics_from_vertical_fov(width, height, np.radians(float(model.cam_fovy[cam_id])))
     return Camera(name, K, width, height, T_world_cam)
 
@@ -171,12 +170,3 @@ def default_rig(
 def _t3(v: np.ndarray) -> tuple[float, float, float]:
     a = np.asarray(v, dtype=np.float64)
     return (float(a[0]), float(a[1]), float(a[2]))
-
-
-def _orthonormalize(R: np.ndarray) -> np.ndarray:
-    u, _, vt = np.linalg.svd(R)
-    out = u @ vt
-    if np.linalg.det(out) < 0:
-        u[:, -1] *= -1
-        out = u @ vt
-    return out

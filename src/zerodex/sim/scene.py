@@ -33,6 +33,7 @@ from zerodex.sim.ground_truth import (
     object_truths,
     view_truth,
 )
+from zerodex.sim.objects.pieces import quat_wxyz_about_z
 from zerodex.sim.scenarios import Scenario, get_scenario
 from zerodex.sim.scenarios.spec import ObjectEntry
 from zerodex.sim.world import (
@@ -359,7 +360,7 @@ def _sample_layout(scn: Scenario, rng: np.random.Generator):
             instances[DISTRACTOR_GROUP].append(obj.name)
         fixed = entry.fixed if entry is not None and entry.fixed is not None else obj.fixed_by_default
         z = TABLE_TOP_Z_M + obj.rest_height_m + (0.0 if fixed else DROP_HEIGHT_M)
-        quat = (float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2)))
+        quat = quat_wxyz_about_z(float(yaw))
         placed.append(PlacedObject(obj, (float(x), float(y), float(z)), quat, free=not fixed))
         layout.append(LayoutObject(obj.name, group, obj.category, float(x), float(y), float(yaw)))
     return placed, instances, tuple(layout)

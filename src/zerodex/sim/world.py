@@ -14,7 +14,9 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
+from zerodex.geometry.errors import GeometryError
 from zerodex.geometry.rig import Rig
+from zerodex.geometry.se3 import matrix_to_quat_wxyz, rigid_transform
 from zerodex.sim.cameras import add_camera_to_spec
 from zerodex.sim.errors import SimError
 
@@ -108,10 +110,12 @@ class World:
         jnt = self.model.body_jntadr[bid]
         if jnt < 0 or self.model.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE:
             raise SimError(f"object '{name}' is not free: it cannot be moved")
-        T = np.asarray(T_world_obj, dtype=np.float64)
+        try:
+            T = rigid_transform(T_world_obj, f"object '{name}': T_world_obj")
+        except GeometryError as exc:
+            raise SimError(str(exc)) from None
         qadr, vadr = self.model.jnt_qposadr[jnt], self.model.jnt_dofadr[jnt]
-        quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(T[:3, :3]).reshape(-1))
+        quat = matrix_to_quat_wxyz(T[:3, :3])
         self.data.qpos[qadr : qadr + 3] = T[:3, 3]
         self.data.qpos[qadr + 3 : qadr + 7] = quat
         self.data.qvel[vadr : vadr + 6] = 0.0

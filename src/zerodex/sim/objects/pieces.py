@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
+from zerodex.geometry import se3
 from zerodex.geometry.se3 import quat_wxyz_to_matrix
 from zerodex.sim.objects.errors import ObjectLibraryError
 
@@ -107,35 +108,23 @@ class GeomPiece:
 
 
 def quat_wxyz_from_z_to(direction) -> tuple[float, float, float, float]:
-    """Unit quaternion (w, x, y, z) of the shortest rotation taking +z onto `direction`."""
-    d = np.asarray(direction, dtype=float)
-    d = d / np.linalg.norm(d)
-    c = float(d[2])
-    if c < -1.0 + 1e-12:
-        return (0.0, 1.0, 0.0, 0.0)
-    axis = np.cross([0.0, 0.0, 1.0], d)
-    w = np.sqrt((1.0 + c) / 2.0)
-    xyz = axis / (2.0 * w)
-    q = np.array([w, *xyz])
-    q /= np.linalg.norm(q)
-    return tuple(float(v) for v in q)
+    """Unit quaternion (w, x, y, z) of the shortest rotation taking +z onto `direction` (see geometry.se3)."""
+    return _as_tuple(se3.quat_wxyz_from_z_to(direction))
 
 
 def quat_wxyz_about_z(angle_rad: float) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) of a rotation by `angle_rad` about +z."""
-    return (float(np.cos(angle_rad / 2)), 0.0, 0.0, float(np.sin(angle_rad / 2)))
+    return _as_tuple(se3.quat_wxyz_about_z(angle_rad))
 
 
 def quat_wxyz_multiply(q1, q2) -> tuple[float, float, float, float]:
     """Hamilton product q1 * q2 of two (w, x, y, z) quaternions (apply q2 first, then q1)."""
-    w1, x1, y1, z1 = q1
-    w2, x2, y2, z2 = q2
-    return (
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    )
+    return _as_tuple(se3.quat_wxyz_multiply(q1, q2))
+
+
+def _as_tuple(q: np.ndarray) -> tuple[float, float, float, float]:
+    return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+
 
 
 def _piece_mesh_obj(piece: GeomPiece) -> trimesh.Trimesh:
