@@ -1,0 +1,68 @@
+import math
+
+import numpy as np
+import pytest
+
+from zerodex.motion.errors import MotionError
+from zerodex.motion.infeasible import Infeasible
+from zerodex.motion.robot_model import XARM7_ACCELERATION_LIMIT_RAD_S2, XARM7_VELOCITY_LIMIT_RAD_S, ArmLimits
+from zerodex.motion.timing import CONTROL_RATE_HZ, limit_violation, time_binding, time_free_path
+
+LIMITS = ArmLimits(
+    lower_rad=np.full(7, -6.0), upper_rad=np.full(7, 6.0),
+    velocity_rad_s=np.array(XARM7_VELOCITY_LIMIT_RAD_S), acceleration_rad_s2=np.array(XARM7_ACCELERATION_LIMIT_RAD_S2),
+)
+
+
+def test_free_path_is_timed_within_the_limits_at_the_control_rate():
+    path = np.zeros((3, 7))
+    path[1, 0] = 1.5
+    path[2, :2] = (1.5, -1.0)
+    traj = time_free_path(path, LIMITS)
+    assert limit_violation(traj, LIMITS) is None
+    assert np.allclose(traj.q_rad[0], path[0]) and np.allclose(traj.q_rad[-1], path[-1])
+    assert np.allclose(traj.qd_rad_s[[0, -1]], 0.0)
+    steps = np.diff(traj.t_s)
+    assert np.allclose(steps[:-1], 1.0 / CONTROL_RATE_HZ) and steps[-1] <= 1.0 / CONTROL_RATE_HZ + 1e-12
+    # Not slower than needed: a 1.5 rad move at 10 rad/s^2 and pi rad/s takes at least 2 sqrt(1.5/10) s.
+    assert traj.duration_s >= 2 * math.sqrt(1.5 / 10.0) - 1e-6
+    assert traj.duration_s < 5.0
+    # The timed samples stay near the checked polyline (toppra's spline through dense vertices).
+    d = np.min(np.linalg.norm(traj.q_rad[:, None, :2] - _polyline(path[:, :2])[None], axis=2), axis=1)
+    assert d.max() < 0.01
+
+
+def test_a_single_configuration_gives_one_sample():
+    traj = time_free_path(np.zeros((2, 7)), LIMITS)
+    assert traj.q_rad.shape == (1, 7)
+
+
+def test_binding_segment_keeps_its_timing_or_is_too_fast():
+    t = np.linspace(0.0, 1.0, 11)
+    q = np.zeros((11, 7))
+    q[:, 2] = 0.5 * np.sin(np.pi * t)  # peak 1.57 rad/s: within pi rad/s; accel 4.9 rad/s^2
+    traj = time_binding(t, q, LIMITS)
+    assert not isinstance(traj, Infeasible) and traj.binding
+    assert traj.duration_s == pytest.approx(1.0) and len(traj.t_s) == 101
+    fast = time_binding(t * 0.2, q, LIMITS)  # the same motion in 0.2 s: 7.9 rad/s
+    assert isinstance(fast, Infeasible) and fast.reason == "too_fast" and fast.waypoint == 0
+
+
+def test_limit_violation_names_the_joint():
+    t = np.array([0.0, 0.01, 0.02])
+    qd = np.zeros((3, 7))
+    qd[1, 4] = 4.0
+    from zerodex.motion.timing import TimedTrajectory
+
+    line = limit_violation(TimedTrajectory(t, np.zeros((3, 7)), qd), LIMITS)
+    assert line is not None and line.startswith("joint5 velocity")
+
+
+def test_bad_paths_raise():
+    with pytest.raises(MotionError, match=r"\(N, 7\)"):
+        time_free_path(np.zeros((3, 6)), LIMITS)
+
+
+def _polyline(pts: np.ndarray, n: int = 400) -> np.ndarray:
+    out = [a + (b - a) * s for a, b in zip(pts[:-1], pts[1:]) for s in np.linspace(0, 1, n)]
+    return np.array(out)
