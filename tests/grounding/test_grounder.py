@@ -6,8 +6,8 @@ import trimesh
 
 from zerodex.capture import Capture
 from zerodex.geometry import Camera, Rig, T_world_cam_look_at, intrinsics_from_vertical_fov
-from zerodex.grounding.errors import PlanError
-from zerodex.grounding.grounder import Grounder, GrounderConfig, match_object, scene_geometry
+from zerodex.grounding.errors import LiftError, PlanError
+from zerodex.grounding.grounder import CONFIDENCE, FALLBACKS, Grounder, GrounderConfig, match_object, scene_geometry
 from zerodex.known_objects import KnownObject
 from zerodex.vlm.backend import VLMBackend, VLMReply
 from zerodex.vlm.queries import (
@@ -316,3 +316,78 @@ def test_a_stereo_pair_tie_is_won_by_the_wide_pair():
     assert grasp.method == "triangulation" and grasp.accepted_triangulation
     assert np.linalg.norm(grasp.point_world - HANDLE_WORLD) < 0.04
     assert "ray_vote" not in vlm.kinds
+
+
+# ------------------------------------------------------------------------------- fallbacks
+def _cfg(**kw):
+    return GrounderConfig(**{"affordance": "off", "refine": False, **kw})
+
+
+def test_a_declining_voter_re_asked_with_renumbered_markers_grounds_the_point():
+    # cam1 is the only view asked to vote (the partner sees the ray end-on) and did not see the
+    # handle in round 2; it names no marker the first time, then votes when asked again.
+    rig = _stereo_rig()
+    vlm = OracleVLM(rig, POINTS, null_views={"cam1"}, null_labels={"GRASP"}, decline_views={"cam1"}, decline_first_only=True)
+    result = Grounder(vlm, _cfg()).ground_sync(_capture(rig), _known())
+    grasp = result.keypoint("GRASP")
+    assert grasp.method == "ray_voting" and grasp.fallback == "revote_renumbered" and grasp.flagged
+    assert grasp.confidence == CONFIDENCE["revote_renumbered"] < CONFIDENCE["ray_voting"]
+    assert np.linalg.norm(grasp.point_world - HANDLE_WORLD) < 0.03
+    assert grasp.renumbered_views == ("cam1",) and grasp.fallback_trail[-1] == "revote_renumbered: point found"
+    first, again = [q for q in vlm.vote_queries if q.view == "cam1" and q.target.label == "GRASP"]
+    assert not set(first.candidate_indices) & set(again.candidate_indices), "the re-ask shows other numbers"
+    assert result.rounds[-1]["fallback"] is True
+    assert "cam1.renumbered" in result.marked_views[grasp.target.name]
+    assert any("fell back to revote_renumbered" in f for f in result.failures)
+
+
+def test_when_the_only_wide_voter_declines_the_stereo_partner_votes():
+    rig = _stereo_rig()
+    vlm = OracleVLM(rig, POINTS, null_views={"cam1"}, null_labels={"GRASP"}, decline_views={"cam1"})
+    result = Grounder(vlm, _cfg()).ground_sync(_capture(rig), _known())
+    grasp = result.keypoint("GRASP")
+    assert [q.view for q in vlm.vote_queries if q.target.label == "GRASP"] == ["cam1", "cam1", "cam0b"]
+    assert grasp.method == "ray_voting" and grasp.fallback == "stereo_partner_vote"
+    assert grasp.partner_views == ("cam0b",) and grasp.confidence == CONFIDENCE["stereo_partner_vote"]
+    assert [t.split(":")[0] for t in grasp.fallback_trail] == ["revote_renumbered", "triangulation_below_tau", "stereo_partner_vote"]
+    assert grasp.point_world is not None and grasp.votes.ballots_counted == ("cam0b",)
+
+
+def test_a_wide_triangulation_below_tau_is_the_fallback_and_affordance_runs_on_it():
+    # Only cam0 and cam1 see the handle: support 2 of 5 is below tau, and every voter declines.
+    rig = _rig()
+    vlm = OracleVLM(rig, POINTS, null_views={"cam2", "cam3", "cam4"}, null_labels={"GRASP"}, vote=False)
+    result = Grounder(vlm, _cfg(affordance="plan_only")).ground_sync(_capture(rig), _known())
+    grasp = result.keypoint("GRASP")
+    assert not grasp.accepted_triangulation and grasp.lift.support == 2
+    assert grasp.method == "triangulation" and grasp.fallback == "triangulation_below_tau" and grasp.flagged
+    assert np.linalg.norm(grasp.point_world - HANDLE_WORLD) < 1e-6
+    assert result.manipulated_object == "mug_0"
+    assert result.affordance.object_name == "mug_0" and result.affordance.region is not None
+
+
+def _capture_with_reference_depth(rig, point_world):
+    cap = _capture(rig)
+    z = float((np.linalg.inv(rig["cam0"].T_world_cam) @ np.append(point_world, 1.0))[2])
+    return Capture(rig=rig, images=cap.images, depth={"cam0": np.full((480, 640), z, np.float32)}, instruction=cap.instruction)
+
+
+def test_the_reference_depth_image_is_used_when_no_view_votes_and_no_pair_agrees():
+    rig = _rig(3)
+    vlm = OracleVLM(rig, POINTS, null_views={"cam1", "cam2"}, null_labels={"GRASP"}, vote=False)
+    result = Grounder(vlm, _cfg()).ground_sync(_capture_with_reference_depth(rig, HANDLE_WORLD), _known())
+    grasp = result.keypoint("GRASP")
+    assert grasp.method == "depth" and grasp.fallback == "reference_depth"
+    assert grasp.confidence == CONFIDENCE["reference_depth"]
+    assert np.linalg.norm(grasp.point_world - HANDLE_WORLD) < 1e-3
+
+
+def test_a_keypoint_fails_with_a_typed_reason_only_after_every_fallback():
+    rig = _rig(3)
+    vlm = OracleVLM(rig, POINTS, null_views={"cam1", "cam2"}, null_labels={"GRASP"}, vote=False)
+    result = Grounder(vlm, _cfg()).ground_sync(_capture(rig), _known())
+    grasp = result.keypoint("GRASP")
+    assert grasp.method == "failed" and grasp.point_world is None and not grasp.flagged
+    assert grasp.failure_reason == LiftError.reason and grasp.confidence == 0.0
+    assert [t.split(":")[0] for t in grasp.fallback_trail] == list(FALLBACKS)
+    assert any("no fallback found a point" in f for f in result.failures)

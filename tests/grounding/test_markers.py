@@ -153,3 +153,27 @@ def test_ray_candidates_from_geometry_draw_like_projected_points():
     a = draw_ray_candidates(textured_image(8), rays, "side")
     b = draw_candidates_in_view(textured_image(8), SIDE, rays.points_world)
     assert a.markers == b.markers and np.array_equal(a.image, b.image)
+
+
+def test_renumbered_markers_keep_the_dots_and_map_shown_numbers_back():
+    from zerodex.grounding.markers import renumbering
+
+    img = textured_image(3)
+    pts = ray_candidates()
+    first = draw_candidates_in_view(img, SIDE, pts)
+    numbers = renumbering(len(pts), seed=7)
+    assert sorted(numbers.tolist()) == list(range(len(pts), 2 * len(pts)))
+    assert not set(numbers.tolist()) & set(range(len(pts)))
+    again = draw_markers(img, SIDE.project(pts).uv_px, valid=SIDE.project(pts).in_image, numbers=numbers)
+    assert set(again.drawn_indices) <= set(first.drawn_indices) and len(again.markers) >= len(first.markers) - 2
+    for m in again.markers:
+        assert m.shown == numbers[m.index] and m.label == str(numbers[m.index])
+        assert again.index_of_shown(m.shown) == m.index
+    assert again.index_of_shown(0) is None
+    assert not np.array_equal(again.image, first.image)
+    _assert_no_overlaps(again)
+
+
+def test_numbers_must_be_distinct_integers():
+    with pytest.raises(MarkerError, match="numbers must be"):
+        draw_markers(textured_image(0), np.array([[100.0, 100.0], [300.0, 200.0]]), numbers=np.array([5, 5]))

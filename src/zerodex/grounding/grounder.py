@@ -8,7 +8,21 @@ Queries are scheduled by dependency, not by stage number:
     lift     robust triangulation per keypoint; accepted when support >= tau * M
     round 3  ray votes for keypoints whose triangulation was not accepted (+ affordance boxes
              conditioned on the projected lifted grasp point), all concurrently
+    round 4  only for keypoints whose voting found no winner: the fallback vote round (the
+             regular voters re-asked with renumbered markers, and the views not asked before,
+             such as the reference's stereo partner)
     then     affordance region on the manipulated object's mesh, collision-aware refinement
+
+No single point of failure: a keypoint whose triangulation was not accepted and whose ray voting
+found no winner takes the first of these that yields a point (FALLBACKS), flagged with its name
+and a lower confidence (CONFIDENCE), and fails only when none does, with failure_reason
+"lift_failed" and the trail of what was tried:
+    1. revote_renumbered        the regular voters again, markers renumbered (tally)
+    2. triangulation_below_tau  the lift, supported by >= 2 views spanning the angle, below tau * M
+    3. stereo_partner_vote      the tally with the views first asked in the fallback round
+    4. reference_depth          the reference view's depth image at the reference answer
+    5. narrow_triangulation     the lift whatever its angle
+A flagged point is used downstream like any other (the affordance stage matches the object on it).
 
 Each stage is a method or function with small typed inputs and outputs, so that a caller (the
 closed loop) can re-run one of them: `Grounder.plan` -> PlanStage, `Grounder.localize` ->
@@ -25,7 +39,8 @@ from __future__ import annotations
 
 import asyncio
 import time
-from dataclasses import dataclass, field
+import zlib
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
@@ -36,7 +51,9 @@ from zerodex.geometry.rays import RayCandidates, ray_candidates
 from zerodex.geometry.rig import Rig
 from zerodex.geometry.robust_lift import LiftResult, accepted, robust_lift
 from zerodex.grounding.affordance import AffordanceRegion, AffordanceView, vote_affordance_region
+from zerodex.grounding.baseline_rgbd import lift_pixel_with_depth
 from zerodex.grounding.errors import (
+    DepthLiftError,
     GroundingError,
     LiftError,
     NoCollisionFreePlacementError,
@@ -44,7 +61,7 @@ from zerodex.grounding.errors import (
     ObjectMatchError,
     PlanError,
 )
-from zerodex.grounding.markers import MarkedView, draw_ray_candidates
+from zerodex.grounding.markers import MarkedView, draw_ray_candidates, renumbering
 from zerodex.grounding.mesh_aware import DEFAULT_LABELS as MESH_AWARE_LABELS
 from zerodex.grounding.mesh_aware import MeshAwareConfig, MeshAwarePoint, apply_to_keypoint
 from zerodex.grounding.refinement import Obstacle, PlacedShape, Refinement, SceneGeometry, refine_placement
@@ -72,6 +89,23 @@ from zerodex.vlm.queries import (
 AffordanceMode = Literal["conditioned", "plan_only", "off"]
 #: Object categories treated as the static support surface when no category says "table".
 TABLE_CATEGORIES = ("table",)
+#: The fallbacks a keypoint goes through, in this order, when its triangulation was not accepted
+#: and ray voting found no winner (module docstring, docs/grounding.md "Fallbacks").
+FALLBACKS = ("revote_renumbered", "triangulation_below_tau", "stereo_partner_vote", "reference_depth", "narrow_triangulation")
+#: Confidence of a keypoint by the evidence that gave its point: the regular path ("triangulation",
+#: "ray_voting") or a fallback. Levels, not probabilities: they order the evidence.
+CONFIDENCE: dict[str, float] = {
+    "triangulation": 1.0,
+    "ray_voting": 0.8,
+    "revote_renumbered": 0.6,
+    "triangulation_below_tau": 0.5,
+    "stereo_partner_vote": 0.3,
+    "reference_depth": 0.3,
+    "narrow_triangulation": 0.1,
+}
+#: A view not asked in the regular vote round (too few markers) votes in the fallback round when
+#: at least this many candidates can be drawn there.
+MIN_PARTNER_MARKERS = 2
 
 
 @dataclass(frozen=True)
@@ -81,7 +115,9 @@ class GrounderConfig:
     tau_frac: triangulation is accepted when its support reaches tau_frac * M views, and
     min_triangulation_angle_deg: when the supporting views' rays also span at least this angle at
     the point (the paper has no such test; without it two views of a narrow stereo pair can agree
-    on a point whose depth is off by decimetres, and the lift is wrongly accepted).
+    on a point whose depth is off by decimetres, and the lift is wrongly accepted; 20 degrees, not
+    10: on the tuning seeds 100-119 every lift accepted at 10 to 25 degrees was 27 to 31 cm off,
+    while a wide pair, 85 to 90 degrees, agreed to 2 to 3 cm).
     epsilon_px: reprojection threshold at 640x480, scaled with each image's diagonal.
     min_depth_m, max_depth_m, depth_step_m: ray-voting candidates along the reference ray (camera z).
     top_m: candidates each view may vote for. min_vote_markers: a view where fewer candidates
@@ -97,7 +133,7 @@ class GrounderConfig:
     """
 
     tau_frac: float = 0.5
-    min_triangulation_angle_deg: float = 10.0
+    min_triangulation_angle_deg: float = 20.0
     epsilon_px: float = 20.0
     min_depth_m: float = 0.5
     max_depth_m: float = 2.0
@@ -134,9 +170,17 @@ class GrounderConfig:
 class KeypointResult:
     """One semantic point, lifted to the world frame, with the evidence that produced it.
 
-    method: "triangulation" (support reached tau), "ray_voting" (the fallback), or "failed".
+    method: "triangulation" (support reached tau), "ray_voting" (the fallback), "depth" (the
+        reference view's depth image, a last resort) or "failed".
     answers_yx_1000: view -> the VLM's [y, x] in 0..1000 on that view, or None (null answer / error).
-    lift: the robust lift over all answers; votes: the tally when ray voting ran.
+    lift: the robust lift over all answers; votes: the tally that gave the point, when one did.
+    ballots: the ray-vote round's ballots; fallback_ballots: those of the fallback round (re-asked
+        views with renumbered markers, `renumbered_views`, and views first asked then, `partner_views`).
+    fallback: None when the regular path (accepted triangulation, or ray voting with a winner)
+        gave the point, else which fallback did (FALLBACKS, in the order they are tried);
+        fallback_trail: each step tried after the regular path, in order, and what it found.
+    confidence: by the evidence that gave the point (CONFIDENCE; 0 when failed).
+    failure / failure_reason: why no point was found, in words and as a stable code.
     """
 
     target: PointTarget
@@ -148,10 +192,22 @@ class KeypointResult:
     votes: VoteResult | None = None
     candidates: RayCandidates | None = None
     ballots: tuple[Ballot, ...] = ()
+    fallback: str | None = None
+    confidence: float = 0.0
+    fallback_trail: tuple[str, ...] = ()
+    fallback_ballots: tuple[Ballot, ...] = ()
+    renumbered_views: tuple[str, ...] = ()
+    partner_views: tuple[str, ...] = ()
+    failure_reason: str | None = None
     failure: str | None = None
     #: with GrounderConfig.mesh_aware: the free point (lift or vote) and the mesh-aware outcome
     free_point_world: np.ndarray | None = None
     mesh_aware: MeshAwarePoint | None = None
+
+    @property
+    def flagged(self) -> bool:
+        """The point came from a fallback: usable, with a lower confidence."""
+        return self.fallback is not None and self.point_world is not None
 
 
 @dataclass(frozen=True, eq=False)
@@ -258,6 +314,18 @@ class VoteRequest:
 
 
 @dataclass(frozen=True, eq=False)
+class FallbackRequest:
+    """The fallback vote round of one keypoint: the declining views re-asked with renumbered
+    markers (`renumbered`), the views not asked before (`partners`: too few markers for the
+    regular round, as the reference's stereo partner), and one query per entry (renumbered first)."""
+
+    target: PointTarget
+    renumbered: dict[str, MarkedView]
+    partners: dict[str, MarkedView]
+    queries: tuple[RayVoteQuery, ...]
+
+
+@dataclass(frozen=True, eq=False)
 class KeypointOutcome:
     """A keypoint's result and the failure lines it adds to the grounding."""
 
@@ -327,9 +395,12 @@ class Grounder:
             answers_of[name] = list(vote_answers[start : start + len(req.queries)])
             start += len(req.queries)
 
+        outcomes = {t.name: resolve_keypoint(lifted[t.name], requests.get(t.name), answers_of.get(t.name, []), cfg) for t in plan.targets}
+        # ---- keypoints still without a point: the fallbacks (one more vote round, then the rest)
+        outcomes, fallback_marked = await self.fall_back(capture, text, plan.reference_view, outcomes, requests, rounds)
         keypoints: list[KeypointResult] = []
         for target in plan.targets:
-            outcome = resolve_keypoint(lifted[target.name], requests.get(target.name), answers_of.get(target.name, []), cfg)
+            outcome = outcomes[target.name]
             keypoints.append(outcome.keypoint)
             failures += outcome.failures
         if cfg.mesh_aware:
@@ -369,7 +440,7 @@ class Grounder:
             affordance=affordance,
             refinements=tuple(refinements),
             rounds=tuple(rounds),
-            marked_views={name: dict(req.marked) for name, req in requests.items()},
+            marked_views={name: {**req.marked, **fallback_marked.get(name, {})} for name, req in requests.items()},
             failures=tuple(failures),
         )
 
@@ -384,8 +455,8 @@ class Grounder:
         """Ground ONE semantic point again (the closed loop's re-grounding of a keypoint).
 
         Asks the reference and per-view points for `target` alone (unless `localization` holds
-        them already), lifts them, and runs ray voting when the lift is not accepted. The rounds
-        are numbered from 1 within this call.
+        them already), lifts them, runs ray voting when the lift is not accepted and the
+        fallbacks when voting finds no winner. The rounds are numbered from 1 within this call.
         """
         cfg = self.config
         text = instruction_text(capture, instruction)
@@ -405,13 +476,54 @@ class Grounder:
             t0 = time.perf_counter()
             answers = await self.backend.ask_many(list(req.queries), return_errors=True)
             rounds.append({"round": len(rounds) + 1, "queries": ["ray_vote"], "calls": len(req.queries), "wall_s": time.perf_counter() - t0})
-        outcome = resolve_keypoint(lk, req, answers, cfg)
+        outcomes = {target.name: resolve_keypoint(lk, req, answers, cfg)}
+        outcomes, fallback_marked = await self.fall_back(capture, text, reference_view, outcomes, {} if req is None else {target.name: req}, rounds)
+        outcome = outcomes[target.name]
         return KeypointGrounding(
             keypoint=outcome.keypoint,
             rounds=tuple(rounds),
-            marked_views={} if req is None else dict(req.marked),
+            marked_views={**({} if req is None else req.marked), **fallback_marked.get(target.name, {})},
             failures=tuple(failures + list(outcome.failures)),
         )
+
+    async def fall_back(
+        self,
+        capture: Capture,
+        text: str,
+        reference_view: str,
+        outcomes: Mapping[str, KeypointOutcome],
+        requests: Mapping[str, VoteRequest],
+        rounds: list[dict[str, Any]],
+    ) -> tuple[dict[str, KeypointOutcome], dict[str, dict[str, MarkedView]]]:
+        """The fallbacks for every keypoint still without a point: one vote round for all of them
+        (`fallback_request`, marked `"fallback": True` in `rounds`), then `resolve_fallback` each.
+
+        Returns the outcomes (others unchanged) and, per keypoint, the fallback round's marked
+        views (renumbered ones under '<view>.renumbered')."""
+        cfg = self.config
+        pending = {name: o for name, o in outcomes.items() if o.keypoint.point_world is None}
+        if not pending:
+            return dict(outcomes), {}
+        fb = {name: fallback_request(capture, text, reference_view, o.keypoint, requests.get(name), cfg) for name, o in pending.items()}
+        queries = [q for r in fb.values() if r is not None for q in r.queries]
+        answers: list[Any] = []
+        if queries:
+            t0 = time.perf_counter()
+            answers = await self.backend.ask_many(queries, return_errors=True)
+            rounds.append({"round": len(rounds) + 1, "queries": ["ray_vote"], "calls": len(queries), "wall_s": time.perf_counter() - t0,
+                           "fallback": True})
+        out = dict(outcomes)
+        marked: dict[str, dict[str, MarkedView]] = {}
+        start = 0
+        for name, o in pending.items():
+            r = fb[name]
+            n = 0 if r is None else len(r.queries)
+            res = resolve_fallback(capture, reference_view, o.keypoint, r, answers[start : start + n], cfg)
+            start += n
+            out[name] = KeypointOutcome(res.keypoint, o.failures + res.failures)
+            if r is not None:
+                marked[name] = {**{f"{v}.renumbered": mv for v, mv in r.renumbered.items()}, **r.partners}
+        return out, marked
 
     # ------------------------------------------------------------------------ stages 1 to 3
     async def plan(self, capture: Capture, text: str, images: Mapping[str, QueryImage], rounds: list[dict[str, Any]]) -> PlanStage:
@@ -609,9 +721,9 @@ def vote_request(capture: Capture, text: str, reference_view: str, lifted: Lifte
 
 
 def ray_vote_query(text: str, rig: Rig, view: str, marked: MarkedView, target: PointTarget, reference_view: str, top_m: int) -> RayVoteQuery:
-    """The vote query of one view showing `marked`'s numbered markers."""
+    """The vote query of one view showing `marked`'s numbered markers (by the numbers shown)."""
     markers = tuple(
-        Marker(index=m.index, yx_1000=[float(x) for x in np.clip(rig[view].pixels_to_yx_1000(np.array(m.uv_px, dtype=float).reshape(1, 2))[0], 0, 1000)])
+        Marker(index=m.shown, yx_1000=[float(x) for x in np.clip(rig[view].pixels_to_yx_1000(np.array(m.uv_px, dtype=float).reshape(1, 2))[0], 0, 1000)])
         for m in marked.markers
     )
     return RayVoteQuery(
@@ -629,10 +741,12 @@ def resolve_keypoint(lifted: LiftedKeypoint, request: VoteRequest | None, vote_a
     answers to its vote queries (in `request.queries` order)."""
     target, answers, lift = lifted.target, lifted.answers_yx_1000, lifted.lift
     if lifted.accepted:
-        return KeypointOutcome(KeypointResult(target, np.asarray(lift.point_world), "triangulation", answers, lift, True))
+        kp = KeypointResult(target, np.asarray(lift.point_world), "triangulation", answers, lift, True, confidence=CONFIDENCE["triangulation"])
+        return KeypointOutcome(kp)
     if request is None:
         reason = f"triangulation not accepted (support {lift.support}/{lift.num_views}) and no other view to vote"
-        return KeypointOutcome(KeypointResult(target, None, "failed", answers, lift, False, failure=reason), (f"{target.name}: {reason}",))
+        kp = KeypointResult(target, None, "failed", answers, lift, False, failure=reason, failure_reason="no_other_view")
+        return KeypointOutcome(kp, (f"{target.name}: {reason}",))
     failures: list[str] = []
     ballots = []
     for query, ans in zip(request.queries, vote_answers):
@@ -647,10 +761,134 @@ def resolve_keypoint(lifted: LiftedKeypoint, request: VoteRequest | None, vote_a
         vote = tally_votes(ballots, cands.points_world, top_m=cfg.top_m, depths_m=cands.depths_m)
     except NoVotesError as exc:
         failures.append(f"{target.name}: ray voting found no winner: {exc}")
-        kp = KeypointResult(target, None, "failed", answers, lift, False, candidates=cands, ballots=tuple(ballots), failure=str(exc))
+        kp = KeypointResult(target, None, "failed", answers, lift, False, candidates=cands, ballots=tuple(ballots), failure=str(exc),
+                            failure_reason=exc.reason)
         return KeypointOutcome(kp, tuple(failures))
-    kp = KeypointResult(target, np.asarray(vote.point_world), "ray_voting", answers, lift, False, vote, cands, tuple(ballots))
+    kp = KeypointResult(target, np.asarray(vote.point_world), "ray_voting", answers, lift, False, vote, cands, tuple(ballots),
+                        confidence=CONFIDENCE["ray_voting"])
     return KeypointOutcome(kp, tuple(failures))
+
+
+def fallback_request(capture: Capture, text: str, reference_view: str, keypoint: KeypointResult, request: VoteRequest | None,
+                     cfg: GrounderConfig) -> FallbackRequest | None:
+    """The fallback vote round of a keypoint whose ray voting found no winner: every view of the
+    regular round (none cast a valid vote) again, its markers renumbered (`markers.renumbering`,
+    seeded by keypoint and view), and every other view where at least MIN_PARTNER_MARKERS
+    candidates can be drawn. None when there is no vote request or nobody to ask."""
+    if request is None or keypoint.point_world is not None:
+        return None
+    rig, cands, target = capture.rig, request.candidates, keypoint.target
+    renumbered: dict[str, MarkedView] = {}
+    partners: dict[str, MarkedView] = {}
+    queries: list[RayVoteQuery] = []
+    for v in request.marked:
+        numbers = renumbering(cands.num_candidates, seed=zlib.crc32(f"{target.name}/{v}".encode()))
+        mv = draw_ray_candidates(capture.images[v], cands, v, numbers=numbers)
+        if len(mv.markers) >= max(1, cfg.min_vote_markers):
+            renumbered[v] = mv
+    for v in cands.views:
+        if v in request.marked:
+            continue
+        mv = draw_ray_candidates(capture.images[v], cands, v)
+        if len(mv.markers) >= MIN_PARTNER_MARKERS:
+            partners[v] = mv
+    for v, mv in list(renumbered.items()) + list(partners.items()):
+        queries.append(ray_vote_query(text, rig, v, mv, target, reference_view, cfg.top_m))
+    if not queries:
+        return None
+    return FallbackRequest(target, renumbered, partners, tuple(queries))
+
+
+def resolve_fallback(capture: Capture, reference_view: str, keypoint: KeypointResult, fallback: FallbackRequest | None,
+                     fallback_answers: Sequence[Any], cfg: GrounderConfig) -> KeypointOutcome:
+    """The first fallback in FALLBACKS that yields a point, for a keypoint without one (docs/grounding.md):
+
+    1. revote_renumbered: the regular round's views, re-asked with renumbered markers, tallied;
+    2. triangulation_below_tau: the lift, when at least two views support it and their rays span
+       at least min_triangulation_angle_deg (only the support fell short of tau * M);
+    3. stereo_partner_vote: the tally with the views first asked in the fallback round (views
+       that see the reference ray nearly end-on, such as the reference's stereo partner: coarse);
+    4. reference_depth: the reference view's depth image at the reference answer (when the
+       capture has one for that view);
+    5. narrow_triangulation: the lift's point whatever its angle (a narrow pair's depth);
+    else the keypoint fails with failure_reason LiftError.reason and the trail of what was tried.
+    """
+    kp = keypoint
+    if kp.point_world is not None:
+        return KeypointOutcome(kp)
+    target, lift = kp.target, kp.lift
+    trail: list[str] = []
+    re_ballots: list[Ballot] = []
+    partner_ballots: list[Ballot] = []
+    if fallback is not None:
+        entries = [(v, mv, True) for v, mv in fallback.renumbered.items()] + [(v, mv, False) for v, mv in fallback.partners.items()]
+        for (v, mv, is_re), ans in zip(entries, fallback_answers):
+            if isinstance(ans, VLMError):
+                trail.append(f"view '{v}': {'renumbered ' if is_re else ''}ray vote failed ({type(ans).__name__})")
+                continue
+            assert isinstance(ans, RayVoteAnswer)
+            ranked = tuple(-1 if mv.index_of_shown(c) is None else int(mv.index_of_shown(c)) for c in ans.candidates)
+            (re_ballots if is_re else partner_ballots).append(Ballot(v, ranked, mv.drawn_indices))
+    cands = kp.candidates
+    common = dict(candidates=cands, ballots=kp.ballots, fallback_ballots=tuple(re_ballots + partner_ballots),
+                  renumbered_views=tuple(b.view for b in re_ballots), partner_views=tuple(b.view for b in partner_ballots))
+
+    def found(name: str, point: np.ndarray, method: str, vote: VoteResult | None = None) -> KeypointOutcome:
+        trail.append(f"{name}: point found")
+        out = replace(kp, point_world=np.asarray(point, dtype=float), method=method, votes=vote, fallback=name,
+                      confidence=CONFIDENCE[name], fallback_trail=tuple(trail), failure=None, failure_reason=None, **common)
+        note = f"{target.name}: fell back to {name} (confidence {CONFIDENCE[name]:.1f}) after: " + "; ".join(trail[:-1])
+        return KeypointOutcome(out, (note,))
+
+    # 1. the regular round's views again, renumbered
+    if cands is not None and re_ballots:
+        regular = {b.view: b for b in kp.ballots}
+        regular.update({b.view: b for b in re_ballots})
+        try:
+            vote = tally_votes(list(regular.values()), cands.points_world, top_m=cfg.top_m, depths_m=cands.depths_m)
+            return found("revote_renumbered", vote.point_world, "ray_voting", vote)
+        except NoVotesError as exc:
+            trail.append(f"revote_renumbered: {exc}")
+    else:
+        trail.append("revote_renumbered: no view to re-ask")
+    # 2. a wide triangulation that only fell short of tau * M
+    if lift.ok and lift.support >= 2 and lift.triangulation_angle_deg >= cfg.min_triangulation_angle_deg:
+        return found("triangulation_below_tau", lift.point_world, "triangulation")
+    trail.append(
+        f"triangulation_below_tau: support {lift.support}/{lift.num_views}, angle {lift.triangulation_angle_deg:.1f} deg"
+        + ("" if lift.ok else f" ({lift.reason})")
+    )
+    # 3. the views first asked in the fallback round (the reference's stereo partner)
+    if cands is not None and partner_ballots:
+        everyone = {b.view: b for b in kp.ballots}
+        everyone.update({b.view: b for b in re_ballots + partner_ballots})
+        try:
+            vote = tally_votes(list(everyone.values()), cands.points_world, top_m=cfg.top_m, depths_m=cands.depths_m)
+            return found("stereo_partner_vote", vote.point_world, "ray_voting", vote)
+        except NoVotesError as exc:
+            trail.append(f"stereo_partner_vote: {exc}")
+    else:
+        trail.append("stereo_partner_vote: no other view to ask")
+    # 4. the reference view's depth image
+    depth = capture.depth.get(reference_view)
+    ref_yx = kp.answers_yx_1000.get(reference_view)
+    if depth is not None and ref_yx is not None:
+        cam = capture.rig[reference_view]
+        try:
+            d = lift_pixel_with_depth(cam, cam.yx_1000_to_pixels(np.array(ref_yx, dtype=float).reshape(1, 2))[0], depth)
+            return found("reference_depth", d.point_world, "depth")
+        except DepthLiftError as exc:
+            trail.append(f"reference_depth: {exc}")
+    else:
+        trail.append(f"reference_depth: no depth image of '{reference_view}'")
+    # 5. the lift at any angle
+    if lift.ok:
+        return found("narrow_triangulation", lift.point_world, "triangulation")
+    trail.append(f"narrow_triangulation: {lift.reason or 'no point'}")
+    why = "; ".join(trail)
+    out = replace(kp, fallback_trail=tuple(trail), failure=f"{kp.failure}; then every fallback failed: {why}" if kp.failure else why,
+                  failure_reason=LiftError.reason, confidence=0.0, **common)
+    return KeypointOutcome(out, (f"{target.name}: no fallback found a point: {why}",))
 
 
 def conditioned_box_queries(

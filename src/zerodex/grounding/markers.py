@@ -2,7 +2,9 @@
 
 Each drawn candidate gets a ringed dot at its exact projected pixel and a boxed number placed next
 to it so that no label covers another label or any dot; candidates that are off-image, behind the
-camera or too crowded to label are left out, and the result says which were drawn and where.
+camera or too crowded to label are left out, and the result says which were drawn and where. The
+number shown is the candidate index unless `numbers` renumbers the markers (the Grounder's
+re-ask of a view that declined shows other numbers, so a wrong fixation is not repeated).
 """
 
 from __future__ import annotations
@@ -60,19 +62,26 @@ class MarkerStyle:
 
 @dataclass(frozen=True)
 class DrawnMarker:
-    """One drawn candidate: its index (the number shown), exact pixel, and label box.
+    """One drawn candidate: its index, exact pixel, label box and the number shown.
 
     uv_px: (column, row) of the dot centre, the candidate's projection.
     label_box_px: (u0, v0, u1, v1) integer half-open bounds of the number's box.
+    number: the number drawn in the box (None: the index itself).
     """
 
     index: int
     uv_px: tuple[float, float]
     label_box_px: tuple[int, int, int, int]
+    number: int | None = None
+
+    @property
+    def shown(self) -> int:
+        """The number the image shows for this candidate."""
+        return self.index if self.number is None else self.number
 
     @property
     def label(self) -> str:
-        return str(self.index)
+        return str(self.shown)
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,6 +103,10 @@ class MarkedView:
     @property
     def drawn_indices(self) -> tuple[int, ...]:
         return tuple(m.index for m in self.markers)
+
+    def index_of_shown(self, number: int) -> int | None:
+        """The candidate index drawn with `number`, or None when no marker shows that number."""
+        return next((m.index for m in self.markers if m.shown == number), None)
 
     def marker(self, index: int) -> DrawnMarker:
         for m in self.markers:
@@ -144,14 +157,23 @@ def draw_candidates_in_view(
 
 
 def draw_ray_candidates(
-    image: np.ndarray, candidates: RayCandidates, view: str, style: MarkerStyle | None = None
+    image: np.ndarray, candidates: RayCandidates, view: str, style: MarkerStyle | None = None, numbers: np.ndarray | None = None
 ) -> MarkedView:
-    """Draw `candidates` (from geometry.rays.ray_candidates) into view `view`, numbered by candidate index.
+    """Draw `candidates` (from geometry.rays.ray_candidates) into view `view`, numbered by candidate
+    index, or by `numbers` (K,) (see `draw_markers`).
 
     Uses the candidates' own projections and in-image flags for that view; `image` must be that view's.
     """
     k = candidates.view_index(view)
-    return draw_markers(image, candidates.uv_px_per_view[k], valid=candidates.in_image[k], style=style)
+    return draw_markers(image, candidates.uv_px_per_view[k], valid=candidates.in_image[k], style=style, numbers=numbers)
+
+
+def renumbering(n: int, seed: int) -> np.ndarray:
+    """(n,) distinct numbers to show instead of the indices 0..n-1: a seeded shuffle of n..2n-1, so
+    that no number of the first numbering reappears and the numbers say nothing of the depth order."""
+    if n < 0:
+        raise MarkerError(f"renumbering: n must be non-negative, got {n}")
+    return n + np.random.default_rng(seed).permutation(n)
 
 
 def draw_markers(
@@ -161,11 +183,15 @@ def draw_markers(
     valid: np.ndarray | None = None,
     style: MarkerStyle | None = None,
     scale_with_image: bool = True,
+    numbers: np.ndarray | None = None,
 ) -> MarkedView:
     """Draw candidates at (N, 2) pixels as numbered markers; see the module docstring.
 
     valid: (N,) bool, False for candidates to leave out (behind the camera); NaN pixels and pixels
         outside the image are left out as well.
+    numbers: (N,) distinct integers drawn instead of the indices. Thinning and the order of label
+        placement still follow the indices, so the same dots are kept; label boxes are sized for
+        the number written, so a longer number may find no free slot where a shorter one did.
     Thinning rule (deterministic): candidates are visited in increasing index; one is kept when its
     dot is at least `min_spacing_px` from every kept dot and fewer than `max_markers` are kept.
     Labels are then placed in increasing index at the first free slot of 8 directions around the
@@ -185,6 +211,9 @@ def draw_markers(
         raise MarkerError(f"indices must be (N,) = ({n},) integers, got shape {idx.shape} dtype {idx.dtype}")
     if len(set(idx.tolist())) != n:
         raise MarkerError(f"indices must be unique, got {idx.tolist()}")
+    shown = idx if numbers is None else np.asarray(numbers)
+    if shown.shape != (n,) or (n and not np.issubdtype(shown.dtype, np.integer)) or len(set(shown.tolist())) != n:
+        raise MarkerError(f"numbers must be (N,) = ({n},) distinct integers, got {np.asarray(numbers).tolist()}")
     ok = np.ones(n, dtype=bool) if valid is None else np.asarray(valid, dtype=bool).reshape(-1)
     if ok.shape != (n,):
         raise MarkerError(f"valid must have shape ({n},), got {ok.shape}")
@@ -218,7 +247,7 @@ def draw_markers(
     boxes: list[tuple[int, int, int, int]] = []
     placed: list[tuple[int, tuple[int, int, int, int]]] = []
     for i in kept:
-        label = str(int(idx[i]))
+        label = str(int(shown[i]))
         (tw, th), base = cv2.getTextSize(label, font, st.font_scale, st.font_thickness)
         bw = tw + 2 * st.label_pad_px + 2
         bh = th + base + 2 * st.label_pad_px + 2
@@ -243,13 +272,14 @@ def draw_markers(
         u0, v0, u1, v1 = box
         cv2.rectangle(out, (u0, v0), (u1 - 1, v1 - 1), (255, 255, 255), -1)
         cv2.rectangle(out, (u0, v0), (u1 - 1, v1 - 1), (0, 0, 0), 1)
-        label = str(int(idx[i]))
+        label = str(int(shown[i]))
         (tw, th), base = cv2.getTextSize(label, font, st.font_scale, st.font_thickness)
         org = (u0 + 1 + st.label_pad_px, v0 + 1 + st.label_pad_px + th)
         cv2.putText(out, label, org, font, st.font_scale, (0, 0, 0), st.font_thickness, cv2.LINE_AA)
 
     markers = tuple(
-        DrawnMarker(index=int(idx[i]), uv_px=(float(uv[i, 0]), float(uv[i, 1])), label_box_px=box)
+        DrawnMarker(index=int(idx[i]), uv_px=(float(uv[i, 0]), float(uv[i, 1])), label_box_px=box,
+                    number=None if numbers is None else int(shown[i]))
         for i, box in sorted(placed, key=lambda p: int(idx[p[0]]))
     )
     return MarkedView(image=out, markers=markers, omitted_outside=outside, omitted_crowded=tuple(sorted(crowded)))
