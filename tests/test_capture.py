@@ -144,6 +144,28 @@ def test_a_16_bit_rgb_png_is_refused_not_silently_reduced_to_8_bits(tmp_path):
         load_capture(tmp_path)
 
 
+def test_a_capture_whose_writer_did_not_finish_is_refused(tmp_path):
+    from zerodex.run_folder import RunFolder
+
+    with pytest.raises(KeyboardInterrupt):
+        with RunFolder.open(tmp_path / "cap", "sim render"):
+            save_capture(_capture(), tmp_path / "cap")  # every file there, yet the writer stopped before the end
+            raise KeyboardInterrupt
+    with pytest.raises(CaptureError, match=r"cap: incomplete capture: `zerodex sim render` started writing it .* did not finish"):
+        load_capture(tmp_path / "cap")
+    with RunFolder.open(tmp_path / "cap", "sim render"):
+        save_capture(_capture(), tmp_path / "cap")
+    assert load_capture(tmp_path / "cap").rig.names == ("left", "right")
+
+
+def test_saving_without_remove_stale_deletes_no_file_it_did_not_write(tmp_path):
+    Image.fromarray(np.zeros((24, 32, 3), np.uint8)).save(tmp_path / "theirs.png")
+    (tmp_path / "images").mkdir()
+    (tmp_path / "images" / "theirs.png").write_bytes((tmp_path / "theirs.png").read_bytes())
+    save_capture(_capture(scene=None), tmp_path, remove_stale=False)
+    assert (tmp_path / "images" / "theirs.png").is_file()
+
+
 def test_a_subset_keeps_the_named_views_in_order_and_the_rest_of_the_capture():
     cap = _capture()
     sub = cap.subset(["right", "left"])

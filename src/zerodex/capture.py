@@ -108,11 +108,13 @@ class Capture:
         )
 
 
-def save_capture(capture: Capture, directory: str | os.PathLike[str]) -> Path:
+def save_capture(capture: Capture, directory: str | os.PathLike[str], remove_stale: bool = True) -> Path:
     """Write `capture` under `directory` (created if needed); every file is written atomically.
 
-    Images and depth maps of cameras that are no longer in the rig are removed, so the directory
-    always describes exactly this capture. Returns the directory.
+    Images and depth maps of cameras that are no longer in the rig are removed (unless
+    `remove_stale` is false: the commands, which delete only files they listed as their own in a
+    run marker, see `zerodex.run_folder`), so the directory describes exactly this capture.
+    Returns the directory.
     """
     from zerodex.geometry.rig_io import save_rig
 
@@ -127,8 +129,9 @@ def save_capture(capture: Capture, directory: str | os.PathLike[str]) -> Path:
         buf = io.BytesIO()
         np.save(buf, np.ascontiguousarray(depth_m, dtype=np.float32), allow_pickle=False)
         write_bytes_atomic(root / DEPTH_DIR / f"{name}.npy", buf.getvalue())
-    _remove_stale(root / IMAGES_DIR, ".png", set(capture.images))
-    _remove_stale(root / DEPTH_DIR, ".npy", set(capture.depth))
+    if remove_stale:
+        _remove_stale(root / IMAGES_DIR, ".png", set(capture.images))
+        _remove_stale(root / DEPTH_DIR, ".npy", set(capture.depth))
     write_text_atomic(root / INSTRUCTION_FILE, capture.instruction.rstrip("\n") + "\n")
     scene_path = root / SCENE_FILE
     if capture.scene is not None:
@@ -136,7 +139,7 @@ def save_capture(capture: Capture, directory: str | os.PathLike[str]) -> Path:
             write_json_atomic(scene_path, capture.scene)
         except (TypeError, ValueError) as exc:
             raise CaptureError(f"{scene_path}: scene document is not plain JSON: {exc}") from None
-    elif scene_path.exists():
+    elif scene_path.exists() and remove_stale:
         scene_path.unlink()
     return root
 
@@ -148,6 +151,7 @@ def load_capture(directory: str | os.PathLike[str]) -> Capture:
     root = Path(directory)
     if not root.is_dir():
         raise CaptureError(f"{root}: not a capture directory (no such folder)")
+    _reject_incomplete(root)
     rig_path = root / RIG_FILE
     if not rig_path.is_file():
         raise CaptureError(f"{root}: missing {RIG_FILE}")
@@ -273,6 +277,18 @@ def _remove_stale(folder: Path, suffix: str, keep: set[str]) -> None:
     for p in folder.iterdir():
         if p.suffix == suffix and p.stem not in keep:
             p.unlink()
+
+
+def _reject_incomplete(root: Path) -> None:
+    """A capture whose writer did not finish (its run marker says incomplete) must not load."""
+    from zerodex.run_folder import RunFolderError, incomplete_reason
+
+    try:
+        reason = incomplete_reason(root)
+    except RunFolderError as exc:
+        raise CaptureError(str(exc)) from None
+    if reason is not None:
+        raise CaptureError(f"{root}: incomplete capture: {reason}")
 
 
 def _reject_unknown(folder: Path, suffix: str, rig: Rig, what: str) -> None:
