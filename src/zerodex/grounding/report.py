@@ -1,7 +1,9 @@
 """The run directory of a grounding: `grounding.json` (schema in docs/grounding.md) and pictures.
 
-    grounding.json         every primitive's world point, method, support, per-view answers, votes,
-                           the affordance region, refinement moves, VLM rounds and call summary
+    grounding.json         every primitive's world point, method, fallback and confidence, support,
+                           per-view answers, votes, the affordance region, refinement moves, VLM
+                           rounds and call summary
+    log.txt                the rounds (fallback rounds marked) and how each keypoint got its point
     overlays/<view>.png    VLM answers and reprojected 3D keypoints on each view
     markers/<kp>/<view>.png  the numbered ray-voting candidates shown to the VLM
     contact_sheet.png      all overlays tiled
@@ -81,7 +83,7 @@ def write_grounding_run(
     overlays = {}
     boxes = result.affordance.boxes_yx_1000 if result.affordance is not None else {}
     for view in result.views:
-        kps = [(k.target.name, k.target.label, k.answers_yx_1000.get(view), _final_point(result, k), k.method) for k in result.keypoints]
+        kps = [(k.target.name, k.target.label, k.answers_yx_1000.get(view), _final_point(result, k), method_label(k)) for k in result.keypoints]
         title = f"{view}{' (reference)' if view == result.reference_view else ''} {label}".strip()
         overlays[view] = draw_view_overlay(capture.images[view], capture.rig[view], kps, boxes.get(view), title)
         written.add(save_png(root / "overlays" / f"{view}.png", overlays[view]))
@@ -98,7 +100,10 @@ def write_grounding_run(
     if remove_stale:
         _remove_stale_pictures(root, written)
     lines = [f"instruction: {result.instruction}", f"reference view: {result.reference_view}", f"mode: {result.mode}"]
-    lines += [f"round {r['round']}: {', '.join(r['queries'])} ({r['calls']} calls, {r['wall_s']:.3f} s)" for r in result.rounds]
+    lines += [f"round {r['round']}: {', '.join(r['queries'])}{' (fallback)' if r.get('fallback') else ''} ({r['calls']} calls, {r['wall_s']:.3f} s)"
+              for r in result.rounds]
+    lines += [f"keypoint {k.target.name}: {method_label(k)}" + (f" after: {'; '.join(k.fallback_trail)}" if k.fallback_trail else "")
+              for k in result.keypoints]
     lines += [f"failure: {f}" for f in result.failures]
     from zerodex.grounding.recording import write_rerun_recording
 
@@ -121,6 +126,14 @@ def _remove_stale_pictures(root: Path, written: set[Path]) -> None:
         for folder in sorted(markers.iterdir()):
             if folder.is_dir() and not any(folder.iterdir()):
                 folder.rmdir()
+
+
+def method_label(k: KeypointResult) -> str:
+    """How a keypoint got its point, as the overlays and log.txt show it: the method, and for a
+    fallback its name and confidence ('ray_voting, fallback stereo_partner_vote, conf 0.3')."""
+    if k.fallback is None or k.point_world is None:
+        return k.method
+    return f"{k.method}, fallback {k.fallback}, conf {k.confidence:.1f}"
 
 
 def _final_point(result: GroundingResult, k: KeypointResult) -> np.ndarray | None:
@@ -162,7 +175,14 @@ def _keypoint_dict(k: KeypointResult, result: GroundingResult) -> dict[str, Any]
         "ballots": [{"view": b.view, "ranked_indices": list(b.ranked_indices)} for b in k.ballots],
         "candidate_depths_m": None if k.candidates is None else [float(d) for d in k.candidates.depths_m],
         "votes": votes,
+        "fallback": k.fallback,
+        "confidence": float(k.confidence),
+        "fallback_trail": list(k.fallback_trail),
+        "fallback_ballots": [
+            {"view": b.view, "ranked_indices": list(b.ranked_indices), "renumbered": b.view in k.renumbered_views} for b in k.fallback_ballots
+        ],
         "failure": k.failure,
+        "failure_reason": k.failure_reason,
     }
 
 
