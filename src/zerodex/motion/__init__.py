@@ -1,7 +1,11 @@
 """Arm-hand motion on CPU: the planning model, tracking IK, transit planning, timing, the plan."""
 
+from zerodex.motion.approach import APPROACH_DISTANCE_M, approach_poses, backed_off, retreat_poses
 from zerodex.motion.errors import MotionError
+from zerodex.motion.grasp_selection import GraspSelection, select_grasp
 from zerodex.motion.infeasible import Infeasible
+from zerodex.motion.manipulation import ManipulationSettings, plan_manipulation
+from zerodex.motion.plan import SEGMENT_KINDS, GraspCandidate, MotionPlan, Segment
 from zerodex.motion.robot_model import (
     XARM7_ACCELERATION_LIMIT_RAD_S2,
     XARM7_VELOCITY_LIMIT_RAD_S,
@@ -14,18 +18,46 @@ from zerodex.motion.robot_model import (
     build_planning_model,
     table_box,
 )
+from zerodex.motion.timing import CONTROL_RATE_HZ, TimedTrajectory, limit_violation, time_binding, time_free_path
+from zerodex.motion.tracking_ik import JointTrajectory, TrackingTolerances, solve_palm_pose, track_palm_poses
+from zerodex.motion.transit import JointPath, TransitSettings, check_path_densely, plan_transit
 
 __all__ = [
+    "APPROACH_DISTANCE_M",
+    "CONTROL_RATE_HZ",
+    "SEGMENT_KINDS",
     "XARM7_ACCELERATION_LIMIT_RAD_S2",
     "XARM7_VELOCITY_LIMIT_RAD_S",
     "ArmLimits",
     "BoxObstacle",
     "Collision",
     "CollisionMode",
+    "GraspCandidate",
+    "GraspSelection",
     "Infeasible",
+    "JointPath",
+    "JointTrajectory",
+    "ManipulationSettings",
     "MotionError",
+    "MotionPlan",
     "Obstacle",
     "PlanningModel",
+    "Segment",
+    "TimedTrajectory",
+    "TrackingTolerances",
+    "TransitSettings",
+    "approach_poses",
+    "backed_off",
     "build_planning_model",
+    "check_path_densely",
+    "limit_violation",
+    "plan_manipulation",
+    "plan_transit",
+    "retreat_poses",
+    "select_grasp",
+    "solve_palm_pose",
     "table_box",
+    "time_binding",
+    "time_free_path",
+    "track_palm_poses",
 ]

@@ -128,12 +128,15 @@ class CollisionMode:
     T_palm_obj   (4, 4) pose of the carried object in the palm frame (inverse of the grasp's
                  T_obj_palm); required when `attached` is set
     ignored      objects not checked at all (the one the hand is closing on)
+    placed       (name, T_world_obj) of movable objects that are no longer where the model has
+                 them (an object after it was carried and released)
     """
 
     hand_rad: np.ndarray
     attached: str | None = None
     T_palm_obj: np.ndarray | None = None
     ignored: frozenset[str] = field(default_factory=frozenset)
+    placed: tuple[tuple[str, np.ndarray], ...] = ()
 
     def __post_init__(self) -> None:
         hand = np.array(self.hand_rad, dtype=np.float64)
@@ -146,6 +149,9 @@ class CollisionMode:
                 raise MotionError(f"collision mode: carrying '{self.attached}' needs T_palm_obj")
             object.__setattr__(self, "T_palm_obj", _check_transform(self.T_palm_obj, "T_palm_obj"))
         object.__setattr__(self, "ignored", frozenset(self.ignored))
+        object.__setattr__(
+            self, "placed", tuple((str(n), _check_transform(T, f"placed '{n}'")) for n, T in self.placed)
+        )
 
 
 @dataclass(frozen=True)
@@ -304,7 +310,7 @@ class PlanningModel:
     def _apply_mode(self, mode: CollisionMode) -> None:
         if mode is self._mode:
             return
-        key = (mode.hand_rad.tobytes(), mode.attached, mode.ignored)
+        key = (mode.hand_rad.tobytes(), mode.attached, mode.ignored, tuple((n, T.tobytes()) for n, T in mode.placed))
         self._mode = mode
         if key == self._mode_key:
             return
@@ -314,6 +320,11 @@ class PlanningModel:
             self.data.qpos[adr] = angles[joint]
         self.data.mocap_pos[:] = self._mocap_home[0]
         self.data.mocap_quat[:] = self._mocap_home[1]
+        for name, T in mode.placed:
+            if name not in self._mocap_id:
+                raise MotionError(f"collision mode: '{name}' is not a movable known object (movable: {list(self.movable_names)})")
+            self.data.mocap_pos[self._mocap_id[name]] = T[:3, 3]
+            self.data.mocap_quat[self._mocap_id[name]] = _mat_to_quat(T[:3, :3])
         m = self.model
         m.geom_contype[:] = self._default_contype
         m.geom_conaffinity[:] = self._default_conaffinity

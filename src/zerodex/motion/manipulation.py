@@ -1,0 +1,173 @@
+"""One grasp, one object trajectory -> a whole arm-hand plan, or the segment that made it fail.
+
+`plan_manipulation(model, object_name, grasp, T_world_obj_traj, dt_s)` plans, cheapest
+rejection first:
+    carry     tracking IK of T_world_palm(t) = T_world_obj(t) @ T_obj_palm with the hand closed
+              and the object attached (its first, middle and last waypoints first)
+    approach  pregrasp -> grasp along the palm's approach axis, hand open, the object ignored
+    retreat   release pose -> straight back out, hand open, the released object ignored
+    transit   start -> pregrasp (the object checked where it stands)
+    return    retreat end -> start (the object checked where it was placed)
+then times every segment (toppra for free ones; the carry keeps its timing when binding), adds
+the close and release holds, and re-checks every timed segment densely under its own collision
+mode. Obstacles are compiled into `model` (see `build_planning_model`), since compiling a MuJoCo
+model costs about a second and a scene serves every grasp.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from zerodex.motion.approach import APPROACH_DISTANCE_M, approach_poses, retreat_poses
+from zerodex.motion.errors import MotionError
+from zerodex.motion.infeasible import Infeasible
+from zerodex.motion.plan import GraspCandidate, MotionPlan, Segment
+from zerodex.motion.robot_model import CollisionMode, PlanningModel
+from zerodex.motion.timing import CONTROL_RATE_HZ, TimedTrajectory, time_binding, time_free_path
+from zerodex.motion.tracking_ik import JointTrajectory, TrackingTolerances, track_palm_poses
+from zerodex.motion.transit import TransitSettings, check_path_densely, plan_transit
+
+
+@dataclass(frozen=True)
+class ManipulationSettings:
+    """approach/retreat distances (m), close/release hold times (s), whether the carry's timing is
+    binding (a skill) or free (a transfer, re-timed), the IK tolerances, the transit planner's
+    settings, the control rate and the dense re-check resolution (rad)."""
+
+    approach_distance_m: float = APPROACH_DISTANCE_M
+    retreat_distance_m: float = APPROACH_DISTANCE_M
+    close_duration_s: float = 0.5
+    release_duration_s: float = 0.5
+    carry_binding: bool = False
+    tolerances: TrackingTolerances = field(default_factory=TrackingTolerances)
+    transit: TransitSettings = field(default_factory=TransitSettings)
+    control_rate_hz: float = CONTROL_RATE_HZ
+    dense_step_rad: float = 0.005
+    return_to_start: bool = True
+
+
+def plan_manipulation(
+    model: PlanningModel,
+    object_name: str,
+    grasp: GraspCandidate,
+    T_world_obj_traj: np.ndarray,
+    dt_s: float,
+    q_start_rad: np.ndarray | None = None,
+    settings: ManipulationSettings = ManipulationSettings(),
+    seed: int = 0,
+) -> MotionPlan | Infeasible:
+    """Plan picking `object_name` with `grasp` and moving it along `T_world_obj_traj` (T, 4, 4),
+    sampled every `dt_s` s, from `q_start_rad` (7,; default home) and back. Infeasible names the
+    segment that failed (transit, approach, close, carry, release, retreat, return)."""
+    t0 = time.perf_counter()
+    if object_name not in model.movable_names:
+        raise MotionError(f"plan_manipulation: '{object_name}' is not a movable known object of the model "
+                          f"(movable: {list(model.movable_names)})")
+    T_obj = np.asarray(T_world_obj_traj, dtype=np.float64)
+    if T_obj.ndim != 3 or T_obj.shape[1:] != (4, 4) or len(T_obj) < 1:
+        raise MotionError(f"plan_manipulation: T_world_obj_traj must be (T, 4, 4), got {T_obj.shape}")
+    q_start = model.home_q_arm_rad.copy() if q_start_rad is None else np.asarray(q_start_rad, dtype=np.float64)
+    hand_open = model.open_hand_rad if grasp.hand_open_rad is None else grasp.hand_open_rad
+    hand_closed = grasp.hand_closed_rad
+    tol = settings.tolerances
+    timings: dict[str, float] = {}
+
+    carry_mode = CollisionMode(hand_closed, attached=object_name, T_palm_obj=np.linalg.inv(grasp.T_obj_palm))
+    near_mode = CollisionMode(hand_open, ignored=frozenset({object_name}))
+    closing_mode = CollisionMode(hand_closed, ignored=frozenset({object_name}))
+    start_mode = CollisionMode(hand_open)
+    end_mode = CollisionMode(hand_open, placed=((object_name, T_obj[-1]),))
+
+    stage = time.perf_counter()
+    T_palm = T_obj @ grasp.T_obj_palm
+    carry = track_palm_poses(model, T_palm, dt_s, q_start, carry_mode, binding=settings.carry_binding, tolerances=tol)
+    timings["carry_ms"] = _ms(stage)
+    if isinstance(carry, Infeasible):
+        return carry.in_segment("carry")
+    q_grasp, q_release = carry.q_rad[0], carry.q_rad[-1]
+
+    stage = time.perf_counter()
+    approach = _track_from(model, approach_poses(T_palm[0], settings.approach_distance_m)[::-1], q_grasp, near_mode, tol)
+    if isinstance(approach, Infeasible):
+        return approach.in_segment("approach")
+    approach_q = approach.q_rad[::-1]
+    retreat = _track_from(model, retreat_poses(T_palm[-1], settings.retreat_distance_m), q_release, near_mode, tol)
+    if isinstance(retreat, Infeasible):
+        return retreat.in_segment("retreat")
+    timings["approach_retreat_ms"] = _ms(stage)
+    for kind, q in (("close", q_grasp), ("release", q_release)):
+        hit = model.first_collision(q, closing_mode)
+        if hit is not None:
+            return Infeasible(hit.reason, 0, kind, "the closed hand hits something besides the object")
+
+    stage = time.perf_counter()
+    transit = plan_transit(model, q_start, approach_q[0], start_mode, settings.transit, seed)
+    if isinstance(transit, Infeasible):
+        return transit.in_segment("transit")
+    back = None
+    if settings.return_to_start:
+        back = plan_transit(model, retreat.q_rad[-1], q_start, end_mode, settings.transit, seed)
+        if isinstance(back, Infeasible):
+            return back.in_segment("return")
+    timings["transit_ms"] = _ms(stage)
+
+    stage = time.perf_counter()
+    rate = settings.control_rate_hz
+    if settings.carry_binding:
+        carry_timed = time_binding(carry.t_s, carry.q_rad, model.limits, rate)
+        if isinstance(carry_timed, Infeasible):
+            return carry_timed.in_segment("carry")
+    else:
+        carry_timed = time_free_path(carry.q_rad, model.limits, rate)
+    pieces: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
+        ("transit", time_free_path(transit.q_rad, model.limits, rate), hand_open, hand_open, start_mode, transit.planner),
+        ("approach", time_free_path(approach_q, model.limits, rate), hand_open, hand_open, near_mode, "tracking_ik"),
+        ("close", _hold(q_grasp, settings.close_duration_s, rate), hand_open, hand_closed, closing_mode, "hold"),
+        ("carry", carry_timed, hand_closed, hand_closed, carry_mode, "tracking_ik"),
+        ("release", _hold(q_release, settings.release_duration_s, rate), hand_closed, hand_open, closing_mode, "hold"),
+        ("retreat", time_free_path(retreat.q_rad, model.limits, rate), hand_open, hand_open, near_mode, "tracking_ik"),
+    ]
+    if back is not None:
+        pieces.append(("return", time_free_path(back.q_rad, model.limits, rate), hand_open, hand_open, end_mode, back.planner))
+    timings["timing_ms"] = _ms(stage)
+
+    stage = time.perf_counter()
+    for kind, timed, _, _, mode, _ in pieces:
+        bad = check_path_densely(model, timed.q_rad, mode, settings.dense_step_rad)
+        if bad is not None:
+            return Infeasible(bad.reason, bad.waypoint, kind, "the timed trajectory failed the dense re-check")
+    timings["recheck_ms"] = _ms(stage)
+
+    segments = []
+    t_offset = 0.0
+    for kind, timed, h0, h1, _, planner in pieces:
+        segments.append(Segment(
+            kind, timed.t_s + t_offset, timed.q_rad, timed.qd_rad_s, np.asarray(h0), np.asarray(h1),
+            binding=timed.binding, planner=planner,
+        ))
+        t_offset += timed.duration_s
+    timings["total_ms"] = _ms(t0)
+    timings["carry_waypoints"] = float(len(T_obj))
+    timings["carry_max_position_error_m"] = float(carry.position_error_m.max())
+    timings["carry_max_orientation_error_rad"] = float(carry.orientation_error_rad.max())
+    return MotionPlan(tuple(segments), grasp, object_name, timings)
+
+
+def _track_from(
+    model: PlanningModel, T_world_palm: np.ndarray, q_seed: np.ndarray, mode: CollisionMode, tol: TrackingTolerances
+) -> JointTrajectory | Infeasible:
+    """Track poses whose first one is already reached at `q_seed` (no cold start, no early rejection)."""
+    return track_palm_poses(model, T_world_palm, 1.0, q_seed, mode, tolerances=tol, early_rejection=False)
+
+
+def _hold(q: np.ndarray, duration_s: float, rate_hz: float) -> TimedTrajectory:
+    n = max(2, int(round(duration_s * rate_hz)) + 1)
+    t = np.linspace(0.0, max(duration_s, 1.0 / rate_hz), n)
+    return TimedTrajectory(t, np.repeat(q[None], n, axis=0), np.zeros((n, 7)))
+
+
+def _ms(since: float) -> float:
+    return (time.perf_counter() - since) * 1000.0

@@ -1,0 +1,161 @@
+"""The values a manipulation plan is made of: grasp candidates, timed segments, the whole plan.
+
+`GraspCandidate` is the input the motion stage needs from a grasp (the grasp package does not
+exist yet): the palm pose in the object frame, a score, and the hand's open and closed commands.
+`MotionPlan` is the sequence the robot executes: transit, approach, close, carry, release,
+retreat, return, each a timed arm trajectory with the hand command at its start and end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from zerodex.motion.errors import MotionError
+
+SEGMENT_KINDS = ("transit", "approach", "close", "carry", "release", "retreat", "return")
+"""The segments of a pick-and-place (or tool-use) plan, in execution order."""
+
+
+@dataclass(frozen=True, eq=False)
+class GraspCandidate:
+    """A grasp as motion needs it.
+
+    T_obj_palm        (4, 4) palm pose in the object frame (palm z: the approach direction)
+    score             higher is better; candidates are tried in decreasing score
+    hand_closed_rad   (6,) hand driver angles holding the object (RH56 order)
+    hand_open_rad     (6,) pregrasp hand angles, or None for the fully open hand
+    label             a name for reports
+    """
+
+    T_obj_palm: np.ndarray
+    score: float
+    hand_closed_rad: np.ndarray
+    hand_open_rad: np.ndarray | None = None
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        T = np.asarray(self.T_obj_palm, dtype=np.float64)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise MotionError(f"grasp {self.label!r}: T_obj_palm must be a finite 4x4 matrix")
+        if float(np.max(np.abs(T[:3, :3].T @ T[:3, :3] - np.eye(3)))) > 1e-6 or np.linalg.det(T[:3, :3]) < 0:
+            raise MotionError(f"grasp {self.label!r}: T_obj_palm rotation is not orthonormal")
+        object.__setattr__(self, "T_obj_palm", T)
+        for name in ("hand_closed_rad", "hand_open_rad"):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            v = np.asarray(v, dtype=np.float64)
+            if v.shape != (6,) or not np.all(np.isfinite(v)):
+                raise MotionError(f"grasp {self.label!r}: {name} must be 6 finite angles, got {v.tolist()}")
+            object.__setattr__(self, name, v)
+        if not np.isfinite(self.score):
+            raise MotionError(f"grasp {self.label!r}: score must be finite")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One timed piece of a plan.
+
+    kind            one of SEGMENT_KINDS
+    t_s             (N,) absolute times from the plan's start
+    q_rad, qd_rad_s (N, 7) arm angles and velocities
+    hand_start_rad, hand_end_rad   (6,) hand command at the start and the end (linear between)
+    binding         the timing is the skill's (kept, not re-timed)
+    planner         how the path was found: straight, rrtconnect, tracking_ik, hold
+    plan_ms         time spent planning and checking it
+    """
+
+    kind: str
+    t_s: np.ndarray
+    q_rad: np.ndarray
+    qd_rad_s: np.ndarray
+    hand_start_rad: np.ndarray
+    hand_end_rad: np.ndarray
+    binding: bool = False
+    planner: str = ""
+    plan_ms: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in SEGMENT_KINDS:
+            raise MotionError(f"segment: kind must be one of {SEGMENT_KINDS}, got {self.kind!r}")
+        n = len(np.asarray(self.t_s))
+        if np.asarray(self.q_rad).shape != (n, 7) or np.asarray(self.qd_rad_s).shape != (n, 7):
+            raise MotionError(f"segment {self.kind}: q_rad and qd_rad_s must be ({n}, 7)")
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t_s[-1] - self.t_s[0])
+
+    def hand_at(self, t_s: np.ndarray) -> np.ndarray:
+        """(len(t_s), 6) hand commands, moving linearly from start to end over the segment."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=np.float64))
+        span = max(self.duration_s, 1e-9)
+        a = np.clip((t - self.t_s[0]) / span, 0.0, 1.0)[:, None]
+        return (1 - a) * self.hand_start_rad[None] + a * self.hand_end_rad[None]
+
+
+@dataclass(frozen=True)
+class MotionPlan:
+    """A feasible arm-hand plan: its segments in order, for the grasp it was planned with."""
+
+    segments: tuple[Segment, ...]
+    grasp: GraspCandidate
+    object_name: str
+    checks: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.segments:
+            raise MotionError("motion plan: needs at least one segment")
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.segments[-1].t_s[-1] - self.segments[0].t_s[0])
+
+    def segment(self, kind: str) -> Segment:
+        for seg in self.segments:
+            if seg.kind == kind:
+                return seg
+        raise MotionError(f"motion plan: no segment {kind!r} (has {[s.kind for s in self.segments]})")
+
+    def sampled(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The whole plan at its control rate: t_s (N,), q_rad (N, 7), qd_rad_s (N, 7), hand_rad (N, 6)."""
+        t, q, qd, hand = [], [], [], []
+        for i, seg in enumerate(self.segments):
+            keep = slice(1, None) if i > 0 else slice(None)  # a segment starts where the last ended
+            t.append(seg.t_s[keep])
+            q.append(seg.q_rad[keep])
+            qd.append(seg.qd_rad_s[keep])
+            hand.append(seg.hand_at(seg.t_s)[keep])
+        return np.concatenate(t), np.concatenate(q), np.concatenate(qd), np.concatenate(hand)
+
+    def to_json(self) -> dict[str, object]:
+        """A JSON-ready summary with every segment's samples (radians, seconds)."""
+        return {
+            "format": "zerodex-motion-plan",
+            "version": 1,
+            "object": self.object_name,
+            "grasp": {
+                "label": self.grasp.label,
+                "score": self.grasp.score,
+                "T_obj_palm": self.grasp.T_obj_palm.tolist(),
+                "hand_closed_rad": self.grasp.hand_closed_rad.tolist(),
+            },
+            "duration_s": self.duration_s,
+            "checks": dict(self.checks),
+            "segments": [
+                {
+                    "kind": s.kind,
+                    "planner": s.planner,
+                    "binding": s.binding,
+                    "plan_ms": s.plan_ms,
+                    "t_s": s.t_s.tolist(),
+                    "q_rad": s.q_rad.tolist(),
+                    "qd_rad_s": s.qd_rad_s.tolist(),
+                    "hand_start_rad": s.hand_start_rad.tolist(),
+                    "hand_end_rad": s.hand_end_rad.tolist(),
+                }
+                for s in self.segments
+            ],
+        }

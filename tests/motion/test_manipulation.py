@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+from zerodex.motion.errors import MotionError
+from zerodex.motion.infeasible import Infeasible
+from zerodex.motion.manipulation import plan_manipulation
+from zerodex.motion.plan import SEGMENT_KINDS, GraspCandidate, MotionPlan
+from zerodex.motion.timing import limit_violation
+from zerodex.motion.transit import check_path_densely
+from zerodex.robot import normalized_to_rad
+from tests.motion.helpers import box_object, planning_model, table
+
+CUP = box_object("cup", (0.10, 0.10, 0.80), (0.06, 0.06, 0.10))
+
+
+def top_grasp(label: str = "top", score: float = 1.0, height_m: float = 0.06) -> GraspCandidate:
+    """Palm above the cup facing down, fingers along +x."""
+    T = np.eye(4)
+    T[:3, :3] = [[1, 0, 0], [0, -1, 0], [0, 0, -1]]
+    T[2, 3] = height_m
+    return GraspCandidate(T, score, normalized_to_rad(np.full(6, 0.4)), label=label)
+
+
+def transfer(n: int = 30, lift_m: float = 0.15, shift_y_m: float = -0.25) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, n)
+    traj = np.repeat(CUP.T_world_obj[None], n, axis=0)
+    traj[:, 2, 3] += lift_m * np.sin(np.pi * s)
+    traj[:, 1, 3] += shift_y_m * s
+    return traj
+
+
+@pytest.fixture(scope="module")
+def pm():
+    return planning_model([table(), CUP])
+
+
+def test_pick_and_place_plan_has_every_segment_within_limits_and_free(pm):
+    plan = plan_manipulation(pm, "cup", top_grasp(), transfer(), 0.05)
+    assert isinstance(plan, MotionPlan), plan
+    assert tuple(s.kind for s in plan.segments) == SEGMENT_KINDS
+    t, q, qd, hand = plan.sampled()
+    assert np.all(np.diff(t) > 0) and q.shape == (len(t), 7) and hand.shape == (len(t), 6)
+    for seg in plan.segments:
+        from zerodex.motion.timing import TimedTrajectory
+
+        assert limit_violation(TimedTrajectory(seg.t_s - seg.t_s[0], seg.q_rad, seg.qd_rad_s), pm.limits) is None
+    # Segments join: each starts where the previous one ended.
+    for a, b in zip(plan.segments[:-1], plan.segments[1:]):
+        assert np.allclose(a.q_rad[-1], b.q_rad[0], atol=1e-6) and a.t_s[-1] == pytest.approx(b.t_s[0])
+    # The transit is collision-free with the cup where it stands (independent finer re-check).
+    assert check_path_densely(pm, plan.segment("transit").q_rad, step_rad=0.0025) is None
+    assert np.allclose(plan.segment("close").hand_end_rad, top_grasp().hand_closed_rad)
+    assert plan.checks["carry_max_position_error_m"] <= 0.005
+    doc = plan.to_json()
+    assert doc["format"] == "zerodex-motion-plan" and len(doc["segments"]) == len(SEGMENT_KINDS)
+
+
+def test_grasp_inside_the_table_fails_in_the_carry_with_a_collision(pm):
+    result = plan_manipulation(pm, "cup", top_grasp(height_m=-0.08), transfer(), 0.05)
+    assert isinstance(result, Infeasible) and result.segment == "carry" and result.kind == "collision", result
+
+
+def test_transfer_out_of_reach_fails_as_unreachable(pm):
+    result = plan_manipulation(pm, "cup", top_grasp(), transfer(shift_y_m=-1.3), 0.05)
+    assert isinstance(result, Infeasible) and result.segment == "carry" and result.reason == "unreachable"
+
+
+def test_unknown_object_raises(pm):
+    with pytest.raises(MotionError, match="not a movable"):
+        plan_manipulation(pm, "table", top_grasp(), transfer(), 0.05)
