@@ -71,9 +71,10 @@ def test_unknown_view_name_is_a_clear_error(tmp_path):
     from zerodex.geometry import Rig
     from tests.geometry.helpers import make_camera
 
-    cap = Capture(rig=Rig((make_camera("a"), make_camera("b", eye=(1, 1, 1)))), images={n: np.zeros((480, 640, 3), np.uint8) for n in "ab"})
-    assert _select_views(cap, "1").rig.names == ("a",)
-    assert _select_views(cap, "b").rig.names == ("b",)
+    cams = (make_camera("a"), make_camera("b", eye=(1, 1, 1)), make_camera("c", eye=(1, -1, 1)))
+    cap = Capture(rig=Rig(cams), images={n: np.zeros((480, 640, 3), np.uint8) for n in "abc"})
+    assert _select_views(cap, "2").rig.names == ("a", "b")
+    assert _select_views(cap, "c,b").rig.names == ("c", "b")
     with pytest.raises(ZeroDexError, match="unknown camera"):
         _select_views(cap, "a,zz")
 
@@ -134,3 +135,88 @@ def test_demo_with_out_naming_a_file_exits_2_in_one_line(tmp_path, capsys):
     blocker.write_text("x")
     code, err = _main_exit(["demo", "--views", "2", "--out", str(blocker)], capsys)
     assert code == 2 and "--out" in err and "Traceback" not in err, err
+
+
+def _saved_capture(tmp_path):
+    from zerodex.capture import save_capture
+
+    save_capture(_two_camera_capture(), tmp_path / "cap")
+    return tmp_path / "cap"
+
+
+OPENAI = ["--vlm", "openai", "--model", "m", "--base-url", "http://127.0.0.1:9/v1"]
+
+
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        (["--views", "1"], "--views 1: grounding needs at least 2 views"),
+        (["--views", "b"], "--views b: grounding needs at least 2 views"),
+        (["--views", ""], "--views: empty"),
+        (["--instruction", ""], "--instruction: empty"),
+        (["--instruction", "  \t "], "--instruction: empty"),
+        (["--out", ""], "--out: an empty path"),
+        (["--seed", "-1"], "--seed"),
+    ],
+)
+def test_ground_refuses_nonsense_in_one_line_before_making_a_run_folder(tmp_path, monkeypatch, extra, words):
+    monkeypatch.chdir(tmp_path)
+    cap = _saved_capture(tmp_path)
+    out = [] if "--out" in extra else ["--out", str(tmp_path / "run")]
+    result = runner.invoke(app, ["ground", "--capture", str(cap), *OPENAI, *out, *extra, "--json"])
+    assert result.exit_code == 2, result.output
+    assert words in json.loads(result.stdout)["error"]["message"] and words in result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cap"]  # no run folder, nothing in the current one
+
+
+@pytest.mark.parametrize("inside", ["", "sub", "sub/deeper"])
+def test_ground_never_writes_into_its_capture(tmp_path, inside):
+    from zerodex.capture import save_png
+
+    cap = _saved_capture(tmp_path)
+    save_png(cap / "contact_sheet.png", np.zeros((4, 4, 3), np.uint8))
+    before = {p: p.read_bytes() for p in cap.rglob("*") if p.is_file()}
+    out = cap / inside if inside else cap
+    result = runner.invoke(app, ["ground", "--capture", str(cap), *OPENAI, "--out", str(out)])
+    assert result.exit_code == 2 and "an input the command must not write into" in result.stderr, result.output
+    assert {p: p.read_bytes() for p in cap.rglob("*") if p.is_file()} == before
+
+
+def test_ground_refuses_a_non_empty_out_it_did_not_write(tmp_path):
+    cap = _saved_capture(tmp_path)
+    out = tmp_path / "mine"
+    (out / "overlays").mkdir(parents=True)
+    (out / "overlays" / "a.png").write_bytes(b"mine")
+    (out / "scene_3d.png").write_bytes(b"mine")
+    result = runner.invoke(app, ["ground", "--capture", str(cap), *OPENAI, "--out", str(out)])
+    assert result.exit_code == 2 and "zerodex did not write" in result.stderr
+    assert (out / "overlays" / "a.png").read_bytes() == b"mine" and (out / "scene_3d.png").read_bytes() == b"mine"
+
+
+def test_a_failed_ground_removes_the_run_folder_it_created(tmp_path):
+    cap = _saved_capture(tmp_path)
+    out = tmp_path / "runs" / "g"
+    result = runner.invoke(app, ["ground", "--capture", str(cap), "--vlm", "openai", "--out", str(out)])  # no --model
+    assert result.exit_code == 2 and "--model" in result.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+def test_demo_refuses_a_negative_seed_in_one_line(tmp_path):
+    result = runner.invoke(app, ["demo", "--seed", "-1", "--out", str(tmp_path / "d")])
+    assert result.exit_code == 2 and "--seed" in result.stderr and "Traceback" not in result.stderr
+    assert not (tmp_path / "d").exists()
+
+
+def test_demo_checks_a_toml_profile_before_rendering(tmp_path, monkeypatch):
+    import zerodex.sim.scene
+
+    def no_rendering(*a, **k):
+        raise AssertionError("rendered before checking the profile")
+
+    monkeypatch.setattr(zerodex.sim.scene, "make_scene", no_rendering)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("this is = = not toml")
+    result = runner.invoke(app, ["demo", "--views", "2", "--profile", str(bad), "--out", str(tmp_path / "d"), "--json"])
+    assert result.exit_code == 2, result.output
+    assert json.loads(result.stdout)["error"]["type"] == "ProfileError" and "bad.toml" in result.stderr
+    assert not (tmp_path / "d").exists()

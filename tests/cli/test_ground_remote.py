@@ -79,3 +79,91 @@ def test_ground_with_gemini_over_loopback(tmp_path, monkeypatch):
     for f in out.rglob("*"):
         if f.is_file() and f.suffix in (".json", ".jsonl", ".txt"):
             assert KEY not in f.read_text(), f
+
+
+def _declining(rig):
+    """A responder that plans as `_responder` does, answers on the reference view 'north', and sees
+    none of the points on every other view (so no point can be lifted)."""
+    base = _responder(rig)
+
+    def respond(req):
+        text = " ".join(p.get("text", "") for c in req.body["contents"] for p in c["parts"])
+        view = re.search(r'camera "([a-z]+)"', text)
+        if "Camera names:" in text or (view is not None and view.group(1) == "north" and "box_2d" not in text):
+            return base(req)
+        if "box_2d" in text:
+            return StubReply(text=json.dumps({"description": "not visible", "point": None, "box_2d": None}))
+        names = re.findall(r"^- (\S+) \(step \d+, [A-Z_]+\)", text, flags=re.M)
+        return StubReply(text=json.dumps({"points": [{"name": n, "point": None} for n in names]}))
+
+    return respond
+
+
+def _box_capture(cap_dir):
+    rig = _rig()
+    save_capture(Capture(rig=rig, images={c.name: np.full((480, 640, 3), 120, np.uint8) for c in rig}, instruction="move the box"), cap_dir)
+    box = trimesh.creation.box((0.08, 0.08, 0.08))
+    T_box = np.eye(4)
+    T_box[:3, 3] = [0.0, 0.0, 0.04]
+    save_known_objects([KnownObject("box_0", "box", box, T_box)], cap_dir)
+    return rig
+
+
+def test_a_run_that_grounds_no_keypoint_writes_its_run_and_exits_3(tmp_path, monkeypatch):
+    rig = _box_capture(tmp_path / "capture")
+    monkeypatch.setenv("GEMINI_API_KEY", KEY)
+    out = tmp_path / "run"
+    with StubServer(_declining(rig)) as server:
+        result = CliRunner().invoke(app, ["ground", "--capture", str(tmp_path / "capture"), "--vlm", "gemini", "--base-url", server.url,
+                                          "--out", str(out), "--json"])
+    assert result.exit_code == 3, result.output
+    doc = json.loads(result.stdout)  # the run's one JSON object, no second (error) object
+    assert doc["keypoints"] and all(k["point_world"] is None for k in doc["keypoints"])
+    assert "no keypoint was grounded" in result.stderr
+    assert (out / "grounding.json").is_file()
+    from zerodex.run_folder import read_marker
+
+    assert read_marker(out).complete  # the run completed: exit 3 says what it found, not that it broke
+
+
+def test_ground_forced_into_a_folder_of_the_users_deletes_none_of_its_pictures(tmp_path, monkeypatch):
+    rig = _box_capture(tmp_path / "capture")
+    monkeypatch.setenv("GEMINI_API_KEY", KEY)
+    out = tmp_path / "mine"
+    (out / "overlays").mkdir(parents=True)
+    (out / "overlays" / "holiday.png").write_bytes(b"mine")
+    (out / "markers" / "x").mkdir(parents=True)
+    (out / "markers" / "x" / "y.png").write_bytes(b"mine")
+    args = ["ground", "--capture", str(tmp_path / "capture"), "--vlm", "gemini", "--out", str(out)]
+    with StubServer(_responder(rig)) as server:
+        refused = CliRunner().invoke(app, [*args, "--base-url", server.url])
+        assert refused.exit_code == 2 and "--force" in refused.stderr and not server.requests
+        forced = CliRunner().invoke(app, [*args, "--base-url", server.url, "--force"])
+    assert forced.exit_code == 0, forced.output
+    assert (out / "overlays" / "holiday.png").read_bytes() == b"mine"
+    assert (out / "markers" / "x" / "y.png").read_bytes() == b"mine"
+    assert (out / "overlays" / "north.png").is_file()
+
+
+def test_an_interrupted_rerun_never_mixes_its_call_log_with_the_old_grounding(tmp_path, monkeypatch):
+    import zerodex.grounding.report as report
+
+    rig = _box_capture(tmp_path / "capture")
+    monkeypatch.setenv("GEMINI_API_KEY", KEY)
+    out = tmp_path / "run"
+    args = ["ground", "--capture", str(tmp_path / "capture"), "--vlm", "gemini", "--out", str(out)]
+    with StubServer(_responder(rig)) as server:
+        assert CliRunner().invoke(app, [*args, "--base-url", server.url]).exit_code == 0
+        assert (out / "grounding.json").is_file()
+
+        def interrupted(*a, **k):
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr(report, "write_grounding_run", interrupted)
+        result = CliRunner().invoke(app, [*args, "--base-url", server.url])
+    assert result.exit_code == 130, result.output
+    from zerodex.run_folder import read_marker
+
+    assert (out / "vlm_calls.jsonl").is_file() and not (out / "grounding.json").exists()
+    marker = read_marker(out)
+    assert marker.complete is False and "vlm_calls.jsonl" in marker.files

@@ -6,9 +6,10 @@ import numpy as np
 from PIL import Image
 from typer.testing import CliRunner
 
-from zerodex.capture import load_capture
+import pytest
+
+from zerodex.capture import CaptureError, load_capture
 from zerodex.cli.app import app
-from zerodex.sim.errors import SimError
 from zerodex.sim.scenarios import SUITE_ORDER
 
 runner = CliRunner()
@@ -66,13 +67,71 @@ def test_render_needs_exactly_one_of_scenario_and_all():
     result = runner.invoke(app, ["sim", "render"])
     assert result.exit_code == 2 and "--scenario NAME or --all" in result.output
     result = runner.invoke(app, ["sim", "render", "--scenario", "nope"])
-    assert isinstance(result.exception, SimError) and "unknown scenario 'nope'" in str(result.exception)
+    assert result.exit_code == 2 and "unknown scenario 'nope'" in result.stderr
 
 
-def test_render_into_an_unwritable_folder_is_a_sim_error_naming_it(tmp_path):
+def test_render_into_an_unwritable_folder_is_one_line_naming_it(tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
     args = ["sim", "render", "--scenario", "throw_away_trash", "--out", str(blocker / "cap")]
     result = runner.invoke(app, [*args, "--cameras", "1", "--width", "64", "--height", "48", "--no-depth"])
-    assert isinstance(result.exception, SimError), result.exception
-    assert str(blocker / "cap") in str(result.exception) and "cannot write" in str(result.exception)
+    assert result.exit_code == 2, result.output
+    assert str(blocker / "cap") in result.stderr and "cannot create" in result.stderr and "Traceback" not in result.stderr
+
+
+SMALL = ["--cameras", "1", "--width", "64", "--height", "48", "--no-depth"]
+
+
+def test_render_refuses_a_non_empty_folder_it_did_not_write_and_leaves_it_untouched(tmp_path):
+    out = tmp_path / "mine"
+    (out / "images").mkdir(parents=True)
+    (out / "depth").mkdir()
+    files = {"images/photo.png": b"png", "depth/photo.npy": b"npy", "instruction.txt": b"mine", "scene.json": b"{}"}
+    for rel, data in files.items():
+        (out / rel).write_bytes(data)
+    result = runner.invoke(app, ["sim", "render", "--scenario", "throw_away_trash", "--out", str(out), *SMALL])
+    assert result.exit_code == 2, result.output
+    assert "zerodex did not write" in result.stderr and "--force" in result.stderr
+    assert {p.relative_to(out).as_posix(): p.read_bytes() for p in out.rglob("*") if p.is_file()} == files
+
+
+def test_render_refuses_an_empty_out_instead_of_writing_into_the_current_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "instruction.txt").write_text("mine")
+    result = runner.invoke(app, ["sim", "render", "--scenario", "throw_away_trash", "--out", "", *SMALL])
+    assert result.exit_code == 2 and "--out: an empty path" in result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["instruction.txt"]
+
+
+@pytest.mark.parametrize("args, words", [(["--seed", "-1"], "--seed"), (["--width", "100000"], "--width"),
+                                         (["--height", "5000"], "--height"), (["--seeds", "3"], "--seeds")])
+def test_render_bounds_its_options_with_one_line_before_any_work(tmp_path, args, words):
+    result = runner.invoke(app, ["sim", "render", "--scenario", "throw_away_trash", "--out", str(tmp_path / "r"), *args])
+    assert result.exit_code == 2 and words in result.stderr and "Traceback" not in result.stderr, result.output
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.slow
+def test_an_interrupted_render_leaves_no_loadable_capture_and_a_rerun_cleans_only_its_own_files(tmp_path, monkeypatch):
+    import zerodex.capture
+
+    out = tmp_path / "cap"
+    base = ["sim", "render", "--scenario", "throw_away_trash", "--out", str(out), "--width", "64", "--height", "48", "--no-depth"]
+    assert runner.invoke(app, [*base, "--cameras", "2"]).exit_code == 0
+    (out / "notes.txt").write_text("the user's")
+    real_save_png = zerodex.capture.save_png
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(zerodex.capture, "save_png", interrupted)  # Ctrl-C while the contact sheet is written
+    result = runner.invoke(app, [*base, "--cameras", "1"])
+    assert result.exit_code == 130 and "interrupted" in result.stderr
+    with pytest.raises(CaptureError, match=r"incomplete capture"):
+        load_capture(out)
+    monkeypatch.setattr(zerodex.capture, "save_png", real_save_png)
+    result = runner.invoke(app, [*base, "--cameras", "1"])
+    assert result.exit_code == 0, result.output
+    assert load_capture(out).rig.names == ("front_left",)
+    assert not (out / "images" / "front_right.png").exists()  # the first render's, removed as its own
+    assert (out / "notes.txt").read_text() == "the user's"

@@ -76,8 +76,25 @@ def test_ping_failure_exits_2_with_json(stub):
     result = runner.invoke(app, ["vlm", "ping", "--backend", "openai", "--model", "m", "--base-url", server.url + "/v1",
                                  "--retries", "0", "--json"])
     assert result.exit_code == 2
-    doc = json.loads(result.stdout)
-    assert doc["ok"] is False and "HTTP 500" in doc["error"]
+    doc = json.loads(result.stdout)  # the one error object every command prints under --json
+    assert list(doc) == ["error"] and doc["error"]["type"].endswith("Error") and "HTTP 500" in doc["error"]["message"]
+    assert "HTTP 500" in result.stderr and result.stderr.startswith("error:")
+
+
+def test_ping_failure_without_json_shows_the_table_and_one_red_line(stub):
+    server = stub([StubReply(status=500, text="down")])
+    result = runner.invoke(app, ["vlm", "ping", "--backend", "openai", "--model", "m", "--base-url", server.url + "/v1", "--retries", "0"])
+    assert result.exit_code == 2
+    assert "latency_s" in result.stdout
+    (line,) = [line for line in result.stderr.splitlines() if line.strip()]
+    assert line.startswith("error:") and "HTTP 500" in line
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "0", "-1"])
+def test_ping_refuses_a_timeout_that_is_not_a_positive_number_of_seconds(value):
+    result = runner.invoke(app, ["vlm", "ping", "--backend", "openai", "--model", "m", "--timeout-s", value, "--json"])
+    assert result.exit_code == 2, result.output
+    assert "--timeout-s" in json.loads(result.stdout)["error"]["message"] and "--timeout-s" in result.stderr
 
 
 @pytest.mark.parametrize(
@@ -116,3 +133,27 @@ def test_the_vlm_cli_module_imports_on_its_own():
     # a fresh interpreter, so that no earlier import of zerodex.cli hides an import cycle
     done = subprocess.run([sys.executable, "-c", "import zerodex.cli.vlm"], check=False, capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr[-500:]
+
+
+def test_calls_json_reports_non_finite_numbers_in_the_log_as_null(tmp_path):
+    path = tmp_path / "vlm_calls.jsonl"
+    lines = [CallRecord(backend="gemini", model="m", kind="view_points", views=["a"], latency_s=0.2).model_dump(mode="json"),
+             CallRecord(backend="gemini", model="m", kind="view_points", views=["a"], latency_s=0.3).model_dump(mode="json")]
+    path.write_text("\n".join(json.dumps(r) for r in lines).replace("0.2", "NaN").replace("0.3", "Infinity") + "\n")
+    result = runner.invoke(app, ["vlm", "calls", str(path), "--json"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout, parse_constant=lambda c: pytest.fail(f"{c} in the JSON output"))
+    assert doc["rows"][-1]["calls"] == 2 and doc["run_complete"] is None
+
+
+def test_calls_reads_the_log_of_an_unfinished_run_with_a_note(tmp_path):
+    from zerodex.run_folder import RunFolder
+
+    with pytest.raises(KeyboardInterrupt):
+        with RunFolder.open(tmp_path / "run", "ground"):
+            CallLog(tmp_path / "run" / "vlm_calls.jsonl").append(
+                CallRecord(backend="gemini", model="m", kind="view_points", views=["a"], latency_s=0.2))
+            raise KeyboardInterrupt
+    result = runner.invoke(app, ["vlm", "calls", str(tmp_path / "run" / "vlm_calls.jsonl"), "--json"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["run_complete"] is False and "did not finish" in result.stderr

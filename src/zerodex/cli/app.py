@@ -2,16 +2,30 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import typer
+from typer.core import TyperGroup
 
 from zerodex.cli import bench, rig
 from zerodex.cli import ground as ground_cli
 from zerodex.cli import sim as sim_cli
 from zerodex.cli import vlm as vlm_cli
-from zerodex.cli.common import fail
-from zerodex.errors import ZeroDexError
+from zerodex.cli.common import run_command_line
+
+
+class _ZeroDexGroup(TyperGroup):
+    """The root command: every error follows the rules of `zerodex.cli.common` (one red line,
+    exit codes, a JSON error object under --json), whether run as the console script or by a test."""
+
+    def main(self, args: Any = None, prog_name: str | None = None, complete_var: str | None = None,
+             standalone_mode: bool = True, **extra: Any) -> Any:
+        return run_command_line(super().main, None if args is None else list(args), standalone_mode,
+                                prog_name=prog_name, complete_var=complete_var, **extra)
+
 
 app = typer.Typer(
+    cls=_ZeroDexGroup,
     name="zerodex",
     help=(
         "ZeroDex: zero-shot dexterous manipulation from a VLM's answers on calibrated multi-view images.\n\n"
@@ -30,8 +44,5 @@ app.command("demo")(ground_cli.demo)
 
 
 def main() -> None:
-    """Entry point of the console script."""
-    try:
-        app()
-    except ZeroDexError as exc:
-        fail(str(exc))
+    """Entry point of the console script (errors: see `zerodex.cli.common`)."""
+    app()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,8 @@ app = typer.Typer(help="The simulated tabletop: scenarios, captures and contact 
 #: Where `sim render` writes when no --out is given.
 DEFAULT_RUNS_DIR = Path("runs") / "sim-render"
 CONTACT_SHEET_FILE = "contact_sheet.png"
+#: Largest image side `sim render` offers: MuJoCo's offscreen buffer fails (a FatalError) far beyond it.
+MAX_IMAGE_SIDE_PX = 4096
 
 
 @app.command("list")
@@ -63,13 +66,15 @@ def list_cmd(json_out: bool = typer.Option(False, "--json", help="Print one JSON
 @app.command("render")
 def render_cmd(
     scenario: str = typer.Option(None, "--scenario", "-s", help="Scenario name (see `zerodex sim list`)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the scenario's randomization."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the scenario's randomization (0 or more)."),
     all_scenarios: bool = typer.Option(False, "--all", help="Render every scenario (seeds --seed .. --seed + --seeds - 1)."),
-    seeds: int = typer.Option(1, "--seeds", min=1, help="With --all: how many consecutive seeds per scenario."),
-    out: Path = typer.Option(None, "--out", "-o", help=f"Output folder (default {DEFAULT_RUNS_DIR}/<scenario>-seed<N>)."),
+    seeds: int | None = typer.Option(None, "--seeds", min=1, help="With --all: how many consecutive seeds per scenario (default 1)."),
+    out: str | None = typer.Option(None, "--out", "-o", help=f"Output folder (default {DEFAULT_RUNS_DIR}/<scenario>-seed<N>); "
+                                   "a non-empty folder that `sim render` did not write is refused unless --force."),
+    force: bool = typer.Option(False, "--force", help="Write into a non-empty --out that sim render did not make (deletes nothing in it)."),
     cameras: int = typer.Option(5, "--cameras", min=1, max=6, help="Cameras of the default rig (1 to 6)."),
-    width: int = typer.Option(640, "--width", min=16, help="Image width in pixels."),
-    height: int = typer.Option(480, "--height", min=16, help="Image height in pixels."),
+    width: int = typer.Option(640, "--width", min=16, max=MAX_IMAGE_SIDE_PX, help=f"Image width in pixels (16 to {MAX_IMAGE_SIDE_PX})."),
+    height: int = typer.Option(480, "--height", min=16, max=MAX_IMAGE_SIDE_PX, help=f"Image height in pixels (16 to {MAX_IMAGE_SIDE_PX})."),
     depth: bool = typer.Option(True, "--depth/--no-depth", help="Write depth maps (depth/<camera>.npy)."),
     shadows: bool = typer.Option(False, "--shadows", help="Render shadows (slower)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
@@ -86,24 +91,31 @@ def render_cmd(
 
     from zerodex.sim.scenarios import get_scenario, list_scenarios
 
+    from zerodex.run_folder import RunFolder
+
     if all_scenarios == (scenario is not None):
         fail("give either --scenario NAME or --all")
+    if seeds is not None and not all_scenarios:
+        fail("--seeds counts seeds per scenario with --all; with --scenario, give one --seed")
+    if out is not None and not out.strip():
+        fail("--out: an empty path; name a folder (or leave --out out for the default)")
     if all_scenarios:
-        jobs = [(name, s) for name in list_scenarios() for s in range(seed, seed + seeds)]
-        root = out if out is not None else DEFAULT_RUNS_DIR / "suite"
+        jobs = [(name, s) for name in list_scenarios() for s in range(seed, seed + (seeds or 1))]
+        root = Path(out) if out is not None else DEFAULT_RUNS_DIR / "suite"
         dirs = [root / name / f"seed{s}" for name, s in jobs]
     else:
         get_scenario(scenario)  # a clear error for an unknown name before any work
         jobs = [(scenario, seed)]
-        root = out if out is not None else DEFAULT_RUNS_DIR / f"{scenario}-seed{seed}"
+        root = Path(out) if out is not None else DEFAULT_RUNS_DIR / f"{scenario}-seed{seed}"
         dirs = [root]
     results: list[dict[str, Any]] = []
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err_console, transient=True, disable=len(jobs) == 1) as bar:
+    suite = RunFolder.open(root, "sim render", force=force) if all_scenarios else nullcontext()
+    with suite, Progress(*columns, console=err_console, transient=True, disable=len(jobs) == 1) as bar:
         task = bar.add_task("rendering scenes", total=len(jobs))
         for (name, s), folder in zip(jobs, dirs):
             bar.update(task, description=f"{name} seed {s}")
-            results.append(render_scene_to(name, s, folder, cameras, width, height, depth, shadows))
+            results.append(render_scene_to(name, s, folder, cameras, width, height, depth, shadows, force=force))
             bar.advance(task)
     if json_out:
         print_json({"out": str(root), "captures": results})
@@ -134,34 +146,48 @@ def render_scene_to(
     height: int = 480,
     depth: bool = True,
     shadows: bool = False,
+    force: bool = False,
 ) -> dict[str, Any]:
-    """Build, render and save one scene as a capture folder with its contact sheet; returns a summary."""
+    """Build, render and save one scene as a capture folder with its contact sheet; returns a summary.
+
+    The folder is a run folder of `sim render` (see `zerodex.run_folder`): refused when it holds
+    files sim render did not write (unless `force`), marked incomplete until the last file is
+    written, so that an interrupted render never leaves a capture that loads."""
+    from zerodex.run_folder import RunFolder
+    from zerodex.sim.scene import make_scene
+
+    with RunFolder.open(folder, "sim render", force=force):
+        scene = make_scene(scenario, seed, n_cameras=n_cameras, width=width, height=height)
+        try:
+            return _render_and_save(scene, scenario, seed, folder, depth, shadows)
+        finally:
+            scene.close()
+
+
+def _render_and_save(scene: Any, scenario: str, seed: int, folder: Path, depth: bool, shadows: bool) -> dict[str, Any]:
     from zerodex.capture import contact_sheet, save_capture, save_png
     from zerodex.known_objects import save_known_objects
     from zerodex.sim.errors import SimError
     from zerodex.sim.known import known_objects_from_scene
-    from zerodex.sim.scene import make_scene
 
-    scene = make_scene(scenario, seed, n_cameras=n_cameras, width=width, height=height)
+    views = scene.render(depth=depth, segmentation=True, shadows=shadows)
+    capture = scene.capture(views, depth=depth)
     try:
-        views = scene.render(depth=depth, segmentation=True, shadows=shadows)
-        capture = scene.capture(views, depth=depth)
-        try:
-            save_capture(capture, folder)
-            save_known_objects(known_objects_from_scene(scene), folder)
-            save_png(folder / CONTACT_SHEET_FILE, contact_sheet(capture, columns=3))
-        except OSError as exc:  # a user's --out that cannot hold a folder: one line, not a traceback
-            raise SimError(f"{folder}: cannot write the capture: {exc.strerror or exc}") from None
-        return {
-            "scenario": scenario,
-            "seed": seed,
-            "path": str(folder),
-            "contact_sheet": str(folder / CONTACT_SHEET_FILE),
-            "cameras": len(scene.rig),
-            "objects": len(scene.world.objects),
-            "settle_time_s": scene.settle_report.sim_time_s,
-            "max_penetration_m": scene.settle_report.max_penetration_m,
-            "success": bool(capture.scene["evaluation"]["success"]) if capture.scene else None,
-        }
-    finally:
-        scene.close()
+        # stale files of an earlier render were removed when the run folder was opened; nothing
+        # else in the folder is ours to delete
+        save_capture(capture, folder, remove_stale=False)
+        save_known_objects(known_objects_from_scene(scene), folder)
+        save_png(folder / CONTACT_SHEET_FILE, contact_sheet(capture, columns=3))
+    except OSError as exc:  # a user's --out that cannot hold a folder: one line, not a traceback
+        raise SimError(f"{folder}: cannot write the capture: {exc.strerror or exc}") from None
+    return {
+        "scenario": scenario,
+        "seed": seed,
+        "path": str(folder),
+        "contact_sheet": str(folder / CONTACT_SHEET_FILE),
+        "cameras": len(scene.rig),
+        "objects": len(scene.world.objects),
+        "settle_time_s": scene.settle_report.sim_time_s,
+        "max_penetration_m": scene.settle_report.max_penetration_m,
+        "success": bool(capture.scene["evaluation"]["success"]) if capture.scene else None,
+    }

@@ -12,16 +12,18 @@ simulated capture's ground truth, so it needs `--capture`.
 from __future__ import annotations
 
 import asyncio
+import math
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from zerodex.cli.backends import BACKENDS, make_backend
-from zerodex.cli.common import console, print_json
+from zerodex.cli.common import console, err_console, fail, json_safe, print_json
 from zerodex.vlm.backend import VLMBackend
 from zerodex.vlm.errors import VLMConfigError, VLMError
 from zerodex.vlm.queries import (
@@ -38,6 +40,8 @@ app = typer.Typer(help="VLM backends: check configuration, summarize call logs."
 
 #: Where the ping's synthetic red disc is, [y, x] in 0..1000 on its 320x240 image.
 PING_DISC_YX_1000 = (625.0, 281.25)
+#: The longest per-call timeout `vlm ping` accepts (one hour).
+MAX_TIMEOUT_S = 3600.0
 
 
 @app.command("ping")
@@ -48,14 +52,16 @@ def ping(
     adapter: str | None = typer.Option(None, "--adapter", help="openai coordinate adapter: yx1000, qwen2.5-vl, qwen3-vl, molmo."),
     capture: Path | None = typer.Option(None, "--capture", help="Capture directory: ask roles-and-plan on it instead."),
     profile: str = typer.Option("default", "--profile", help="sim: noise profile name or TOML path."),
-    seed: int = typer.Option(0, "--seed", help="sim: seed."),
-    timeout_s: float = typer.Option(60.0, "--timeout-s", help="Per-call timeout in seconds."),
-    retries: int = typer.Option(2, "--retries", help="Retries on 429, 5xx and transport errors."),
+    seed: int = typer.Option(0, "--seed", min=0, help="sim: seed (0 or more)."),
+    timeout_s: float = typer.Option(60.0, "--timeout-s", help=f"Per-call timeout in seconds (more than 0, at most {MAX_TIMEOUT_S:g})."),
+    retries: int = typer.Option(2, "--retries", min=0, max=20, help="Retries on 429, 5xx and transport errors (0 to 20)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
 ) -> None:
     """Send one small query to a backend and report the answer, latency and tokens."""
     from zerodex.vlm.reliability import RetryPolicy
 
+    if not (math.isfinite(timeout_s) and 0 < timeout_s <= MAX_TIMEOUT_S):
+        raise VLMConfigError(f"--timeout-s {timeout_s}: must be a number of seconds above 0 and at most {MAX_TIMEOUT_S:g}")
     if backend not in BACKENDS:
         raise VLMConfigError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     cap = _load_capture(capture) if capture is not None else None
@@ -82,6 +88,8 @@ def ping(
     else:
         result.update({"tokens_in": reply.tokens_in, "tokens_out": reply.tokens_out, "retries": reply.retries,
                        "reasks": reply.reasks, **_answer_summary(reply.answer)})
+    if error is not None and json_out:  # the one JSON object of an error: {"error": {"type", "message"}}
+        fail(f"{vlm.name} {vlm.model}: {error}", 2, type(error).__name__)
     if json_out:
         print_json(result)
     else:
@@ -92,12 +100,9 @@ def ping(
             table.add_row(k, str(v))
         console.print(table)
         if error is None:
-            line = f"ok: {vlm.name} {vlm.model} answered a {query.kind} query in {latency_s:.2f} s"
-        else:
-            line = f"FAILED: {result['error']}"
-        console.print(line, highlight=False, markup=False)
+            console.print(f"ok: {vlm.name} {vlm.model} answered a {query.kind} query in {latency_s:.2f} s", highlight=False, markup=False)
     if error is not None:
-        raise typer.Exit(code=2)
+        fail(f"{vlm.name} {vlm.model}: {error}", 2, type(error).__name__)
 
 
 @app.command("calls")
@@ -105,12 +110,24 @@ def calls(
     path: Path = typer.Argument(..., help="A call log (runs/<name>/vlm_calls.jsonl)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
 ) -> None:
-    """Summarize a run's VLM call log: calls, failures, cache hits, retries, latency, tokens."""
+    """Summarize a run's VLM call log: calls, failures, cache hits, retries, latency, tokens.
+
+    With --json, a number that is not finite in the log (NaN, inf) is reported as null. A log in a
+    run directory whose run did not finish is read, with a note on stderr ("run_complete": false)."""
+    from zerodex.run_folder import RunFolderError, read_marker
     from zerodex.vlm.calllog import CallLog, summarize_calls, summary_table
 
     records = CallLog.read(path)
+    try:
+        marker = read_marker(path.parent)
+    except RunFolderError:
+        marker = None
+    complete = None if marker is None else marker.complete
+    if complete is False:
+        err_console.print(f"[yellow]note:[/] {escape(str(path.parent))}: the `zerodex {escape(marker.command)}` run that wrote this log "
+                          "did not finish; the log holds the calls made until it stopped", highlight=False)
     if json_out:
-        print_json({"path": str(path), "rows": summarize_calls(records)})
+        print_json(json_safe({"path": str(path), "run_complete": complete, "rows": summarize_calls(records)}))
         return
     console.print(summary_table(records, title=f"{path}: {len(records)} call(s)"))
     console.print(f"{len(records)} call(s), {sum(not r.ok for r in records)} failed, {sum(r.cache_hit for r in records)} cache hit(s)")
