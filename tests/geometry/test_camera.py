@@ -90,7 +90,7 @@ def test_vlm_coordinates_round_trip_and_corners():
         (dict(K=[[500.0, 0, 900], [0, 500, 240], [0, 0, 1]]), "principal point"),
         (dict(K=[[500.0, 0, 320], [0, 500, 240]]), "shape"),
         (dict(K=[[500.0, 0, np.nan], [0, 500, 240], [0, 0, 1]]), "NaN"),
-        (dict(width=0), "positive"),
+        (dict(width=0), "field .width. must be 1 to 100000 px, got 0"),
         (dict(dist=[0.1, 0.2, 0.3]), "coefficients"),
         (dict(T_world_cam=np.diag([1.0, 1.0, 1.03, 1.0])), "not orthonormal"),
         (dict(T_world_cam=np.diag([1.0, 1.0, -1.0, 1.0])), "reflection"),
@@ -130,3 +130,30 @@ def test_camera_names_that_are_not_plain_file_names_are_rejected(name):
     # Camera names become file names in captures and run directories (images/<name>.png).
     with pytest.raises(RigError, match="camera name"):
         Camera(name, [[500.0, 0, 320], [0, 500, 240], [0, 0, 1]], 640, 480, np.eye(4))
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(width=1e30), r"field 'width' must be 1 to 100000 px, got 1e\+30"),
+        (dict(height=200_000), "field 'height' must be 1 to 100000 px, got 200000"),
+        (dict(width="640"), "field 'width' must be an integer"),
+        (dict(width=True), "field 'width' must be an integer"),
+        (dict(K=[[1e30, 0, 320], [0, 1e30, 240], [0, 0, 1]]), r"focal length fx = 1e\+30 px is implausible"),
+        (dict(K=[[500.0, 0, 320], [0, 1e6, 240], [0, 0, 1]]), r"focal length fy = 1e\+06 px is implausible"),
+        (dict(K=[[1.0, 0, 320], [0, 1.0, 240], [0, 0, 1]]), "focal length fx = 1 px is implausible"),
+    ],
+)
+def test_camera_rejects_implausible_image_size_and_focal_length(kwargs, message):
+    args = dict(name="left", K=[[500.0, 0, 320], [0, 500, 240], [0, 0, 1]], width=640, height=480, T_world_cam=np.eye(4))
+    args.update(kwargs)
+    with pytest.raises(RigError, match=message) as info:
+        Camera(**args)
+    assert "camera 'left'" in str(info.value)
+
+
+@pytest.mark.parametrize("vfov_deg", [1.0, 30.0, 90.0, 170.0])
+def test_camera_accepts_fields_of_view_from_telephoto_to_very_wide(vfov_deg):
+    # The focal-length bounds are stated relative to the image's longer side: 0.02 to 1000 times it.
+    assert make_camera(vfov_deg=vfov_deg).K[0, 0] > 0
+    assert make_camera(width=1, height=1, vfov_deg=vfov_deg).width == 1

@@ -19,6 +19,11 @@ REFERENCE_DIAGONAL_PX = float(np.hypot(640.0, 480.0))
 #: Distortion vector lengths OpenCV accepts and this module implements (k1 k2 p1 p2 [k3 [k4 k5 k6]]).
 SUPPORTED_DISTORTION_LENGTHS = (0, 4, 5, 8)
 ORTHONORMAL_TOLERANCE = 1e-6
+#: Sanity bounds on the image size, per side, in pixels.
+MIN_IMAGE_SIDE_PX, MAX_IMAGE_SIDE_PX = 1, 100_000
+#: Sanity bounds on fx and fy, as multiples of the image's longer side: 0.02 is a pinhole field of
+#: view of about 175 degrees across that side, 1000 one of about 0.06 degrees.
+MIN_FOCAL_PER_SIDE, MAX_FOCAL_PER_SIDE = 0.02, 1000.0
 
 
 @dataclass(frozen=True)
@@ -70,18 +75,24 @@ class Camera:
                 f"{where}: field 'dist' has {dist.size} coefficients; supported: "
                 f"{', '.join(map(str, SUPPORTED_DISTORTION_LENGTHS))} (OpenCV k1 k2 p1 p2 [k3 [k4 k5 k6]])"
             )
-        if int(self.width) != self.width or int(self.height) != self.height:
-            raise RigError(f"{where}: image size must be integers, got {self.width}x{self.height}")
-        if self.width <= 0 or self.height <= 0:
-            raise RigError(f"{where}: field 'width'/'height' must be positive, got {self.width}x{self.height}")
+        width = _image_side(self.width, where, "width")
+        height = _image_side(self.height, where, "height")
         fx, fy = K[0, 0], K[1, 1]
         if fx <= 0 or fy <= 0:
             raise RigError(f"{where}: field 'K': focal length must be positive, got fx={fx:g}, fy={fy:g}")
+        side = max(width, height)
+        for axis, f in (("fx", fx), ("fy", fy)):
+            if not MIN_FOCAL_PER_SIDE * side <= f <= MAX_FOCAL_PER_SIDE * side:
+                raise RigError(
+                    f"{where}: field 'K': focal length {axis} = {f:g} px is implausible for a {width}x{height} image "
+                    f"(expected {MIN_FOCAL_PER_SIDE:g} to {MAX_FOCAL_PER_SIDE:g} times the longer side, "
+                    f"{MIN_FOCAL_PER_SIDE * side:g} to {MAX_FOCAL_PER_SIDE * side:g} px)"
+                )
         cx, cy = K[0, 2], K[1, 2]
-        if not (0.0 <= cx <= self.width and 0.0 <= cy <= self.height):
+        if not (0.0 <= cx <= width and 0.0 <= cy <= height):
             raise RigError(
                 f"{where}: field 'K': principal point ({cx:g}, {cy:g}) is outside the "
-                f"{self.width}x{self.height} image"
+                f"{width}x{height} image"
             )
         if abs(K[1, 0]) > 0 or abs(K[2, 0]) > 0 or abs(K[2, 1]) > 0 or abs(K[2, 2] - 1.0) > 1e-9:
             raise RigError(f"{where}: field 'K' must be upper triangular with K[2,2] = 1, got {K.tolist()}")
@@ -97,8 +108,8 @@ class Camera:
             value = value.copy()
             value.setflags(write=False)
             object.__setattr__(self, attr, value)
-        object.__setattr__(self, "width", int(self.width))
-        object.__setattr__(self, "height", int(self.height))
+        object.__setattr__(self, "width", width)
+        object.__setattr__(self, "height", height)
         T_cam_world = invert(T)
         T_cam_world.setflags(write=False)
         object.__setattr__(self, "_T_cam_world", T_cam_world)
@@ -315,6 +326,26 @@ def _as_matrix(value: object, shape: tuple[int, int], where: str, field_name: st
     if not np.all(np.isfinite(arr)):
         raise RigError(f"{where}: field '{field_name}' contains NaN or infinity")
     return arr
+
+
+def _image_side(value: object, where: str, field_name: str) -> int:
+    """An image width or height as an int within MIN_IMAGE_SIDE_PX..MAX_IMAGE_SIDE_PX."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise RigError(f"{where}: field '{field_name}' must be an integer number of pixels, got {value!r}")
+    if isinstance(value, (float, np.floating)) and (not np.isfinite(value) or int(value) != value):
+        raise RigError(f"{where}: field '{field_name}' must be an integer number of pixels, got {value!r}")
+    if not MIN_IMAGE_SIDE_PX <= value <= MAX_IMAGE_SIDE_PX:
+        raise RigError(f"{where}: field '{field_name}' must be {MIN_IMAGE_SIDE_PX} to {MAX_IMAGE_SIDE_PX} px, got {_short_number(value)}")
+    return int(value)
+
+
+def _short_number(value: int | float) -> str:
+    """`value` in at most a few characters, also for integers too large for a float."""
+    if isinstance(value, (int, np.integer)) and abs(int(value)) >= 10**16:
+        digits = str(abs(int(value)))
+        fraction = digits[1:4].rstrip("0")
+        return f"{'-' if value < 0 else ''}{digits[0]}{'.' + fraction if fraction else ''}e+{len(digits) - 1}"
+    return f"{value:g}"
 
 
 def _as_points(points: np.ndarray) -> np.ndarray:

@@ -5,9 +5,12 @@ Every error names the file, the camera and the field. `docs/rig-format.md` docum
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
+import re
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -37,9 +40,7 @@ _COLMAP_MODELS: dict[str, int] = {
 def load_rig(path: str | os.PathLike[str]) -> Rig:
     """Load a rig from a ZeroDex JSON file, an OpenCV YAML/XML file or folder of them, or a COLMAP text model."""
     p = Path(path)
-    if not p.exists():
-        raise RigError(f"{p}: no such file or folder")
-    if p.is_dir():
+    if stat.S_ISDIR(_stat_input(p).st_mode):
         if (p / "cameras.txt").exists() and (p / "images.txt").exists():
             return load_colmap_text(p)
         if (p / "rig.json").exists():
@@ -49,11 +50,12 @@ def load_rig(path: str | os.PathLike[str]) -> Rig:
             return load_opencv_folder(p)
         raise RigError(f"{p}: folder holds neither rig.json, a COLMAP text model (cameras.txt, images.txt), nor OpenCV YAML files")
     suffix = p.suffix.lower()
+    if suffix not in (".json", *OPENCV_SUFFIXES):
+        raise RigError(f"{p}: unknown rig file type '{suffix}' (expected .json, .yaml, .yml, .xml or a COLMAP folder)")
+    _require_regular_file(p)
     if suffix == ".json":
         return load_rig_json(p)
-    if suffix in OPENCV_SUFFIXES:
-        return load_opencv_file(p)
-    raise RigError(f"{p}: unknown rig file type '{suffix}' (expected .json, .yaml, .yml, .xml or a COLMAP folder)")
+    return load_opencv_file(p)
 
 
 # ---------------------------------------------------------------------------- ZeroDex JSON
@@ -105,7 +107,7 @@ def rig_from_dict(doc: Any, source: str = "<dict>") -> Rig:
         height = _int_field(cam_doc["height"], source, label, "height")
         K = _matrix_field(cam_doc["K"], (3, 3), source, label, "K")
         T = _matrix_field(cam_doc["T_world_cam"], (4, 4), source, label, "T_world_cam")
-        dist = np.array(_numeric_list(cam_doc.get("dist", []), source, label, "dist"), dtype=np.float64)
+        dist = _number_list(cam_doc.get("dist", []), source, label, "dist")
         cameras.append(_make_camera(source, name, K, width, height, T, dist))
     pairs_doc = doc.get("stereo_pairs", [])
     if not isinstance(pairs_doc, list):
@@ -119,15 +121,25 @@ def rig_from_dict(doc: Any, source: str = "<dict>") -> Rig:
 
 
 def load_rig_json(path: str | os.PathLike[str]) -> Rig:
+    """A rig from a ZeroDex JSON file; NaN and Infinity are refused, naming the camera and field."""
     p = Path(path)
+    _require_regular_file(p)
     try:
-        doc = json.loads(p.read_text(encoding="utf-8"), parse_constant=_reject_constant)
+        doc = json.loads(p.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise RigError(f"{p}: not valid JSON: {exc}") from None
-    except ValueError as exc:
-        raise RigError(f"{p}: {exc}") from None
+    except RecursionError:
+        raise RigError(f"{p}: not a rig file: JSON nested too deeply to read") from None
+    except UnicodeDecodeError as exc:
+        raise RigError(f"{p}: not UTF-8 text: {exc}") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise RigError(f"{p}: not valid JSON: {exc}") from None
     except OSError as exc:
-        raise RigError(f"{p}: cannot read: {exc}") from None
+        raise RigError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    where = _first_non_finite(doc)
+    if where is not None:
+        location, value = where
+        raise RigError(f"{p}: {_json_location(doc, location)} is {_json_constant(value)}; NaN and Infinity are not allowed in a rig file")
     return rig_from_dict(doc, str(p))
 
 
@@ -150,22 +162,31 @@ def load_opencv_file(path: str | os.PathLike[str]) -> Rig:
     import cv2
 
     p = Path(path)
+    _require_regular_file(p)
     try:
         fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_AUTO)
     except (cv2.error, SystemError) as exc:  # OpenCV's parser raises (wrapped as SystemError) on syntax errors
         lines = str(exc.__cause__ or exc).strip().splitlines() or [type(exc).__name__]
         detail = lines[-1]
+        # "OpenCV(5.1.0) /io/.../persistence_yml.cpp:684: error: (-212:Parsing error) parseValue in
+        # function 'cam.yaml(9): Missing , between the elements'" -> "line 9: Missing , between the elements"
+        found = re.search(r"in function '.*\((\d+)\): (.*)'\s*$", detail)
+        if found:
+            detail = f"line {found.group(1)}: {found.group(2)}"
         raise RigError(f"{p}: cannot parse as an OpenCV FileStorage file: {detail}") from None
     try:
         if not fs.isOpened():
             raise RigError(f"{p}: cannot open as an OpenCV FileStorage file")
-        nodes = {key: fs.getNode(key) for key in fs.root().keys()}
+        root = fs.root()
+        if not root.isMap() or not root.keys():  # an empty or cut-off file parses to an empty root
+            raise RigError(f"{p}: holds no OpenCV FileStorage entries (empty or cut off?)")
+        nodes = {key: fs.getNode(key) for key in root.keys()}
         source = str(p)
         width = _fs_int(nodes, ("image_width", "width"), source, p.stem)
         height = _fs_int(nodes, ("image_height", "height"), source, p.stem)
         if "K1" in nodes and "K2" in nodes:
-            name1 = _fs_string(nodes, "name1") or "left"
-            name2 = _fs_string(nodes, "name2") or "right"
+            name1 = _fs_string(nodes, "name1", source) or "left"
+            name2 = _fs_string(nodes, "name2", source) or "right"
             K1 = _fs_mat(nodes, ("K1",), (3, 3), source, name1)
             K2 = _fs_mat(nodes, ("K2",), (3, 3), source, name2)
             D1 = _fs_dist(nodes, ("D1",), source, name1)
@@ -180,7 +201,7 @@ def load_opencv_file(path: str | os.PathLike[str]) -> Rig:
             cam1 = _make_camera(source, name1, K1, width, height, np.eye(4), D1)
             cam2 = _make_camera(source, name2, K2, width, height, invert(T_cam2_cam1), D2)
             return Rig((cam1, cam2), (StereoPair(name1, name2),), source)
-        name = _fs_string(nodes, "name") or p.stem
+        name = _fs_string(nodes, "name", source) or p.stem
         K = _fs_mat(nodes, ("K", "camera_matrix"), (3, 3), source, name)
         D = _fs_dist(nodes, ("D", "distortion_coefficients", "dist_coeffs"), source, name, required=False)
         T_cam_world = np.eye(4)
@@ -215,16 +236,26 @@ def load_colmap_text(path: str | os.PathLike[str]) -> Rig:
     COLMAP poses map world to camera (quaternion w, x, y, z and translation). COLMAP places the
     centre of the top-left pixel at (0.5, 0.5), OpenCV at (0, 0): the principal point is shifted by
     -0.5 px on import. Camera names are the image file names without their extension.
+
+    COLMAP writes two lines per image, the pose and then its 2D points (X Y POINT3D_ID triples,
+    the line empty when there are none). A file written by hand without the points lines is read
+    too: after a pose line, the next line is taken as its points line only when it is empty or
+    holds nothing but numbers in triples; any other line starts the next image. Camera and image
+    ids must be unique.
     """
     root = Path(path)
     cam_file, img_file = root / "cameras.txt", root / "images.txt"
     intrinsics: dict[int, tuple[np.ndarray, np.ndarray, int, int]] = {}
+    cam_lines: dict[int, int] = {}
     for lineno, line in _data_lines(cam_file):
         parts = line.split()
         where = f"{cam_file}:{lineno}"
         if len(parts) < 4:
             raise RigError(f"{where}: expected 'CAMERA_ID MODEL WIDTH HEIGHT PARAMS...', got {line!r}")
         cam_id = _parse_int(parts[0], where, "CAMERA_ID")
+        if cam_id in cam_lines:
+            raise RigError(f"{where}: camera {cam_id} is defined twice (first at line {cam_lines[cam_id]})")
+        cam_lines[cam_id] = lineno
         model = parts[1]
         width = _parse_int(parts[2], where, "WIDTH")
         height = _parse_int(parts[3], where, "HEIGHT")
@@ -235,17 +266,27 @@ def load_colmap_text(path: str | os.PathLike[str]) -> Rig:
             raise RigError(f"{where}: camera {cam_id}: model {model} takes {_COLMAP_MODELS[model]} parameters, got {len(params)}")
         intrinsics[cam_id] = (*_colmap_intrinsics(model, params), width, height)
     cameras = []
+    image_lines: dict[int, int] = {}
     lines = list(_data_lines(img_file, keep_empty=True))
     i = 0
     while i < len(lines):
         lineno, line = lines[i]
-        if not line:
-            i += 1
+        i += 1
+        if not line:  # a blank line between images
             continue
         parts = line.split()
         where = f"{img_file}:{lineno}"
+        if _is_colmap_points_line(parts):
+            raise RigError(
+                f"{where}: a 2D points line with no image line before it (each image takes a pose line "
+                "'IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME', then at most one line of X Y POINT3D_ID triples)"
+            )
         if len(parts) < 10:
             raise RigError(f"{where}: expected 'IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME', got {line!r}")
+        image_id = _parse_int(parts[0], where, "IMAGE_ID")
+        if image_id in image_lines:
+            raise RigError(f"{where}: image {image_id} is defined twice (first at line {image_lines[image_id]})")
+        image_lines[image_id] = lineno
         q = np.array([_parse_float(x, where, "Q") for x in parts[1:5]])
         t = np.array([_parse_float(x, where, "T") for x in parts[5:8]])
         cam_id = _parse_int(parts[8], where, "CAMERA_ID")
@@ -260,11 +301,24 @@ def load_colmap_text(path: str | os.PathLike[str]) -> Rig:
         T_cam_world = np.eye(4)
         T_cam_world[:3, :3] = quat_wxyz_to_matrix(q / norm)
         T_cam_world[:3, 3] = t
-        cameras.append(_make_camera(str(root), name, K, width, height, invert(T_cam_world), dist))
-        i += 2  # each image takes two lines: pose, then its 2D points (possibly empty)
+        cameras.append(_make_camera(f"{where}", name, K, width, height, invert(T_cam_world), dist))
+        if i < len(lines) and (not lines[i][1] or _is_colmap_points_line(lines[i][1].split())):
+            i += 1  # this image's 2D points line (possibly empty)
     if not cameras:
         raise RigError(f"{img_file}: no images registered")
     return Rig(tuple(cameras), (), str(root))
+
+
+def _is_colmap_points_line(parts: list[str]) -> bool:
+    """Whether the tokens of a non-empty images.txt line are 2D points: numbers, X Y POINT3D_ID triples."""
+    if not parts or len(parts) % 3:
+        return False
+    try:
+        for x in parts:
+            float(x)
+    except ValueError:
+        return False
+    return True
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -275,26 +329,98 @@ def _make_camera(source: str, name: str, K: np.ndarray, width: int, height: int,
         raise RigError(f"{source}: {exc}") from None
 
 
-def _reject_constant(token: str) -> float:
-    raise ValueError(f"{token} is not allowed in a rig file")
+def _stat_input(p: Path) -> os.stat_result:
+    """`os.stat(p)`, or a RigError that tells a missing path from a broken link and a symlink loop."""
+    try:
+        return os.stat(p)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise RigError(f"{p}: symlink loop (the link leads back to itself through other links)") from None
+        if exc.errno in (errno.ENOENT, errno.ENOTDIR):
+            if os.path.islink(p):
+                raise RigError(f"{p}: broken symlink to {os.readlink(p)} (no such file or folder)") from None
+            raise RigError(f"{p}: no such file or folder") from None
+        raise RigError(f"{p}: cannot read: {exc.strerror or exc}") from None
+
+
+def _require_regular_file(p: Path) -> None:
+    """Refuse anything but a regular file (after links) before opening it: opening a FIFO blocks."""
+    mode = _stat_input(p).st_mode
+    if stat.S_ISREG(mode):
+        return
+    kinds = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"),
+             (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"))
+    kind = next((name for test, name in kinds if test(mode)), "a special file")
+    raise RigError(f"{p}: is {kind}, not a regular file")
+
+
+def _first_non_finite(doc: Any) -> tuple[list[str | int], float] | None:
+    """The location (keys and indices) and value of the first NaN or infinity in a JSON document."""
+    stack: list[tuple[list[str | int], Any]] = [([], doc)]
+    while stack:  # depth first, in document order; iterative, so any nesting json.loads returns is fine
+        location, node = stack.pop()
+        if isinstance(node, float) and not math.isfinite(node):
+            return location, node
+        if isinstance(node, dict):
+            stack.extend((location + [k], v) for k, v in reversed(list(node.items())))
+        elif isinstance(node, list):
+            stack.extend((location + [i], v) for i, v in reversed(list(enumerate(node))))
+    return None
+
+
+def _json_location(doc: Any, location: list[str | int]) -> str:
+    """`camera 'left': field 'K'[0][2]` for the location ["cameras", 0, "K", 0, 2]."""
+    parts = list(location)
+    label = ""
+    if len(parts) >= 2 and parts[0] == "cameras" and isinstance(parts[1], int):
+        cam_doc = doc["cameras"][parts[1]]
+        name = cam_doc.get("name") if isinstance(cam_doc, dict) else None
+        label = f"camera '{name}'" if isinstance(name, str) and name else f"cameras[{parts[1]}]"
+        parts = parts[2:]
+    if parts:
+        head = f"field '{parts[0]}'" if isinstance(parts[0], str) else f"[{parts[0]}]"
+        field = head + "".join(f"[{q}]" if isinstance(q, int) else f"['{q}']" for q in parts[1:])
+        return f"{label}: {field}" if label else field
+    return label or "the document"
+
+
+def _json_constant(value: float) -> str:
+    return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _int_field(value: Any, source: str, label: str, field: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or int(value) != value:
+    if isinstance(value, int) and not isinstance(value, bool):
+        return value  # the camera checks its range
+    if not isinstance(value, float) or not math.isfinite(value) or int(value) != value:
         raise RigError(f"{source}: {label}: field '{field}' must be an integer, got {value!r}")
     return int(value)
 
 
-def _numeric_list(value: Any, source: str, label: str, field: str) -> list[Any]:
+def _number_list(value: Any, source: str, label: str, field: str) -> np.ndarray:
+    """A flat JSON list of finite numbers as a float64 array; errors name the offending entry."""
     if not isinstance(value, list):
         raise RigError(f"{source}: {label}: field '{field}' must be a list, got {type(value).__name__}")
-    return value
+    for i, item in enumerate(value):
+        if not _is_number(item):
+            shown = repr(item) if len(repr(item)) <= 40 else repr(item)[:37] + "..."
+            raise RigError(f"{source}: {label}: field '{field}' entry {i} must be a number, got {shown}")
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except OverflowError:
+        raise RigError(f"{source}: {label}: field '{field}' holds a number too large for a float") from None
+    if not np.all(np.isfinite(arr)):
+        raise RigError(f"{source}: {label}: field '{field}' contains NaN or infinity")
+    return arr
 
 
 def _matrix_field(value: Any, shape: tuple[int, int], source: str, label: str, field: str) -> np.ndarray:
     try:
         arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise RigError(f"{source}: {label}: field '{field}' must be a {shape[0]}x{shape[1]} matrix of numbers") from None
     if arr.shape != shape:
         raise RigError(f"{source}: {label}: field '{field}' must have shape {shape}, got {arr.shape}")
@@ -303,10 +429,12 @@ def _matrix_field(value: Any, shape: tuple[int, int], source: str, label: str, f
     return arr
 
 
-def _fs_string(nodes: dict[str, Any], key: str) -> str | None:
+def _fs_string(nodes: dict[str, Any], key: str, source: str) -> str | None:
     node = nodes.get(key)
     if node is None or node.empty():
         return None
+    if not node.isString():
+        raise RigError(f"{source}: field '{key}' must be a string, got {_fs_describe(node)}")
     return node.string() or None
 
 
@@ -314,9 +442,12 @@ def _fs_int(nodes: dict[str, Any], keys: tuple[str, ...], source: str, label: st
     for key in keys:
         node = nodes.get(key)
         if node is not None and not node.empty():
+            # FileNode.real() reads a string as 1.8e308 and a sequence as 0: look at the type first
+            if not (node.isInt() or node.isReal()):
+                raise RigError(f"{source}: camera '{label}': field '{key}' must be an integer, got {_fs_describe(node)}")
             value = node.real()
             if not math.isfinite(value) or int(value) != value:
-                raise RigError(f"{source}: camera '{label}': field '{key}' must be an integer, got {value}")
+                raise RigError(f"{source}: camera '{label}': field '{key}' must be an integer, got {value:g}")
             return int(value)
     raise RigError(f"{source}: camera '{label}': missing field '{keys[0]}' (also accepted: {', '.join(keys[1:])})")
 
@@ -325,16 +456,63 @@ def _fs_mat(nodes: dict[str, Any], keys: tuple[str, ...], shape: tuple[int, int]
     for key in keys:
         node = nodes.get(key)
         if node is not None and not node.empty():
-            mat = node.mat()
-            if mat is None:
-                raise RigError(f"{source}: camera '{label}': field '{key}' is not an OpenCV matrix")
-            mat = np.asarray(mat, dtype=np.float64)
+            mat = _fs_read_matrix(node, f"{source}: camera '{label}': field '{key}'")
             if shape is not None and mat.shape != shape:
                 raise RigError(f"{source}: camera '{label}': field '{key}' must have shape {shape}, got {mat.shape}")
             if not np.all(np.isfinite(mat)):
                 raise RigError(f"{source}: camera '{label}': field '{key}' contains NaN or infinity")
             return mat
     raise RigError(f"{source}: camera '{label}': missing field '{keys[0]}' (also accepted: {', '.join(keys[1:]) or 'none'})")
+
+
+def _fs_read_matrix(node: Any, where: str) -> np.ndarray:
+    """An `!!opencv-matrix` node as a float64 array, its layout checked before OpenCV reads it
+    (OpenCV asserts, or allocates rows x cols whatever the data holds)."""
+    import cv2
+
+    expected = "an OpenCV matrix (!!opencv-matrix with rows, cols, dt and data)"
+    if not node.isMap():
+        raise RigError(f"{where} must be {expected}, got {_fs_describe(node)}")
+    parts = {k: node.getNode(k) for k in ("rows", "cols", "dt", "data")}
+    missing = [k for k, sub in parts.items() if sub.empty()]
+    if missing:
+        raise RigError(f"{where} must be {expected}, missing {', '.join(repr(k) for k in missing)}")
+    size = []
+    for k in ("rows", "cols"):
+        sub = parts[k]
+        if not sub.isInt() or sub.real() < 1:
+            raise RigError(f"{where}: '{k}' must be a positive integer, got {_fs_describe(sub)}")
+        size.append(int(sub.real()))
+    dt = parts["dt"].string() if parts["dt"].isString() else ""
+    channels = int(dt[:-1]) if len(dt) > 1 and dt[:-1].isdigit() else 1
+    data = parts["data"]
+    held = data.size() if data.isSeq() else 1
+    if size[0] * size[1] * channels != held:
+        raise RigError(f"{where}: rows x cols = {size[0]} x {size[1]} = {size[0] * size[1] * channels} values, but 'data' holds {held}")
+    try:
+        mat = node.mat()
+    except cv2.error as exc:
+        detail = (str(exc).strip().splitlines() or ["OpenCV error"])[-1].strip()
+        raise RigError(f"{where} is not a readable OpenCV matrix: {detail}") from None
+    if mat is None:
+        raise RigError(f"{where} is not a readable OpenCV matrix")
+    return np.asarray(mat, dtype=np.float64)
+
+
+def _fs_describe(node: Any) -> str:
+    """What a FileStorage node holds, for error messages: `an integer (5)`, `the string 'abc'`."""
+    if node.isInt():
+        return f"an integer ({int(node.real())})"
+    if node.isReal():
+        return f"a number ({node.real():g})"
+    if node.isString():
+        text = node.string()
+        return f"the string {text[:40]!r}"
+    if node.isSeq():
+        return f"a sequence of {node.size()} items"
+    if node.isMap():
+        return f"a map of {', '.join(node.keys()) or 'nothing'}"
+    return "nothing"
 
 
 def _fs_dist(nodes: dict[str, Any], keys: tuple[str, ...], source: str, label: str, required: bool = True) -> np.ndarray:
@@ -375,6 +553,7 @@ def _colmap_intrinsics(model: str, p: list[float]) -> tuple[np.ndarray, np.ndarr
 
 
 def _data_lines(path: Path, keep_empty: bool = False) -> list[tuple[int, str]]:
+    _require_regular_file(path)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
