@@ -90,6 +90,22 @@ def test_bad_depth_raises_capture_errors():
         Capture(rig=good.rig, images=good.images, depth={"left": -np.ones((24, 32), np.float32)})
 
 
+@pytest.mark.parametrize("value", [1e30, 100.0, 3e38])
+def test_depth_beyond_100_m_is_refused_naming_the_camera_and_pixel(value):
+    good = _capture()
+    depth = np.ones((24, 32), np.float32)
+    depth[3, 5] = value
+    with pytest.raises(CaptureError, match=r"camera 'left': depth: 1 pixel\(s\) at or beyond 100 m \(e.g. .* at row 3, column 5\)"):
+        Capture(rig=good.rig, images=good.images, depth={"left": depth})
+
+
+def test_depth_beyond_100_m_in_a_saved_capture_names_the_file(tmp_path):
+    save_capture(_capture(), tmp_path)
+    np.save(tmp_path / "depth" / "left.npy", np.full((24, 32), 1e30, np.float32))
+    with pytest.raises(CaptureError, match=r"depth/left.npy: camera 'left': 768 pixel\(s\) at or beyond 100 m"):
+        load_capture(tmp_path)
+
+
 def test_loading_names_the_broken_file(tmp_path):
     save_capture(_capture(), tmp_path)
     (tmp_path / "images" / "right.png").unlink()

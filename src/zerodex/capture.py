@@ -27,6 +27,9 @@ IMAGES_DIR = "images"
 DEPTH_DIR = "depth"
 INSTRUCTION_FILE = "instruction.txt"
 SCENE_FILE = "scene.json"
+#: Depths at or beyond this are refused: no tabletop depth sensor measures them, and a value this
+#: large is a unit mistake (millimetres) or a sentinel rather than a distance.
+MAX_DEPTH_M = 100.0
 
 
 class CaptureError(ZeroDexError):
@@ -237,6 +240,14 @@ def _check_depth(depth: Any, width: int, height: int, where: str) -> np.ndarray:
     if np.any(bad):
         value = float(out[bad].flat[0])
         raise CaptureError(f"{where}: {int(bad.sum())} pixel(s) negative or infinite (e.g. {value}); use 0 or NaN for invalid")
+    with np.errstate(invalid="ignore"):
+        far = out >= MAX_DEPTH_M
+    if np.any(far):
+        row, col = (int(i[0]) for i in np.nonzero(far))
+        raise CaptureError(
+            f"{where}: {int(far.sum())} pixel(s) at or beyond {MAX_DEPTH_M:g} m (e.g. {float(out[row, col]):g} m at row {row}, "
+            f"column {col}); depth is in metres, use 0 or NaN for invalid"
+        )
     out.setflags(write=False)
     return out
 
