@@ -11,7 +11,8 @@ Collision rules (what counts as a hit):
     robot vs robot           penetrating, except adjacent links (MuJoCo's parent filter), pairs
                              already touching at the home pose, and pairs inside the hand
                              (closing the fingers is the grasp's business)
-    carried object vs robot  penetrating, except against the hand, which holds it
+    carried object vs robot  penetrating, except against the hand and the flange (link7), which
+                             hold it
     carried object vs scene  penetrating deeper than `attached_tolerance_m` (it starts and ends
                              resting on a surface); asked as geom distances, since MuJoCo never
                              collides a mocap body with a static one
@@ -50,6 +51,7 @@ joint acceleration near 20 rad/s^2 (1145 deg/s^2), which we could not confirm: h
 
 ROBOT_PREFIX = "robot/"
 FIRST_LINK_BODY = "link1"
+FLANGE_BODY = "link7"
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 1
 OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 2, 1
 """Robot geoms collide with each other and with obstacles; obstacles never with each other."""
@@ -209,7 +211,9 @@ class PlanningModel:
         base_id = _id(m, mujoco.mjtObj.mjOBJ_BODY, ROBOT_PREFIX + BASE_BODY)
         hand_root = _id(m, mujoco.mjtObj.mjOBJ_BODY, ROBOT_PREFIX + HAND_PREFIX + "right_hand")
         self.robot_body_ids = frozenset(_subtree(m, base_id))
-        self.hand_body_ids = frozenset(_subtree(m, hand_root))
+        # The hand with the flange it is bolted to (link7 moves with the palm, rigidly).
+        flange = _id(m, mujoco.mjtObj.mjOBJ_BODY, ROBOT_PREFIX + FLANGE_BODY)
+        self.hand_body_ids = frozenset(_subtree(m, hand_root)) | {flange}
         self.robot_geom_ids = np.array(
             [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in self.robot_body_ids and m.geom_contype[g]]
         )
@@ -365,12 +369,16 @@ class PlanningModel:
         """The carried object against the other obstacles. MuJoCo never reports these contacts
         (a mocap body and a static one are welded to the world alike), so ask for distances."""
         limit = -self.attached_tolerance_m
+        m, d = self.model, self.data
         for name in self.obstacle_names:
             if name == mode.attached or name in mode.ignored:
                 continue
             for g_obs in self._obstacle_geoms[name]:
                 for g in self._obstacle_geoms[mode.attached]:
-                    dist = mujoco.mj_geomDistance(self.model, self.data, int(g), int(g_obs), 0.01, None)
+                    gap = np.linalg.norm(d.geom_xpos[g] - d.geom_xpos[g_obs]) - m.geom_rbound[g] - m.geom_rbound[g_obs]
+                    if gap > 0:  # bounding spheres apart: no contact
+                        continue
+                    dist = mujoco.mj_geomDistance(m, d, int(g), int(g_obs), 0.01, None)
                     if dist < limit:
                         a, b = sorted((mode.attached, name))
                         return Collision(a, b, float(dist))
@@ -495,7 +503,7 @@ def build_planning_model(
             geom.meshname = mesh.name
         geom.contype, geom.conaffinity = OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY
         geom.margin = clearance_m
-        if isinstance(obs, BoxObstacle) and _supports_base(obs, T_base):
+        if fixed and _supports_base(_world_bounds(obs), T_base):
             # The surface the arm stands on always touches link1 (which spins on the base).
             spec.add_exclude(bodyname1=ROBOT_PREFIX + FIRST_LINK_BODY, bodyname2=body.name)
         geom.rgba = [0.6, 0.6, 0.65, 1.0]
@@ -519,11 +527,22 @@ def build_planning_model(
     return PlanningModel(model, T_base, names, movable, limits, clearance_m, attached_tolerance_m)
 
 
-def _supports_base(box: BoxObstacle, T_world_base: np.ndarray, tolerance_m: float = 0.01) -> bool:
-    """True when the box's top face is at the base's height and under the base's origin."""
-    p_box = np.linalg.inv(box.T_world_box) @ np.append(T_world_base[:3, 3], 1.0)
-    h = box.half_extents_m
-    return bool(abs(p_box[2] - h[2]) <= tolerance_m and abs(p_box[0]) <= h[0] and abs(p_box[1]) <= h[1])
+def _world_bounds(obs: Obstacle) -> np.ndarray:
+    """(2, 3) world axis-aligned bounds of an obstacle."""
+    if isinstance(obs, BoxObstacle):
+        h = obs.half_extents_m
+        corners = np.array([[sx * h[0], sy * h[1], sz * h[2], 1.0] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        pts = (obs.T_world_box @ corners.T).T[:, :3]
+    else:
+        pts = obs.mesh_world().vertices
+    return np.stack([pts.min(axis=0), pts.max(axis=0)])
+
+
+def _supports_base(bounds_world: np.ndarray, T_world_base: np.ndarray, tolerance_m: float = 0.01) -> bool:
+    """True when an obstacle's top lies at the base's height and spans the base's origin."""
+    p = T_world_base[:3, 3]
+    lo, hi = bounds_world
+    return bool(abs(hi[2] - p[2]) <= tolerance_m and lo[0] <= p[0] <= hi[0] and lo[1] <= p[1] <= hi[1])
 
 
 def _check_transform(T: np.ndarray, what: str) -> np.ndarray:
