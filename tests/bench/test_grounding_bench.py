@@ -193,5 +193,25 @@ def test_cli_json_has_the_promised_shape():
     assert obj["setup"]["seeds"].startswith("0..0")
     base = next(r for r in rows if r["method"] == "rgbd_stereo" and r["scenario"] == "all")
     assert base["vlm_calls_per_subtask"] == 2.0
-    assert {a["mode"] for a in obj["affordance"]} == set(grounding_runner.AFFORDANCE_MODES)
+    # only the default affordance variant runs unless --compare-affordance asks for both
+    assert {a["mode"] for a in obj["affordance"]} == {obj["setup"]["default_affordance"]}
+    assert obj["setup"]["affordance_variants"] == [obj["setup"]["default_affordance"]]
     assert obj["setup"]["view_sets"]["3"] == ["front_left", "front_right", "left"]
+
+
+def test_jobs_below_one_are_refused_before_any_episode_runs():
+    with pytest.raises(ZeroDexError, match="--jobs must be at least 1"):
+        grounding_runner.run_grounding_bench(scenarios=["throw_away_trash"], episodes=1, views=[3], timed_episodes=0, jobs=0)
+
+
+@pytest.mark.slow
+def test_parallel_episodes_give_the_same_samples_in_the_same_order():
+    kwargs = {"scenarios": [SCENARIO], "episodes": 2, "views": [3], "timed_episodes": 0}
+    one = grounding_runner.run_grounding_bench(**kwargs, jobs=1)
+    two = grounding_runner.run_grounding_bench(**kwargs, jobs=2)
+
+    def key(report):
+        return [(s.method, s.seed, s.refine, s.grasp_err_m, s.place_err_m, s.keypoint_errors) for s in report.samples]
+
+    assert key(one) == key(two)
+    assert [s.seed for s in two.samples] == sorted(s.seed for s in two.samples)

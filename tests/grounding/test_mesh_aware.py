@@ -7,7 +7,7 @@ import trimesh
 from zerodex.geometry.rig import Rig
 from zerodex.geometry.robust_lift import robust_lift
 from zerodex.grounding.errors import GroundingError
-from zerodex.grounding.mesh_aware import MeshAwareConfig, mesh_aware_point, observations_from_answers
+from zerodex.grounding.mesh_aware import MeshAwareConfig, mesh_aware_point, mesh_aware_points, observations_from_answers
 from zerodex.known_objects import KnownObject
 
 from tests.grounding.helpers import ring_of_cameras
@@ -76,6 +76,22 @@ def test_the_solid_prior_beats_the_free_lift_on_a_thin_part():
         free_err.append(np.linalg.norm(free - target))
         mesh_err.append(np.linalg.norm(est.best_point_world - target))
     assert np.mean(mesh_err) < 0.7 * np.mean(free_err)
+
+
+def test_both_priors_at_once_equal_one_call_per_prior():
+    rig = _rig()
+    target = np.array([0.0, 0.03, 0.05])
+    known = [KnownObject("bar", "thing", _bar(target), np.eye(4))]
+    obs = _noisy_observations(rig, target, np.random.default_rng(4))
+    free = np.asarray(robust_lift(rig, obs).point_world)
+    both = mesh_aware_points(rig, obs, free, known, MeshAwareConfig(), ("solid", "surface"))
+    for prior in ("solid", "surface"):
+        one = mesh_aware_point(rig, obs, free, known, MeshAwareConfig(prior=prior))
+        assert (one.applied, one.reason) == (both[prior].applied, both[prior].reason)
+        np.testing.assert_allclose(one.best_point_world, both[prior].best_point_world)
+    # the surface prior keeps to the bar's skin, the solid prior may lie inside it
+    assert both["solid"].applied and both["surface"].applied
+    assert not np.allclose(both["solid"].best_point_world, both["surface"].best_point_world)
 
 
 def test_a_free_point_away_from_every_object_is_kept():

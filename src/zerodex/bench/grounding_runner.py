@@ -73,8 +73,8 @@ class GroundingBenchReport:
     #: per keypoint: free vs mesh-aware errors on the ours run's answers, and the floors
     label_samples: list[LabelSample] = field(default_factory=list)
     first_seed: int = 0
-
-
+    affordance_modes: tuple[str, ...] = ()
+    jobs: int = 1
 
 
 def run_grounding_bench(
@@ -86,8 +86,16 @@ def run_grounding_bench(
     timed_episodes: int = DEFAULT_TIMED_EPISODES,
     first_seed: int = 0,
     progress: ProgressFn | None = None,
+    compare_affordance: bool = False,
+    jobs: int = 1,
 ) -> GroundingBenchReport:
-    """Run every scenario for `episodes` seeds (first_seed, first_seed + 1, ...); see the module docstring."""
+    """Run every scenario for `episodes` seeds (first_seed, first_seed + 1, ...); see the module docstring.
+
+    compare_affordance: also run the affordance variant that is not the default (a second Grounder
+    run per view count, for the affordance table only); without it only the default variant runs.
+    jobs: episodes run in this many worker processes at once (1: in this process). The figures do
+    not depend on it; compute and wall times do, as the workers share the machine.
+    """
     from zerodex.sim.scenarios import get_scenario, list_scenarios
 
     names = tuple(scenarios) if scenarios else tuple(list_scenarios())
@@ -97,8 +105,11 @@ def run_grounding_bench(
         raise ZeroDexError(f"bench grounding: --episodes must be at least 1, got {episodes}")
     if not latency_s > 0:
         raise ZeroDexError(f"bench grounding: --latency-s must be positive, got {latency_s}")
+    if jobs < 1:
+        raise ZeroDexError(f"bench grounding: --jobs must be at least 1, got {jobs}")
     vsets = view_sets(sorted({int(v) for v in views}))
     default_mode = GrounderConfig().affordance
+    modes = tuple(AFFORDANCE_MODES) if compare_affordance else (default_mode,)
     report = GroundingBenchReport(
         profile=profile,
         episodes=episodes,
@@ -114,23 +125,37 @@ def run_grounding_bench(
 
     report.sigma_px = load_profile(profile).point_sigma_px(DEFAULT_WIDTH, DEFAULT_HEIGHT)
     report.first_seed = first_seed
+    report.affordance_modes = modes
+    report.jobs = jobs
     t_start = time.perf_counter()
-    total = len(names) * episodes
-    done = 0
-    for name in names:
-        for k in range(episodes):
-            seed = first_seed + k
+    episodes_todo = [(name, first_seed + k, k < timed_episodes) for name in names for k in range(episodes)]
+    total = len(episodes_todo)
+    kwargs = {"latency_s": latency_s, "default_mode": default_mode, "sigma_px": report.sigma_px, "modes": modes}
+    outcomes: dict[tuple[str, int], tuple] = {}
+    if jobs <= 1:
+        for done, (name, seed, timed) in enumerate(episodes_todo):
             if progress is not None:
                 progress(done, total, f"{name} seed {seed}")
-            samples, aff, stereo_view, labelled = run_episode(
-                name, seed, vsets, profile, latency_s=latency_s, timed=k < timed_episodes, default_mode=default_mode,
-                sigma_px=report.sigma_px,
-            )
-            report.samples.extend(samples)
-            report.label_samples.extend(labelled)
-            report.affordance.extend(aff)
-            report.stereo_view = stereo_view
-            done += 1
+            outcomes[(name, seed)] = run_episode(name, seed, vsets, profile, timed=timed, **kwargs)
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        # spawn: a fresh interpreter per worker, so no renderer or event loop state is inherited
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(run_episode, name, seed, vsets, profile, timed=timed, **kwargs): (name, seed)
+                       for name, seed, timed in episodes_todo}
+            for done, fut in enumerate(as_completed(futures)):
+                outcomes[futures[fut]] = fut.result()
+                if progress is not None:
+                    progress(done + 1, total, f"{futures[fut][0]} seed {futures[fut][1]}")
+    for name, seed, _ in episodes_todo:  # the episodes' order, whatever order they finished in
+        samples, aff, stereo_view, labelled = outcomes[(name, seed)]
+        report.samples.extend(samples)
+        report.label_samples.extend(labelled)
+        report.affordance.extend(aff)
+        report.stereo_view = stereo_view
+    done = total
     report.noise_floor = {n: triangulation_floor(names_n, report.sigma_px) for n, names_n in vsets.items()}
     if progress is not None:
         progress(done, total, "done")
@@ -148,9 +173,11 @@ def run_episode(
     timed: bool,
     default_mode: str,
     sigma_px: float = 8.0,
+    modes: Sequence[str] | None = None,
 ) -> tuple[list[Sample], list[AffordanceSample], str, list[LabelSample]]:
     """All methods on one scene; returns the samples, the affordance samples, the baseline's view
-    and the per-keypoint mesh-aware study (ours_mesh_aware re-estimates the ours run's keypoints)."""
+    and the per-keypoint mesh-aware study (ours_mesh_aware re-estimates the ours run's keypoints).
+    modes: the affordance variants to run (default: the default one alone)."""
     from zerodex.sim.known import known_objects_from_scene
     from zerodex.sim.scene import make_scene
     from zerodex.sim.sim_vlm.from_world import truth_from_ground_truth
@@ -185,8 +212,8 @@ def run_episode(
     labelled: list[LabelSample] = []
     rule = default_config(sigma_px)
     for n, names in vsets.items():
-        sub = _subset(capture, names)
-        for mode in AFFORDANCE_MODES:
+        sub = capture.subset(names)
+        for mode in modes or (default_mode,):
             cfg = GrounderConfig(affordance=mode, refine=True)  # type: ignore[arg-type]
             t0 = time.perf_counter()
             result = Grounder(backend(None), cfg).ground_sync(sub, known)
@@ -213,14 +240,4 @@ def run_episode(
     stereo_left = capture.rig.stereo_pairs[0].left
     samples.extend(baseline_samples(capture, ev, backend, stereo_left, seed, latency_s if timed else None))
     return samples, aff_samples, stereo_left, labelled
-
-
-def _subset(capture: Capture, names: tuple[str, ...]) -> Capture:
-    return Capture(
-        rig=capture.rig.subset(names),
-        images={n: capture.images[n] for n in names},
-        depth={n: capture.depth[n] for n in names if n in capture.depth},
-        instruction=capture.instruction,
-        source=capture.source,
-    )
 

@@ -98,7 +98,7 @@ def affordance_rows(report: GroundingBenchReport) -> list[dict[str, Any]]:
     """Both affordance variants per view count, over all episodes."""
     out = []
     for n in report.views:
-        for mode in AFFORDANCE_MODES:
+        for mode in report.affordance_modes or AFFORDANCE_MODES:
             group = [a for a in report.affordance if a.views == n and a.mode == mode]
             if not group:
                 continue
@@ -248,6 +248,8 @@ def setup_dict(report: GroundingBenchReport) -> dict[str, Any]:
         "wall_time_rule": "wall at 1 s/call = waiting / latency_used + (wall - waiting), waiting = time with calls in flight, measured in the timed run",
         "max_concurrency": BENCH_MAX_CONCURRENCY,
         "default_affordance": report.default_affordance,
+        "affordance_variants": list(report.affordance_modes),
+        "jobs": report.jobs,
         "collision_free_tolerance_mm": 1.0,
         "elapsed_s": report.elapsed_s,
     }

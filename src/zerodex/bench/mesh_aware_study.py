@@ -20,7 +20,7 @@ from zerodex.bench.metrics import point_error_m
 from zerodex.geometry.rig import Rig
 from zerodex.geometry.robust_lift import accepted, robust_lift
 from zerodex.grounding.grounder import GrounderConfig, GroundingResult
-from zerodex.grounding.mesh_aware import MeshAwareConfig, MeshAwarePoint, mesh_aware_point, observations_from_answers
+from zerodex.grounding.mesh_aware import MeshAwareConfig, MeshAwarePoint, mesh_aware_points, observations_from_answers
 from zerodex.known_objects import KnownObject
 
 ALL_LABELS = tuple(TRUTH_TARGETS_OF_LABEL)
@@ -126,10 +126,7 @@ def floor_samples(
 def _outcomes(rig, obs, free_point, known, rule: MeshAwareConfig) -> dict[str, MeshAwarePoint]:
     if free_point is None:
         return {}
-    return {
-        prior: mesh_aware_point(rig, obs, free_point, known, replace(rule, prior=prior, labels=ALL_LABELS))
-        for prior in PRIORS
-    }
+    return mesh_aware_points(rig, obs, free_point, known, replace(rule, labels=ALL_LABELS), PRIORS)
 
 
 def _fill(s: LabelSample, outcomes: dict[str, MeshAwarePoint], truth: np.ndarray, free_point, rule: MeshAwareConfig) -> None:

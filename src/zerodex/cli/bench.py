@@ -66,6 +66,10 @@ def grounding(
     scenarios: str = typer.Option("", "--scenarios", help="Comma-separated scenario names (default: the whole suite)."),
     latency_s: float = typer.Option(0.2, "--latency-s", min=0.001, help="Latency per call in the timed runs (reported at 1 s)."),
     timed_episodes: int = typer.Option(1, "--timed-episodes", min=0, help="Episodes per scenario also run with latency, for wall time."),
+    compare_affordance: bool = typer.Option(
+        False, "--compare-affordance", help="Also run the non-default affordance variant (conditioned boxes): one more Grounder run per view count."
+    ),
+    jobs: int = typer.Option(1, "--jobs", min=1, help="Episodes run in parallel worker processes (figures unchanged; timings share the CPU)."),
 ) -> None:
     """Multi-view grounding vs the single-view RGB-D baseline over the scenario suite, with the simulated VLM."""
     from rich.progress import Progress
@@ -91,6 +95,7 @@ def grounding(
         report = run_grounding_bench(
             scenarios=names, episodes=episodes, views=view_counts, profile=profile,
             latency_s=latency_s, timed_episodes=timed_episodes, first_seed=first_seed, progress=progress,
+            compare_affordance=compare_affordance, jobs=jobs,
         )
     machine = machine_info()
     if json_out:

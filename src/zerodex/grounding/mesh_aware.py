@@ -24,6 +24,7 @@ to, chosen from the grounding benchmark's per-label measurements (docs/grounding
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any, Literal
@@ -123,43 +124,68 @@ def mesh_aware_point(
     free_point_world: (3,) the free triangulation (or ray vote) of the same answers.
     """
     cfg = config or MeshAwareConfig()
+    return mesh_aware_points(rig, observations_px, free_point_world, known_objects, cfg, (cfg.prior,))[cfg.prior]
+
+
+def mesh_aware_points(
+    rig: Rig,
+    observations_px: Mapping[str, np.ndarray | None],
+    free_point_world: np.ndarray,
+    known_objects: Sequence[KnownObject],
+    config: MeshAwareConfig | None = None,
+    priors: Sequence[Prior] = ("solid", "surface"),
+) -> dict[str, MeshAwarePoint]:
+    """`mesh_aware_point` under each of `priors` at once (one grid and likelihood for all)."""
+    cfg = config or MeshAwareConfig()
+    for prior in priors:
+        if prior not in ("solid", "surface"):
+            raise GroundingError(f"mesh-aware prior must be 'solid' or 'surface', got {prior!r}")
     free = np.asarray(free_point_world, dtype=np.float64).reshape(3)
     views = _Views.of(rig, observations_px, cfg)
-    explained_free = views.explained(free[None, :])[0] if views.count else 0
+    explained_free = int(views.explained(free[None, :])[0]) if views.count and np.all(np.isfinite(free)) else 0
 
-    def keep(reason: str) -> MeshAwarePoint:
-        return MeshAwarePoint(None, free, None, None, int(explained_free), int(explained_free), reason)
+    def keep(reason: str) -> dict[str, MeshAwarePoint]:
+        return {p: MeshAwarePoint(None, free, None, None, explained_free, explained_free, reason) for p in priors}
 
     if not np.all(np.isfinite(free)):
         return keep("free point is not finite")
     if views.count < 1:
         return keep("no view answered")
-    solids = [(obj, _Solid.of(obj)) for obj in known_objects]
-    near = [(obj, s) for obj, s in solids if s.distance_m(free) <= cfg.max_free_distance_m]
+    near = []
+    for obj in known_objects:
+        solid = _solid_of(obj)
+        if solid.distance_m(free, within_m=cfg.max_free_distance_m) <= cfg.max_free_distance_m:
+            near.append((obj, solid))
     if not near:
         return keep(f"no known object within {cfg.max_free_distance_m * 100:.0f} cm of the free point")
     grid_world = _grid_around(free, views, cfg)
     cost = views.cost(grid_world)
     weights = np.exp(-(cost - cost.min()))
-    best: tuple[float, KnownObject, np.ndarray] | None = None
-    for obj, solid in near:
-        mask = solid.prior_mask(grid_world, cfg.grid, cfg.prior)
-        mass = float(weights[mask].sum())
-        if mass > 0 and (best is None or mass > best[0]):
-            point = (weights[mask, None] * grid_world[mask]).sum(axis=0) / mass
-            best = (mass, obj, point)
-    if best is None:
-        return keep("no object's shape overlaps the views' likelihood")
-    _, obj, point = best
-    shift = float(np.linalg.norm(point - free))
-    explained = int(views.explained(point[None, :])[0])
-    if shift > cfg.max_shift_m:
-        return MeshAwarePoint(None, free, obj.name, shift, int(explained_free), explained,
-                              f"rejected: {shift * 100:.1f} cm from the free point (limit {cfg.max_shift_m * 100:.0f} cm)")
-    if explained < explained_free:
-        return MeshAwarePoint(None, free, obj.name, shift, int(explained_free), explained,
-                              f"rejected: explains {explained} view(s), the free point {explained_free}")
-    return MeshAwarePoint(point, free, obj.name, shift, int(explained_free), explained, "applied")
+    inside = [(obj, solid, solid.contains(grid_world)) for obj, solid in near]
+    out: dict[str, MeshAwarePoint] = {}
+    for prior in priors:
+        best: tuple[float, KnownObject, np.ndarray] | None = None
+        for obj, _solid, inside_obj in inside:
+            mask = _prior_mask(inside_obj, cfg.grid, prior)
+            mass = float(weights[mask].sum())
+            if mass > 0 and (best is None or mass > best[0]):
+                point = (weights[mask, None] * grid_world[mask]).sum(axis=0) / mass
+                best = (mass, obj, point)
+        if best is None:
+            out[prior] = keep("no object's shape overlaps the views' likelihood")[prior]
+            continue
+        _, obj, point = best
+        shift = float(np.linalg.norm(point - free))
+        explained = int(views.explained(point[None, :])[0])
+        if shift > cfg.max_shift_m:
+            reason = f"rejected: {shift * 100:.1f} cm from the free point (limit {cfg.max_shift_m * 100:.0f} cm)"
+            out[prior] = MeshAwarePoint(None, free, obj.name, shift, explained_free, explained, reason)
+        elif explained < explained_free:
+            reason = f"rejected: explains {explained} view(s), the free point {explained_free}"
+            out[prior] = MeshAwarePoint(None, free, obj.name, shift, explained_free, explained, reason)
+        else:
+            out[prior] = MeshAwarePoint(point, free, obj.name, shift, explained_free, explained, "applied")
+    return out
 
 
 def observations_from_answers(rig: Rig, answers_yx_1000: Mapping[str, tuple[float, float] | None]) -> dict[str, np.ndarray | None]:
@@ -292,26 +318,51 @@ class _Solid:
                 inside[idx[comp.contains(pts[idx])]] = True
         return inside
 
-    def distance_m(self, point_world: np.ndarray) -> float:
-        """Distance from a point to the solid (0 inside)."""
+    def distance_m(self, point_world: np.ndarray, within_m: float = np.inf) -> float:
+        """Distance from a point to the solid (0 inside); a lower bound (the distance to the
+        bounding box) when that already exceeds `within_m`."""
         if not self.components:
             return float("inf")
+        lo, hi = self.surface.bounds
+        box_m = float(np.linalg.norm(np.maximum(0.0, np.maximum(lo - point_world, point_world - hi))))
+        if box_m > within_m:
+            return box_m
         if self.contains(point_world[None, :])[0]:
             return 0.0
         _, dist, _ = trimesh.proximity.closest_point(self.surface, point_world[None, :])
         return float(dist[0])
 
-    def prior_mask(self, grid_world: np.ndarray, grid: tuple[int, int, int], prior: Prior) -> np.ndarray:
-        """(N,) the grid points the prior allows: inside the solid, or (surface) the inside points
-        next to an outside one along the flat axis (where its lines cross the surface)."""
-        inside = self.contains(grid_world)
-        if prior == "solid":
-            return inside
-        cube = inside.reshape(tuple(int(n) for n in grid))
-        edge = np.zeros_like(cube)
-        edge[:, :, 1:] |= cube[:, :, 1:] & ~cube[:, :, :-1]
-        edge[:, :, :-1] |= cube[:, :, :-1] & ~cube[:, :, 1:]
-        return edge.ravel()
+
+
+def _prior_mask(inside: np.ndarray, grid: tuple[int, int, int], prior: Prior) -> np.ndarray:
+    """(N,) the grid points the prior allows, from the (N,) inside-the-solid mask: the inside
+    points (solid), or the inside points next to an outside one along the flat axis, where the
+    grid's lines along it cross the surface (surface)."""
+    if prior == "solid":
+        return inside
+    cube = inside.reshape(tuple(int(n) for n in grid))
+    edge = np.zeros_like(cube)
+    edge[:, :, 1:] |= cube[:, :, 1:] & ~cube[:, :, :-1]
+    edge[:, :, :-1] |= cube[:, :, :-1] & ~cube[:, :, 1:]
+    return edge.ravel()
+
+
+#: The solids already built, per known object (an object is frozen; its pose and mesh are checked
+#: again on every use, so a cached solid is never stale).
+_SOLIDS: weakref.WeakKeyDictionary[KnownObject, tuple[tuple[int, int, bytes], _Solid]] = weakref.WeakKeyDictionary()
+
+
+def _solid_of(obj: KnownObject) -> _Solid:
+    """`_Solid.of(obj)`, built once per object (building one costs tens of milliseconds: the
+    components, their convex hulls, the surface's search tree)."""
+    mesh = obj.mesh_obj
+    key = (id(mesh), hash(mesh), np.asarray(obj.T_world_obj, dtype=np.float64).tobytes())
+    hit = _SOLIDS.get(obj)
+    if hit is not None and hit[0] == key:
+        return hit[1]
+    solid = _Solid.of(obj)
+    _SOLIDS[obj] = (key, solid)
+    return solid
 
 
 def _components(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
