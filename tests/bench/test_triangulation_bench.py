@@ -15,6 +15,7 @@ from zerodex.bench.triangulation import (
     report_to_json,
     run_triangulation_bench,
     summarize,
+    summary_line,
     widest_axis_pair,
 )
 from zerodex.cli.app import app
@@ -70,6 +71,27 @@ def test_robust_methods_beat_plain_dlt_under_outliers(small_report):
             assert rows["ours", views, 0.4].median_mm <= 1.2 * rows["pycolmap", views, 0.4].median_mm
 
 
+def test_the_batched_lift_gives_ours_points_and_a_time_per_point(small_report):
+    for r in small_report.rows:
+        if r.method != "ours":
+            continue
+        batched = small_report.row("ours_batched", r.views, r.sigma_px, r.outlier_frac)
+        assert batched is not None and batched.points == r.points
+        # Equal points to rounding: the same errors, to a nanometre.
+        assert batched.median_mm == pytest.approx(r.median_mm, abs=1e-6)
+        assert batched.p90_mm == pytest.approx(r.p90_mm, abs=1e-6)
+        assert batched.failed_frac == r.failed_frac
+        assert 0.0 < batched.us_per_point
+    s = summarize(small_report)
+    assert "ours_batched_us_per_point_6_views_max" not in s  # no 6-view rows in this report
+    six = run_triangulation_bench(points=16, seed=3, views=(6,), sigmas_px=(1.0,), outlier_fracs=(0.2,), methods=("ours_batched", "pycolmap"))
+    s6 = summarize(six)
+    assert s6["ours_batched_us_per_point_6_views_max"] > 0
+    assert "ours_batched at 6 views" in summary_line(six, points=16, seed=3)
+    if "pycolmap" in six.methods:
+        assert "against pycolmap's" in summary_line(six, points=16, seed=3)
+
+
 def test_same_seed_same_errors(small_report):
     again = run_triangulation_bench(points=40, seed=3, views=(3, 5), sigmas_px=(2.0,), outlier_fracs=(0.0, 0.4))
     assert [(r.method, r.median_mm, r.p90_mm) for r in again.rows] == [(r.method, r.median_mm, r.p90_mm) for r in small_report.rows]
@@ -99,7 +121,7 @@ def test_missing_pycolmap_is_skipped_with_a_note(monkeypatch):
     monkeypatch.setitem(sys.modules, "pycolmap", None)  # import raises ImportError
     report = run_triangulation_bench(points=2, seed=0, views=(3,), sigmas_px=(1.0,), outlier_fracs=(0.0,))
     assert "pycolmap" not in report.methods
-    assert {r.method for r in report.rows} == {"ours", "dlt", "opencv"}
+    assert {r.method for r in report.rows} == {"ours", "ours_batched", "dlt", "opencv"}
     assert any("pycolmap is not installed" in note for note in report.notes)
 
 

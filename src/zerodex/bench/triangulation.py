@@ -12,6 +12,11 @@ Methods, each called once per point; the time per point is the median over point
 time of that one call (per-rig setup excluded; the median keeps other processes' bursts on a
 shared machine out of it):
 - ours: `robust_lift` (epsilon 20 px), reporting its point whatever its support;
+- ours_batched: `robust_lift_batch`, the same lift over all of a rig's points of the configuration
+  in one call (points equal ours's to rounding). Its time per point is, per rig, the fastest of
+  `BATCH_REPEATS` calls divided by the rig's points, then the median over the rigs: one call lasts
+  milliseconds, long enough that other processes on a shared machine interrupt most calls, where
+  the median over short single calls sees mostly uninterrupted ones;
 - dlt: all-view normalized DLT + Gauss-Newton (`triangulate`, cheirality not enforced);
 - opencv: `cv2.triangulatePoints` on the pair of views whose optical axes make the widest angle
   (a rule that uses only the rig, never the observations or the truth);
@@ -35,12 +40,15 @@ from zerodex.geometry.camera import (
     T_world_cam_look_at,
     intrinsics_from_vertical_fov,
 )
+from zerodex.geometry.batched_lift import robust_lift_batch
 from zerodex.geometry.errors import GeometryError
 from zerodex.geometry.rig import Rig
 from zerodex.geometry.robust_lift import DEFAULT_EPSILON_PX_AT_640X480, robust_lift
 from zerodex.geometry.triangulation import triangulate
 
-METHODS = ("ours", "dlt", "opencv", "pycolmap")
+METHODS = ("ours", "ours_batched", "dlt", "opencv", "pycolmap")
+#: Calls of the batched lift per rig and configuration; the fastest one is timed.
+BATCH_REPEATS = 5
 DEFAULT_VIEWS = (2, 3, 4, 5, 6)
 DEFAULT_SIGMAS_PX = (1.0, 3.0, 6.0)
 DEFAULT_OUTLIER_FRACS = (0.0, 0.2, 0.4)
@@ -144,6 +152,10 @@ def run_triangulation_bench(
         n_out = outlier_count(v, frac)
         for method in methods:
             errors_m = np.empty(points)
+            if method == "ours_batched":
+                seconds = _solve_batched(solvers_by_views[v], cases, errors_m)
+                rows.append(_row(method, v, sigma, frac, errors_m, seconds, n_out))
+                continue
             seconds = np.empty(points)
             for i, case in enumerate(cases):
                 solver = solvers_by_views[v][case.rig_index]
@@ -156,7 +168,7 @@ def run_triangulation_bench(
             progress(done + 1, total)
     notes.append(
         "opencv uses the two views whose optical axes are furthest apart; dlt uses every view; "
-        "ours and pycolmap use a 20 px consensus threshold"
+        "ours, ours_batched and pycolmap use a 20 px consensus threshold"
     )
     if 2 in views and any(outlier_count(2, f) >= 1 for f in outlier_fracs):
         notes.append(
@@ -202,6 +214,11 @@ def summarize(report: BenchReport) -> dict[str, object]:
     """The issue's goals, measured: ours vs pycolmap under outliers, ours vs DLT, speed at six views."""
     out: dict[str, object] = {}
     ratios_colmap, ratios_dlt, us6 = [], [], []
+    for method in ("ours_batched", "pycolmap"):
+        at6 = [r.us_per_point for r in report.rows if r.method == method and r.views == 6]
+        if at6:
+            out[f"{method}_us_per_point_6_views_max"] = float(np.max(at6))
+            out[f"{method}_us_per_point_6_views_median"] = float(np.median(at6))
     for r in report.rows:
         if r.method != "ours":
             continue
@@ -271,6 +288,17 @@ def summary_line(report: BenchReport, *, points: int, seed: int) -> str:
         parts.append(f"ours/dlt median under outliers: max {s['ours_over_dlt_median_max']:.3f}")
     if "ours_us_per_point_6_views_max" in s:
         parts.append(f"ours at 6 views: {s['ours_us_per_point_6_views_max']:.0f} us/point (max)")
+    if "ours_batched_us_per_point_6_views_max" in s:
+        batched = (
+            f"ours_batched at 6 views: {s['ours_batched_us_per_point_6_views_median']:.1f} us/point (median), "
+            f"{s['ours_batched_us_per_point_6_views_max']:.1f} (max)"
+        )
+        if "pycolmap_us_per_point_6_views_max" in s:
+            batched += (
+                f" against pycolmap's {s['pycolmap_us_per_point_6_views_median']:.1f} (median), "
+                f"{s['pycolmap_us_per_point_6_views_max']:.1f} (max)"
+            )
+        parts.append(batched)
     return "; ".join(parts)
 
 
@@ -308,6 +336,10 @@ class _Solvers:
             options.ransac.random_seed = int(seed)
             self.colmap_options = options
 
+    def solve_batch(self, uv_px: np.ndarray) -> np.ndarray:
+        """(K, V, 2) pixels -> (K, 3) points of the batched lift (NaN where none)."""
+        return robust_lift_batch(self.cameras, uv_px, epsilon_px=self.epsilon_px).points_world
+
     def solve(self, method: str, uv_px: np.ndarray) -> np.ndarray | None:
         if method == "ours":
             result = robust_lift(self.cameras, dict(zip(self.names, uv_px)), epsilon_px=self.epsilon_px)
@@ -326,6 +358,28 @@ class _Solvers:
             out = self.pycolmap.estimate_triangulation(uv_px, self.colmap_poses, self.colmap_cams, self.colmap_options)
             return None if out is None else np.asarray(out["xyz"], dtype=np.float64)
         raise GeometryError(f"unknown benchmark method '{method}'")
+
+
+def _solve_batched(solvers: Sequence["_Solvers"], cases: Sequence[_Case], errors_m: np.ndarray) -> np.ndarray:
+    """Lift each rig's cases in one `robust_lift_batch` call; fills `errors_m` (inf where no point)
+    and returns the seconds per point of each rig (the fastest of `BATCH_REPEATS` calls)."""
+    seconds = []
+    rig_of = np.array([case.rig_index for case in cases])
+    for r, solver in enumerate(solvers):
+        idx = np.flatnonzero(rig_of == r)
+        if idx.size == 0:
+            continue
+        uv = np.stack([cases[i].uv_px for i in idx])
+        fastest = np.inf
+        for _ in range(BATCH_REPEATS):
+            t0 = time.perf_counter()
+            points = solver.solve_batch(uv)
+            fastest = min(fastest, time.perf_counter() - t0)
+        seconds.append(fastest / idx.size)
+        truth = np.stack([cases[i].point_world for i in idx])
+        err = np.linalg.norm(points - truth, axis=1)
+        errors_m[idx] = np.where(np.isfinite(err), err, np.inf)
+    return np.array(seconds)
 
 
 def _make_case(rigs: Sequence[Rig], rig_index: int, sigma: float, frac: float, rng: np.random.Generator) -> _Case:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from types import MappingProxyType
 
 import numpy as np
@@ -38,6 +39,8 @@ STATUS_TOO_FEW_VIEWS = 1
 STATUS_NO_PAIR_IN_FRONT = 2
 #: Gauss-Newton iterations per refinement round (as `robust_lift`).
 REFINE_ITERATIONS = 10
+#: Finite stand-in for errors outside the inlier mask, so that multiplying by the mask gives 0.
+_FINITE_STAND_IN = 1e300
 #: Scoring works on blocks of points whose candidate arrays hold about this many entries.
 _BLOCK_ENTRIES = 1 << 18
 
@@ -198,10 +201,12 @@ def robust_lift_batch(
         ia, ib = _pairs(n_views)
         per_point = ia.size * n_views * (n_views if min_angle_deg > 0.0 else 1)
         block = max(1, _BLOCK_ENTRIES // max(per_point, 1))
-        for start in range(0, lift_rows.size, block):
-            rows = lift_rows[start : start + block]
-            out = _lift_block(views, thresholds, uv[rows], observed[rows], ia, ib, min_angle_deg)
-            status[rows], points[rows], inliers[rows], errors[rows], seeds[rows], angles[rows] = out
+        # Failed candidates and rejected steps run through inf and NaN on purpose (masked after).
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for start in range(0, lift_rows.size, block):
+                rows = lift_rows[start : start + block]
+                out = _lift_block(views, thresholds, uv[rows], observed[rows], ia, ib, min_angle_deg)
+                status[rows], points[rows], inliers[rows], errors[rows], seeds[rows], angles[rows] = out
 
     inverse = np.empty_like(order)
     inverse[order] = np.arange(n_views)
@@ -238,13 +243,14 @@ class _Coefficients:
     cx: np.ndarray
     cy: np.ndarray
     skew: np.ndarray
-    R: tuple[tuple[np.ndarray, ...], ...]  # R_world_cam[row][col], each (V, 1)
+    R: tuple[np.ndarray, ...]  # columns of R_world_cam, each (3, V, 1)
     centres: np.ndarray  # (3, V, 1)
     M_rows: np.ndarray  # (3V, 3): rows of the P's, x rows of every view, then y rows, then z rows
     p4_rows: np.ndarray  # (3V, 1): their last column
     J_rows: np.ndarray  # (3, 3, V, 1): [P row, column, view] for the Jacobian
 
 
+@lru_cache(maxsize=256)
 def _coefficients(views) -> _Coefficients:
     col = lambda a: np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 1)  # noqa: E731
     P, R = views.P, views.R_world_cam
@@ -252,7 +258,7 @@ def _coefficients(views) -> _Coefficients:
         m=tuple(tuple(col(P[:, r, c]) for c in range(4)) for r in range(3)),
         near=col(views.near_m), fx=col(views.fx), fy=col(views.fy), cx=col(views.cx), cy=col(views.cy),
         skew=col(views.skew),
-        R=tuple(tuple(col(R[:, r, c]) for c in range(3)) for r in range(3)),
+        R=tuple(np.ascontiguousarray(R[:, :, c].T)[:, :, None] for c in range(3)),
         centres=np.ascontiguousarray(views.centres.T)[:, :, None],
         M_rows=np.ascontiguousarray(P[:, :, :3].transpose(1, 0, 2).reshape(-1, 3)),
         p4_rows=np.ascontiguousarray(P[:, :, 3].T.reshape(-1, 1)),
@@ -276,18 +282,16 @@ def _lift_block(views, thresholds, uv, observed, ia, ib, min_angle_deg):
     # Unit world rays through the answers, (3, V, n): d = R_world_cam K^-1 [u, v, 1].
     yn = (v - co.cy) / co.fy
     xn = (u - co.cx - co.skew * yn) / co.fx
-    dirs = np.empty((3, V, n))
-    for i in range(3):
-        dirs[i] = co.R[i][0] * xn + co.R[i][1] * yn + co.R[i][2]
-    dirs /= np.sqrt(dirs[0] * dirs[0] + dirs[1] * dirs[1] + dirs[2] * dirs[2])
+    dirs = co.R[0] * xn + co.R[1] * yn + co.R[2]
+    dirs /= np.sqrt(np.add.reduce(dirs * dirs, axis=0))
 
     # Ray-midpoint candidates of every pair, (3, P, n) (as robust_lift's `_midpoints`).
     ca, cb = co.centres[:, ia], co.centres[:, ib]  # (3, P, 1)
     da, db = dirs[:, ia], dirs[:, ib]  # (3, P, n)
     w0 = ca - cb
-    b = da[0] * db[0] + da[1] * db[1] + da[2] * db[2]
-    d = da[0] * w0[0] + da[1] * w0[1] + da[2] * w0[2]
-    e = db[0] * w0[0] + db[1] * w0[1] + db[2] * w0[2]
+    b = np.add.reduce(da * db, axis=0)
+    d = np.add.reduce(da * w0, axis=0)
+    e = np.add.reduce(db * w0, axis=0)
     denom = 1.0 - b * b
     parallel = denom <= PARALLEL_SIN**2
     safe = np.where(parallel, 1.0, denom)
@@ -296,10 +300,11 @@ def _lift_block(views, thresholds, uv, observed, ia, ib, min_angle_deg):
     cand = 0.5 * ((ca + s * da) + (cb + t * db))
     valid = ~parallel & (s > 0) & (t > 0) & obs[ia] & obs[ib]  # (P, n)
 
-    err = _errors_soa(co, u[:, None, :], v[:, None, :], cand)  # (V, P, n)
-    inlier = (err <= thr[:, :, None]) & obs[:, None, :]
-    support = np.where(valid, inlier.sum(axis=0), -1)
-    inlier_cost = np.where(inlier, err, 0.0).sum(axis=0)
+    err, front = _raw_errors_soa(co, u[:, None, :], v[:, None, :], cand)  # (V, P, n)
+    inlier = (err <= thr[:, :, None]) & front & obs[:, None, :]
+    support = np.where(valid, np.add.reduce(inlier, axis=0), -1)
+    # fmin maps the NaN and inf of views behind to a finite stand-in, which the mask then zeroes.
+    inlier_cost = np.add.reduce(np.fmin(err, _FINITE_STAND_IN) * inlier, axis=0)
     if min_angle_deg > 0.0:
         cos_floor = np.cos(np.radians(min_angle_deg))
         wide = valid & (_span_cosines_soa(co.centres, cand, inlier) <= cos_floor)
@@ -336,8 +341,7 @@ def _lift_block(views, thresholds, uv, observed, ia, ib, min_angle_deg):
     point_inl &= ok
     point_err = np.where(obs & ok, point_err, np.nan)
     seeds = np.where(ok[:, None], np.stack([ia[best], ib[best]], axis=1), -1)
-    with np.errstate(invalid="ignore"):
-        cosines = _span_cosines_soa(co.centres, np.nan_to_num(X), point_inl)
+    cosines = _span_cosines_soa(co.centres, np.nan_to_num(X), point_inl)
     angles = np.degrees(np.arccos(np.clip(cosines, -1.0, 1.0)))
     angles = np.where(ok & (point_inl.sum(axis=0) >= 2), angles, 0.0)
     status = np.where(ok, STATUS_OK, STATUS_NO_PAIR_IN_FRONT).astype(np.int8)
@@ -353,126 +357,131 @@ def _project_soa(co: _Coefficients, X: np.ndarray) -> np.ndarray:
 def _errors_soa(co: _Coefficients, u: np.ndarray, v: np.ndarray, X: np.ndarray) -> np.ndarray:
     """(V, *S) pixel errors of points X (3, *S) against pixels u, v broadcastable to (V, *S); inf
     where a point is not beyond a camera's near limit."""
+    err, front = _raw_errors_soa(co, u, v, X)
+    err[~front] = np.inf
+    return err
+
+
+def _raw_errors_soa(co: _Coefficients, u: np.ndarray, v: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel errors (V, *S) as `_errors_soa`, meaningful only where `front` (V, *S) is True
+    (elsewhere any value, NaN included): the scoring masks them itself, which saves two passes of
+    `np.where` over its largest arrays."""
     hx, hy, hz = _project_soa(co, X)
     front = hz > co.near.reshape((-1,) + (1,) * (X.ndim - 1))
-    safe = np.where(front, hz, 1.0)
-    du = hx / safe - u
-    dv = hy / safe - v
-    return np.where(front, np.sqrt(du * du + dv * dv), np.inf)
+    du = hx / hz - u
+    dv = hy / hz - v
+    du *= du
+    dv *= dv
+    du += dv
+    return np.sqrt(du, out=du), front
 
 
 def _span_cosines_soa(centres: np.ndarray, X: np.ndarray, inliers: np.ndarray) -> np.ndarray:
     """Cosine (*S) of the widest angle at points X (3, *S) between rays from the centres (3, V, 1)
     of the views in `inliers` (V, *S); 1 where fewer than two; NaN where a point sits at a centre."""
-    rays = X[:, None] - centres.reshape((3, -1) + (1,) * (X.ndim - 1))  # (3, V, *S)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rays /= np.sqrt(rays[0] * rays[0] + rays[1] * rays[1] + rays[2] * rays[2])
-    widest = np.ones(X.shape[1:])
     V = inliers.shape[0]
-    for a in range(V):
-        for b in range(a + 1, V):
-            cos_ab = rays[0, a] * rays[0, b] + rays[1, a] * rays[1, b] + rays[2, a] * rays[2, b]
-            widest = np.where(inliers[a] & inliers[b], np.minimum(widest, cos_ab), widest)
-    return widest
+    if V < 2:
+        return np.ones(X.shape[1:])
+    ia, ib = _pairs(V)
+    rays = X[:, None] - centres.reshape((3, V) + (1,) * (X.ndim - 1))  # (3, V, *S)
+    rays /= np.sqrt(np.add.reduce(rays * rays, axis=0))
+    cosines = np.add.reduce(rays[:, ia] * rays[:, ib], axis=0)  # (pairs, *S)
+    return np.where(inliers[ia] & inliers[ib], cosines, 1.0).min(axis=0)
 
 
-def _residuals_soa(co: _Coefficients, u, v, mask, X):
-    """Residuals (2, V, k) [u, v], Jacobians (3, 2, V, k) [d/dX_j, (u, v), view] and costs (k,) of
-    k points X (3, k); views outside `mask` (V, k) contribute zeros, a used view the point is
-    behind gives inf residuals (as `refine_point`)."""
-    hx, hy, hz = _project_soa(co, X)
-    res = np.empty((2,) + hx.shape)
-    J = np.empty((3, 2) + hx.shape)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        pu, pv = hx / hz, hy / hz
-        inv = 1.0 / hz
-        behind = hz <= 0
-        np.subtract(pu, u, out=res[0])
-        np.subtract(pv, v, out=res[1])
-        res[:, behind] = np.inf
-        m0, m1, m2 = co.J_rows
-        np.multiply(m0 - m2 * pu, inv, out=J[:, 0])
-        np.multiply(m1 - m2 * pv, inv, out=J[:, 1])
-    unused = ~mask
-    res[:, unused] = 0.0
-    J[:, :, unused] = 0.0
-    sq = res * res
-    return res, J, np.sum(sq[0] + sq[1], axis=0)
+def _normal_terms(co: _Coefficients, u, v, unused, X):
+    """The ten sums [H00, H01, H02, H11, H12, H22, g0, g1, g2, cost] (10, k) of the Gauss-Newton
+    normal equations (H = J^T J, g = J^T r, cost = r^T r) at k points X (3, k), over the views not
+    in `unused` (V, k); a used view the point is behind makes the cost inf (as `refine_point`)."""
+    V, k = u.shape
+    h = co.M_rows @ X + co.p4_rows  # (3V, k): hx of every view, then hy, then hz
+    hx, hy, hz = h[:V], h[V : 2 * V], h[2 * V :]
+    pu, pv = hx / hz, hy / hz
+    inv = 1.0 / hz
+    # rj[0]: residuals (2, V, k); rj[1 + j]: their derivatives by X_j.
+    rj = np.empty((4, 2, V, k))
+    np.subtract(pu, u, out=rj[0, 0])
+    np.subtract(pv, v, out=rj[0, 1])
+    rj[0][:, hz <= 0] = np.inf
+    m0, m1, m2 = co.J_rows
+    np.multiply(m0 - m2 * pu, inv, out=rj[1:, 0])
+    np.multiply(m1 - m2 * pv, inv, out=rj[1:, 1])
+    rj[:, :, unused] = 0.0
+    return np.add.reduce((rj[_TERM_A] * rj[_TERM_B]).reshape(10, -1, k), axis=1)
 
 
-_H_I = np.array([0, 0, 0, 1, 1, 2])
-_H_J = np.array([0, 1, 2, 1, 2, 2])
+#: Factor pairs of the ten normal-equation sums, indices into (r, dr/dX, dr/dY, dr/dZ).
+_TERM_A = np.array([1, 1, 1, 2, 2, 3, 1, 2, 3, 0])
+_TERM_B = np.array([1, 2, 3, 2, 3, 3, 0, 0, 0, 0])
+_H_DIAG = np.array([0, 3, 5])
 
 
 def _refine_soa(co: _Coefficients, u, v, mask, X0, max_iterations, tolerance_m):
     """`refine_point` on k points at once (Levenberg-damped Gauss-Newton with its stopping rules,
-    per point), each on the views of its column of `mask` (V, k). X0: (3, k); returns (3, k)."""
-    X = np.array(X0, dtype=np.float64)
-    r, J, cost = _residuals_soa(co, u, v, mask, X)
-    lam = np.zeros(X.shape[1])
-    live = np.flatnonzero(np.isfinite(cost))  # points still iterating
+    per point), each on the views of its column of `mask` (V, k). X0: (3, k); returns (3, k).
+
+    Only the points still iterating are kept (compacted as they stop); a trial step is evaluated
+    for all of them and applied where `refine_point` would apply it. The state of a point is its
+    position and the ten normal-equation sums there."""
+    out = np.array(X0, dtype=np.float64)
+    X = out.copy()
+    unused = ~mask
+    terms = _normal_terms(co, u, v, unused, X)
+    ids = np.arange(X.shape[1])
+    live = np.isfinite(terms[9])
+    if not live.all():
+        ids, X, terms, u, v, unused = ids[live], X[:, live], terms[:, live], u[:, live], v[:, live], unused[:, live]
+    lam = np.zeros(ids.size)
     for _ in range(max_iterations):
-        if live.size == 0:
+        if ids.size == 0:
             break
-        Jl, rl, lam_l = J[..., live], r[..., live], lam[live]
-        k = live.size
-        # Normal equations: the six entries of H = J^T J and g = J^T r, summed over (u, v) and views.
-        Hu = np.sum((Jl[_H_I] * Jl[_H_J]).reshape(6, -1, k), axis=1)
-        g = np.sum((Jl * rl).reshape(3, -1, k), axis=1)
-        diag = Hu[[0, 3, 5]]
-        diag = diag + lam_l * diag  # H + lam diag(H); exactly H where lam is 0
-        A = np.stack([diag[0], Hu[1], Hu[2], Hu[1], diag[1], Hu[4], Hu[2], Hu[4], diag[2]]).reshape(3, 3, k)
-        step, solvable = _solve3_soa(A, -g)
-        lam[live[~solvable]] = np.maximum(10.0 * lam_l[~solvable], 1e-6)
-        Xl = X[:, live]
-        step_norm = np.sqrt(step[0] * step[0] + step[1] * step[1] + step[2] * step[2])
-        x_norm = np.sqrt(Xl[0] * Xl[0] + Xl[1] * Xl[1] + Xl[2] * Xl[2])
-        small = solvable & (step_norm <= tolerance_m * np.maximum(1.0, x_norm))
+        H = terms[:6].copy()
+        H[_H_DIAG] += lam * H[_H_DIAG]  # H + lam diag(H); exactly H where lam is 0
+        step, solvable = _solve3_soa(H, -terms[6:9])
+        cost = terms[9]
+        step_norm = np.sqrt(np.add.reduce(step * step, axis=0))
+        small = solvable & (step_norm <= tolerance_m * np.maximum(1.0, np.sqrt(np.add.reduce(X * X, axis=0))))
         trying = solvable & ~small
-        t = live[trying]
-        X_new = Xl[:, trying] + step[:, trying]
-        r_new, J_new, cost_new = _residuals_soa(co, u[:, t], v[:, t], mask[:, t], X_new)
-        cost_t, lam_t = cost[t], lam[t]
-        better = np.isfinite(cost_new) & (cost_new <= cost_t)
-        # A rejected step: at the minimum to rounding (stop) or more damping (stop beyond 1e8).
-        with np.errstate(invalid="ignore"):
-            at_min = ~better & np.isfinite(cost_new) & (cost_new - cost_t <= RELATIVE_COST_TOLERANCE * cost_t)
-        more = ~better & ~at_min
-        lam_more = np.maximum(10.0 * lam_t[more], 1e-6)
-        lam[t[more]] = lam_more
-        # An accepted step.
-        acc = t[better]
-        decrease = cost_t[better] - cost_new[better]
-        X[:, acc], cost[acc] = X_new[:, better], cost_new[better]
-        r[..., acc], J[..., acc] = r_new[..., better], J_new[..., better]
-        lam_acc = lam_t[better] * 0.1
-        lam[acc] = np.where(lam_acc < 1e-9, 0.0, lam_acc)
-        converged = (decrease <= RELATIVE_COST_TOLERANCE * cost_new[better]) | (cost_new[better] == 0.0)
-        finished = np.zeros(X.shape[1], dtype=bool)
-        finished[live[small]] = True
-        finished[t[at_min]] = True
-        finished[t[more][lam_more > 1e8]] = True
-        finished[acc[converged]] = True
-        live = live[~finished[live]]
-    return X
+        X_new = X + step
+        terms_new = _normal_terms(co, u, v, unused, X_new)
+        cost_new = terms_new[9]
+        finite = np.isfinite(cost_new)
+        better = trying & finite & (cost_new <= cost)
+        rejected = trying & ~better
+        # A rejected step: at the minimum to rounding (stop), or more damping (stop beyond 1e8).
+        at_min = rejected & finite & (cost_new - cost <= RELATIVE_COST_TOLERANCE * cost)
+        more = rejected & ~at_min
+        lam = np.where(more | ~solvable, np.maximum(10.0 * lam, 1e-6), lam)
+        lam_acc = 0.1 * lam
+        lam = np.where(better, np.where(lam_acc < 1e-9, 0.0, lam_acc), lam)
+        converged = better & ((cost - cost_new <= RELATIVE_COST_TOLERANCE * cost_new) | (cost_new == 0.0))
+        X = np.where(better, X_new, X)
+        terms = np.where(better, terms_new, terms)
+        finished = small | at_min | (more & (lam > 1e8)) | converged
+        if finished.any():
+            out[:, ids[finished]] = X[:, finished]
+            keep = ~finished
+            ids, X, terms, lam = ids[keep], X[:, keep], terms[:, keep], lam[keep]
+            u, v, unused = u[:, keep], v[:, keep], unused[:, keep]
+    out[:, ids] = X
+    return out
 
 
-def _solve3_soa(A: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Solutions (3, k) of k 3x3 systems A (3, 3, k) x = rhs (3, k) by Cramer's rule, as
-    `triangulation._solve3`, and (k,) flags: False where A is (nearly) singular."""
-    (a, b_, c), (d, e, f), (g, h, i) = A
-    co0, co1, co2 = e * i - f * h, f * g - d * i, d * h - e * g
-    det = a * co0 + b_ * co1 + c * co2
-    scale = np.abs(A).reshape(9, -1).max(axis=0)
-    with np.errstate(invalid="ignore", over="ignore"):
-        solvable = np.isfinite(det) & ~(np.abs(det) <= 1e-14 * scale**3)
-    safe = np.where(solvable, det, 1.0)
+def _solve3_soa(H: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solutions (3, k) of k symmetric 3x3 systems A x = rhs (3, k) by Cramer's rule, as
+    `triangulation._solve3` (the same products; the adjugate of a symmetric matrix is symmetric),
+    and (k,) flags: False where A is (nearly) singular. H: (6, k) upper triangle
+    [a00, a01, a02, a11, a12, a22]."""
+    a, b, c, e, f, i = H
+    co0, co1, co2 = e * i - f * f, f * c - b * i, b * f - e * c
+    q11, q12, q22 = a * i - c * c, c * b - a * f, a * e - b * b
+    det = a * co0 + b * co1 + c * co2
+    scale = np.maximum.reduce(np.abs(H), axis=0)
+    solvable = np.isfinite(det) & ~(np.abs(det) <= 1e-14 * scale**3)
     r0, r1, r2 = rhs
-    x = np.stack(
-        [
-            co0 * r0 + (c * h - b_ * i) * r1 + (b_ * f - c * e) * r2,
-            co1 * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2,
-            co2 * r0 + (b_ * g - a * h) * r1 + (a * e - b_ * d) * r2,
-        ]
-    )
-    return x / safe, solvable
+    x = np.empty_like(rhs)
+    np.add(co0 * r0 + co1 * r1, co2 * r2, out=x[0])
+    np.add(co1 * r0 + q11 * r1, q12 * r2, out=x[1])
+    np.add(co2 * r0 + q12 * r1, q22 * r2, out=x[2])
+    x /= np.where(solvable, det, 1.0)
+    return x, solvable
