@@ -36,3 +36,30 @@ def test_an_edited_capture_is_refused(tmp_path):
                             scene=capture.scene, source=capture.source)
     with pytest.raises(SimError, match="does not match"):
         rebuild_scene(capture)
+
+
+def _capture_with_scene(scene_doc):
+    import numpy as np
+
+    from tests.geometry.helpers import make_camera
+    from zerodex.capture import Capture
+    from zerodex.geometry.rig import Rig
+
+    rig = Rig((make_camera("front_left", width=32, height=24),))
+    return Capture(rig=rig, images={"front_left": np.zeros((24, 32, 3), np.uint8)}, scene=scene_doc, source="caps/x")
+
+
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"scenario": "no_such_scenario", "seed": 0}, r"caps/x/scene.json: field 'scenario' names an unknown scenario 'no_such_scenario' \(known: .*throw_away_trash"),
+        ({"scenario": "throw_away_trash", "seed": -1}, r"caps/x/scene.json: field 'seed' must be a non-negative integer, got -1"),
+        ({"scenario": "throw_away_trash", "seed": 1.5}, r"caps/x/scene.json: field 'seed' must be a non-negative integer, got 1.5"),
+        ({"scenario": "throw_away_trash"}, r"caps/x/scene.json: missing field 'seed'"),
+        ({"scenario": 7, "seed": 0}, r"caps/x/scene.json: field 'scenario' must be a scenario name, got 7"),
+    ],
+)
+def test_a_scene_json_with_a_bad_scenario_or_seed_names_the_file_and_field(fields, message):
+    capture = _capture_with_scene({"format": "zerodex-sim-scene", "version": 1, **fields})
+    with pytest.raises(SimError, match=message):
+        rebuild_scene(capture)

@@ -30,10 +30,21 @@ def rebuild_scene(capture: Capture):
             f"{capture.source}: not a simulated capture (no scene.json from `zerodex sim render`); the simulated VLM "
             "answers only for simulated scenes: use --vlm gemini or --vlm openai for real captures"
         )
+    from zerodex.sim.scenarios import get_scenario, list_scenarios
+
+    where = f"{capture.source}/scene.json"
+    for key in ("scenario", "seed"):
+        if key not in doc:
+            raise SimError(f"{where}: missing field '{key}'")
+    scenario, seed = doc["scenario"], doc["seed"]
+    if not isinstance(scenario, str) or not scenario:
+        raise SimError(f"{where}: field 'scenario' must be a scenario name, got {scenario!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SimError(f"{where}: field 'seed' must be a non-negative integer, got {seed!r}")
     try:
-        scenario, seed = str(doc["scenario"]), int(doc["seed"])
-    except (KeyError, TypeError, ValueError):
-        raise SimError(f"{capture.source}: scene.json lacks 'scenario' or 'seed'") from None
+        get_scenario(scenario)
+    except SimError:
+        raise SimError(f"{where}: field 'scenario' names an unknown scenario '{scenario}' (known: {', '.join(list_scenarios())})") from None
     scene = make_scene(scenario, seed, rig=capture.rig)
     views = scene.render(  # as the capture was rendered: shadows change the images
         depth=False, segmentation=False, shadows=bool(doc.get("shadows")), reflections=bool(doc.get("reflections"))
