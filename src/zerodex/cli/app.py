@@ -9,6 +9,7 @@ from typer.core import TyperGroup
 
 from zerodex.cli import bench, rig
 from zerodex.cli import ground as ground_cli
+from zerodex.cli import motion as motion_cli
 from zerodex.cli import sim as sim_cli
 from zerodex.cli import vlm as vlm_cli
 from zerodex.cli.common import run_command_line
@@ -39,6 +40,7 @@ app.add_typer(rig.app, name="rig")
 app.add_typer(bench.app, name="bench")
 app.add_typer(vlm_cli.app, name="vlm")
 app.add_typer(sim_cli.app, name="sim")
+app.add_typer(motion_cli.app, name="motion")
 app.command("ground")(ground_cli.ground)
 app.command("demo")(ground_cli.demo)
 

@@ -1,0 +1,152 @@
+"""`zerodex motion plan`: plan a scenario's pick-and-place for the xArm7 + Inspire and picture it.
+
+The planner sees only the scene's known objects (meshes and poses, the table as its slab); the
+simulator is used to draw the scene and, afterwards, to replay the plan kinematically for the
+contact sheet of key frames (no physics).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from zerodex.cli.common import console, err_console, fail, print_json
+
+app = typer.Typer(help="Arm-hand motion: plan a scenario's pick-and-place and picture it.", no_args_is_help=True)
+
+PLAN_FILE = "plan.json"
+CONTACT_SHEET_FILE = "contact_sheet.png"
+#: Cameras of the default rig that show the arm best in the contact sheet.
+SHEET_CAMERAS = ("front_left", "left")
+
+
+@app.command("plan")
+def plan_cmd(
+    scenario: str = typer.Option(..., "--scenario", help="Scenario name (see `zerodex sim list`)."),
+    seed: int = typer.Option(0, "--seed", help="Scene seed."),
+    out: Path | None = typer.Option(None, "--out", help="Run directory (default runs/motion-<scenario>-<seed>)."),
+    force: bool = typer.Option(False, "--force", help="Write into a non-empty folder another command wrote."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+) -> None:
+    """Plan picking the scenario's target (or tool) and placing it above its destination, with
+    stand-in grasps from above; write plan.json and a contact sheet of key frames."""
+    from zerodex.atomic import write_bytes_atomic, write_json_atomic
+    from zerodex.bench.motion_problems import scenario_problem
+    from zerodex.errors import ZeroDexError
+    from zerodex.motion import build_planning_model, select_grasp
+    from zerodex.run_folder import RunFolder
+    from zerodex.sim.scenarios import list_scenarios
+    from zerodex.sim.scene import make_scene
+
+    if scenario not in list_scenarios():
+        fail(f"unknown scenario {scenario!r}; known: {', '.join(list_scenarios())}")
+    folder = out if out is not None else Path("runs") / f"motion-{scenario}-{seed}"
+    t0 = time.perf_counter()
+    try:
+        scene = make_scene(scenario, seed, n_cameras=3)
+        problem = scenario_problem(scenario, seed, scene=scene)
+        model = build_planning_model(problem.known, problem.T_world_base)
+        selection = select_grasp(problem.candidates, model, problem.object_name, problem.T_world_obj_traj, problem.dt_s)
+    except ZeroDexError as exc:
+        fail(str(exc))
+    summary = {
+        "scenario": scenario,
+        "seed": seed,
+        "object": problem.object_name,
+        "destination": problem.destination,
+        "feasible": selection.feasible,
+        "grasp": selection.grasp.label if selection.grasp else None,
+        "candidates": len(problem.candidates),
+        "rejected": [{"grasp": g.label, **why.to_json()} for g, why in selection.rejected],
+        "select_ms": selection.select_ms,
+        "wall_s": None,
+    }
+    with RunFolder.open(folder, "motion plan", force=force):
+        if selection.plan is not None:
+            plan = selection.plan
+            summary["duration_s"] = plan.duration_s
+            summary["segments"] = [
+                {"kind": s.kind, "planner": s.planner, "duration_s": s.duration_s, "samples": len(s.t_s)} for s in plan.segments
+            ]
+            summary["checks"] = plan.checks
+            write_json_atomic(folder / PLAN_FILE, {"summary": summary, "plan": plan.to_json()})
+            sheet = _contact_sheet(scene, plan, f"{scenario} seed {seed}: {problem.object_name} with {plan.grasp.label}")
+            write_bytes_atomic(folder / CONTACT_SHEET_FILE, _png(sheet))
+        else:
+            write_json_atomic(folder / PLAN_FILE, {"summary": summary, "plan": None})
+    summary["wall_s"] = time.perf_counter() - t0
+    summary["run_dir"] = str(folder)
+    if json_out:
+        print_json(summary)
+        return
+    _print_human(summary)
+    console.print(str(folder))
+
+
+def _print_human(summary: dict) -> None:
+    from rich.table import Table
+
+    if summary["feasible"]:
+        table = Table(title=f"motion plan: {summary['scenario']} seed {summary['seed']}")
+        for col in ("segment", "planner", "duration (s)", "samples"):
+            table.add_column(col)
+        for s in summary["segments"]:
+            table.add_row(s["kind"], s["planner"], f"{s['duration_s']:.2f}", str(s["samples"]))
+        console.print(table)
+    for r in summary["rejected"]:
+        err_console.print(f"rejected {r['grasp']}: {r['segment']} {r['reason']} at waypoint {r['waypoint']}", markup=False)
+    verdict = f"feasible with {summary['grasp']}" if summary["feasible"] else "no feasible grasp"
+    console.print(
+        f"{summary['object']} -> {summary['destination']}: {verdict} "
+        f"({len(summary['rejected'])} of {summary['candidates']} candidates rejected, {summary['select_ms']:.0f} ms)",
+        markup=False,
+    )
+
+
+def _contact_sheet(scene, plan, title: str) -> np.ndarray:
+    """Key frames of the plan replayed kinematically in the scene: start, pregrasp, grasp,
+    mid-carry, release, after the retreat; the carried object follows the palm."""
+    from zerodex.contact_sheet import contact_sheet
+
+    robot = scene.robot
+    obj = plan.object_name
+    T_obj_palm = plan.grasp.T_obj_palm
+    T_obj_start = scene.world.T_world_obj(obj)
+    carry = plan.segment("carry")
+    frames = [
+        ("start", plan.segments[0], 0, False),
+        ("pregrasp", plan.segment("approach"), 0, False),
+        ("grasp", plan.segment("close"), -1, True),
+        ("carry", carry, len(carry.t_s) // 2, True),
+        ("release", plan.segment("release"), 0, True),
+        ("retreat", plan.segment("retreat"), -1, False),
+    ]
+    images = {}
+    T_obj_placed = None
+    for label, seg, k, carried in frames:
+        q = seg.q_rad[k]
+        hand = np.clip(seg.hand_at(seg.t_s[k])[0], robot.hand_limits[:, 0], robot.hand_limits[:, 1])
+        robot.set_configuration(q, hand)
+        if carried:
+            T_world_obj = robot.T_world_palm() @ np.linalg.inv(T_obj_palm)
+            T_obj_placed = T_world_obj
+        else:
+            T_world_obj = T_obj_start if T_obj_placed is None else T_obj_placed
+        scene.world.set_object_pose(obj, T_world_obj)
+        views = scene.render(cameras=[c for c in SHEET_CAMERAS if c in scene.rig.names][:1], depth=False, segmentation=False)
+        for name, view in views.items():
+            images[f"{label} ({name})"] = view.rgb
+    return contact_sheet(images, columns=3, title=title)
+
+
+def _png(image: np.ndarray) -> bytes:
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(image).save(buf, format="PNG")
+    return buf.getvalue()

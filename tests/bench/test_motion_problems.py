@@ -1,0 +1,27 @@
+import numpy as np
+
+from zerodex.bench.motion_problems import RELEASE_HEIGHT_M, scenario_problem, top_down_candidates
+from tests.motion.helpers import box_object
+
+
+def test_scenario_problem_moves_the_target_from_its_pose_to_above_the_destination():
+    p = scenario_problem("throw_away_trash", 100)
+    assert p.object_name == "trash" and p.destination == "bin"
+    by_name = {o.name: o for o in p.known}
+    assert np.allclose(p.T_world_obj_traj[0], by_name["trash"].T_world_obj)
+    bin_top = by_name["bin"].mesh_world().vertices[:, 2].max()
+    trash_low = (by_name["trash"].mesh_world().vertices[:, 2] - by_name["trash"].T_world_obj[2, 3]).min()
+    end = p.T_world_obj_traj[-1]
+    assert end[2, 3] + trash_low > bin_top + RELEASE_HEIGHT_M - 1e-6
+    steps = np.linalg.norm(np.diff(p.T_world_obj_traj[:, :3, 3], axis=0), axis=1)
+    assert steps.max() <= 0.25 * p.dt_s + 1e-9
+    assert len(p.candidates) == 16
+
+
+def test_grasps_from_above_face_the_object_and_keep_the_fingers_off_the_table():
+    obj = box_object("b", (0.1, 0.0, 0.80), (0.05, 0.05, 0.10))
+    for g in top_down_candidates(obj, table_top_z_m=0.75):
+        T_world_palm = obj.T_world_obj @ g.T_obj_palm
+        to_centre = obj.T_world_obj[:3, 3] - T_world_palm[:3, 3]
+        assert to_centre @ T_world_palm[:3, 2] > 0  # the palm faces the object
+        assert T_world_palm[2, 3] >= 0.75 + 0.02
