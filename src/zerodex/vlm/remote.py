@@ -26,12 +26,13 @@ from zerodex.vlm.backend import VLMBackend, VLMReply
 from zerodex.vlm.cache import ResponseCache, cache_key
 from zerodex.vlm.calllog import CallLog
 from zerodex.vlm.coords import get_adapter
-from zerodex.vlm.errors import VLMAnswerError, VLMCacheError, VLMConfigError
+from zerodex.vlm.errors import VLMAnswerError, VLMBackendError, VLMCacheError, VLMConfigError
 from zerodex.vlm.images import ResizePolicy, SentImage, prepare_image
 from zerodex.vlm.parsing import parse_answer, reask_text
 from zerodex.vlm.prompts import RenderedPrompt, render_prompt
 from zerodex.vlm.queries import VLMQuery
 from zerodex.vlm.reliability import Failure, RateLimiter, RetryPolicy, call_with_retries
+from zerodex.vlm.transport import url_for_messages
 
 
 @dataclass(frozen=True)
@@ -203,15 +204,22 @@ class RemoteBackend(VLMBackend):
         return VLMReply(outcome.answer, out.text, tokens_in, tokens_out, retries=retries, reasks=reasks)
 
     async def _call(self, request: GenerationRequest) -> tuple[RawOutput, int]:
-        return await call_with_retries(
-            lambda: self._generate(request),
-            classify=self._classify,
-            policy=self.retry,
-            timeout_s=self.timeout_s,
-            rng=self._rng,
-            limiter=self.limiter,
-            backend=f"{self.name} {self.model}",
-        )
+        try:
+            return await call_with_retries(
+                lambda: self._generate(request),
+                classify=self._classify,
+                policy=self.retry,
+                timeout_s=self.timeout_s,
+                rng=self._rng,
+                limiter=self.limiter,
+                backend=f"{self.name} {self.model}",
+            )
+        except VLMBackendError as exc:
+            # A failure at a server the user named (--base-url) says which one, without its key.
+            base_url = getattr(self, "base_url", None)
+            if base_url:
+                exc.args = (f"{exc} [base URL {url_for_messages(base_url)}]",)
+            raise
 
 
 def _add(a: int | None, b: int | None) -> int | None:

@@ -50,6 +50,23 @@ def classify_status(status: int, message: str, backend: str, headers: Any = None
     return Failure(VLMBackendError(text, status=status, backend=backend), retryable=False)
 
 
+def url_for_messages(url: str) -> str:
+    """`url` without what may hold a secret: user name and password, query string and fragment
+    (`?key=...`), and with any registered key scrubbed from what is left."""
+    from urllib.parse import urlsplit, urlunsplit
+
+    try:
+        parts = urlsplit(str(url))
+        host = parts.hostname or ""
+        if ":" in host:  # an IPv6 literal
+            host = f"[{host}]"
+        netloc = host + (f":{parts.port}" if parts.port is not None else "")
+        cleaned = urlunsplit((parts.scheme, netloc, parts.path, "", ""))
+    except ValueError:  # not a URL at all (a bad port, say): keep only its scrubbed text
+        cleaned = str(url).split("?", 1)[0]
+    return redact_secrets(cleaned)
+
+
 def _retry_after_s(headers: Any) -> float | None:
     if headers is None:
         return None
