@@ -30,3 +30,20 @@ def test_without_rerun_nothing_is_written(tmp_path, monkeypatch):
     result = Grounder(OracleVLM(rig, POINTS), GrounderConfig(refine=False, affordance="off")).ground_sync(_capture(rig), _known())
     assert write_rerun_recording(tmp_path / "r.rrd", result, _capture(rig), _known()) is None
     assert not (tmp_path / "r.rrd").exists()
+
+
+@pytest.mark.parametrize("interruption", [KeyboardInterrupt, RuntimeError])
+def test_an_interrupted_recording_leaves_no_temporary_file(tmp_path, monkeypatch, interruption):
+    rr = pytest.importorskip("rerun")
+    rig = _rig(3)
+    result = Grounder(OracleVLM(rig, POINTS), GrounderConfig(refine=False, affordance="off")).ground_sync(_capture(rig), _known())
+    (tmp_path / "recording.rrd").write_bytes(b"an earlier recording")
+
+    def interrupted(*args, **kwargs):
+        raise interruption("stopped while writing")
+
+    monkeypatch.setattr(rr, "Image", interrupted)
+    with pytest.raises(interruption):
+        write_rerun_recording(tmp_path / "recording.rrd", result, _capture(rig), _known())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["recording.rrd"]
+    assert (tmp_path / "recording.rrd").read_bytes() == b"an earlier recording"
