@@ -157,3 +157,37 @@ def test_a_grounder_keypoint_keeps_its_free_point_and_the_outcome():
             assert not np.allclose(out.point_world, kp.point_world)
         else:
             assert out is kp
+
+
+def test_ground_keypoint_applies_the_mesh_aware_estimate_as_ground_does_and_grounding_json_shows_it(tmp_path):
+    import asyncio
+    import json
+
+    from tests.grounding.test_grounder import POINTS, OracleVLM, _capture, _known
+    from tests.grounding.test_grounder import _rig as _ring5
+    from zerodex.grounding.grounder import Grounder, GrounderConfig
+    from zerodex.grounding.report import write_grounding_run
+
+    rig = _ring5()
+    cfg = GrounderConfig(affordance="off", refine=False, mesh_aware=True, mesh_aware_labels=("GRASP",))
+    grounder = Grounder(OracleVLM(rig, POINTS), cfg)
+    full = grounder.ground_sync(_capture(rig), _known())
+    grasp = full.keypoint("GRASP")
+    assert grasp.mesh_aware is not None and grasp.mesh_aware.object_name == "mug_0"
+    assert full.keypoint("WAYPOINT").mesh_aware is None  # not in the label rule
+    again = asyncio.run(grounder.ground_keypoint(_capture(rig), grasp.target, full.reference_view, known_objects=_known()))
+    assert again.keypoint.mesh_aware is not None and again.keypoint.mesh_aware.reason == grasp.mesh_aware.reason
+    np.testing.assert_allclose(again.keypoint.point_world, grasp.point_world, atol=1e-9)
+    np.testing.assert_allclose(again.keypoint.free_point_world, grasp.free_point_world, atol=1e-9)
+    # without known objects (or with mesh_aware off) the re-grounded point is the free one
+    bare = asyncio.run(grounder.ground_keypoint(_capture(rig), grasp.target, full.reference_view))
+    np.testing.assert_allclose(bare.keypoint.point_world, grasp.free_point_world, atol=1e-9)
+
+    doc = json.loads(write_grounding_run(tmp_path, full, _capture(rig), _known()).read_text())
+    kp = {k["label"]: k for k in doc["keypoints"]}
+    assert kp["GRASP"]["mesh_aware"]["object"] == "mug_0"
+    assert kp["GRASP"]["mesh_aware"]["used"] == grasp.mesh_aware.applied
+    assert kp["GRASP"]["mesh_aware"]["reason"] == grasp.mesh_aware.reason
+    np.testing.assert_allclose(kp["GRASP"]["free_point_world"], grasp.free_point_world)
+    assert kp["WAYPOINT"]["mesh_aware"] is None
+    assert kp["WAYPOINT"]["free_point_world"] == kp["WAYPOINT"]["point_world"]

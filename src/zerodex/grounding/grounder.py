@@ -19,8 +19,8 @@ and a lower confidence (CONFIDENCE), and fails only when none does, with failure
 "lift_failed" and the trail of what was tried:
     1. revote_renumbered        the regular voters again, markers renumbered (tally)
     2. triangulation_below_tau  the lift, supported by >= 2 views spanning the angle, below tau * M
-    3. stereo_partner_vote      the tally with the views first asked in the fallback round
-    4. reference_depth          the reference view's depth image at the reference answer
+    3. reference_depth          the reference view's depth image at the reference answer
+    4. stereo_partner_vote      the tally with the views first asked in the fallback round
     5. narrow_triangulation     the lift whatever its angle
 A flagged point is used downstream like any other (the affordance stage matches the object on it).
 
@@ -91,7 +91,7 @@ AffordanceMode = Literal["conditioned", "plan_only", "off"]
 TABLE_CATEGORIES = ("table",)
 #: The fallbacks a keypoint goes through, in this order, when its triangulation was not accepted
 #: and ray voting found no winner (module docstring, docs/grounding.md "Fallbacks").
-FALLBACKS = ("revote_renumbered", "triangulation_below_tau", "stereo_partner_vote", "reference_depth", "narrow_triangulation")
+FALLBACKS = ("revote_renumbered", "triangulation_below_tau", "reference_depth", "stereo_partner_vote", "narrow_triangulation")
 #: Confidence of a keypoint by the evidence that gave its point: the regular path ("triangulation",
 #: "ray_voting") or a fallback. Levels, not probabilities: they order the evidence.
 CONFIDENCE: dict[str, float] = {
@@ -99,8 +99,8 @@ CONFIDENCE: dict[str, float] = {
     "ray_voting": 0.8,
     "revote_renumbered": 0.6,
     "triangulation_below_tau": 0.5,
+    "reference_depth": 0.4,
     "stereo_partner_vote": 0.3,
-    "reference_depth": 0.3,
     "narrow_triangulation": 0.1,
 }
 #: A view not asked in the regular vote round (too few markers) votes in the fallback round when
@@ -403,9 +403,7 @@ class Grounder:
             outcome = outcomes[target.name]
             keypoints.append(outcome.keypoint)
             failures += outcome.failures
-        if cfg.mesh_aware:
-            rule = MeshAwareConfig(labels=cfg.mesh_aware_labels, epsilon_px=cfg.epsilon_px)
-            keypoints = [apply_to_keypoint(k, capture.rig, list(known_objects), rule) for k in keypoints]
+        keypoints = [mesh_aware_keypoint(k, capture.rig, known_objects, cfg) for k in keypoints]
 
         grasp_kp = next((k for k in keypoints if k.target.label == "GRASP"), None)
         if grasp_lift_point is None and grasp_kp is not None:
@@ -451,12 +449,15 @@ class Grounder:
         reference_view: str,
         instruction: str | None = None,
         localization: Localization | None = None,
+        known_objects: Sequence[KnownObject] = (),
     ) -> KeypointGrounding:
         """Ground ONE semantic point again (the closed loop's re-grounding of a keypoint).
 
         Asks the reference and per-view points for `target` alone (unless `localization` holds
         them already), lifts them, runs ray voting when the lift is not accepted and the
         fallbacks when voting finds no winner. The rounds are numbered from 1 within this call.
+        With `GrounderConfig.mesh_aware`, the point is then re-estimated on `known_objects` as
+        `ground` does (`mesh_aware_keypoint`).
         """
         cfg = self.config
         text = instruction_text(capture, instruction)
@@ -480,7 +481,7 @@ class Grounder:
         outcomes, fallback_marked = await self.fall_back(capture, text, reference_view, outcomes, {} if req is None else {target.name: req}, rounds)
         outcome = outcomes[target.name]
         return KeypointGrounding(
-            keypoint=outcome.keypoint,
+            keypoint=mesh_aware_keypoint(outcome.keypoint, capture.rig, known_objects, cfg),
             rounds=tuple(rounds),
             marked_views={**({} if req is None else req.marked), **fallback_marked.get(target.name, {})},
             failures=tuple(failures + list(outcome.failures)),
@@ -672,6 +673,16 @@ class Grounder:
 
 
 # ---------------------------------------------------------------------------- stage functions
+def mesh_aware_keypoint(keypoint: KeypointResult, rig: Rig, known_objects: Sequence[KnownObject], cfg: GrounderConfig) -> KeypointResult:
+    """The keypoint re-estimated on the known objects' meshes and poses where `cfg.mesh_aware` and
+    its label rule ask for it (grounding/mesh_aware.py); the free point stays in `free_point_world`
+    and the outcome, also a rejected one, in `mesh_aware`. Unchanged otherwise."""
+    if not cfg.mesh_aware:
+        return keypoint
+    rule = MeshAwareConfig(labels=cfg.mesh_aware_labels, epsilon_px=cfg.epsilon_px)
+    return apply_to_keypoint(keypoint, rig, list(known_objects), rule)
+
+
 def instruction_text(capture: Capture, instruction: str | None) -> str:
     """The instruction to ground: the one given, else the capture's (GroundingError when neither has one)."""
     text = (instruction or capture.instruction or "").strip()
@@ -806,10 +817,10 @@ def resolve_fallback(capture: Capture, reference_view: str, keypoint: KeypointRe
     1. revote_renumbered: the regular round's views, re-asked with renumbered markers, tallied;
     2. triangulation_below_tau: the lift, when at least two views support it and their rays span
        at least min_triangulation_angle_deg (only the support fell short of tau * M);
-    3. stereo_partner_vote: the tally with the views first asked in the fallback round (views
-       that see the reference ray nearly end-on, such as the reference's stereo partner: coarse);
-    4. reference_depth: the reference view's depth image at the reference answer (when the
+    3. reference_depth: the reference view's depth image at the reference answer (when the
        capture has one for that view);
+    4. stereo_partner_vote: the tally with the views first asked in the fallback round (views
+       that see the reference ray nearly end-on, such as the reference's stereo partner: coarse);
     5. narrow_triangulation: the lift's point whatever its angle (a narrow pair's depth);
     else the keypoint fails with failure_reason LiftError.reason and the trail of what was tried.
     """
@@ -858,18 +869,7 @@ def resolve_fallback(capture: Capture, reference_view: str, keypoint: KeypointRe
         f"triangulation_below_tau: support {lift.support}/{lift.num_views}, angle {lift.triangulation_angle_deg:.1f} deg"
         + ("" if lift.ok else f" ({lift.reason})")
     )
-    # 3. the views first asked in the fallback round (the reference's stereo partner)
-    if cands is not None and partner_ballots:
-        everyone = {b.view: b for b in kp.ballots}
-        everyone.update({b.view: b for b in re_ballots + partner_ballots})
-        try:
-            vote = tally_votes(list(everyone.values()), cands.points_world, top_m=cfg.top_m, depths_m=cands.depths_m)
-            return found("stereo_partner_vote", vote.point_world, "ray_voting", vote)
-        except NoVotesError as exc:
-            trail.append(f"stereo_partner_vote: {exc}")
-    else:
-        trail.append("stereo_partner_vote: no other view to ask")
-    # 4. the reference view's depth image
+    # 3. the reference view's depth image
     depth = capture.depth.get(reference_view)
     ref_yx = kp.answers_yx_1000.get(reference_view)
     if depth is not None and ref_yx is not None:
@@ -881,6 +881,17 @@ def resolve_fallback(capture: Capture, reference_view: str, keypoint: KeypointRe
             trail.append(f"reference_depth: {exc}")
     else:
         trail.append(f"reference_depth: no depth image of '{reference_view}'")
+    # 4. the views first asked in the fallback round (the reference's stereo partner)
+    if cands is not None and partner_ballots:
+        everyone = {b.view: b for b in kp.ballots}
+        everyone.update({b.view: b for b in re_ballots + partner_ballots})
+        try:
+            vote = tally_votes(list(everyone.values()), cands.points_world, top_m=cfg.top_m, depths_m=cands.depths_m)
+            return found("stereo_partner_vote", vote.point_world, "ray_voting", vote)
+        except NoVotesError as exc:
+            trail.append(f"stereo_partner_vote: {exc}")
+    else:
+        trail.append("stereo_partner_vote: no other view to ask")
     # 5. the lift at any angle
     if lift.ok:
         return found("narrow_triangulation", lift.point_world, "triangulation")

@@ -183,6 +183,23 @@ def _keypoint_dict(k: KeypointResult, result: GroundingResult) -> dict[str, Any]
         ],
         "failure": k.failure,
         "failure_reason": k.failure_reason,
+        "free_point_world": _vec(k.point_world if k.free_point_world is None else k.free_point_world),
+        "mesh_aware": _mesh_aware_dict(k),
+    }
+
+
+def _mesh_aware_dict(k: KeypointResult) -> dict[str, Any] | None:
+    """The mesh-aware outcome of a keypoint (None where it was not tried: off, another label, no point)."""
+    m = k.mesh_aware
+    if m is None:
+        return None
+    return {
+        "used": bool(m.applied),
+        "object": m.object_name,
+        "reason": m.reason,
+        "shift_m": None if m.shift_m is None else float(m.shift_m),
+        "views_explained_free": int(m.views_explained_free),
+        "views_explained": int(m.views_explained),
     }
 
 
