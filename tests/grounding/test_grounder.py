@@ -349,7 +349,7 @@ def test_when_the_only_wide_voter_declines_the_stereo_partner_votes():
     assert [q.view for q in vlm.vote_queries if q.target.label == "GRASP"] == ["cam1", "cam1", "cam0b"]
     assert grasp.method == "ray_voting" and grasp.fallback == "stereo_partner_vote"
     assert grasp.partner_views == ("cam0b",) and grasp.confidence == CONFIDENCE["stereo_partner_vote"]
-    assert [t.split(":")[0] for t in grasp.fallback_trail] == ["revote_renumbered", "triangulation_below_tau", "stereo_partner_vote"]
+    assert [t.split(":")[0] for t in grasp.fallback_trail] == ["revote_renumbered", "triangulation_below_tau", "reference_depth", "stereo_partner_vote"]
     assert grasp.point_world is not None and grasp.votes.ballots_counted == ("cam0b",)
 
 
