@@ -140,3 +140,41 @@ def render(
     console.print(report_table(report))
     console.print(machine_line(machine), highlight=False)
     console.print(summary_line(report), highlight=False)
+
+
+@app.command("motion")
+def motion(
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+    seeds: str = typer.Option("0-19", "--seeds", help="Scene seeds: a range 'a-b' or a comma list."),
+    scenarios: str = typer.Option("", "--scenarios", help="Comma list of pick scenarios (default: all five)."),
+) -> None:
+    """Motion planning on our suite: tracking, transit and infeasible-by-construction problems."""
+    from rich.progress import Progress
+
+    from zerodex.bench.machine import machine_info, machine_line
+    from zerodex.bench.motion import PICK_SCENARIOS, report_table, report_to_json, run_motion_bench
+    from zerodex.cli.common import console, err_console, fail, print_json
+
+    try:
+        if "-" in seeds:
+            a, b = seeds.split("-", 1)
+            seed_list = tuple(range(int(a), int(b) + 1))
+        else:
+            seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
+    except ValueError:
+        fail(f"--seeds: expected 'a-b' or a comma list of integers, got {seeds!r}")
+    names = tuple(s.strip() for s in scenarios.split(",") if s.strip()) or PICK_SCENARIOS
+    unknown = [n for n in names if n not in PICK_SCENARIOS]
+    if unknown:
+        fail(f"--scenarios: unknown pick scenario(s) {unknown}; known: {', '.join(PICK_SCENARIOS)}")
+    with Progress(console=err_console, transient=True) as bar:
+        task = bar.add_task("motion problems (scenes)", total=None)
+        report = run_motion_bench(names, seed_list, progress=lambda done, total: bar.update(task, completed=done, total=total))
+    machine = machine_info()
+    if json_out:
+        print_json(report_to_json(report, machine))
+        return
+    console.print(report_table(report))
+    for line in report.skipped:
+        console.print(f"skipped: {line}", highlight=False, markup=False)
+    console.print(machine_line(machine), highlight=False)

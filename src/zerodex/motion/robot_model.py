@@ -217,6 +217,7 @@ class PlanningModel:
         self.robot_geom_ids = np.array(
             [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in self.robot_body_ids and m.geom_contype[g]]
         )
+        self._arm_geom_ids = [int(g) for g in self.robot_geom_ids if int(m.geom_bodyid[g]) not in self.hand_body_ids]
         self._obstacle_geoms: dict[str, np.ndarray] = {}
         self._object_of_body: dict[int, str] = {}
         for name in self.obstacle_names:
@@ -342,9 +343,10 @@ class PlanningModel:
                 raise MotionError(
                     f"collision mode: '{mode.attached}' is not a movable known object (movable: {list(self.movable_names)})"
                 )
-            # A carried object collides with the robot and with the other obstacles.
-            m.geom_contype[self._obstacle_geoms[mode.attached]] = ROBOT_CONTYPE
-            m.geom_conaffinity[self._obstacle_geoms[mode.attached]] = ROBOT_CONAFFINITY | OBSTACLE_CONTYPE
+            # The carried object is checked by `_carried_hit` alone: MuJoCo would spend its time on
+            # the hand's contacts with it, which are all allowed.
+            m.geom_contype[self._obstacle_geoms[mode.attached]] = 0
+            m.geom_conaffinity[self._obstacle_geoms[mode.attached]] = 0
 
     def _worst_contact(self, mode: CollisionMode) -> Collision | None:
         m, d = self.model, self.data
@@ -366,22 +368,26 @@ class PlanningModel:
         return Collision(a, b, worst[3])
 
     def _carried_hit(self, mode: CollisionMode) -> Collision | None:
-        """The carried object against the other obstacles. MuJoCo never reports these contacts
-        (a mocap body and a static one are welded to the world alike), so ask for distances."""
-        limit = -self.attached_tolerance_m
+        """The carried object against the arm (not the hand) and the other obstacles, as geom
+        distances: MuJoCo never collides a mocap body with a static one (both are welded to the
+        world), and its contacts with the hand are all allowed."""
         m, d = self.model, self.data
+        carried = self._obstacle_geoms[mode.attached]
+        others = [(self._labels[g], g, -self.attached_tolerance_m) for g in self._arm_geom_ids]
         for name in self.obstacle_names:
-            if name == mode.attached or name in mode.ignored:
-                continue
-            for g_obs in self._obstacle_geoms[name]:
-                for g in self._obstacle_geoms[mode.attached]:
-                    gap = np.linalg.norm(d.geom_xpos[g] - d.geom_xpos[g_obs]) - m.geom_rbound[g] - m.geom_rbound[g_obs]
-                    if gap > 0:  # bounding spheres apart: no contact
-                        continue
-                    dist = mujoco.mj_geomDistance(m, d, int(g), int(g_obs), 0.01, None)
-                    if dist < limit:
-                        a, b = sorted((mode.attached, name))
-                        return Collision(a, b, float(dist))
+            if name != mode.attached and name not in mode.ignored:
+                others.extend((name, g, -self.attached_tolerance_m) for g in self._obstacle_geoms[name])
+        for i, (label, g_other, limit) in enumerate(others):
+            if i < len(self._arm_geom_ids):
+                limit = 0.0
+            for g in carried:
+                gap = np.linalg.norm(d.geom_xpos[g] - d.geom_xpos[g_other]) - m.geom_rbound[g] - m.geom_rbound[g_other]
+                if gap > 0:  # bounding spheres apart: no contact
+                    continue
+                dist = mujoco.mj_geomDistance(m, d, int(g), int(g_other), 0.01, None)
+                if dist < limit:
+                    a, b = sorted((mode.attached, label))
+                    return Collision(a, b, float(dist))
         return None
 
     def _threshold(self, g1: int, g2: int, mode: CollisionMode) -> float | None:

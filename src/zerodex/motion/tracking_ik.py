@@ -11,7 +11,9 @@ Early rejection: the first, middle and last waypoints are solved alone (from the
 rest, so an unreachable end is found in three solves instead of a hundred.
 
 A waypoint that is not reached is classified by solving it again: reached without the joint
-limits -> `joint_limit`; the palm Jacobian nearly rank deficient -> `singular`; else `unreachable`.
+limits -> `joint_limit`; missed by under 5 cm with the palm Jacobian nearly rank deficient ->
+`singular`; else `unreachable`. A solve stops early once it stalls (under 1 % progress in 10
+iterations), so an unreachable pose costs tens of iterations, not the cap.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ class TrackingTolerances:
     max_joint_step_rad              largest joint change between two waypoints of a free segment
                                     (a bigger one means the IK switched branches)
     collision_step_rad              joint-space resolution of the collision check between waypoints
+                                    (coarse: a plan re-checks its timed trajectory densely)
     iterations, seed_iterations     IK iterations per warm-started waypoint / per cold solve
     singular_sigma                  smallest singular value of the palm Jacobian that is not singular
     """
@@ -44,7 +47,7 @@ class TrackingTolerances:
     position_m: float = 0.005
     orientation_rad: float = math.radians(3.0)
     max_joint_step_rad: float = 0.5
-    collision_step_rad: float = 0.02
+    collision_step_rad: float = 0.05
     iterations: int = 20
     seed_iterations: int = 300
     singular_sigma: float = 0.02
@@ -164,6 +167,15 @@ def pose_errors(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     return dp, float(math.acos(max(-1.0, min(1.0, cos))))
 
 
+SINGULAR_NEAR_MISS_M = 0.05
+"""A waypoint missed by more than this is `unreachable` whatever the Jacobian (a fully stretched
+arm, reaching for a point beyond its reach, is singular as well)."""
+STALL_WINDOW = 10
+"""Iterations over which a solve must keep improving (an unreachable pose stalls at a residual)."""
+STALL_METRES_PER_RAD = 0.1
+"""Weight of the rotation error against the position error when judging a stall (m per rad)."""
+
+
 class _Solver:
     """mink's configuration and tasks for one planning model, reused across calls."""
 
@@ -191,9 +203,14 @@ class _Solver:
         self.posture.set_target(q_full)
         limits = self.with_limits if use_limits else []
         pos_err = rot_err = math.inf
-        for _ in range(iterations):
+        history: list[float] = []
+        for i in range(iterations):
             pos_err, rot_err = self._errors(T_target)
             if pos_err <= 0.2 * tol.position_m and rot_err <= 0.2 * tol.orientation_rad:
+                break
+            # Stalled: the combined error fell by under 1 % over the last STALL_WINDOW iterations.
+            history.append(pos_err + STALL_METRES_PER_RAD * rot_err)
+            if i >= STALL_WINDOW and history[-1] > 0.99 * history[-1 - STALL_WINDOW]:
                 break
             v = mink.solve_ik(self.configuration, [self.frame, self.posture], self.ik_dt, "daqp", 1e-6, limits=limits)
             self.configuration.integrate_inplace(v, self.ik_dt)
@@ -234,7 +251,8 @@ def _waypoint_failure(
         _, p_free, r_free = solver.solve(T_target, q_start, tol.seed_iterations, tol, use_limits=False)
         if p_free <= tol.position_m and r_free <= tol.orientation_rad:
             return Infeasible("joint_limit", k, detail=detail + "; reached without the joint limits")
-        if solver.jacobian_sigma_min() < tol.singular_sigma:
+        # A stretched arm is singular too; only a near miss at a singular configuration is `singular`.
+        if pos_err <= SINGULAR_NEAR_MISS_M and solver.jacobian_sigma_min() < tol.singular_sigma:
             return Infeasible("singular", k, detail=detail + "; the palm Jacobian is rank deficient")
         return Infeasible("unreachable", k, detail=detail)
     j = model.limits.first_violation(q)

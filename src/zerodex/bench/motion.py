@@ -1,0 +1,252 @@
+"""`zerodex bench motion`, our suite: motion problems drawn from the simulated scenarios.
+
+Per scenario and seed (the scene's known objects only):
+    tracking            the carry of the first feasible stand-in grasp, tracked by the IK
+    home_to_pregrasp    transit from home to that grasp's pregrasp configuration, hand open
+    grasp_to_place      transit from the grasp to the release configuration carrying the object
+                        (over the other objects; the straight line usually sweeps through them)
+    infeasible_far      a palm line ending 1.2 m beyond the arm's reach: must be Infeasible
+    infeasible_table    a palm pose 5 cm inside the table top: must be Infeasible
+A feasible answer is judged by an independent re-check at ten times the planner's resolution
+(0.001 rad); one that fails it, or any feasible answer to an infeasible problem, counts as
+`false_feasible`. A failure counts at the 5 s limit in the time statistics.
+MotionBenchMaker's problem sets (the external yardstick) are not loaded yet.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from zerodex.bench.motion_problems import scenario_problem
+from zerodex.motion import (
+    CollisionMode,
+    Infeasible,
+    MotionPlan,
+    TransitSettings,
+    build_planning_model,
+    check_path_densely,
+    select_grasp,
+    solve_palm_pose,
+    track_palm_poses,
+)
+from zerodex.motion.transit import JointPath, plan_transit
+
+PICK_SCENARIOS = ("throw_away_trash", "cluttered_precise_pick_place", "organize_objects", "place_pot_on_stove", "cooking")
+TIME_LIMIT_S = 5.0
+INDEPENDENT_STEP_RAD = 0.001
+CLEARANCE_SAMPLES = 20
+
+
+@dataclass
+class Outcome:
+    """One problem's result: feasible answer or not, the label by construction, times and path."""
+
+    family: str
+    planner: str
+    expect_feasible: bool
+    feasible: bool
+    plan_ms: float
+    cpu_ms: float | None = None
+    false_feasible: bool = False
+    path_length_rad: float | None = None
+    min_clearance_mm: float | None = None
+    tracking_ms_per_waypoint: float | None = None
+    tracking_cpu_ms_per_waypoint: float | None = None
+    note: str = ""
+
+
+@dataclass
+class MotionBenchReport:
+    outcomes: list[Outcome] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+
+
+def run_motion_bench(
+    scenarios: tuple[str, ...] = PICK_SCENARIOS,
+    seeds: tuple[int, ...] = tuple(range(20)),
+    progress: Callable[[int, int], None] | None = None,
+) -> MotionBenchReport:
+    report = MotionBenchReport()
+    total = len(scenarios) * len(seeds)
+    done = 0
+    for name in scenarios:
+        for seed in seeds:
+            try:
+                _run_scene(name, seed, report)
+            finally:
+                done += 1
+                if progress is not None:
+                    progress(done, total)
+    return report
+
+
+def _run_scene(name: str, seed: int, report: MotionBenchReport) -> None:
+    problem = scenario_problem(name, seed)
+    model = build_planning_model(problem.known, problem.T_world_base)
+    home = model.home_q_arm_rad
+    settings = TransitSettings(time_limit_s=TIME_LIMIT_S)
+    sel = select_grasp(problem.candidates, model, problem.object_name, problem.T_world_obj_traj, problem.dt_s)
+    if not sel.feasible:
+        report.skipped.append(f"{name} seed {seed}: no feasible stand-in grasp ({sel.reason_counts()})")
+    else:
+        plan: MotionPlan = sel.plan
+        grasp = sel.grasp
+        carry_mode = CollisionMode(grasp.hand_closed_rad, attached=problem.object_name, T_palm_obj=np.linalg.inv(grasp.T_obj_palm))
+        T_palm = problem.T_world_obj_traj @ grasp.T_obj_palm
+        t0, c0 = time.perf_counter(), time.process_time()
+        tracked = track_palm_poses(model, T_palm, problem.dt_s, home, carry_mode)
+        ms, cpu = (time.perf_counter() - t0) * 1000.0, (time.process_time() - c0) * 1000.0
+        ok = not isinstance(tracked, Infeasible)
+        report.outcomes.append(Outcome(
+            "tracking", "mink", True, ok, ms if ok else TIME_LIMIT_S * 1000.0, cpu_ms=cpu,
+            tracking_ms_per_waypoint=ms / len(T_palm), tracking_cpu_ms_per_waypoint=cpu / len(T_palm),
+            false_feasible=ok and _fails_independent_check(model, tracked.q_rad, carry_mode),
+        ))
+        q_pregrasp = plan.segment("approach").q_rad[0]
+        q_grasp = plan.segment("close").q_rad[0]
+        q_release = plan.segment("release").q_rad[0]
+        for family, qa, qb, mode in (
+            ("home_to_pregrasp", home, q_pregrasp, model.default_mode()),
+            ("grasp_to_place", q_grasp, q_release, carry_mode),
+        ):
+            report.outcomes.append(_transit_outcome(model, family, qa, qb, mode, settings, seed))
+
+    # Infeasible by construction.
+    q0 = home
+    T_home = model.T_world_palm(q0)
+    far = np.repeat(T_home[None], 20, axis=0)
+    reach_dir = T_home[:3, 3] - model.T_world_base[:3, 3]
+    reach_dir[2] = 0.0
+    reach_dir /= np.linalg.norm(reach_dir)
+    far[:, :3, 3] += np.linspace(0.0, 1.2, 20)[:, None] * reach_dir[None]
+    t0, c0 = time.perf_counter(), time.process_time()
+    r = track_palm_poses(model, far, problem.dt_s, q0)
+    report.outcomes.append(Outcome("infeasible_far", "mink", False, not isinstance(r, Infeasible),
+                                   (time.perf_counter() - t0) * 1000.0, cpu_ms=(time.process_time() - c0) * 1000.0,
+                                   false_feasible=not isinstance(r, Infeasible)))
+    obj = {o.name: o for o in problem.known}[problem.object_name]
+    T_in = T_home.copy()
+    T_in[:2, 3] = obj.T_world_obj[:2, 3]
+    table_top = {o.name: o for o in problem.known}["table"].mesh_world().vertices[:, 2].max()
+    T_in[2, 3] = table_top - 0.05
+    t0, c0 = time.perf_counter(), time.process_time()
+    r = solve_palm_pose(model, T_in, q0)
+    report.outcomes.append(Outcome("infeasible_table", "mink", False, not isinstance(r, Infeasible),
+                                   (time.perf_counter() - t0) * 1000.0, cpu_ms=(time.process_time() - c0) * 1000.0,
+                                   false_feasible=not isinstance(r, Infeasible)))
+
+
+def _transit_outcome(model, family, qa, qb, mode, settings, seed) -> Outcome:
+    c0 = time.process_time()
+    result = plan_transit(model, qa, qb, mode, settings, seed)
+    cpu = (time.process_time() - c0) * 1000.0
+    if isinstance(result, Infeasible):
+        return Outcome(family, "straight+rrtconnect", True, False, settings.time_limit_s * 1000.0, cpu_ms=cpu, note=result.reason)
+    path: JointPath = result
+    # The robot's clearance only: a carried object starts resting on the table by design.
+    robot_only = CollisionMode(mode.hand_rad, ignored=mode.ignored | ({mode.attached} if mode.attached else set()))
+    clearance = min(model.min_clearance_m(q, robot_only) for q in _samples_along(path.q_rad, CLEARANCE_SAMPLES))
+    return Outcome(
+        family, "straight+rrtconnect", True, True, min(path.plan_ms, settings.time_limit_s * 1000.0), cpu_ms=cpu,
+        false_feasible=_fails_independent_check(model, path.q_rad, mode),
+        path_length_rad=path.length_rad, min_clearance_mm=clearance * 1000.0, note=path.planner,
+    )
+
+
+def _fails_independent_check(model, q_path: np.ndarray, mode) -> bool:
+    return check_path_densely(model, q_path, mode, INDEPENDENT_STEP_RAD) is not None
+
+
+def _samples_along(path: np.ndarray, n: int) -> list[np.ndarray]:
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] == 0:
+        return [path[0]]
+    out = []
+    for u in np.linspace(0.0, s[-1], n):
+        k = min(int(np.searchsorted(s, u, side="right")) - 1, len(seg) - 1)
+        a = (u - s[k]) / seg[k] if seg[k] > 0 else 0.0
+        out.append(path[k] + a * (path[k + 1] - path[k]))
+    return out
+
+
+def report_rows(report: MotionBenchReport) -> list[dict[str, object]]:
+    """The issue's JSON rows: one per family and planner, plus a 'family: all' row per planner."""
+    rows = []
+    families = sorted({(o.family, o.planner) for o in report.outcomes})
+    for planner in sorted({p for _, p in families}):
+        groups = [(f, [o for o in report.outcomes if o.family == f and o.planner == planner]) for f, p in families if p == planner]
+        groups.append(("all", [o for o in report.outcomes if o.planner == planner]))
+        for family, items in groups:
+            rows.append(_row(family, planner, items))
+    return rows
+
+
+def _row(family: str, planner: str, items: list[Outcome]) -> dict[str, object]:
+    feasible_labelled = [o for o in items if o.expect_feasible]
+    ms = np.array([o.plan_ms for o in items]) if items else np.array([])
+    lengths = [o.path_length_rad for o in items if o.path_length_rad is not None]
+    clear = [o.min_clearance_mm for o in items if o.min_clearance_mm is not None]
+    track = [o.tracking_ms_per_waypoint for o in items if o.tracking_ms_per_waypoint is not None]
+    track_cpu = [o.tracking_cpu_ms_per_waypoint for o in items if o.tracking_cpu_ms_per_waypoint is not None]
+    cpu = [o.cpu_ms for o in items if o.cpu_ms is not None]
+    correct = [o for o in items if o.feasible == o.expect_feasible and not o.false_feasible]
+    return {
+        "suite": "ours",
+        "family": family,
+        "planner": planner,
+        "problems": len(items),
+        "success_frac": (len(correct) / len(items)) if items else None,
+        "feasible_success_frac": (sum(o.feasible and not o.false_feasible for o in feasible_labelled) / len(feasible_labelled))
+        if feasible_labelled else None,
+        "false_feasible": sum(o.false_feasible for o in items),
+        "plan_ms_median": float(np.median(ms)) if len(ms) else None,
+        "plan_ms_p95": float(np.percentile(ms, 95)) if len(ms) else None,
+        "path_length_rad_median": float(np.median(lengths)) if lengths else None,
+        "min_clearance_mm_median": float(np.median(clear)) if clear else None,
+        "tracking_ms_per_waypoint": float(np.median(track)) if track else None,
+        "plan_cpu_ms_median": float(np.median(cpu)) if cpu else None,
+        "tracking_cpu_ms_per_waypoint": float(np.median(track_cpu)) if track_cpu else None,
+    }
+
+
+def report_to_json(report: MotionBenchReport, machine: dict[str, object]) -> dict[str, object]:
+    """The issue's JSON, with the load average the run saw (wall times on a shared machine stretch
+    with it; the *_cpu_* figures count this process's CPU time only)."""
+    return {"machine": {**machine, "load_average": list(_load_average())}, "results": report_rows(report),
+            "skipped": list(report.skipped)}
+
+
+def _load_average() -> tuple[float, ...]:
+    try:
+        import os
+
+        return tuple(round(x, 2) for x in os.getloadavg())
+    except OSError:
+        return ()
+
+
+def report_table(report: MotionBenchReport):
+    from rich.table import Table
+
+    table = Table(title="motion bench, suite 'ours' (success on infeasible families: answered Infeasible)")
+    cols = ("family", "planner", "problems", "success", "false feas.", "ms median", "ms p95", "cpu ms", "path rad",
+            "clear. mm", "track ms/wp", "track cpu")
+    for c in cols:
+        table.add_column(c)
+
+    def f(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    for r in report_rows(report):
+        table.add_row(
+            r["family"], r["planner"], str(r["problems"]), f(r["success_frac"], ".3f"), str(r["false_feasible"]),
+            f(r["plan_ms_median"], ".1f"), f(r["plan_ms_p95"], ".1f"), f(r["plan_cpu_ms_median"], ".1f"),
+            f(r["path_length_rad_median"], ".2f"), f(r["min_clearance_mm_median"], ".1f"),
+            f(r["tracking_ms_per_waypoint"], ".2f"), f(r["tracking_cpu_ms_per_waypoint"], ".2f"),
+        )
+    return table
