@@ -387,3 +387,10 @@ def test_colmap_files_that_are_not_regular_files_are_refused(tmp_path):
     os.mkfifo(tmp_path / "images.txt")
     error = _load_without_blocking(tmp_path, tmp_path / "images.txt")
     assert isinstance(error, RigError) and "images.txt: is a FIFO" in str(error)
+
+
+def test_a_symlink_loop_inside_a_rig_folder_is_reported_not_skipped(tmp_path):
+    (tmp_path / "cameras.txt").write_text("1 PINHOLE 640 480 500 500 320.5 240.5\n")
+    (tmp_path / "images.txt").symlink_to(tmp_path / "images.txt")
+    with pytest.raises(RigError, match=r"images.txt: symlink loop"):
+        load_rig(tmp_path)

@@ -41,11 +41,15 @@ def load_rig(path: str | os.PathLike[str]) -> Rig:
     """Load a rig from a ZeroDex JSON file, an OpenCV YAML/XML file or folder of them, or a COLMAP text model."""
     p = Path(path)
     if stat.S_ISDIR(_stat_input(p).st_mode):
-        if (p / "cameras.txt").exists() and (p / "images.txt").exists():
+        # lexists: a broken link or a symlink loop among the files is reported by the reader, not skipped
+        if os.path.lexists(p / "cameras.txt") and os.path.lexists(p / "images.txt"):
             return load_colmap_text(p)
-        if (p / "rig.json").exists():
+        if os.path.lexists(p / "rig.json"):
             return load_rig_json(p / "rig.json")
-        yamls = sorted(q for q in p.iterdir() if q.suffix.lower() in OPENCV_SUFFIXES)
+        try:
+            yamls = sorted(q for q in p.iterdir() if q.suffix.lower() in OPENCV_SUFFIXES)
+        except OSError as exc:
+            raise RigError(f"{p}: cannot list the folder: {exc.strerror or exc}") from None
         if yamls:
             return load_opencv_folder(p)
         raise RigError(f"{p}: folder holds neither rig.json, a COLMAP text model (cameras.txt, images.txt), nor OpenCV YAML files")
