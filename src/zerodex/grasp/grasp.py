@@ -1,0 +1,84 @@
+"""The `Grasp` value: a palm pose on an object, its pregrasp, grasp and squeeze commands, contacts, outcome.
+
+Commands are (6,) driving-joint angles in RH56 order (`zerodex.robot.HAND_DOF_NAMES`); the (12,)
+joint vectors (`*_12`) follow `zerodex.grasp.hand_model.HAND_JOINT_NAMES` through the linkage.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from zerodex.geometry.errors import GeometryError
+from zerodex.geometry.se3 import rigid_transform
+from zerodex.grasp.errors import GraspError
+from zerodex.grasp.hand_model import joint_angles_12
+from zerodex.grasp.validation import ValidationResult
+
+
+@dataclass(frozen=True)
+class GraspContact:
+    """A hand-object contact at the grasp: which finger (or "palm"), the point and the object's outward
+    normal there (object frame), and the signed distance (m, negative = penetration)."""
+
+    finger: str
+    p_obj: tuple[float, float, float]
+    n_obj: tuple[float, float, float]
+    distance_m: float
+
+
+@dataclass(frozen=True, eq=False)
+class Grasp:
+    """A grasp of `object_name`: `T_obj_palm` (4x4, the palm frame of docs/grasp.md in the object frame)
+    and the pregrasp, grasp (fingers just touching) and squeeze commands, (6,) rad each.
+
+    method: how it was made ("template", ...); score: higher is better (method-specific);
+    energies: named cost terms of the generator (empty for the template sampler);
+    validation: the six-axis outcome, or None when not validated.
+    """
+
+    object_name: str
+    T_obj_palm: np.ndarray
+    q_pregrasp_rad: np.ndarray
+    q_grasp_rad: np.ndarray
+    q_squeeze_rad: np.ndarray
+    contacts: tuple[GraspContact, ...]
+    method: str
+    score: float
+    energies: dict[str, float] = field(default_factory=dict)
+    validation: ValidationResult | None = None
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        try:
+            T = rigid_transform(self.T_obj_palm, f"grasp {self.label!r}: T_obj_palm")
+        except GeometryError as exc:
+            raise GraspError(str(exc)) from None
+        object.__setattr__(self, "T_obj_palm", T)
+        for name in ("q_pregrasp_rad", "q_grasp_rad", "q_squeeze_rad"):
+            q = np.asarray(getattr(self, name), dtype=np.float64)
+            if q.shape != (6,) or not np.all(np.isfinite(q)):
+                raise GraspError(f"grasp {self.label!r}: {name} must be 6 finite angles, got {q.tolist()}")
+            q.setflags(write=False)
+            object.__setattr__(self, name, q)
+
+    @property
+    def validated(self) -> bool:
+        return self.validation is not None and self.validation.passed
+
+    @property
+    def q_pregrasp_12(self) -> np.ndarray:
+        return joint_angles_12(self.q_pregrasp_rad)
+
+    @property
+    def q_grasp_12(self) -> np.ndarray:
+        return joint_angles_12(self.q_grasp_rad)
+
+    @property
+    def q_squeeze_12(self) -> np.ndarray:
+        return joint_angles_12(self.q_squeeze_rad)
+
+    def with_validation(self, validation: ValidationResult) -> "Grasp":
+        return Grasp(self.object_name, self.T_obj_palm, self.q_pregrasp_rad, self.q_grasp_rad, self.q_squeeze_rad,
+                     self.contacts, self.method, self.score, dict(self.energies), validation, self.label)

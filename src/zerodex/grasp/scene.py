@@ -1,0 +1,303 @@
+"""The MuJoCo scene where grasps are closed and validated: the RH56 on a mocap mount and one free object.
+
+The object's frame is the world frame (its free joint starts at the identity), so a palm pose in the
+object frame, `T_obj_palm`, is also the hand's pose in the world. The hand's collision meshes are
+replaced by their convex hulls (what MuJoCo collides anyway), so that a scene compiles in
+milliseconds once `HandModel` has compiled the full meshes; the visual meshes are kept only for
+rendering (`visual=True`).
+
+The hand is driven here by this package's own servos (`HandDrive`): the grasp layer may not import
+the simulator (`zerodex.sim`), and the validation protocol fixes its own drive anyway.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+import trimesh
+
+from zerodex.grasp.errors import GraspError
+from zerodex.grasp.hand_model import FINGER_NAMES, HandModel, joint_angles_12
+from zerodex.robot import HAND_DOF_NAMES, HAND_JOINTS, driver_joint, hand_description
+from zerodex.robot.mjcf import COUPLING_PREFIX, HAND_ROOT_BODY
+
+OBJECT_BODY = "object"
+GRAVITY_M_S2 = 9.81
+HULL_VERTICES = 96
+"""Vertices kept of each hand link's convex hull (robosuite's hulls have 700-1200; collision time
+grows with them): a farthest-point subset, whose hull lies inside the link's (`coarse_hull`)."""
+HAND_CONTYPE, HAND_CONAFFINITY = 2, 1
+OBJECT_CONTYPE, OBJECT_CONAFFINITY = 1, 2
+"""Collision bits: the hand collides with the object, not with itself (neither pair's bits match)."""
+DEFAULT_DENSITY_KG_M3 = 500.0
+"""Density assumed for an object whose mass is unknown (kg/m^3): between wood and water, close to
+a filled plastic container's average."""
+
+
+@dataclass(frozen=True)
+class PhysicsSettings:
+    """Contact and solver settings of the grasp scene (the validation protocol's physics).
+
+    friction: tangential, torsional, rolling coefficients on every hand and object geom (condim 6
+    keeps all three; MuJoCo takes the larger of two geoms' values).
+    """
+
+    timestep_s: float = 0.002
+    friction: tuple[float, float, float] = (0.6, 0.02, 0.0001)
+    condim: int = 6
+    impratio: float = 10.0
+    noslip_iterations: int = 0
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.timestep_s <= 0.01):
+            raise GraspError(f"physics settings: timestep_s must lie in (0, 0.01], got {self.timestep_s}")
+        if self.condim not in (1, 3, 4, 6):
+            raise GraspError(f"physics settings: condim must be 1, 3, 4 or 6, got {self.condim}")
+        if min(self.friction) < 0 or self.impratio < 1:
+            raise GraspError(f"physics settings: friction {self.friction} and impratio {self.impratio} out of range")
+
+
+@dataclass(frozen=True)
+class HandDrive:
+    """Position servos of the 6 DoF: stiffness kp (N m/rad) and torque limit (N m) per DoF, RH56 order.
+
+    The same values as the simulated hand's drive (docs/robot.md): a finger presses with at most
+    1 N m (about 10 N at the fingertip), the thumb bend with 1.5 N m.
+    """
+
+    kp: tuple[float, ...] = (5.0, 5.0, 5.0, 5.0, 8.0, 5.0)
+    force_limit_nm: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.5, 1.0)
+    damping: float = 0.2
+    armature: float = 0.002
+    coupling_solref: tuple[float, float] = (0.01, 1.0)
+
+
+@dataclass(frozen=True, eq=False)
+class GraspObject:
+    """An object to grasp, in its own frame: convex pieces (MuJoCo collides each piece's convex hull).
+
+    density_kg_m3 turns the pieces' volume into a mass (the pipeline knows no masses).
+    """
+
+    name: str
+    pieces_obj: tuple[trimesh.Trimesh, ...]
+    density_kg_m3: float = DEFAULT_DENSITY_KG_M3
+    _hulls: tuple[trimesh.Trimesh, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            raise GraspError("grasp object: name must not be empty")
+        if not self.pieces_obj:
+            raise GraspError(f"grasp object {self.name!r}: no pieces")
+        if not (self.density_kg_m3 > 0 and np.isfinite(self.density_kg_m3)):
+            raise GraspError(f"grasp object {self.name!r}: density must be positive, got {self.density_kg_m3}")
+        hulls = []
+        for i, piece in enumerate(self.pieces_obj):
+            v = np.asarray(piece.vertices, dtype=np.float64)
+            if len(v) < 4 or not np.all(np.isfinite(v)):
+                raise GraspError(f"grasp object {self.name!r}: piece {i} has {len(v)} vertices or non-finite ones")
+            try:
+                hull = trimesh.convex.convex_hull(v)
+            except Exception as exc:  # qhull refuses coplanar points
+                raise GraspError(f"grasp object {self.name!r}: piece {i} is flat (no hull: {exc})") from None
+            if hull.volume <= 1e-9:
+                raise GraspError(f"grasp object {self.name!r}: piece {i} is flat (hull volume {hull.volume:.2e} m^3)")
+            hulls.append(hull)
+        object.__setattr__(self, "pieces_obj", tuple(self.pieces_obj))
+        object.__setattr__(self, "_hulls", tuple(hulls))
+
+    @classmethod
+    def from_mesh(cls, name: str, mesh_obj: trimesh.Trimesh, density_kg_m3: float = DEFAULT_DENSITY_KG_M3) -> "GraspObject":
+        """One piece: the mesh's convex hull (right for convex objects such as cans and boxes)."""
+        return cls(name, (mesh_obj,), density_kg_m3)
+
+    @property
+    def hulls_obj(self) -> tuple[trimesh.Trimesh, ...]:
+        return self._hulls
+
+    @property
+    def volume_m3(self) -> float:
+        return float(sum(h.volume for h in self._hulls))
+
+    @property
+    def mass_kg(self) -> float:
+        return self.volume_m3 * self.density_kg_m3
+
+    @property
+    def size_m(self) -> float:
+        """Half the largest extent of the object's bounding box (metres): the lever of the test torque."""
+        v = np.concatenate([h.vertices for h in self._hulls])
+        return float(0.5 * np.max(v.max(axis=0) - v.min(axis=0)))
+
+    def surface_points(self, count: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """(count, 3) area-weighted samples on the pieces' hull surfaces and (count, 3) outward normals."""
+        mesh = trimesh.util.concatenate(list(self._hulls))
+        p, fi = trimesh.sample.sample_surface(mesh, count, seed=seed)
+        return np.asarray(p), np.asarray(mesh.face_normals[fi])
+
+
+class GraspScene:
+    """One object (free, frame = world at the start) and the hand on a mocap mount, gravity off."""
+
+    def __init__(self, obj: GraspObject, hand: HandModel | None = None, physics: PhysicsSettings = PhysicsSettings(),
+                 drive: HandDrive = HandDrive(), visual: bool = False) -> None:
+        self.object = obj
+        self.hand = hand or HandModel.load()
+        self.physics = physics
+        spec = _hand_spec(self.hand, physics, drive, visual)
+        body = spec.worldbody.add_body(name=OBJECT_BODY)
+        body.add_freejoint(name="object_root")
+        for i, hull in enumerate(obj.hulls_obj):
+            spec.add_mesh(name=f"object_piece_{i:03d}", uservert=np.asarray(hull.vertices).flatten().tolist())
+            body.add_geom(name=f"object_piece_{i:03d}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"object_piece_{i:03d}",
+                          density=obj.density_kg_m3, contype=OBJECT_CONTYPE, conaffinity=OBJECT_CONAFFINITY, condim=physics.condim, friction=list(physics.friction),
+                          rgba=[0.85, 0.55, 0.2, 1.0])
+        self.model: mujoco.MjModel = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.object_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
+        self.object_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] == self.object_body])
+        self._object_qpos = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object_root")])
+        self._mocap = int(m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, HAND_ROOT_BODY)])
+        self._joint_qpos = np.array([m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j.robosuite_joint)]
+                                     for j in HAND_JOINTS])
+        self._actuators = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, dof) for dof in HAND_DOF_NAMES])
+        finger_of_body = {m.body(b).name: f for b, f in ((b, self.hand.body_finger.get(b)) for b in range(self.hand.model.nbody))}
+        hand_geoms = [g for g in range(m.ngeom) if (m.geom_contype[g] or m.geom_conaffinity[g]) and m.geom_bodyid[g] != self.object_body]
+        self.finger_geoms: dict[str, np.ndarray] = {
+            f: np.array([g for g in hand_geoms if finger_of_body.get(m.body(int(m.geom_bodyid[g])).name) == f])
+            for f in ("palm", *FINGER_NAMES)
+        }
+        self._fromto = np.zeros(6)
+        self._quat = np.zeros(4)
+
+    @property
+    def mass_kg(self) -> float:
+        """The object's mass as MuJoCo computed it from the hulls' volume and the density."""
+        return float(self.model.body_mass[self.object_body])
+
+    def set_grasp(self, T_obj_palm: np.ndarray, q6_rad: np.ndarray) -> None:
+        """Reset: object at the identity, at rest; hand at `T_obj_palm` with joints and servo targets
+        at `q6_rad`; forward kinematics and contacts computed."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        T_world_root = np.asarray(T_obj_palm, dtype=np.float64) @ self.hand._T_palm_root
+        d.mocap_pos[self._mocap] = T_world_root[:3, 3]
+        mujoco.mju_mat2Quat(self._quat, T_world_root[:3, :3].flatten())
+        d.mocap_quat[self._mocap] = self._quat
+        d.qpos[self._object_qpos:self._object_qpos + 7] = [0, 0, 0, 1, 0, 0, 0]
+        d.qpos[self._joint_qpos] = joint_angles_12(q6_rad)
+        d.ctrl[self._actuators] = q6_rad
+        mujoco.mj_forward(m, d)
+
+    def set_fingers(self, q6_rad: np.ndarray) -> None:
+        """Move only the hand's joints (kinematics, no dynamics): the object stays where it is."""
+        self.data.qpos[self._joint_qpos] = joint_angles_12(q6_rad)
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def set_ctrl(self, q6_rad: np.ndarray) -> None:
+        self.data.ctrl[self._actuators] = q6_rad
+
+    def finger_distance(self, finger: str, distmax: float = 0.05) -> float:
+        """Smallest signed distance (m) between a finger's (or the palm's) links and the object;
+        negative is penetration depth; `distmax` when farther."""
+        best = distmax
+        for g in self.finger_geoms[finger]:
+            for o in self.object_geoms:
+                best = min(best, mujoco.mj_geomDistance(self.model, self.data, int(g), int(o), distmax, self._fromto))
+        return float(best)
+
+    def distances(self, distmax: float = 0.05) -> dict[str, float]:
+        """`finger_distance` for the palm and every finger."""
+        return {f: self.finger_distance(f, distmax) for f in ("palm", *FINGER_NAMES)}
+
+    def object_pose(self) -> np.ndarray:
+        """4x4 `T_world_obj` now (the identity at the reset)."""
+        T = np.eye(4)
+        T[:3, :3] = self.data.xmat[self.object_body].reshape(3, 3)
+        T[:3, 3] = self.data.xpos[self.object_body]
+        return T
+
+    def hand_contacts(self) -> list[tuple[str, np.ndarray, np.ndarray, float]]:
+        """Active hand-object contacts: (finger, position (3,), normal into the hand (3,), distance m)."""
+        out = []
+        m, d = self.model, self.data
+        finger_of_geom = {int(g): f for f, gs in self.finger_geoms.items() for g in gs}
+        obj = set(int(g) for g in self.object_geoms)
+        for c in d.contact[: d.ncon]:
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g1 in obj and g2 in finger_of_geom:
+                out.append((finger_of_geom[g2], c.pos.copy(), c.frame[:3].copy(), float(c.dist)))
+            elif g2 in obj and g1 in finger_of_geom:
+                out.append((finger_of_geom[g1], c.pos.copy(), -c.frame[:3].copy(), float(c.dist)))
+        return out
+
+
+def coarse_hull(mesh: trimesh.Trimesh, count: int) -> trimesh.Trimesh:
+    """The convex hull of `count` of the mesh hull's vertices spread by farthest-point sampling
+    (deterministic: it starts from the vertex farthest from the centroid)."""
+    v = np.asarray(mesh.convex_hull.vertices)
+    if len(v) <= count:
+        return trimesh.convex.convex_hull(v)
+    idx = [int(np.argmax(np.linalg.norm(v - v.mean(axis=0), axis=1)))]
+    dist = np.linalg.norm(v - v[idx[0]], axis=1)
+    for _ in range(1, count):
+        i = int(np.argmax(dist))
+        idx.append(i)
+        dist = np.minimum(dist, np.linalg.norm(v - v[i], axis=1))
+    return trimesh.convex.convex_hull(v[idx])
+
+
+def _hand_spec(hand: HandModel, physics: PhysicsSettings, drive: HandDrive, visual: bool) -> mujoco.MjSpec:
+    spec = hand_description()
+    spec.option.gravity = [0.0, 0.0, 0.0]
+    spec.option.timestep = physics.timestep_s
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = physics.impratio
+    spec.option.noslip_iterations = physics.noslip_iterations
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    hulls = {hand.model.body(b).name: coarse_hull(mesh, HULL_VERTICES) for b, mesh in hand.link_meshes.items()}
+    used = set()
+    for geom in list(spec.geoms):
+        if geom.type != mujoco.mjtGeom.mjGEOM_MESH:
+            continue
+        collides = geom.contype != 0 or geom.conaffinity != 0
+        if not collides:
+            if visual:
+                used.add(geom.meshname)
+            else:
+                spec.delete(geom)
+            continue
+        body = geom.parent.name
+        name = f"hull_{body}"
+        spec.add_mesh(name=name, uservert=np.asarray(hulls[body].vertices).flatten().tolist())
+        geom.meshname = name
+        geom.pos = [0.0, 0.0, 0.0]
+        geom.quat = [1.0, 0.0, 0.0, 0.0]
+        geom.contype, geom.conaffinity = HAND_CONTYPE, HAND_CONAFFINITY
+        geom.condim = physics.condim
+        geom.friction = list(physics.friction)
+        if visual:
+            geom.group = 3
+    for mesh in list(spec.meshes):
+        if not mesh.name.startswith("hull_") and mesh.name not in used:
+            spec.delete(mesh)
+    spec.body(HAND_ROOT_BODY).mocap = True
+    for joint in HAND_JOINTS:
+        js = spec.joint(joint.robosuite_joint)
+        js.damping = np.array([drive.damping, 0.0, 0.0])
+        js.armature = drive.armature
+    for i, dof in enumerate(HAND_DOF_NAMES):
+        drv = driver_joint(dof)
+        act = spec.add_actuator(name=dof, target=drv.robosuite_joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_position(kp=drive.kp[i])
+        act.ctrlrange = np.array(drv.range_rad)
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = np.array([-drive.force_limit_nm[i], drive.force_limit_nm[i]])
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    for eq in spec.equalities:
+        if eq.name.startswith(COUPLING_PREFIX):
+            eq.solref = np.array(drive.coupling_solref)
+    return spec

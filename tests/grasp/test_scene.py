@@ -1,0 +1,64 @@
+import numpy as np
+import pytest
+import trimesh
+
+from tests.grasp.helpers import CAN_RADIUS_M, can_object, wrap_pose
+from zerodex.grasp.errors import GraspError
+from zerodex.grasp.hand_model import HandModel, command_from_normalized
+from zerodex.grasp.scene import GraspObject, GraspScene, PhysicsSettings, coarse_hull
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return GraspScene(can_object(), HandModel.load())
+
+
+def test_object_mass_is_hull_volume_times_density(scene):
+    obj = scene.object
+    expected = np.pi * CAN_RADIUS_M ** 2 * 0.12 * obj.density_kg_m3
+    assert obj.mass_kg == pytest.approx(expected, rel=0.01)  # 32-sided prism vs cylinder
+    assert scene.mass_kg == pytest.approx(obj.mass_kg, rel=1e-6)
+    assert obj.size_m == pytest.approx(0.06)
+
+
+def test_object_rejects_empty_flat_or_massless_input():
+    with pytest.raises(GraspError, match="no pieces"):
+        GraspObject("x", ())
+    with pytest.raises(GraspError, match="flat"):
+        GraspObject.from_mesh("x", trimesh.creation.box(extents=[0.1, 0.1, 0.0]))
+    with pytest.raises(GraspError, match="density"):
+        GraspObject.from_mesh("x", trimesh.creation.box(), density_kg_m3=0.0)
+    with pytest.raises(GraspError, match="condim"):
+        PhysicsSettings(condim=2)
+
+
+def test_scene_uses_the_protocol_physics_and_no_hand_self_collision(scene):
+    m = scene.model
+    assert m.opt.gravity.tolist() == [0.0, 0.0, 0.0]
+    assert m.opt.cone == 1 and m.opt.impratio == 10.0  # elliptic cones
+    hand_geoms = np.concatenate(list(scene.finger_geoms.values()))
+    for g in hand_geoms:
+        assert m.geom_friction[g].tolist() == pytest.approx([0.6, 0.02, 0.0001])
+        for h in hand_geoms:
+            assert not (m.geom_contype[g] & m.geom_conaffinity[h])
+        assert m.geom_contype[g] & m.geom_conaffinity[scene.object_geoms[0]]
+
+
+def test_distances_see_touch_separation_and_penetration(scene):
+    q = command_from_normalized(np.array([0, 0, 0, 0, 0, 0.3]))
+    scene.set_grasp(wrap_pose(offset_m=0.0), q)
+    assert abs(scene.finger_distance("palm")) < 0.004  # flat palm on the side of the can (coarse palm hull)
+    scene.set_grasp(wrap_pose(offset_m=0.05), q)
+    assert scene.finger_distance("palm") == pytest.approx(0.05, abs=0.004)
+    scene.set_grasp(wrap_pose(offset_m=-0.02), q)
+    assert scene.finger_distance("palm") == pytest.approx(-0.02, abs=0.004)
+
+
+def test_coarse_hull_lies_inside_the_finger_links_within_1_5_mm():
+    hand = HandModel.load()
+    for body, mesh in hand.link_meshes.items():
+        if hand.body_finger[body] == "palm":
+            continue
+        full = mesh.convex_hull
+        d = trimesh.proximity.signed_distance(coarse_hull(mesh, 96), full.vertices)  # > 0 inside
+        assert -d.min() < 0.0015
