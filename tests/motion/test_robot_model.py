@@ -105,3 +105,35 @@ def test_bad_inputs_raise_motion_errors(scene):
 def test_table_box_top_face_is_at_the_given_height():
     box = table_box(0.75, (0.6, 0.45), 0.04)
     assert box.T_world_box[2, 3] + box.half_extents_m[2] == pytest.approx(0.75)
+
+
+# UFactory's xArm7 kinematic parameters (its published DH table, metres): d1, d3, a3, a4, d5, a6, d7.
+XARM7_DH_M = {"d1": 0.267, "d3": 0.293, "a3": 0.0525, "a4": 0.0775, "d5": 0.3425, "a6": 0.076, "d7": 0.097}
+
+
+def test_link_origins_keep_the_published_offsets_at_random_configurations():
+    import mujoco
+
+    pm = planning_model()
+    m, d = pm.model, pm.data
+    rng = np.random.default_rng(0)
+    dh = XARM7_DH_M
+
+    def origin(name):
+        return d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot/" + name)].copy()
+
+    expected = {
+        ("base", "link1"): dh["d1"],
+        ("link2", "link3"): dh["d3"],
+        ("link3", "link4"): dh["a3"],
+        ("link4", "link5"): float(np.hypot(dh["a4"], dh["d5"])),
+        ("link6", "link7"): float(np.hypot(dh["a6"], dh["d7"])),
+    }
+    for _ in range(20):
+        q = rng.uniform(pm.limits.lower_rad, pm.limits.upper_rad)
+        pm.T_world_palm(q)  # runs the kinematics
+        for (a, b), length in expected.items():
+            assert np.linalg.norm(origin(b) - origin(a)) == pytest.approx(length, abs=1e-6)
+        # Joints 1 and 2 share their origin; so do 5 and 6 (spherical-ish shoulder and wrist offsets).
+        assert np.linalg.norm(origin("link2") - origin("link1")) == pytest.approx(0.0, abs=1e-9)
+        assert np.linalg.norm(origin("link6") - origin("link5")) == pytest.approx(0.0, abs=1e-9)

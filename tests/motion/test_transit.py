@@ -68,3 +68,12 @@ def test_settings_and_inputs_are_validated(ends):
         TransitSettings(time_limit_s=0.0)
     with pytest.raises(MotionError, match="7 finite"):
         plan_transit(free, qa, np.zeros(3))
+
+
+def test_no_time_left_for_the_planner_is_no_path(ends):
+    free, qa, qb = ends
+    palm = free.T_world_palm(free.home_q_arm_rad)[:3, 3]
+    post = box_object("post", (palm[0], palm[1], palm[2] - 0.05), (0.06, 0.06, 0.30), fixed=True)
+    pm = planning_model([table(), post])
+    result = plan_transit(pm, qa, qb, settings=TransitSettings(time_limit_s=1e-6))
+    assert isinstance(result, Infeasible) and result.reason == "no_path" and result.waypoint is None

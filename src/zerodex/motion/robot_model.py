@@ -307,9 +307,6 @@ class PlanningModel:
                     best = min(best, float(d))
         return best
 
-    def object_names(self) -> tuple[str, ...]:
-        return self.obstacle_names
-
     # --- helpers ------------------------------------------------------------------------
 
     def _apply_mode(self, mode: CollisionMode) -> None:
