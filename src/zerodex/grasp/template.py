@@ -1,0 +1,261 @@
+"""The cylindrical template sampler: wrap the hand around a handle-like affordance region.
+
+`fit_cylinder` fits a cylinder to the region (axis, radius, extent, a quality score that decides
+whether the region is handle-like). `sample_template_grasps` places the palm on surface points q
+near the region's centre, at q + d n (n the outward normal there, d in `TemplateSettings.offsets_m`),
+the palm's approach axis (+z) along -n, its lateral axis (+y) along the cylinder axis turned by K
+angles about n (and the mirrored wrap, the same turned by 180 degrees), the thumb at a few
+opposition angles; closes each finger until contact (`closing.close_fingers`), squeezes by a small
+margin, and validates the best candidates (`validation.validate_grasp`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from zerodex.grasp.closing import ClosingSettings, close_fingers
+from zerodex.grasp.errors import GraspError
+from zerodex.grasp.grasp import Grasp, GraspContact
+from zerodex.grasp.hand_model import FINGER_NAMES, command_from_normalized
+from zerodex.grasp.scene import GraspScene
+from zerodex.grasp.validation import ValidationProtocol, validate_grasp
+
+#: Radii (m) the RH56 can wrap: below, the fingers meet before touching; above, they cannot reach round.
+HANDLE_RADIUS_RANGE_M = (0.008, 0.06)
+#: A region shorter than this along its axis (m) is no handle for a four-finger wrap.
+MIN_HANDLE_EXTENT_M = 0.015
+#: Quality above which a region counts as handle-like.
+HANDLE_QUALITY = 0.5
+#: The radial residual (as a fraction of the radius) at which the quality's fit factor reaches 0.
+RESIDUAL_SCALE = 0.25
+AZIMUTH_BINS = 12
+
+
+@dataclass(frozen=True)
+class CylinderFit:
+    """A cylinder fitted to region points (object frame).
+
+    axis_obj (3,) unit; centre_obj (3,) on the axis, at the middle of the region's extent;
+    radius_m; extent_m along the axis; residual_m: RMS of |distance to axis| - radius;
+    coverage: fraction of `AZIMUTH_BINS` azimuth sectors holding region points;
+    quality in 0..1 (fit x radius in range x extent); handle_like: quality >= HANDLE_QUALITY.
+    """
+
+    axis_obj: np.ndarray
+    centre_obj: np.ndarray
+    radius_m: float
+    extent_m: float
+    residual_m: float
+    coverage: float
+    quality: float
+    handle_like: bool
+
+    def radial_obj(self, p_obj: np.ndarray) -> np.ndarray:
+        """(N, 3) unit directions from the axis to `p_obj` (perpendicular to the axis)."""
+        rel = np.atleast_2d(p_obj) - self.centre_obj
+        rel = rel - np.outer(rel @ self.axis_obj, self.axis_obj)
+        return rel / np.maximum(np.linalg.norm(rel, axis=1, keepdims=True), 1e-12)
+
+
+def fit_cylinder(points_obj: np.ndarray, normals_obj: np.ndarray | None = None) -> CylinderFit:
+    """Fit a cylinder to (N, 3) region points, with their (N, 3) outward normals when known.
+
+    Axis: with normals, the direction least present among them (the smallest principal direction of
+    the normals, which are perpendicular to a cylinder's axis); without, the points' first principal
+    direction (PCA). Radius and axis position: an algebraic circle fit of the points projected along
+    the axis. Quality: max(0, 1 - residual / (RESIDUAL_SCALE x radius)), times 0 when the radius is
+    outside HANDLE_RADIUS_RANGE_M or the extent below MIN_HANDLE_EXTENT_M.
+    """
+    p = _points(points_obj, "region points")
+    if len(p) < 6:
+        raise GraspError(f"cylinder fit: need at least 6 region points, got {len(p)}")
+    if normals_obj is not None:
+        n = _points(normals_obj, "region normals")
+        if n.shape != p.shape:
+            raise GraspError(f"cylinder fit: {len(n)} normals for {len(p)} points")
+        n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+        w, V = np.linalg.eigh(n.T @ n)
+        axis = V[:, 0]
+    else:
+        centred = p - p.mean(axis=0)
+        w, V = np.linalg.eigh(centred.T @ centred)
+        axis = V[:, 2]
+    u = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    xy = np.stack([p @ u, p @ v], axis=1)
+    A = np.column_stack([2 * xy, np.ones(len(p))])
+    sol, *_ = np.linalg.lstsq(A, (xy ** 2).sum(axis=1), rcond=None)
+    c2 = sol[:2]
+    radius = float(np.sqrt(max(sol[2] + c2 @ c2, 1e-12)))
+    r_pts = np.linalg.norm(xy - c2, axis=1)
+    residual = float(np.sqrt(np.mean((r_pts - radius) ** 2)))
+    t = p @ axis
+    extent = float(t.max() - t.min())
+    centre = c2[0] * u + c2[1] * v + 0.5 * (t.max() + t.min()) * axis
+    az = np.arctan2(xy[:, 1] - c2[1], xy[:, 0] - c2[0])
+    coverage = len(np.unique(np.floor((az + np.pi) / (2 * np.pi) * AZIMUTH_BINS))) / AZIMUTH_BINS
+    fit = max(0.0, 1.0 - residual / (RESIDUAL_SCALE * radius))
+    ok = HANDLE_RADIUS_RANGE_M[0] <= radius <= HANDLE_RADIUS_RANGE_M[1] and extent >= MIN_HANDLE_EXTENT_M
+    quality = fit if ok else 0.0
+    return CylinderFit(axis, centre, radius, extent, residual, coverage, quality, quality >= HANDLE_QUALITY)
+
+
+@dataclass(frozen=True)
+class TemplateSettings:
+    """The template's sampling grid and budget.
+
+    surface_points: how many q near the region's centre (spread by farthest-point sampling among the
+    region points within `central_band_m` of the centre along the axis); offsets_m: palm stand-off
+    d; rotations_deg: turns of the lateral axis about n (each also mirrored, +180 degrees);
+    thumb_rotations_01: thumb opposition at the pregrasp (normalized); max_validations: how many
+    candidates, best first, go through the physics validation (0: none).
+    """
+
+    surface_points: int = 3
+    central_band_m: float = 0.02
+    offsets_m: tuple[float, ...] = (0.0, 0.01, 0.02, 0.03)
+    rotations_deg: tuple[float, ...] = (0.0, 30.0, 60.0, 90.0, 120.0, 150.0)
+    mirrored: bool = True
+    thumb_rotations_01: tuple[float, ...] = (0.3, 0.6)
+    max_pregrasp_penetration_m: float = 0.001
+    max_validations: int = 8
+    closing: ClosingSettings = ClosingSettings()
+    protocol: ValidationProtocol = ValidationProtocol()
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class TemplateResult:
+    """The sampler's output: the fit, the grasps (closed candidates, best first; the first
+    `max_validations` carry their validation), and counts and times (s) of each stage."""
+
+    fit: CylinderFit
+    grasps: tuple[Grasp, ...]
+    poses_tried: int
+    pregrasp_rejected: int
+    generate_s: float
+    validate_s: float
+
+    @property
+    def validated(self) -> tuple[Grasp, ...]:
+        return tuple(g for g in self.grasps if g.validated)
+
+
+def template_poses(fit: CylinderFit, points_obj: np.ndarray, normals_obj: np.ndarray | None,
+                   settings: TemplateSettings = TemplateSettings()) -> list[tuple[np.ndarray, str]]:
+    """Palm poses `T_obj_palm` of the template, each with a label ("q0 d10mm r30 m"), before the thumb
+    choice. n is the cylinder's radial direction when the region is handle-like, else the point's normal."""
+    p = _points(points_obj, "region points")
+    t = (p - fit.centre_obj) @ fit.axis_obj
+    band = np.flatnonzero(np.abs(t) <= settings.central_band_m)
+    if len(band) == 0:
+        band = np.argsort(np.abs(t))[:1]
+    rng = np.random.default_rng(settings.seed)
+    chosen = band[_spread(p[band], min(settings.surface_points, len(band)), rng)]
+    poses = []
+    for i, j in enumerate(chosen):
+        q = p[j]
+        if fit.handle_like or normals_obj is None:
+            n = fit.radial_obj(q)[0]
+        else:
+            n = np.asarray(normals_obj[j], dtype=np.float64)
+            n = n / np.linalg.norm(n)
+        z = -n
+        y0 = fit.axis_obj - (fit.axis_obj @ z) * z
+        if np.linalg.norm(y0) < 1e-6:  # normal along the axis (an end cap): any lateral direction
+            y0 = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+        y0 /= np.linalg.norm(y0)
+        x0 = np.cross(y0, z)
+        angles = list(settings.rotations_deg) + ([a + 180.0 for a in settings.rotations_deg] if settings.mirrored else [])
+        for d in settings.offsets_m:
+            for a in angles:
+                c, s = np.cos(np.radians(a)), np.sin(np.radians(a))
+                x = c * x0 - s * y0
+                y = np.cross(z, x)
+                T = np.eye(4)
+                T[:3, 0], T[:3, 1], T[:3, 2] = x, y, z
+                T[:3, 3] = q + d * n
+                poses.append((T, f"q{i} d{d * 1000:.0f}mm r{a % 360:.0f}"))
+    return poses
+
+
+def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_obj: np.ndarray | None = None,
+                           settings: TemplateSettings = TemplateSettings()) -> TemplateResult:
+    """Template grasps of `scene`'s object on the region (object frame), best first.
+
+    Score of a closed candidate: 2 when the thumb touches, plus the number of other fingers touching,
+    minus the penetration in cm; ties keep the sampling order.
+    """
+    t0 = time.perf_counter()
+    fit = fit_cylinder(points_obj, normals_obj)
+    candidates: list[Grasp] = []
+    rejected = 0
+    tried = 0
+    for T, label in template_poses(fit, points_obj, normals_obj, settings):
+        for thumb in settings.thumb_rotations_01:
+            tried += 1
+            q_pre = command_from_normalized(np.array([0.0, 0.0, 0.0, 0.0, 0.0, thumb]))
+            scene.set_grasp(T, q_pre)
+            if min(scene.distances(distmax=0.01).values()) < -settings.max_pregrasp_penetration_m:
+                rejected += 1
+                continue
+            closed = close_fingers(scene, T, q_pre, settings.closing)
+            dist = scene.distances(distmax=0.01)
+            contacts = tuple(_contacts(scene, dist))
+            touching = [f for f in FINGER_NAMES if dist[f] <= settings.protocol.touch_tolerance_m]
+            penetration = max(0.0, -min(dist.values()))
+            score = (2.0 if "thumb" in touching else 0.0) + sum(f != "thumb" for f in touching) - 100.0 * penetration
+            candidates.append(Grasp(scene.object.name, T, q_pre, closed.q_grasp_rad, closed.q_squeeze_rad, contacts,
+                                    "template", float(score), {}, None, f"{label} t{thumb:.1f}"))
+    order = sorted(range(len(candidates)), key=lambda i: -candidates[i].score)
+    ranked = [candidates[i] for i in order]
+    t1 = time.perf_counter()
+    out = []
+    for i, g in enumerate(ranked):
+        if i < settings.max_validations:
+            g = g.with_validation(validate_grasp(scene, g.T_obj_palm, g.q_grasp_rad, g.q_squeeze_rad, settings.protocol))
+        out.append(g)
+    t2 = time.perf_counter()
+    return TemplateResult(fit, tuple(out), tried, rejected, t1 - t0, t2 - t1)
+
+
+def _contacts(scene: GraspScene, dist: dict[str, float]) -> list[GraspContact]:
+    """The closest point pair of each finger (and the palm) within 2 mm of the object, on the object."""
+    out = []
+    fromto = np.zeros(6)
+    for finger, gs in scene.finger_geoms.items():
+        if dist[finger] > 0.002:
+            continue
+        best, best_ft = np.inf, None
+        for g in gs:
+            for o in scene.object_geoms:
+                dd = mujoco.mj_geomDistance(scene.model, scene.data, int(g), int(o), 0.01, fromto)
+                if dd < best:
+                    best, best_ft = dd, fromto.copy()
+        p_obj = best_ft[3:]
+        n = best_ft[:3] - best_ft[3:]
+        n = n / np.linalg.norm(n) if best > 1e-6 else -(n / max(np.linalg.norm(n), 1e-12))
+        out.append(GraspContact(finger, tuple(p_obj), tuple(n), float(best)))
+    return out
+
+
+def _points(a: np.ndarray, what: str) -> np.ndarray:
+    p = np.asarray(a, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
+        raise GraspError(f"{what}: expected finite (N, 3) values, got shape {p.shape}")
+    return p
+
+
+def _spread(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    idx = [int(rng.integers(len(points)))]
+    dist = np.linalg.norm(points - points[idx[0]], axis=1)
+    for _ in range(1, k):
+        i = int(np.argmax(dist))
+        idx.append(i)
+        dist = np.minimum(dist, np.linalg.norm(points - points[i], axis=1))
+    return np.array(idx)

@@ -1,0 +1,97 @@
+import numpy as np
+import pytest
+import trimesh
+
+from tests.grasp.helpers import CAN_RADIUS_M, can_object, can_side_region
+from zerodex.grasp.errors import GraspError
+from zerodex.grasp.hand_model import HandModel
+from zerodex.grasp.scene import GraspObject, GraspScene
+from zerodex.grasp.template import TemplateSettings, fit_cylinder, sample_template_grasps, template_poses
+from zerodex.grasp.validation import ValidationProtocol
+
+
+def _handle(radius, length, axis, seed=100):
+    rng = np.random.default_rng(seed)
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    u = np.cross(a, [1, 0, 0] if abs(a[0]) < 0.9 else [0, 1, 0])
+    u /= np.linalg.norm(u)
+    v = np.cross(a, u)
+    th = rng.uniform(0, 2 * np.pi, 400)
+    t = rng.uniform(-length / 2, length / 2, 400)
+    n = np.outer(np.cos(th), u) + np.outer(np.sin(th), v)
+    return np.array([0.1, -0.2, 0.3]) + radius * n + np.outer(t, a), n
+
+
+@pytest.mark.parametrize("radius,axis", [(0.015, (0, 0, 1)), (0.03, (1, 1, 0)), (0.045, (0.2, -1, 0.4))])
+def test_fit_recovers_axis_radius_and_calls_it_handle_like(radius, axis):
+    p, n = _handle(radius, 0.08, axis)
+    # without normals the axis is the points' principal direction: only for long handles
+    for normals in (n, None) if radius < 0.02 else (n,):
+        fit = fit_cylinder(p, normals)
+        a = np.asarray(axis, float) / np.linalg.norm(axis)
+        assert abs(fit.axis_obj @ a) > 0.999
+        assert fit.radius_m == pytest.approx(radius, rel=1e-3)
+        assert fit.extent_m == pytest.approx(0.08, abs=0.005)
+        assert fit.handle_like and fit.quality > 0.9 and fit.coverage == 1.0
+
+
+def test_a_flat_face_or_a_thick_drum_is_not_handle_like():
+    box = trimesh.creation.box(extents=[0.2, 0.15, 0.02])
+    p, fi = trimesh.sample.sample_surface(box, 500, seed=100)
+    n = box.face_normals[fi]
+    top = n[:, 2] > 0.9
+    assert not fit_cylinder(p[top], n[top]).handle_like
+    p, n = _handle(0.12, 0.1, (0, 0, 1))
+    assert not fit_cylinder(p, n).handle_like  # too wide for the hand to wrap
+    with pytest.raises(GraspError, match="at least 6"):
+        fit_cylinder(p[:3], n[:3])
+
+
+def test_template_poses_face_the_surface_from_outside_at_the_stated_offsets():
+    obj = can_object()
+    p, n = can_side_region(obj)
+    fit = fit_cylinder(p, n)
+    s = TemplateSettings(surface_points=2)
+    poses = template_poses(fit, p, n, s)
+    assert len(poses) == 2 * len(s.offsets_m) * len(s.rotations_deg) * 2
+    for T, label in poses:
+        z = T[:3, 2]
+        radial = fit.radial_obj(T[:3, 3])[0]
+        assert z @ radial == pytest.approx(-1.0, abs=1e-9)  # approach along -n
+        turn = float(label.split(" r")[1])
+        assert T[:3, 1] @ fit.axis_obj == pytest.approx(np.cos(np.radians(turn)), abs=1e-9)  # lateral axis turned about n
+        r = np.linalg.norm(T[:2, 3])
+        assert any(r == pytest.approx(CAN_RADIUS_M + d, abs=1e-3) for d in s.offsets_m), label
+
+
+def test_template_finds_a_validated_wrap_on_a_can():
+    obj = can_object()
+    scene = GraspScene(obj, HandModel.load())
+    p, n = can_side_region(obj)
+    settings = TemplateSettings(surface_points=1, offsets_m=(0.01, 0.02), rotations_deg=(30.0, 60.0, 90.0),
+                                mirrored=False, thumb_rotations_01=(0.3,), max_validations=3,
+                                protocol=ValidationProtocol(duration_s=0.3))
+    result = sample_template_grasps(scene, p, n, settings)
+    assert result.fit.handle_like
+    assert result.poses_tried == 6
+    assert len(result.validated) >= 1
+    best = result.validated[0]
+    assert best.object_name == "can" and best.method == "template"
+    assert {c.finger for c in best.contacts} >= {"thumb", "index"}
+    assert best.q_grasp_12.shape == (12,) and np.all(best.q_squeeze_rad >= best.q_grasp_rad)
+    scores = [g.score for g in result.grasps]
+    assert scores == sorted(scores, reverse=True)
+
+
+def test_template_on_an_object_out_of_reach_yields_no_validated_grasp():
+    # a drum far wider than the hand: the fit says not handle-like and nothing holds
+    drum = GraspObject.from_mesh("drum", trimesh.creation.cylinder(radius=0.15, height=0.1, sections=48))
+    scene = GraspScene(drum, HandModel.load())
+    p, n = drum.surface_points(2000, seed=100)
+    side = np.abs(n[:, 2]) < 0.1
+    settings = TemplateSettings(surface_points=1, offsets_m=(0.01,), rotations_deg=(60.0,), mirrored=False,
+                                thumb_rotations_01=(0.3,), max_validations=2, protocol=ValidationProtocol(duration_s=0.3))
+    result = sample_template_grasps(scene, p[side], n[side], settings)
+    assert not result.fit.handle_like
+    assert result.validated == ()
+    assert all(g.validation.reason for g in result.grasps[:2])
