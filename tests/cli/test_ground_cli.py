@@ -30,8 +30,19 @@ def test_demo_writes_the_run_directory_and_prints_its_path_last(demo_run):
     doc = json.loads((out / "grounding.json").read_text())
     assert doc["vlm"]["simulated"] is True and len(doc["views"]) == 3
     assert len(list((out / "overlays").glob("*.png"))) == 3
-    grasp = next(e for e in doc["errors_vs_ground_truth"] if e["label"] == "GRASP")
-    assert grasp["error_m"] is not None and grasp["error_m"] < 0.10
+    assert all(e["error_m"] is not None and e["error_m"] < 0.05 for e in doc["errors_vs_ground_truth"]), doc["errors_vs_ground_truth"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 5, 7])
+def test_demo_grounds_every_keypoint_within_5_cm_with_3_views(seed, tmp_path):
+    # Seeds where the only wide voter ('left') declines the grasp point: a fallback must ground it.
+    result = runner.invoke(app, ["demo", "--views", "3", "--seed", str(seed), "--out", str(tmp_path / "run"), "--json"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    errors = doc["errors_vs_ground_truth"]
+    assert errors and all(e["error_m"] is not None and e["error_m"] < 0.05 for e in errors), errors
+    assert all(k["confidence"] > 0 for k in doc["keypoints"])
 
 
 @pytest.mark.slow
@@ -41,7 +52,7 @@ def test_ground_on_a_saved_simulated_capture_with_json(demo_run, tmp_path):
     assert result.exit_code == 0, result.output
     doc = json.loads(result.stdout)
     assert len(doc["views"]) == 2
-    assert doc["keypoints"] and all(k["method"] in ("triangulation", "ray_voting", "failed") for k in doc["keypoints"])
+    assert doc["keypoints"] and all(k["method"] in ("triangulation", "ray_voting", "depth", "failed") for k in doc["keypoints"])
     assert (tmp_path / "g" / "grounding.json").exists()
 
 
