@@ -267,6 +267,8 @@ def _hand_spec(hand: HandModel, physics: PhysicsSettings, drive: HandDrive, visu
         if not collides:
             if visual:
                 used.add(geom.meshname)
+                geom.material = ""
+                geom.rgba = [0.75, 0.75, 0.78, 1.0]
             else:
                 spec.delete(geom)
             continue
@@ -284,6 +286,11 @@ def _hand_spec(hand: HandModel, physics: PhysicsSettings, drive: HandDrive, visu
     for mesh in list(spec.meshes):
         if not mesh.name.startswith("hull_") and mesh.name not in used:
             spec.delete(mesh)
+    if visual:
+        spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+        spec.visual.headlight.diffuse = [0.6, 0.6, 0.6]
+        spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                         rgb1=[0.55, 0.65, 0.8], rgb2=[0.15, 0.15, 0.2], width=64, height=64)
     spec.body(HAND_ROOT_BODY).mocap = True
     for joint in HAND_JOINTS:
         js = spec.joint(joint.robosuite_joint)
