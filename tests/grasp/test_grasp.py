@@ -1,0 +1,30 @@
+import numpy as np
+import pytest
+
+from zerodex.grasp.errors import GraspError
+from zerodex.grasp.grasp import Grasp
+from zerodex.grasp.hand_model import joint_angles_12
+
+
+def _grasp(**kw):
+    args = dict(object_name="can", T_obj_palm=np.eye(4), q_pregrasp_rad=np.zeros(6), q_grasp_rad=np.full(6, 0.3),
+                q_squeeze_rad=np.full(6, 0.4), contacts=(), method="template", score=1.0)
+    args.update(kw)
+    return Grasp(**args)
+
+
+def test_grasp_gives_twelve_joint_vectors_and_is_read_only():
+    g = _grasp()
+    assert np.allclose(g.q_grasp_12, joint_angles_12(np.full(6, 0.3)))
+    assert g.q_squeeze_12.shape == (12,) and not g.validated
+    with pytest.raises(ValueError):
+        g.q_grasp_rad[0] = 1.0
+
+
+def test_grasp_rejects_a_bad_pose_or_command():
+    T = np.eye(4)
+    T[0, 0] = 2.0
+    with pytest.raises(GraspError, match="T_obj_palm"):
+        _grasp(T_obj_palm=T)
+    with pytest.raises(GraspError, match="q_grasp_rad"):
+        _grasp(q_grasp_rad=np.zeros(5))
