@@ -3,8 +3,9 @@
 Per scenario and seed (the scene's known objects only):
     tracking            the carry of the first feasible stand-in grasp, tracked by the IK
     home_to_pregrasp    transit from home to that grasp's pregrasp configuration, hand open
-    grasp_to_place      transit from the grasp to the release configuration carrying the object
-                        (over the other objects; the straight line usually sweeps through them)
+    lifted_to_place     transit carrying the object, from the carry's first configuration with the
+                        object 5 cm above its rest to the release configuration (over the other
+                        objects)
     infeasible_far      a palm line ending 1.2 m beyond the arm's reach: must be Infeasible
     infeasible_table    a palm pose 5 cm inside the table top: must be Infeasible
 A feasible answer is judged by an independent re-check at ten times the planner's resolution
@@ -39,6 +40,8 @@ PICK_SCENARIOS = ("throw_away_trash", "cluttered_precise_pick_place", "organize_
 TIME_LIMIT_S = 5.0
 INDEPENDENT_STEP_RAD = 0.001
 CLEARANCE_SAMPLES = 20
+#: The carrying transit starts once the object is this far above where it rested (m).
+LIFT_FOR_TRANSIT_M = 0.05
 
 
 @dataclass
@@ -107,13 +110,14 @@ def _run_scene(name: str, seed: int, report: MotionBenchReport) -> None:
             false_feasible=ok and _fails_independent_check(model, tracked.q_rad, carry_mode),
         ))
         q_pregrasp = plan.segment("approach").q_rad[0]
-        q_grasp = plan.segment("close").q_rad[0]
         q_release = plan.segment("release").q_rad[0]
-        for family, qa, qb, mode in (
-            ("home_to_pregrasp", home, q_pregrasp, model.default_mode()),
-            ("grasp_to_place", q_grasp, q_release, carry_mode),
-        ):
-            report.outcomes.append(_transit_outcome(model, family, qa, qb, mode, settings, seed))
+        report.outcomes.append(_transit_outcome(model, "home_to_pregrasp", home, q_pregrasp, model.default_mode(), settings, seed))
+        if ok:
+            z = problem.T_world_obj_traj[:, 2, 3]
+            k_lift = int(np.argmax(z >= z[0] + LIFT_FOR_TRANSIT_M)) if np.any(z >= z[0] + LIFT_FOR_TRANSIT_M) else 0
+            report.outcomes.append(
+                _transit_outcome(model, "lifted_to_place", tracked.q_rad[k_lift], q_release, carry_mode, settings, seed)
+            )
 
     # Infeasible by construction.
     q0 = home

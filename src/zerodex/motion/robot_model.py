@@ -367,7 +367,8 @@ class PlanningModel:
     def _carried_hit(self, mode: CollisionMode) -> Collision | None:
         """The carried object against the arm (not the hand) and the other obstacles, as geom
         distances: MuJoCo never collides a mocap body with a static one (both are welded to the
-        world), and its contacts with the hand are all allowed."""
+        world), and its contacts with the hand are all allowed. A bounding-sphere test against each
+        geom's box skips the pairs that are far apart."""
         m, d = self.model, self.data
         carried = self._obstacle_geoms[mode.attached]
         others = [(self._labels[g], g, -self.attached_tolerance_m) for g in self._arm_geom_ids]
@@ -378,14 +379,22 @@ class PlanningModel:
             if i < len(self._arm_geom_ids):
                 limit = 0.0
             for g in carried:
-                gap = np.linalg.norm(d.geom_xpos[g] - d.geom_xpos[g_other]) - m.geom_rbound[g] - m.geom_rbound[g_other]
-                if gap > 0:  # bounding spheres apart: no contact
+                if self._sphere_clears_box(int(g), int(g_other)):
                     continue
                 dist = mujoco.mj_geomDistance(m, d, int(g), int(g_other), 0.01, None)
                 if dist < limit:
                     a, b = sorted((mode.attached, label))
                     return Collision(a, b, float(dist))
         return None
+
+    def _sphere_clears_box(self, g_sphere: int, g_box: int) -> bool:
+        """True when geom `g_sphere`'s bounding sphere misses geom `g_box`'s bounding box (its
+        oriented AABB in the geom frame): then the two cannot touch."""
+        m, d = self.model, self.data
+        offset = d.geom_xpos[g_sphere] - d.geom_xpos[g_box]
+        local = d.geom_xmat[g_box].reshape(3, 3).T @ offset - m.geom_aabb[g_box, :3]
+        outside = np.maximum(np.abs(local) - m.geom_aabb[g_box, 3:], 0.0)
+        return float(outside @ outside) > float(m.geom_rbound[g_sphere]) ** 2
 
     def _threshold(self, g1: int, g2: int, mode: CollisionMode) -> float | None:
         """Distance under which the pair is a hit, or None when the pair is not checked."""

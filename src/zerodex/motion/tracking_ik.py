@@ -119,9 +119,13 @@ def track_palm_poses(
     pos_errs = np.zeros(n)
     rot_errs = np.zeros(n)
     q_prev = q_seed
+    q_before = None
+    lo, hi = model.limits.lower_rad, model.limits.upper_rad
     for k in range(n):
         iters = tolerances.seed_iterations if k == 0 else tolerances.iterations
-        q, pos_err, rot_err = solver.solve(targets[k], q_prev, iters, tolerances)
+        # Warm start at the constant-velocity prediction: one QP step then usually suffices.
+        start = q_prev if q_before is None else np.clip(2 * q_prev - q_before, lo, hi)
+        q, pos_err, rot_err = solver.solve(targets[k], start, iters, tolerances)
         if not (pos_err <= tolerances.position_m and rot_err <= tolerances.orientation_rad) and k > 0:
             # A warm start that lags (fast target) gets the full effort before it is rejected.
             q, pos_err, rot_err = solver.solve(targets[k], q, tolerances.seed_iterations, tolerances)
@@ -142,7 +146,7 @@ def track_palm_poses(
             if hit is not None:
                 return Infeasible(hit, k, detail="between waypoints")
         qs[k], pos_errs[k], rot_errs[k] = q, pos_err, rot_err
-        q_prev = q
+        q_before, q_prev = q_prev if k > 0 else None, q
     return JointTrajectory(np.arange(n) * dt_s, qs, pos_errs, rot_errs)
 
 
