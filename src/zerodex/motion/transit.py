@@ -86,11 +86,8 @@ def plan_transit(
         if hit is not None:
             return Infeasible(hit.reason, k, detail=f"the {'start' if k == 0 else 'goal'} configuration collides")
 
-    path = np.stack([q_start, q_goal])
-    if first_invalid_on_path(counter, path, settings.check_step_rad) is None:
-        bad = first_invalid_on_path(counter, path, settings.dense_step_rad)
-        if bad is None:
-            return JointPath(path, "straight", (time.perf_counter() - t0) * 1000.0, counter.count)
+    if _straight_line_is_free(counter, q_start, q_goal, settings):
+        return JointPath(np.stack([q_start, q_goal]), "straight", (time.perf_counter() - t0) * 1000.0, counter.count)
     step = settings.check_step_rad
     bad = None
     for _ in range(PLAN_ATTEMPTS):
@@ -135,6 +132,21 @@ def first_invalid_on_path(counter: "_Counter", path: np.ndarray, step_rad: float
             if why is not None:
                 return why
     return None
+
+
+def _straight_line_is_free(counter: "_Counter", q_a: np.ndarray, q_b: np.ndarray, settings: TransitSettings) -> bool:
+    """The segment checked at the planner's resolution (stopping at the first hit), then at the
+    dense one, visiting only the configurations the first pass did not."""
+    span = float(np.max(np.abs(q_b - q_a)))
+    n = max(1, int(math.ceil(span / settings.check_step_rad)))
+    refine = max(1, int(math.ceil(settings.check_step_rad / settings.dense_step_rad)))
+    for i in range(n + 1):
+        if not counter.valid(q_a + (q_b - q_a) * (i / n)):
+            return False
+    for i in range(n * refine + 1):
+        if i % refine and not counter.valid(q_a + (q_b - q_a) * (i / (n * refine))):
+            return False
+    return True
 
 
 class _Counter:
