@@ -6,6 +6,8 @@ Per scenario and seed (the scene's known objects only):
     lifted_to_place     transit carrying the object, from the carry's first configuration with the
                         object 5 cm above its rest to the release configuration (over the other
                         objects)
+    select_grasp_50     select_grasp over 50 stand-in candidates on the transfer resampled to 100
+                        waypoints (the time to the first feasible plan, rejections included)
     infeasible_far      a palm line ending 1.2 m beyond the arm's reach: must be Infeasible
     infeasible_table    a palm pose 5 cm inside the table top: must be Infeasible
 A feasible answer is judged by an independent re-check at ten times the planner's resolution
@@ -22,7 +24,7 @@ from typing import Callable
 
 import numpy as np
 
-from zerodex.bench.motion_problems import scenario_problem
+from zerodex.bench.motion_problems import scenario_problem, top_down_candidates
 from zerodex.motion import (
     CollisionMode,
     Infeasible,
@@ -40,6 +42,8 @@ PICK_SCENARIOS = ("throw_away_trash", "cluttered_precise_pick_place", "organize_
 TIME_LIMIT_S = 5.0
 INDEPENDENT_STEP_RAD = 0.001
 CLEARANCE_SAMPLES = 20
+#: Waypoints of the trajectory select_grasp is timed on (50 candidates: 25 yaws x 2 pitches).
+SELECT_WAYPOINTS = 100
 #: The carrying transit starts once the object is this far above where it rested (m).
 LIFT_FOR_TRANSIT_M = 0.05
 
@@ -119,6 +123,19 @@ def _run_scene(name: str, seed: int, report: MotionBenchReport) -> None:
                 _transit_outcome(model, "lifted_to_place", tracked.q_rad[k_lift], q_release, carry_mode, settings, seed)
             )
 
+    # select_grasp over 50 candidates on a 100-waypoint trajectory (the issue's goal: under 2 s).
+    obj_known = {o.name: o for o in problem.known}[problem.object_name]
+    table_top_z = {o.name: o for o in problem.known}["table"].mesh_world().vertices[:, 2].max()
+    many = top_down_candidates(obj_known, n_yaw=25, table_top_z_m=float(table_top_z))
+    traj100 = _resample(problem.T_world_obj_traj, SELECT_WAYPOINTS)
+    duration = (len(problem.T_world_obj_traj) - 1) * problem.dt_s
+    t0, c0 = time.perf_counter(), time.process_time()
+    sel50 = select_grasp(many, model, problem.object_name, traj100, duration / (SELECT_WAYPOINTS - 1))
+    report.outcomes.append(Outcome(
+        "select_grasp_50", "mink+rrtconnect", True, sel50.feasible, (time.perf_counter() - t0) * 1000.0,
+        cpu_ms=(time.process_time() - c0) * 1000.0, note=f"{len(sel50.rejected)} rejected",
+    ))
+
     # Infeasible by construction.
     q0 = home
     T_home = model.T_world_palm(q0)
@@ -159,6 +176,17 @@ def _transit_outcome(model, family, qa, qb, mode, settings, seed) -> Outcome:
         false_feasible=_fails_independent_check(model, path.q_rad, mode),
         path_length_rad=path.length_rad, min_clearance_mm=clearance * 1000.0, note=path.planner,
     )
+
+
+def _resample(T_traj: np.ndarray, n: int) -> np.ndarray:
+    """(n, 4, 4) poses along a trajectory by linear interpolation of the positions (the stand-in
+    transfer keeps its orientation)."""
+    s_old = np.linspace(0.0, 1.0, len(T_traj))
+    s_new = np.linspace(0.0, 1.0, n)
+    out = np.repeat(T_traj[:1], n, axis=0)
+    for j in range(3):
+        out[:, j, 3] = np.interp(s_new, s_old, T_traj[:, j, 3])
+    return out
 
 
 def _fails_independent_check(model, q_path: np.ndarray, mode) -> bool:
