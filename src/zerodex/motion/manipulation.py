@@ -17,7 +17,7 @@ model costs about a second and a scene serves every grasp.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -35,7 +35,8 @@ from zerodex.motion.transit import TransitSettings, check_path_densely, plan_tra
 class ManipulationSettings:
     """approach/retreat distances (m), close/release hold times (s), whether the carry's timing is
     binding (a skill) or free (a transfer, re-timed), the IK tolerances, the transit planner's
-    settings, the control rate and the dense re-check resolution (rad)."""
+    settings, the control rate, the dense re-check resolution (rad), and the share of the joint
+    velocity and acceleration limits the approach and the retreat may use (slow near contact)."""
 
     approach_distance_m: float = APPROACH_DISTANCE_M
     retreat_distance_m: float = APPROACH_DISTANCE_M
@@ -47,6 +48,7 @@ class ManipulationSettings:
     control_rate_hz: float = CONTROL_RATE_HZ
     dense_step_rad: float = 0.005
     return_to_start: bool = True
+    approach_speed_share: float = 0.25
 
 
 def plan_manipulation(
@@ -116,6 +118,9 @@ def plan_manipulation(
 
     stage = time.perf_counter()
     rate = settings.control_rate_hz
+    share = settings.approach_speed_share
+    slow = replace(model.limits, velocity_rad_s=model.limits.velocity_rad_s * share,
+                   acceleration_rad_s2=model.limits.acceleration_rad_s2 * share)
     if settings.carry_binding:
         carry_timed = time_binding(carry.t_s, carry.q_rad, model.limits, rate)
         if isinstance(carry_timed, Infeasible):
@@ -124,11 +129,11 @@ def plan_manipulation(
         carry_timed = time_free_path(carry.q_rad, model.limits, rate)
     pieces: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
         ("transit", time_free_path(transit.q_rad, model.limits, rate), hand_open, hand_open, start_mode, transit.planner),
-        ("approach", time_free_path(approach_q, model.limits, rate), hand_open, hand_open, near_mode, "tracking_ik"),
+        ("approach", time_free_path(approach_q, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
         ("close", _hold(q_grasp, settings.close_duration_s, rate), hand_open, hand_closed, closing_mode, "hold"),
         ("carry", carry_timed, hand_closed, hand_closed, carry_mode, "tracking_ik"),
         ("release", _hold(q_release, settings.release_duration_s, rate), hand_closed, hand_open, closing_mode, "hold"),
-        ("retreat", time_free_path(retreat.q_rad, model.limits, rate), hand_open, hand_open, near_mode, "tracking_ik"),
+        ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
     ]
     if back is not None:
         pieces.append(("return", time_free_path(back.q_rad, model.limits, rate), hand_open, hand_open, end_mode, back.planner))
