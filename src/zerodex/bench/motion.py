@@ -11,8 +11,10 @@ Per scenario and seed (the scene's known objects only):
     infeasible_far      a palm line ending 1.2 m beyond the arm's reach: must be Infeasible
     infeasible_table    a palm pose 5 cm inside the table top: must be Infeasible
 A feasible answer is judged by an independent re-check at ten times the planner's resolution
-(0.001 rad); one that fails it, or any feasible answer to an infeasible problem, counts as
-`false_feasible`. A failure counts at the 5 s limit in the time statistics.
+(0.001 rad) on a model of the same scene without the clearance margin: a real contact there, or
+any feasible answer to an infeasible problem, counts as `false_feasible`; a path that only comes
+closer than the 1 cm margin somewhere between the planner's checks counts as a
+`clearance_violation`. A failure counts at the 5 s limit in the time statistics.
 MotionBenchMaker's problem sets (the external yardstick) are not loaded yet.
 """
 
@@ -59,6 +61,8 @@ class Outcome:
     plan_ms: float
     cpu_ms: float | None = None
     false_feasible: bool = False
+    clearance_violation: bool = False
+    problem: str = ""
     path_length_rad: float | None = None
     min_clearance_mm: float | None = None
     tracking_ms_per_waypoint: float | None = None
@@ -92,8 +96,20 @@ def run_motion_bench(
 
 
 def _run_scene(name: str, seed: int, report: MotionBenchReport) -> None:
+    first = len(report.outcomes)
+    try:
+        _plan_scene(name, seed, report)
+    finally:
+        for o in report.outcomes[first:]:
+            o.problem = f"{name} seed {seed}"
+
+
+def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
     problem = scenario_problem(name, seed)
     model = build_planning_model(problem.known, problem.T_world_base)
+    # The judge of false feasibility: the same scene without the clearance margin, so that only
+    # a real contact (or the carried object deeper than its tolerance) counts.
+    judge = build_planning_model(problem.known, problem.T_world_base, clearance_m=0.0)
     home = model.home_q_arm_rad
     settings = TransitSettings(time_limit_s=TIME_LIMIT_S)
     sel = select_grasp(problem.candidates, model, problem.object_name, problem.T_world_obj_traj, problem.dt_s)
@@ -111,16 +127,17 @@ def _run_scene(name: str, seed: int, report: MotionBenchReport) -> None:
         report.outcomes.append(Outcome(
             "tracking", "mink", True, ok, ms if ok else TIME_LIMIT_S * 1000.0, cpu_ms=cpu,
             tracking_ms_per_waypoint=ms / len(T_palm), tracking_cpu_ms_per_waypoint=cpu / len(T_palm),
-            false_feasible=ok and _fails_independent_check(model, tracked.q_rad, carry_mode),
+            false_feasible=ok and _fails_independent_check(judge, tracked.q_rad, carry_mode),
+            clearance_violation=ok and _fails_independent_check(model, tracked.q_rad, carry_mode),
         ))
         q_pregrasp = plan.segment("approach").q_rad[0]
         q_release = plan.segment("release").q_rad[0]
-        report.outcomes.append(_transit_outcome(model, "home_to_pregrasp", home, q_pregrasp, model.default_mode(), settings, seed))
+        report.outcomes.append(_transit_outcome(model, judge, "home_to_pregrasp", home, q_pregrasp, model.default_mode(), settings, seed))
         if ok:
             z = problem.T_world_obj_traj[:, 2, 3]
             k_lift = int(np.argmax(z >= z[0] + LIFT_FOR_TRANSIT_M)) if np.any(z >= z[0] + LIFT_FOR_TRANSIT_M) else 0
             report.outcomes.append(
-                _transit_outcome(model, "lifted_to_place", tracked.q_rad[k_lift], q_release, carry_mode, settings, seed)
+                _transit_outcome(model, judge, "lifted_to_place", tracked.q_rad[k_lift], q_release, carry_mode, settings, seed)
             )
 
     # select_grasp over 50 candidates on a 100-waypoint trajectory (the issue's goal: under 2 s).
@@ -161,7 +178,7 @@ def _run_scene(name: str, seed: int, report: MotionBenchReport) -> None:
                                    false_feasible=not isinstance(r, Infeasible)))
 
 
-def _transit_outcome(model, family, qa, qb, mode, settings, seed) -> Outcome:
+def _transit_outcome(model, judge, family, qa, qb, mode, settings, seed) -> Outcome:
     c0 = time.process_time()
     result = plan_transit(model, qa, qb, mode, settings, seed)
     cpu = (time.process_time() - c0) * 1000.0
@@ -173,7 +190,8 @@ def _transit_outcome(model, family, qa, qb, mode, settings, seed) -> Outcome:
     clearance = min(model.min_clearance_m(q, robot_only) for q in _samples_along(path.q_rad, CLEARANCE_SAMPLES))
     return Outcome(
         family, "straight+rrtconnect", True, True, min(path.plan_ms, settings.time_limit_s * 1000.0), cpu_ms=cpu,
-        false_feasible=_fails_independent_check(model, path.q_rad, mode),
+        false_feasible=_fails_independent_check(judge, path.q_rad, mode),
+        clearance_violation=_fails_independent_check(model, path.q_rad, mode),
         path_length_rad=path.length_rad, min_clearance_mm=clearance * 1000.0, note=path.planner,
     )
 
@@ -236,6 +254,7 @@ def _row(family: str, planner: str, items: list[Outcome]) -> dict[str, object]:
         "feasible_success_frac": (sum(o.feasible and not o.false_feasible for o in feasible_labelled) / len(feasible_labelled))
         if feasible_labelled else None,
         "false_feasible": sum(o.false_feasible for o in items),
+        "clearance_violations": sum(o.clearance_violation for o in items),
         "plan_ms_median": float(np.median(ms)) if len(ms) else None,
         "plan_ms_p95": float(np.percentile(ms, 95)) if len(ms) else None,
         "path_length_rad_median": float(np.median(lengths)) if lengths else None,
@@ -249,8 +268,14 @@ def _row(family: str, planner: str, items: list[Outcome]) -> dict[str, object]:
 def report_to_json(report: MotionBenchReport, machine: dict[str, object]) -> dict[str, object]:
     """The issue's JSON, with the load average the run saw (wall times on a shared machine stretch
     with it; the *_cpu_* figures count this process's CPU time only)."""
+    failures = [
+        {"problem": o.problem, "family": o.family, "feasible": o.feasible, "expected_feasible": o.expect_feasible,
+         "false_feasible": o.false_feasible, "clearance_violation": o.clearance_violation, "note": o.note}
+        for o in report.outcomes
+        if o.feasible != o.expect_feasible or o.false_feasible or o.clearance_violation
+    ]
     return {"machine": {**machine, "load_average": list(_load_average())}, "results": report_rows(report),
-            "skipped": list(report.skipped)}
+            "failures": failures, "skipped": list(report.skipped)}
 
 
 def _load_average() -> tuple[float, ...]:
@@ -266,7 +291,7 @@ def report_table(report: MotionBenchReport):
     from rich.table import Table
 
     table = Table(title="motion bench, suite 'ours' (success on infeasible families: answered Infeasible)")
-    cols = ("family", "planner", "problems", "success", "false feas.", "ms median", "ms p95", "cpu ms", "path rad",
+    cols = ("family", "planner", "problems", "success", "false feas.", "clear. viol.", "ms median", "ms p95", "cpu ms", "path rad",
             "clear. mm", "track ms/wp", "track cpu")
     for c in cols:
         table.add_column(c)
@@ -277,6 +302,7 @@ def report_table(report: MotionBenchReport):
     for r in report_rows(report):
         table.add_row(
             r["family"], r["planner"], str(r["problems"]), f(r["success_frac"], ".3f"), str(r["false_feasible"]),
+            str(r["clearance_violations"]),
             f(r["plan_ms_median"], ".1f"), f(r["plan_ms_p95"], ".1f"), f(r["plan_cpu_ms_median"], ".1f"),
             f(r["path_length_rad_median"], ".2f"), f(r["min_clearance_mm_median"], ".1f"),
             f(r["tracking_ms_per_waypoint"], ".2f"), f(r["tracking_cpu_ms_per_waypoint"], ".2f"),

@@ -18,6 +18,8 @@ from zerodex.cli.common import console, err_console, fail, print_json
 app = typer.Typer(help="Arm-hand motion: plan a scenario's pick-and-place and picture it.", no_args_is_help=True)
 
 PLAN_FILE = "plan.json"
+REPLAY_FILE = "replay.mp4"
+REPLAY_FPS = 10
 CONTACT_SHEET_FILE = "contact_sheet.png"
 #: Cameras of the default rig that show the arm best in the contact sheet.
 SHEET_CAMERAS = ("front_left", "left")
@@ -30,9 +32,10 @@ def plan_cmd(
     out: Path | None = typer.Option(None, "--out", help="Run directory (default runs/motion-<scenario>-<seed>)."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty folder another command wrote."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+    video: bool = typer.Option(False, "--video", help="Also write replay.mp4: the plan replayed kinematically at 10 frames/s."),
 ) -> None:
     """Plan picking the scenario's target (or tool) and placing it above its destination, with
-    stand-in grasps from above; write plan.json and a contact sheet of key frames."""
+    stand-in grasps from above; write plan.json and a contact sheet of key frames (and a replay)."""
     from zerodex.atomic import write_bytes_atomic, write_json_atomic
     from zerodex.bench.motion_problems import scenario_problem
     from zerodex.errors import ZeroDexError
@@ -75,6 +78,8 @@ def plan_cmd(
             write_json_atomic(folder / PLAN_FILE, {"summary": summary, "plan": plan.to_json()})
             sheet = _contact_sheet(scene, plan, f"{scenario} seed {seed}: {problem.object_name} with {plan.grasp.label}")
             write_bytes_atomic(folder / CONTACT_SHEET_FILE, _png(sheet))
+            if video:
+                _write_replay(scene, plan, folder / REPLAY_FILE)
         else:
             write_json_atomic(folder / PLAN_FILE, {"summary": summary, "plan": None})
     summary["wall_s"] = time.perf_counter() - t0
@@ -140,6 +145,36 @@ def _contact_sheet(scene, plan, title: str) -> np.ndarray:
         for name, view in views.items():
             images[f"{label} ({name})"] = view.rgb
     return contact_sheet(images, columns=3, title=title)
+
+
+def _write_replay(scene, plan, path: Path) -> None:
+    """Every 1 / REPLAY_FPS s of the plan, replayed kinematically, as an MP4 (imageio-ffmpeg)."""
+    import imageio.v2 as imageio
+
+    robot = scene.robot
+    obj = plan.object_name
+    T_obj_start = scene.world.T_world_obj(obj)
+    T_palm_obj = np.linalg.inv(plan.grasp.T_obj_palm)
+    camera = [c for c in SHEET_CAMERAS if c in scene.rig.names][:1]
+    carrying = {"close", "carry", "release"}
+    T_placed = None
+    writer = imageio.get_writer(str(path), fps=REPLAY_FPS, codec="libx264", macro_block_size=8)
+    try:
+        for seg in plan.segments:
+            times = np.arange(seg.t_s[0], seg.t_s[-1], 1.0 / REPLAY_FPS)
+            for t in times:
+                k = int(np.clip(np.searchsorted(seg.t_s, t), 0, len(seg.t_s) - 1))
+                hand = np.clip(seg.hand_at(seg.t_s[k])[0], robot.hand_limits[:, 0], robot.hand_limits[:, 1])
+                robot.set_configuration(seg.q_rad[k], hand)
+                if seg.kind in carrying:
+                    T_placed = robot.T_world_palm() @ T_palm_obj
+                    scene.world.set_object_pose(obj, T_placed)
+                else:
+                    scene.world.set_object_pose(obj, T_obj_start if T_placed is None else T_placed)
+                view = next(iter(scene.render(cameras=camera, depth=False, segmentation=False).values()))
+                writer.append_data(view.rgb)
+    finally:
+        writer.close()
 
 
 def _png(image: np.ndarray) -> bytes:
