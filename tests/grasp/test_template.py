@@ -53,7 +53,7 @@ def test_template_poses_face_the_surface_from_outside_at_the_stated_offsets():
     fit = fit_cylinder(p, n)
     s = TemplateSettings(surface_points=2)
     poses = template_poses(fit, p, n, s)
-    assert len(poses) == 2 * len(s.offsets_m) * len(s.rotations_deg) * 2
+    assert len(poses) == 2 * (len(s.offsets_m) + 1) * len(s.rotations_deg) * 2  # + the seated pose
     for T, label in poses:
         z = T[:3, 2]
         radial = fit.radial_obj(T[:3, 3])[0]
@@ -73,7 +73,7 @@ def test_template_finds_a_validated_wrap_on_a_can():
                                 protocol=ValidationProtocol(duration_s=0.3))
     result = sample_template_grasps(scene, p, n, settings)
     assert result.fit.handle_like
-    assert result.poses_tried == 6
+    assert result.poses_tried == 9  # 2 offsets + the seated pose, x 3 turns
     assert len(result.validated) >= 1
     best = result.validated[0]
     assert best.object_name == "can" and best.method == "template"
@@ -81,6 +81,8 @@ def test_template_finds_a_validated_wrap_on_a_can():
     assert best.q_grasp_12.shape == (12,) and np.all(best.q_squeeze_rad >= best.q_grasp_rad)
     scores = [g.score for g in result.grasps]
     assert scores == sorted(scores, reverse=True)
+    # the seated palm ranks first: it touches (the seat term) where the 1 and 2 cm offsets do not
+    assert "dseat" in result.grasps[0].label and "palm" in {c.finger for c in result.grasps[0].contacts}
 
 
 def test_template_on_an_object_out_of_reach_yields_no_validated_grasp():

@@ -64,3 +64,19 @@ def test_protocol_rejects_non_positive_durations():
         ValidationProtocol(duration_s=0.0)
     with pytest.raises(GraspError, match="force_n"):
         ValidationProtocol(force_n=-1.0)
+
+
+def test_slip_trace_records_every_phase_and_agrees_with_the_pass(scene, wrap):
+    from zerodex.grasp.validation import slip_trace
+
+    T, closed = wrap
+    tr = slip_trace(scene, T, closed.q_grasp_rad, closed.q_squeeze_rad, FAST, sample_every_s=0.1)
+    assert list(tr.phases) == ["squeeze", *AXES]
+    assert tr.times["+fx"][-1] == pytest.approx(0.3) and tr.phases["+fx"].shape == (4, 2)
+    for axis in AXES:  # the grasp of the first test holds: every phase ends within the limits
+        t, r = tr.final(axis)
+        assert t < 0.05 and r < 15.0
+    # a load far beyond the grip: the object leaves, and the trace shows it moving on
+    tr = slip_trace(scene, T, closed.q_grasp_rad, closed.q_squeeze_rad, ValidationProtocol(duration_s=0.3, force_n=200.0))
+    assert max(tr.final(a)[0] for a in AXES[:6]) > 0.05
+    assert max(tr.rate(a, since_s=0.1)[0] for a in AXES[:6]) > 0.1

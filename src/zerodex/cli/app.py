@@ -8,6 +8,7 @@ import typer
 from typer.core import TyperGroup
 
 from zerodex.cli import bench, rig
+from zerodex.cli import grasp as grasp_cli
 from zerodex.cli import ground as ground_cli
 from zerodex.cli import motion as motion_cli
 from zerodex.cli import sim as sim_cli
@@ -41,6 +42,7 @@ app.add_typer(bench.app, name="bench")
 app.add_typer(vlm_cli.app, name="vlm")
 app.add_typer(sim_cli.app, name="sim")
 app.add_typer(motion_cli.app, name="motion")
+app.add_typer(grasp_cli.app, name="grasp")
 app.command("ground")(ground_cli.ground)
 app.command("demo")(ground_cli.demo)
 

@@ -27,11 +27,14 @@ CLOSING_ORDER: tuple[tuple[str, str], ...] = (
 class ClosingSettings:
     """coarse_steps: sweep steps over a DoF's range; bisections: refinement steps after the first
     touching step; squeeze_margin_rad: added to each DoF that touched (fingers, thumb bend) for the
-    squeeze command."""
+    squeeze command (with kp 5 N m/rad that is 0.75 N m, about 7.5 N at a fingertip, while the finger
+    stays at contact). squeeze_to_limit: instead, command each DoF that touched to its upper limit, so
+    the servo presses with its torque limit (1 N m, about 10 N at a fingertip; the thumb bend 1.5 N m)."""
 
     coarse_steps: int = 8
     bisections: int = 6
     squeeze_margin_rad: tuple[float, ...] = (0.15, 0.15, 0.15, 0.15, 0.1, 0.0)
+    squeeze_to_limit: bool = False
 
     @property
     def resolution_rad(self) -> float:
@@ -89,6 +92,9 @@ def close_fingers(scene: GraspScene, T_obj_palm: np.ndarray, q_pregrasp_rad: np.
     margin = np.array(settings.squeeze_margin_rad)
     touching_dofs = np.array([HAND_DOF_NAMES.index(dof) for f, dof in CLOSING_ORDER if f in touched], dtype=int)
     squeeze = q.copy()
-    squeeze[touching_dofs] += margin[touching_dofs]
+    if settings.squeeze_to_limit:
+        squeeze[touching_dofs] = lim[touching_dofs, 1]
+    else:
+        squeeze[touching_dofs] += margin[touching_dofs]
     squeeze = np.clip(squeeze, lim[:, 0], lim[:, 1])
     return ClosingResult(q, squeeze, tuple(touched), evals)

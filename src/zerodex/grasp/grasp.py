@@ -79,6 +79,41 @@ class Grasp:
     def q_squeeze_12(self) -> np.ndarray:
         return joint_angles_12(self.q_squeeze_rad)
 
+    def to_json(self) -> dict:
+        """A JSON-ready dict (the `grasps.json` entry of docs/grasp.md): commands as 6 DoF and 12 joints,
+        `T_obj_palm` as a 4x4 row list, contacts, energies, the validation per axis."""
+        v = self.validation
+        return {
+            "object": self.object_name,
+            "label": self.label,
+            "method": self.method,
+            "score": self.score,
+            "T_obj_palm": self.T_obj_palm.tolist(),
+            "q_pregrasp_rad": self.q_pregrasp_rad.tolist(),
+            "q_grasp_rad": self.q_grasp_rad.tolist(),
+            "q_squeeze_rad": self.q_squeeze_rad.tolist(),
+            "q_pregrasp_12": self.q_pregrasp_12.tolist(),
+            "q_grasp_12": self.q_grasp_12.tolist(),
+            "q_squeeze_12": self.q_squeeze_12.tolist(),
+            "contacts": [{"finger": c.finger, "p_obj": list(c.p_obj), "n_obj": list(c.n_obj), "distance_m": c.distance_m}
+                         for c in self.contacts],
+            "energies": dict(self.energies),
+            "validation": None if v is None else {
+                "passed": v.passed,
+                "reason": v.reason,
+                "failed_axis": v.failed_axis,
+                "axes": [{"axis": a.axis, "passed": a.passed, "translation_m": a.translation_m, "rotation_deg": a.rotation_deg}
+                         for a in v.axes],
+                "penetration_m": v.penetration_m,
+                "touching": list(v.touching),
+                "distances_m": dict(v.distances_m),
+                "force_n": v.force_n,
+                "torque_nm": v.torque_nm,
+                "sim_steps": v.sim_steps,
+                "wall_s": v.wall_s,
+            },
+        }
+
     def with_validation(self, validation: ValidationResult) -> "Grasp":
         return Grasp(self.object_name, self.T_obj_palm, self.q_pregrasp_rad, self.q_grasp_rad, self.q_squeeze_rad,
                      self.contacts, self.method, self.score, dict(self.energies), validation, self.label)

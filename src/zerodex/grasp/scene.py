@@ -6,8 +6,9 @@ replaced by their convex hulls (what MuJoCo collides anyway), so that a scene co
 milliseconds once `HandModel` has compiled the full meshes; the visual meshes are kept only for
 rendering (`visual=True`).
 
-The hand is driven here by this package's own servos (`HandDrive`): the grasp layer may not import
-the simulator (`zerodex.sim`), and the validation protocol fixes its own drive anyway.
+The hand is driven by position servos on its 6 DoF (`HandDrive`) whose defaults are the robot
+description's drive (`zerodex.robot.hand_drive`), the numbers the simulator uses too; the grasp layer
+may not import the simulator (`zerodex.sim`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import trimesh
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.hand_model import FINGER_NAMES, HandModel, joint_angles_12
 from zerodex.robot import HAND_DOF_NAMES, HAND_JOINTS, driver_joint, hand_description
+from zerodex.robot.hand_drive import COUPLING_SOLREF, HAND_GAINS, HAND_JOINT_ARMATURE, HAND_JOINT_DAMPING
 from zerodex.robot.mjcf import COUPLING_PREFIX, HAND_ROOT_BODY
 
 OBJECT_BODY = "object"
@@ -49,12 +51,17 @@ class PhysicsSettings:
     condim: int = 6
     impratio: float = 10.0
     noslip_iterations: int = 0
+    solver_iterations: int = 100
+    ls_iterations: int = 50
 
     def __post_init__(self) -> None:
         if not (0.0 < self.timestep_s <= 0.01):
             raise GraspError(f"physics settings: timestep_s must lie in (0, 0.01], got {self.timestep_s}")
         if self.condim not in (1, 3, 4, 6):
             raise GraspError(f"physics settings: condim must be 1, 3, 4 or 6, got {self.condim}")
+        if self.solver_iterations < 1 or self.ls_iterations < 1:
+            raise GraspError(f"physics settings: solver and line-search iterations must be at least 1, got "
+                             f"{self.solver_iterations}, {self.ls_iterations}")
         if min(self.friction) < 0 or self.impratio < 1:
             raise GraspError(f"physics settings: friction {self.friction} and impratio {self.impratio} out of range")
 
@@ -63,15 +70,16 @@ class PhysicsSettings:
 class HandDrive:
     """Position servos of the 6 DoF: stiffness kp (N m/rad) and torque limit (N m) per DoF, RH56 order.
 
-    The same values as the simulated hand's drive (docs/robot.md): a finger presses with at most
-    1 N m (about 10 N at the fingertip), the thumb bend with 1.5 N m.
+    Defaults: the robot description's drive (`zerodex.robot.hand_drive`, the same numbers the
+    simulator uses): a finger presses with at most 1 N m (about 10 N at the fingertip, the RH56's
+    stated fingertip force), the thumb bend with 1.5 N m.
     """
 
-    kp: tuple[float, ...] = (5.0, 5.0, 5.0, 5.0, 8.0, 5.0)
-    force_limit_nm: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.5, 1.0)
-    damping: float = 0.2
-    armature: float = 0.002
-    coupling_solref: tuple[float, float] = (0.01, 1.0)
+    kp: tuple[float, ...] = tuple(HAND_GAINS[d].kp for d in HAND_DOF_NAMES)
+    force_limit_nm: tuple[float, ...] = tuple(HAND_GAINS[d].force_limit_nm for d in HAND_DOF_NAMES)
+    damping: float = HAND_JOINT_DAMPING
+    armature: float = HAND_JOINT_ARMATURE
+    coupling_solref: tuple[float, float] = COUPLING_SOLREF
 
 
 @dataclass(frozen=True, eq=False)
@@ -257,6 +265,8 @@ def _hand_spec(hand: HandModel, physics: PhysicsSettings, drive: HandDrive, visu
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = physics.impratio
     spec.option.noslip_iterations = physics.noslip_iterations
+    spec.option.iterations = physics.solver_iterations
+    spec.option.ls_iterations = physics.ls_iterations
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     hulls = {hand.model.body(b).name: coarse_hull(mesh, HULL_VERTICES) for b, mesh in hand.link_meshes.items()}
     used = set()

@@ -113,16 +113,20 @@ class TemplateSettings:
     region points within `central_band_m` of the centre along the axis); offsets_m: palm stand-off
     d; rotations_deg: turns of the lateral axis about n (each also mirrored, +180 degrees);
     thumb_rotations_01: thumb opposition at the pregrasp (normalized); max_validations: how many
-    candidates, best first, go through the physics validation (0: none).
+    candidates, best first, go through the physics validation (0: none). seat_palm: besides the fixed
+    offsets, one more pose per surface point and turn with the palm seated on the object: backed off
+    along n from d = 0 until the open hand clears the object by `seat_gap_m` (label "dseat").
     """
 
-    surface_points: int = 3
+    surface_points: int = 6
     central_band_m: float = 0.02
     offsets_m: tuple[float, ...] = (0.0, 0.01, 0.02, 0.03)
     rotations_deg: tuple[float, ...] = (0.0, 30.0, 60.0, 90.0, 120.0, 150.0)
     mirrored: bool = True
     thumb_rotations_01: tuple[float, ...] = (0.3, 0.6)
     max_pregrasp_penetration_m: float = 0.001
+    seat_palm: bool = True
+    seat_gap_m: float = 0.0005
     max_validations: int = 8
     closing: ClosingSettings = ClosingSettings()
     protocol: ValidationProtocol = ValidationProtocol()
@@ -172,15 +176,19 @@ def template_poses(fit: CylinderFit, points_obj: np.ndarray, normals_obj: np.nda
         y0 /= np.linalg.norm(y0)
         x0 = np.cross(y0, z)
         angles = list(settings.rotations_deg) + ([a + 180.0 for a in settings.rotations_deg] if settings.mirrored else [])
-        for d in settings.offsets_m:
+        for d in (*settings.offsets_m, *(("seat",) if settings.seat_palm else ())):
             for a in angles:
                 c, s = np.cos(np.radians(a)), np.sin(np.radians(a))
                 x = c * x0 - s * y0
                 y = np.cross(z, x)
                 T = np.eye(4)
                 T[:3, 0], T[:3, 1], T[:3, 2] = x, y, z
-                T[:3, 3] = q + d * n
-                poses.append((T, f"q{i} d{d * 1000:.0f}mm r{a % 360:.0f}"))
+                if d == "seat":  # placed at q; the sampler backs it off until the open hand clears the object
+                    T[:3, 3] = q
+                    poses.append((T, f"q{i} dseat r{a % 360:.0f}"))
+                else:
+                    T[:3, 3] = q + d * n
+                    poses.append((T, f"q{i} d{d * 1000:.0f}mm r{a % 360:.0f}"))
     return poses
 
 
@@ -188,8 +196,12 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
                            settings: TemplateSettings = TemplateSettings()) -> TemplateResult:
     """Template grasps of `scene`'s object on the region (object frame), best first.
 
-    Score of a closed candidate: 2 when the thumb touches, plus the number of other fingers touching,
-    minus the penetration in cm; ties keep the sampling order.
+    Score of a closed candidate (`_score`): 2 when the thumb touches, plus the number of other fingers
+    touching, plus the palm's seat (1 touching, falling linearly to 0 at 1 cm away), plus the thumb's
+    opposition (0..1: minus the dot product of the object's normal at the thumb's contact with the
+    mean normal at the other fingers' contacts), plus the balance (1 - the length of the mean of all
+    contact normals, palm included: a wrap's normals cancel), minus the penetration in cm; ties keep
+    the sampling order.
     """
     t0 = time.perf_counter()
     fit = fit_cylinder(points_obj, normals_obj)
@@ -197,6 +209,9 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
     rejected = 0
     tried = 0
     for T, label in template_poses(fit, points_obj, normals_obj, settings):
+        if "dseat" in label:
+            T, back = _seat(scene, T, settings.seat_gap_m)
+            label = label.replace("dseat", f"dseat{back * 1000:.1f}mm")
         for thumb in settings.thumb_rotations_01:
             tried += 1
             q_pre = command_from_normalized(np.array([0.0, 0.0, 0.0, 0.0, 0.0, thumb]))
@@ -209,7 +224,7 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
             contacts = tuple(_contacts(scene, dist))
             touching = [f for f in FINGER_NAMES if dist[f] <= settings.protocol.touch_tolerance_m]
             penetration = max(0.0, -min(dist.values()))
-            score = (2.0 if "thumb" in touching else 0.0) + sum(f != "thumb" for f in touching) - 100.0 * penetration
+            score = _score(touching, dist["palm"], contacts, penetration)
             candidates.append(Grasp(scene.object.name, T, q_pre, closed.q_grasp_rad, closed.q_squeeze_rad, contacts,
                                     "template", float(score), {}, None, f"{label} t{thumb:.1f}"))
     order = sorted(range(len(candidates)), key=lambda i: -candidates[i].score)
@@ -222,6 +237,40 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
         out.append(g)
     t2 = time.perf_counter()
     return TemplateResult(fit, tuple(out), tried, rejected, t1 - t0, t2 - t1)
+
+
+PALM_SEAT_RANGE_M = 0.01
+"""The palm's seat term falls from 1 (touching) to 0 at this distance from the object."""
+
+
+def _score(touching: list[str], palm_distance_m: float, contacts: tuple[GraspContact, ...], penetration_m: float) -> float:
+    score = (2.0 if "thumb" in touching else 0.0) + sum(f != "thumb" for f in touching)
+    score += float(np.clip(1.0 - max(palm_distance_m, 0.0) / PALM_SEAT_RANGE_M, 0.0, 1.0))
+    normals = {c.finger: np.asarray(c.n_obj) for c in contacts}
+    others = [normals[f] for f in FINGER_NAMES if f != "thumb" and f in normals]
+    if "thumb" in normals and others:
+        mean = np.mean(others, axis=0)
+        if np.linalg.norm(mean) > 1e-9:
+            score += float(np.clip(-normals["thumb"] @ (mean / np.linalg.norm(mean)), 0.0, 1.0))
+    if normals:  # balance: the contact normals of a closed wrap cancel; a one-sided grip's do not
+        score += 1.0 - float(np.linalg.norm(np.mean(list(normals.values()), axis=0)))
+    return score - 100.0 * penetration_m
+
+
+def _seat(scene: GraspScene, T_obj_palm: np.ndarray, gap_m: float) -> tuple[np.ndarray, float]:
+    """Back the palm off along its approach axis (-z) from `T_obj_palm` until the open hand's closest
+    link is `gap_m` off the object (two secant steps from the measured distance); returns the pose and
+    how far it moved (m, 0 when already clear by more: then it moves in, never past the start)."""
+    q_open = command_from_normalized(np.zeros(6))
+    back = 0.0
+    for _ in range(2):
+        T = T_obj_palm.copy()
+        T[:3, 3] -= back * T_obj_palm[:3, 2]
+        scene.set_grasp(T, q_open)
+        back = max(0.0, back + gap_m - min(scene.distances(distmax=0.05).values()))
+    T = T_obj_palm.copy()
+    T[:3, 3] -= back * T_obj_palm[:3, 2]
+    return T, back
 
 
 def _contacts(scene: GraspScene, dist: dict[str, float]) -> list[GraspContact]:

@@ -146,13 +146,7 @@ def validate_grasp(
     axes: list[AxisOutcome] = []
     for axis in AXES:
         _restore(m, d, squeezed)
-        wrench = np.zeros(6)
-        k = "xyz".index(axis[2])
-        sign = 1.0 if axis[0] == "+" else -1.0
-        if axis[1] == "f":
-            wrench[k] = sign * force
-        else:
-            wrench[3 + k] = sign * torque
+        wrench = _wrench(axis, force, torque)
         outcome = None
         done = 0
         while done < n_load:
@@ -176,6 +170,79 @@ def validate_grasp(
             return result(False, f"axis {axis}: {what}", tuple(axes), steps)
     d.xfrc_applied[body] = 0.0
     return result(True, None, tuple(axes), steps)
+
+
+@dataclass(frozen=True)
+class SlipTrace:
+    """The object's displacement over time under the protocol, without stopping at a failure.
+
+    times_s (T,) from the start of a phase; each phase maps to (T, 2): translation (m) and rotation
+    (deg) from the object's pose before the squeeze. phases: "squeeze" and then every axis of `AXES`,
+    each load starting from the same squeezed state. Sampled every `sample_every_s`.
+    """
+
+    phases: dict[str, np.ndarray]
+    times: dict[str, np.ndarray]
+
+    def final(self, phase: str) -> tuple[float, float]:
+        """(translation m, rotation deg) at the end of a phase."""
+        t, r = self.phases[phase][-1]
+        return float(t), float(r)
+
+    def rate(self, phase: str, since_s: float = 0.5) -> tuple[float, float]:
+        """Mean slip rate after `since_s` into the phase: (m/s, deg/s), from the first sample at or after
+        `since_s` to the last (0 when the phase is shorter)."""
+        t, x = self.times[phase], self.phases[phase]
+        i = int(np.searchsorted(t, since_s))
+        if i >= len(t) - 1:
+            return 0.0, 0.0
+        dt = t[-1] - t[i]
+        return float((x[-1, 0] - x[i, 0]) / dt), float((x[-1, 1] - x[i, 1]) / dt)
+
+
+def slip_trace(scene: GraspScene, T_obj_palm: np.ndarray, q_grasp_rad: np.ndarray, q_squeeze_rad: np.ndarray,
+               protocol: ValidationProtocol = ValidationProtocol(), sample_every_s: float = 0.05) -> SlipTrace:
+    """Run the protocol's squeeze and all twelve loads to their end, recording the object's displacement
+    (a measurement of slip; `validate_grasp` is the pass/fail test and stops early)."""
+    m, d = scene.model, scene.data
+    mass = scene.mass_kg
+    force = protocol.force_n if protocol.force_n is not None else mass * GRAVITY_M_S2
+    torque = protocol.torque_nm if protocol.torque_nm is not None else mass * GRAVITY_M_S2 * scene.object.size_m
+    n_sample = max(1, int(round(sample_every_s / m.opt.timestep)))
+    dt = n_sample * m.opt.timestep
+
+    def record(total_s: float) -> tuple[np.ndarray, np.ndarray]:
+        n = max(1, int(round(total_s / (n_sample * m.opt.timestep))))
+        out = [_displacement(scene)]
+        for _ in range(n):
+            mujoco.mj_step(m, d, n_sample)
+            out.append(_displacement(scene))
+        return np.arange(n + 1) * dt, np.array(out)
+
+    scene.set_grasp(T_obj_palm, q_grasp_rad)
+    scene.set_ctrl(q_squeeze_rad)
+    times, phases = {}, {}
+    times["squeeze"], phases["squeeze"] = record(protocol.squeeze_s)
+    squeezed = _save(m, d)
+    body = scene.object_body
+    for axis in AXES:
+        _restore(m, d, squeezed)
+        d.xfrc_applied[body] = _wrench(axis, force, torque)
+        times[axis], phases[axis] = record(protocol.duration_s)
+    d.xfrc_applied[body] = 0.0
+    return SlipTrace(phases, times)
+
+
+def _wrench(axis: str, force: float, torque: float) -> np.ndarray:
+    """The (6,) xfrc_applied of one test direction ("+fx" ... "-tz"): force then torque, world axes."""
+    wrench = np.zeros(6)
+    k = "xyz".index(axis[2])
+    sign = 1.0 if axis[0] == "+" else -1.0
+    if axis[1] == "f":
+        wrench[k] = sign * force
+    else:
+        wrench[3 + k] = sign * torque
+    return wrench
 
 
 def _displacement(scene: GraspScene) -> tuple[float, float]:

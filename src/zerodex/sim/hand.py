@@ -13,40 +13,19 @@ segment stops the whole finger, and the coupled joints obey the ratio even under
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import mujoco
 import numpy as np
 
 from zerodex.robot.hand import HAND_DOF_NAMES, HAND_JOINTS, driver_joint
+from zerodex.robot.hand_drive import (  # noqa: F401  (re-exported: the drive's numbers live in the robot description)
+    COUPLING_SOLREF,
+    HAND_GAINS,
+    HAND_JOINT_ARMATURE,
+    HAND_JOINT_DAMPING,
+    HandActuatorGains,
+)
 from zerodex.robot.mjcf import COUPLING_PREFIX
 from zerodex.sim.errors import SimError
-
-
-@dataclass(frozen=True)
-class HandActuatorGains:
-    """Position servo of one driving joint: stiffness (N m/rad) and torque limit (N m)."""
-
-    kp: float
-    force_limit_nm: float
-
-
-HAND_JOINT_DAMPING = 0.2
-"""Viscous damping of every hand joint (N m s/rad); robosuite's 1.0 made the fingers sluggish."""
-HAND_JOINT_ARMATURE = 0.002
-"""Reflected rotor inertia of the geared finger motors (kg m^2); keeps the stiff servos stable
-at a 2 ms time step."""
-HAND_GAINS: dict[str, HandActuatorGains] = {
-    "little": HandActuatorGains(kp=5.0, force_limit_nm=1.0),
-    "ring": HandActuatorGains(kp=5.0, force_limit_nm=1.0),
-    "middle": HandActuatorGains(kp=5.0, force_limit_nm=1.0),
-    "index": HandActuatorGains(kp=5.0, force_limit_nm=1.0),
-    "thumb_bend": HandActuatorGains(kp=8.0, force_limit_nm=1.5),
-    "thumb_rotation": HandActuatorGains(kp=5.0, force_limit_nm=1.0),
-}
-COUPLING_SOLREF = (0.01, 1.0)
-"""Time constant (s) and damping ratio of the coupling constraints: stiffer than MuJoCo's
-default 0.02 s so the linkage yields little under load."""
 
 
 def add_hand_servos(hand: mujoco.MjSpec, actuator_prefix: str = "") -> None:
