@@ -88,6 +88,7 @@ def test_ping_failure_without_json_shows_the_table_and_one_red_line(stub):
     assert "latency_s" in result.stdout
     (line,) = [line for line in result.stderr.splitlines() if line.strip()]
     assert line.startswith("error:") and "HTTP 500" in line
+    assert line.count("openai m:") == 1, line  # the backend is named once, not by both backend and command
 
 
 @pytest.mark.parametrize("value", ["nan", "inf", "0", "-1"])

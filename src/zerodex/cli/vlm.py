@@ -89,7 +89,7 @@ def ping(
         result.update({"tokens_in": reply.tokens_in, "tokens_out": reply.tokens_out, "retries": reply.retries,
                        "reasks": reply.reasks, **_answer_summary(reply.answer)})
     if error is not None and json_out:  # the one JSON object of an error: {"error": {"type", "message"}}
-        fail(f"{vlm.name} {vlm.model}: {error}", 2, type(error).__name__)
+        fail(_named_by_backend(vlm, error), 2, type(error).__name__)
     if json_out:
         print_json(result)
     else:
@@ -102,7 +102,14 @@ def ping(
         if error is None:
             console.print(f"ok: {vlm.name} {vlm.model} answered a {query.kind} query in {latency_s:.2f} s", highlight=False, markup=False)
     if error is not None:
-        fail(f"{vlm.name} {vlm.model}: {error}", 2, type(error).__name__)
+        fail(_named_by_backend(vlm, error), 2, type(error).__name__)
+
+
+def _named_by_backend(vlm: Any, error: Exception) -> str:
+    """The error's message, led by the backend and model once (remote backends already lead with them)."""
+    prefix = f"{vlm.name} {vlm.model}"
+    text = str(error)
+    return text if text.startswith(prefix) else f"{prefix}: {text}"
 
 
 @app.command("calls")
