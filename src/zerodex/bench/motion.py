@@ -185,6 +185,9 @@ def _transit_outcome(model, judge, family, qa, qb, mode, settings, seed) -> Outc
     if isinstance(result, Infeasible):
         return Outcome(family, "straight+rrtconnect", True, False, settings.time_limit_s * 1000.0, cpu_ms=cpu, note=result.reason)
     path: JointPath = result
+    if path.plan_ms > settings.time_limit_s * 1000.0:  # found, but after the limit: a failure
+        return Outcome(family, "straight+rrtconnect", True, False, settings.time_limit_s * 1000.0, cpu_ms=cpu,
+                       note=f"{path.planner} path after {path.plan_ms:.0f} ms")
     # The robot's clearance only: a carried object starts resting on the table by design.
     robot_only = CollisionMode(mode.hand_rad, ignored=mode.ignored | ({mode.attached} if mode.attached else set()))
     clearance = min(model.min_clearance_m(q, robot_only) for q in _samples_along(path.q_rad, CLEARANCE_SAMPLES))
