@@ -48,7 +48,9 @@ def test_output_does_not_depend_on_the_frame_the_mesh_is_expressed_in():
     for draw in range(6):
         obs = _noisy_observations(rig, target, rng)
         free = robust_lift(rig, obs).point_world
-        base = mesh_aware_point(rig, obs, free, [KnownObject("bar", "thing", mesh_world, np.eye(4)), KnownObject("table", "table", table, np.eye(4), fixed=True)])
+        prior = ("solid", "surface")[draw % 2]
+        cfg = MeshAwareConfig(prior=prior)
+        base = mesh_aware_point(rig, obs, free, [KnownObject("bar", "thing", mesh_world, np.eye(4)), KnownObject("table", "table", table, np.eye(4), fixed=True)], cfg)
         applied += base.applied
         for _ in range(3):
             objects = []
@@ -57,7 +59,7 @@ def test_output_does_not_depend_on_the_frame_the_mesh_is_expressed_in():
                 mesh_obj = mesh.copy()
                 mesh_obj.apply_transform(np.linalg.inv(T))
                 objects.append(KnownObject(name, "thing", mesh_obj, T))
-            moved = mesh_aware_point(rig, obs, free, objects)
+            moved = mesh_aware_point(rig, obs, free, objects, cfg)
             assert (moved.applied, moved.object_name, moved.reason[:8]) == (base.applied, base.object_name, base.reason[:8])
             assert np.linalg.norm(moved.best_point_world - base.best_point_world) < 1e-3, draw
     assert applied >= 3
@@ -72,7 +74,7 @@ def test_the_solid_prior_beats_the_free_lift_on_a_thin_part():
     for _ in range(25):
         obs = _noisy_observations(rig, target, rng)
         free = np.asarray(robust_lift(rig, obs).point_world)
-        est = mesh_aware_point(rig, obs, free, known)
+        est = mesh_aware_point(rig, obs, free, known, MeshAwareConfig(prior="solid"))
         free_err.append(np.linalg.norm(free - target))
         mesh_err.append(np.linalg.norm(est.best_point_world - target))
     assert np.mean(mesh_err) < 0.7 * np.mean(free_err)
@@ -118,6 +120,32 @@ def test_an_object_beside_the_rays_is_rejected_by_the_checks():
     assert est.reason.startswith("rejected") or "overlaps" in est.reason
 
 
+def test_movable_only_leaves_the_static_scene_out():
+    rig = _rig()
+    target = np.array([0.0, 0.0, 0.012])  # just above a table top at z = 0.01
+    table = trimesh.creation.box((0.8, 0.8, 0.04))
+    table.apply_translation([0.0, 0.0, -0.01])
+    cube = trimesh.creation.box((0.02, 0.02, 0.02))
+    cube.apply_translation([0.0, 0.0, 0.045])  # a movable cube 2.3 cm above the point
+    known = [KnownObject("table", "table", table, np.eye(4), fixed=True), KnownObject("cube", "thing", cube, np.eye(4))]
+    obs = {cam.name: cam.project(target[None, :]).uv_px[0] for cam in rig}
+    free = np.asarray(robust_lift(rig, obs).point_world)
+    anything = mesh_aware_point(rig, obs, free, known)
+    movable = mesh_aware_point(rig, obs, free, known, movable_only=True)
+    assert anything.object_name == "table"
+    assert movable.object_name in (None, "cube")
+    only_table = mesh_aware_point(rig, obs, free, known[:1], movable_only=True)
+    assert not only_table.applied and "no movable known object" in only_table.reason
+
+
+def test_the_rule_gives_each_label_its_prior():
+    cfg = MeshAwareConfig(labels=("GRASP", "WAYPOINT"), prior="solid", label_priors=(("GRASP", "surface"),), movable_labels=("GRASP",))
+    assert (cfg.prior_of("GRASP"), cfg.prior_of("WAYPOINT")) == ("surface", "solid")
+    assert cfg.movable_only("GRASP") and not cfg.movable_only("WAYPOINT")
+    with pytest.raises(GroundingError, match="prior of GRASP"):
+        MeshAwareConfig(label_priors=(("GRASP", "volume"),))  # type: ignore[arg-type]
+
+
 def test_answers_convert_to_pixels_and_nulls_stay_null():
     rig = _rig()
     obs = observations_from_answers(rig, {"cam0": (500.0, 500.0), "cam1": None})
@@ -127,7 +155,8 @@ def test_answers_convert_to_pixels_and_nulls_stay_null():
 
 def test_the_label_rule_and_bad_settings():
     cfg = MeshAwareConfig()
-    assert cfg.applies_to("GRASP") and not cfg.applies_to("WAYPOINT")
+    assert cfg.applies_to("GRASP") and cfg.applies_to("WAYPOINT") and not cfg.applies_to("APPLY_ACTION")
+    assert cfg.movable_only("GRASP") and not cfg.movable_only("WAYPOINT")
     with pytest.raises(GroundingError):
         MeshAwareConfig(prior="volume")  # type: ignore[arg-type]
     with pytest.raises(GroundingError):
@@ -147,7 +176,7 @@ def test_a_grounder_keypoint_keeps_its_free_point_and_the_outcome():
     answers = {cam.name: tuple(float(x) for x in cam.pixels_to_yx_1000(obs[cam.name][None, :])[0]) for cam in rig}
     lift = robust_lift(rig, obs)
     known = [KnownObject("bar", "thing", _bar(target), np.eye(4))]
-    for label, changed in (("GRASP", True), ("WAYPOINT", False)):
+    for label, changed in (("GRASP", True), ("APPLY_ACTION", False)):
         kp = KeypointResult(PointTarget(name="p", step_index=0, label=label, description="d"), np.asarray(lift.point_world),
                             "triangulation", answers, lift, True)
         out = apply_to_keypoint(kp, rig, known, MeshAwareConfig())

@@ -7,7 +7,9 @@ front_right, left (the default 3-camera rig), 5 = + right, back. (The default 2-
 the stereo pair, a 10 cm baseline: a depth sensor, not a multi-view rig.) Every method is
 answered by one simulated VLM per episode (seed = episode seed); its answers are seeded per
 query and view, so a view gets the same answer whichever subset it is part of, and the
-comparison between view counts is paired.
+comparison between view counts is paired. `ours` is the Grounder with free keypoints
+(`mesh_aware=False`), `ours_mesh_aware` the default Grounder (mesh-aware keypoints) on the same
+answers.
 
 The baseline is single-view: it asks the plan and the reference points on the stereo pair's left
 camera only (front_left, the camera a stereo RGB-D sensor would be), and lifts each point with
@@ -25,7 +27,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from zerodex.bench.baseline_queries import baseline_samples
 from zerodex.bench.grounding_scoring import AffordanceSample, Evaluation, Sample
@@ -214,7 +216,7 @@ def run_episode(
     for n, names in vsets.items():
         sub = capture.subset(names)
         for mode in modes or (default_mode,):
-            cfg = GrounderConfig(affordance=mode, refine=True)  # type: ignore[arg-type]
+            cfg = GrounderConfig(affordance=mode, refine=True, mesh_aware=False)  # type: ignore[arg-type]
             t0 = time.perf_counter()
             result = Grounder(backend(None), cfg).ground_sync(sub, known)
             compute = time.perf_counter() - t0
@@ -226,16 +228,22 @@ def run_episode(
                 wall_1s = wall_at_latency(time.perf_counter() - t0, clock.waiting_s, latency_s)
             aff_samples.append(ev.affordance_sample(result, mode, n, seed, compute, wall_1s))
             if mode == default_mode:
+                # ours_mesh_aware: the default pipeline (mesh-aware keypoints, then affordance and
+                # refinement from them) on the same answers (the simulated VLM's answers are seeded
+                # per query and view, and mesh-aware runs after every question is asked)
+                mesh_cfg = replace(cfg, mesh_aware=True, mesh_aware_labels=rule.labels)
                 t0 = time.perf_counter()
-                replaced, study = study_result(result, sub.rig, known, ev, n, seed, rule)
+                mesh_result = Grounder(backend(None), mesh_cfg).ground_sync(sub, known)
                 mesh_s = time.perf_counter() - t0
-                labelled.extend(study)
+                labelled.extend(study_result(result, sub.rig, known, ev, n, seed, rule)[1])
+                # same calls and rounds: the wall time differs by the computation only
+                mesh_wall = None if wall_1s is None else wall_1s + max(0.0, mesh_s - compute)
+                applied = sum(k.mesh_aware is not None and k.mesh_aware.applied for k in mesh_result.keypoints)
                 for refine in (False, True):
                     samples.append(ev.ours_sample(result, n, refine, seed, compute, wall_1s))
-                    samples.append(
-                        ev.ours_sample(result, n, refine, seed, compute + mesh_s, None if wall_1s is None else wall_1s + mesh_s,
-                                       method="ours_mesh_aware", replaced=replaced)
-                    )
+                    mesh_sample = ev.ours_sample(mesh_result, n, refine, seed, mesh_s, mesh_wall, method="ours_mesh_aware")
+                    mesh_sample.mesh_applied = applied
+                    samples.append(mesh_sample)
         labelled.extend(floor_samples(sub.rig, known, ev, n, seed, sigma_px, rule))
     stereo_left = capture.rig.stereo_pairs[0].left
     samples.extend(baseline_samples(capture, ev, backend, stereo_left, seed, latency_s if timed else None))

@@ -167,7 +167,8 @@ def report_to_json(report: GroundingBenchReport, machine: dict[str, Any]) -> dic
 
 def mesh_rule_dict() -> dict[str, Any]:
     cfg = default_config()
-    return {"labels": list(cfg.labels), "prior": cfg.prior, "max_free_distance_m": cfg.max_free_distance_m, "max_shift_m": cfg.max_shift_m,
+    return {"labels": list(cfg.labels), "priors": {label: cfg.prior_of(label) for label in cfg.labels},
+            "movable_only_labels": [label for label in cfg.labels if cfg.movable_only(label)], "max_free_distance_m": cfg.max_free_distance_m, "max_shift_m": cfg.max_shift_m,
             "epsilon_px_at_640x480": cfg.epsilon_px, "sigma_px_at_640x480": "the profile's pointing noise"}
 
 
@@ -369,11 +370,16 @@ def footer_lines(report: GroundingBenchReport) -> list[str]:
         + ".",
         (f"kp fail: keypoints with no point or more than {GROSS_ERROR_M * 100:g} cm from their target; gross: with a point more than "
          f"{GROSS_ERROR_M * 100:g} cm off, whatever the method. ours_mesh_aware: the ours run's keypoints re-estimated on the known objects' "
-         f"meshes and poses (labels {', '.join(default_config().labels)}, {default_config().prior} prior), same answers."),
+         f"meshes and poses ({_rule_text()}), same answers."),
         ("fail: episodes whose grasp / apply-or-place point failed (no lift, or no valid depth), excluded from the means; phi_m and "
          "coll.-free: the manipulated object at the placement (WAYPOINT before RELEASE, pick tasks), collision free at <= 1 mm; "
          "refine=no rows score the lifted points of the same runs."),
     ]
+
+
+def _rule_text() -> str:
+    cfg = default_config()
+    return ", ".join(f"{label} {cfg.prior_of(label)} prior" + (" (movable objects)" if cfg.movable_only(label) else "") for label in cfg.labels)
 
 
 def summary_line(report: GroundingBenchReport) -> str:

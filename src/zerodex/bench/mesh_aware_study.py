@@ -2,9 +2,11 @@
 keypoint label, and its noise floor (exact projections + pointing noise, lifted mesh-aware).
 
 Per episode the free keypoints of the one `ours` run are re-estimated with the object meshes and
-poses under two priors applied to every label ("solid", "surface"); the default rule
-(`MeshAwareConfig()`: its labels, its prior) gives the `ours_mesh_aware` rows. The comparison is
-paired: same answers, same free points.
+poses under two priors applied to every label ("solid", "surface"; movable objects only for the
+rule's movable labels), and under the default rule (`MeshAwareConfig()`: its labels, each
+label's prior). The comparison is paired: same answers, same free points. (The benchmark's
+`ours_mesh_aware` rows are the default pipeline itself, `GrounderConfig(mesh_aware=True)`, on the
+same answers.)
 """
 
 from __future__ import annotations
@@ -72,8 +74,8 @@ def study_result(
     for k in result.keypoints:
         target = truth_target(k.target.label, ev.targets_world)
         obs = observations_from_answers(rig, k.answers_yx_1000)
-        outcomes = _outcomes(rig, obs, k.point_world, known, rule)
-        default = outcomes.get(rule.prior)
+        outcomes = _outcomes(rig, obs, k.point_world, known, rule, k.target.label)
+        default = outcomes.get(rule.prior_of(k.target.label))
         if default is not None and default.applied and rule.applies_to(k.target.label):
             replaced[k.target.name] = default.best_point_world
         if target is None:
@@ -118,15 +120,15 @@ def floor_samples(
                 continue
             free = np.asarray(lift.point_world, dtype=np.float64)
             s = LabelSample("floor", views, ev.scenario, seed, label, target, point_error_m(free, truth))
-            _fill(s, _outcomes(rig, obs, free, known, rule), truth, free, rule)
+            _fill(s, _outcomes(rig, obs, free, known, rule, label), truth, free, rule)
             out.append(s)
     return out
 
 
-def _outcomes(rig, obs, free_point, known, rule: MeshAwareConfig) -> dict[str, MeshAwarePoint]:
+def _outcomes(rig, obs, free_point, known, rule: MeshAwareConfig, label: str) -> dict[str, MeshAwarePoint]:
     if free_point is None:
         return {}
-    return mesh_aware_points(rig, obs, free_point, known, replace(rule, labels=ALL_LABELS), PRIORS)
+    return mesh_aware_points(rig, obs, free_point, known, replace(rule, labels=ALL_LABELS), PRIORS, rule.movable_only(label))
 
 
 def _fill(s: LabelSample, outcomes: dict[str, MeshAwarePoint], truth: np.ndarray, free_point, rule: MeshAwareConfig) -> None:
@@ -134,4 +136,4 @@ def _fill(s: LabelSample, outcomes: dict[str, MeshAwarePoint], truth: np.ndarray
         o = outcomes.get(prior)
         s.err_m[prior] = None if o is None else point_error_m(o.best_point_world, truth)
         s.applied[prior] = bool(o is not None and o.applied)
-    s.default_err_m = s.err_m.get(rule.prior) if rule.applies_to(s.label) else point_error_m(free_point, truth)
+    s.default_err_m = s.err_m.get(rule.prior_of(s.label)) if rule.applies_to(s.label) else point_error_m(free_point, truth)

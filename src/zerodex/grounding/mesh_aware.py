@@ -19,7 +19,9 @@ as many views as the free point.
 
 Targets that are not on a surface (a loop handle's centre, an opening's centre, the mean of
 scattered pieces) must not use it: `MeshAwareConfig.labels` names the keypoint labels it applies
-to, chosen from the grounding benchmark's per-label measurements (docs/grounding.md).
+to and `label_priors` each one's prior, chosen from the grounding benchmark's per-label
+measurements on tuning seeds (docs/grounding.md, "Mesh-aware keypoints"): the surface prior for
+GRASP and FUNCTIONAL_TIP (movable objects only) and WAYPOINT; APPLY_ACTION keeps the free point.
 """
 
 from __future__ import annotations
@@ -37,8 +39,14 @@ from zerodex.grounding.errors import GroundingError
 from zerodex.known_objects import KnownObject
 
 Prior = Literal["solid", "surface"]
-#: Labels the mesh-aware estimate applies to by default (measured: docs/grounding.md).
-DEFAULT_LABELS: tuple[str, ...] = ("GRASP", "FUNCTIONAL_TIP")
+#: The default rule, label -> prior, measured on the grounding benchmark's tuning seeds
+#: (docs/grounding.md, "Mesh-aware keypoints"); labels not named keep the free point.
+DEFAULT_LABEL_PRIORS: tuple[tuple[str, Prior], ...] = (("GRASP", "surface"), ("FUNCTIONAL_TIP", "surface"), ("WAYPOINT", "surface"))
+#: Labels the mesh-aware estimate applies to by default.
+DEFAULT_LABELS: tuple[str, ...] = tuple(label for label, _ in DEFAULT_LABEL_PRIORS)
+#: Labels whose point lies on the object that is moved (grasped, or the tool's tip): only objects
+#: that are not part of the static scene (`KnownObject.fixed`) are considered for them.
+MOVABLE_LABELS: tuple[str, ...] = ("GRASP", "FUNCTIONAL_TIP")
 #: Image diagonal (px) at which pixel quantities are stated (640x480).
 REFERENCE_DIAGONAL_PX = 800.0
 
@@ -47,7 +55,9 @@ REFERENCE_DIAGONAL_PX = 800.0
 class MeshAwareConfig:
     """Parameters of the mesh-aware estimate.
 
-    labels: keypoint labels it applies to. prior: "solid" or "surface" (module docstring).
+    labels: keypoint labels it applies to. label_priors: label -> "solid" or "surface" (module
+    docstring); prior: the prior of a label not named there. movable_labels: labels for which
+    only objects outside the static scene (not `fixed`) are considered.
     sigma_px, epsilon_px: the pointing noise assumed and the truncation / "explained" threshold,
     both stated at 640x480 and scaled with each image's diagonal. max_free_distance_m: the free
     point must be this close to an object's solid. max_shift_m: the estimate may move this far
@@ -57,7 +67,9 @@ class MeshAwareConfig:
     """
 
     labels: tuple[str, ...] = DEFAULT_LABELS
-    prior: Prior = "solid"
+    prior: Prior = "surface"
+    label_priors: tuple[tuple[str, Prior], ...] = DEFAULT_LABEL_PRIORS
+    movable_labels: tuple[str, ...] = MOVABLE_LABELS
     sigma_px: float = 8.0
     epsilon_px: float = 20.0
     max_free_distance_m: float = 0.03
@@ -68,8 +80,10 @@ class MeshAwareConfig:
     grid: tuple[int, int, int] = (9, 9, 41)
 
     def __post_init__(self) -> None:
-        if self.prior not in ("solid", "surface"):
-            raise GroundingError(f"mesh-aware prior must be 'solid' or 'surface', got {self.prior!r}")
+        for label, prior in ((None, self.prior), *self.label_priors):
+            if prior not in ("solid", "surface"):
+                where = "" if label is None else f" of {label}"
+                raise GroundingError(f"mesh-aware prior{where} must be 'solid' or 'surface', got {prior!r}")
         for name in ("sigma_px", "epsilon_px", "max_free_distance_m", "max_shift_m", "extent_sigmas", "min_extent_m", "max_extent_m"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -81,6 +95,13 @@ class MeshAwareConfig:
 
     def applies_to(self, label: str) -> bool:
         return label in self.labels
+
+    def prior_of(self, label: str) -> Prior:
+        """The prior used for `label`."""
+        return dict(self.label_priors).get(label, self.prior)
+
+    def movable_only(self, label: str) -> bool:
+        return label in self.movable_labels
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,14 +138,16 @@ def mesh_aware_point(
     free_point_world: np.ndarray,
     known_objects: Sequence[KnownObject],
     config: MeshAwareConfig | None = None,
+    movable_only: bool = False,
 ) -> MeshAwarePoint:
     """The point of a known object that best explains the views (module docstring).
 
     observations_px: view name -> (2,) pixel (u, v) of the VLM's answer, or None (null answer).
     free_point_world: (3,) the free triangulation (or ray vote) of the same answers.
+    movable_only: consider only objects that are not part of the static scene (`fixed`).
     """
     cfg = config or MeshAwareConfig()
-    return mesh_aware_points(rig, observations_px, free_point_world, known_objects, cfg, (cfg.prior,))[cfg.prior]
+    return mesh_aware_points(rig, observations_px, free_point_world, known_objects, cfg, (cfg.prior,), movable_only)[cfg.prior]
 
 
 def mesh_aware_points(
@@ -134,6 +157,7 @@ def mesh_aware_points(
     known_objects: Sequence[KnownObject],
     config: MeshAwareConfig | None = None,
     priors: Sequence[Prior] = ("solid", "surface"),
+    movable_only: bool = False,
 ) -> dict[str, MeshAwarePoint]:
     """`mesh_aware_point` under each of `priors` at once (one grid and likelihood for all)."""
     cfg = config or MeshAwareConfig()
@@ -153,11 +177,14 @@ def mesh_aware_points(
         return keep("no view answered")
     near = []
     for obj in known_objects:
+        if movable_only and obj.fixed:
+            continue
         solid = _solid_of(obj)
         if solid.distance_m(free, within_m=cfg.max_free_distance_m) <= cfg.max_free_distance_m:
             near.append((obj, solid))
     if not near:
-        return keep(f"no known object within {cfg.max_free_distance_m * 100:.0f} cm of the free point")
+        which = "movable known object" if movable_only else "known object"
+        return keep(f"no {which} within {cfg.max_free_distance_m * 100:.0f} cm of the free point")
     grid_world = _grid_around(free, views, cfg)
     cost = views.cost(grid_world)
     weights = np.exp(-(cost - cost.min()))
@@ -203,8 +230,10 @@ def apply_to_keypoint(keypoint: Any, rig: Rig, known_objects: Sequence[KnownObje
     the keypoint has no point."""
     if keypoint.point_world is None or not config.applies_to(keypoint.target.label) or not known_objects:
         return keypoint
+    label = keypoint.target.label
     obs = observations_from_answers(rig, keypoint.answers_yx_1000)
-    outcome = mesh_aware_point(rig, obs, keypoint.point_world, known_objects, config)
+    outcome = mesh_aware_point(rig, obs, keypoint.point_world, known_objects, replace(config, prior=config.prior_of(label)),
+                               movable_only=config.movable_only(label))
     return replace(keypoint, point_world=outcome.best_point_world, free_point_world=outcome.free_point_world, mesh_aware=outcome)
 
 
