@@ -11,14 +11,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from zerodex.geometry.errors import GeometryError, RigError
-from zerodex.geometry.se3 import invert
+from zerodex.geometry.se3 import ORTHONORMAL_TOLERANCE, invert, rotation_matrix
 from zerodex.geometry.vlm_coords import pixels_to_yx_1000, yx_1000_to_pixels
 
 #: Reference image size at which the paper's reprojection threshold (20 px) is stated.
 REFERENCE_DIAGONAL_PX = float(np.hypot(640.0, 480.0))
 #: Distortion vector lengths OpenCV accepts and this module implements (k1 k2 p1 p2 [k3 [k4 k5 k6]]).
 SUPPORTED_DISTORTION_LENGTHS = (0, 4, 5, 8)
-ORTHONORMAL_TOLERANCE = 1e-6
 #: Sanity bounds on the image size, per side, in pixels.
 MIN_IMAGE_SIDE_PX, MAX_IMAGE_SIDE_PX = 1, 100_000
 #: Sanity bounds on fx and fy, as multiples of the image's longer side: 0.02 is a pinhole field of
@@ -96,12 +95,10 @@ class Camera:
             )
         if abs(K[1, 0]) > 0 or abs(K[2, 0]) > 0 or abs(K[2, 1]) > 0 or abs(K[2, 2] - 1.0) > 1e-9:
             raise RigError(f"{where}: field 'K' must be upper triangular with K[2,2] = 1, got {K.tolist()}")
-        R = T[:3, :3]
-        err = float(np.max(np.abs(R.T @ R - np.eye(3))))
-        if err > ORTHONORMAL_TOLERANCE:
-            raise RigError(f"{where}: field 'T_world_cam': rotation is not orthonormal (max |R^T R - I| = {err:.1e})")
-        if np.linalg.det(R) < 0:
-            raise RigError(f"{where}: field 'T_world_cam': rotation has determinant -1 (a reflection)")
+        try:
+            rotation_matrix(T[:3, :3], "field 'T_world_cam': rotation")
+        except GeometryError as exc:
+            raise RigError(f"{where}: {exc}") from None
         if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
             raise RigError(f"{where}: field 'T_world_cam': last row must be [0, 0, 0, 1], got {T[3].tolist()}")
         for attr, value in (("K", K), ("T_world_cam", T), ("dist", dist)):

@@ -18,9 +18,9 @@ import numpy as np
 
 from zerodex.atomic import write_json_atomic
 from zerodex.geometry.camera import Camera
-from zerodex.geometry.errors import RigError
+from zerodex.geometry.errors import GeometryError, RigError
 from zerodex.geometry.rig import Rig, StereoPair
-from zerodex.geometry.se3 import invert, quat_wxyz_to_matrix
+from zerodex.geometry.se3 import invert, quat_wxyz_to_matrix, rotation_matrix
 
 RIG_FORMAT = "zerodex-rig"
 RIG_VERSION = 1
@@ -538,9 +538,10 @@ def _fs_rotation(nodes: dict[str, Any], keys: tuple[str, ...], source: str, labe
 
 
 def _check_rotation(R: np.ndarray, source: str, label: str, field: str) -> None:
-    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if err > 1e-6:
-        raise RigError(f"{source}: camera '{label}': field '{field}': rotation is not orthonormal (max |R^T R - I| = {err:.1e})")
+    try:
+        rotation_matrix(R, f"field '{field}': rotation")
+    except GeometryError as exc:
+        raise RigError(f"{source}: camera '{label}': {exc}") from None
 
 
 def _colmap_intrinsics(model: str, p: list[float]) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from zerodex.geometry.se3 import matrix_to_quat_wxyz
+from zerodex.geometry.se3 import matrix_to_quat_wxyz, nearest_rotation
 from zerodex.sim.sim_vlm.errors import SimVLMError
 
 #: Object positions enter the seed key rounded to this step, metres (1 mm).
@@ -81,10 +81,9 @@ def rounded_pose(T_world_obj: np.ndarray) -> tuple[tuple[int, ...], tuple[int, .
     """
     T = np.asarray(T_world_obj, dtype=np.float64)
     pos = tuple(int(v) for v in np.rint(T[:3, 3] / POSITION_PRECISION_M))
-    U, _, Vt = np.linalg.svd(T[:3, :3])
-    R = U @ Vt
-    if np.linalg.det(R) < 0:
+    if np.linalg.det(T[:3, :3]) < 0:
         raise SimVLMError(f"seed key: pose rotation is a reflection (det {np.linalg.det(T[:3, :3]):.3f})")
+    R = nearest_rotation(T[:3, :3])
     q = np.rint(matrix_to_quat_wxyz(R) / QUATERNION_PRECISION).astype(np.int64)
     nonzero = np.flatnonzero(q)
     if nonzero.size and q[nonzero[0]] < 0:
