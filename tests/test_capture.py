@@ -1,6 +1,7 @@
 """The capture directory format: round trip, atomic writes, and errors that name file and camera."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -196,3 +197,19 @@ def test_a_subset_keeps_the_named_views_in_order_and_the_rest_of_the_capture():
 def test_a_subset_refuses_unknown_repeated_or_no_cameras(names, match):
     with pytest.raises(CaptureError, match=match):
         _capture().subset(names)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "loop"])
+def test_a_rig_json_that_is_no_regular_file_is_named_as_such_not_as_missing(tmp_path, kind):
+    root = tmp_path / "cap"
+    root.mkdir()
+    rig_path = root / "rig.json"
+    if kind == "fifo":
+        os.mkfifo(rig_path)
+    else:
+        rig_path.symlink_to(rig_path)
+    with pytest.raises(CaptureError) as info:
+        load_capture(root)
+    message = str(info.value)
+    assert "missing" not in message
+    assert ("FIFO" in message) if kind == "fifo" else ("symlink loop" in message)

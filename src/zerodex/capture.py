@@ -156,7 +156,7 @@ def load_capture(directory: str | os.PathLike[str]) -> Capture:
         raise CaptureError(f"{root}: not a capture directory (no such folder)")
     _reject_incomplete(root)
     rig_path = root / RIG_FILE
-    if not rig_path.is_file():
+    if not os.path.lexists(rig_path):  # a FIFO, folder or symlink loop there is named by the rig reader
         raise CaptureError(f"{root}: missing {RIG_FILE}")
     try:
         rig = load_rig_json(rig_path)
