@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from zerodex.vlm.cache import ResponseCache, cache_key
@@ -78,3 +80,16 @@ def test_entries_are_scrubbed_of_keys(tmp_path, monkeypatch):
     key = cache_key(**BASE)
     path = cache.put(key, raw_text="model echoed AIza-secret-in-env-123", tokens_in=None, tokens_out=None, meta={"note": "AIza-secret-in-env-123"})
     assert "AIza-secret-in-env-123" not in path.read_text()
+
+
+def test_a_key_equal_to_a_field_name_leaves_the_entry_readable(tmp_path, monkeypatch):
+    from zerodex.vlm import secrets
+
+    monkeypatch.setattr(secrets, "_registered", set())
+    monkeypatch.setenv("OPENAI_API_KEY", "key")  # a placeholder key that is also one of the entry's field names
+    cache = ResponseCache(tmp_path)
+    key = cache_key(**BASE)
+    path = cache.put(key, raw_text='{"points": []} key', tokens_in=3, tokens_out=4, meta={"backend": "openai"})
+    doc = json.loads(path.read_text())  # still the entry's JSON, with its field names intact
+    assert doc["key"] == key and doc["raw_text"] == '{"points": []} ***'
+    assert cache.get(key).raw_text == '{"points": []} ***'

@@ -114,7 +114,19 @@ class ResponseCache:
             "tokens_out": tokens_out,
         }
         try:
-            text = json.dumps(doc, indent=2, allow_nan=False)
-            return write_text_atomic(self.path_for(key), redact_secrets(text) + "\n")
+            text = json.dumps(_redacted_values(doc), indent=2, allow_nan=False)
+            return write_text_atomic(self.path_for(key), text + "\n")
         except (OSError, TypeError, ValueError) as exc:
             raise VLMCacheError(f"{self.path_for(key)}: cannot write cache entry: {exc}") from None
+
+
+def _redacted_values(obj: Any) -> Any:
+    """`obj` with API keys scrubbed from every string value; field names are ours and stay as they
+    are, so a key that happens to equal one ('model', 'key') cannot break the entry's JSON."""
+    if isinstance(obj, dict):
+        return {k: _redacted_values(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_redacted_values(v) for v in obj]
+    if isinstance(obj, str):
+        return redact_secrets(obj)
+    return obj
