@@ -64,6 +64,8 @@ POINTS_ON_PALM = 24
 #: Spheres per link in the collision proxy, and for the palm.
 SPHERES_PER_PHALANX = 3
 SPHERES_ON_PALM = 12
+#: Vertices of a link's mesh the proxy's k-means runs on (a random subset; radii use all vertices).
+PROXY_FIT_VERTICES = 3000
 
 
 def joint_angles_12(q6_rad: np.ndarray) -> np.ndarray:
@@ -274,11 +276,14 @@ class HandModel:
             finger = self.body_finger[b]
             k = SPHERES_ON_PALM if finger == "palm" else SPHERES_PER_PHALANX
             pts = np.asarray(mesh.vertices)
-            centres = pts[_farthest_points(pts, k, rng)]
-            for _ in range(20):  # Lloyd iterations
-                label = np.argmin(np.linalg.norm(pts[:, None] - centres[None], axis=2), axis=1)
-                centres = np.array([pts[label == j].mean(axis=0) if np.any(label == j) else centres[j] for j in range(k)])
-            label = np.argmin(np.linalg.norm(pts[:, None] - centres[None], axis=2), axis=1)
+            # Lloyd iterations on a subsample (the meshes have up to tens of thousands of vertices);
+            # the final assignment and the radii use every vertex, so every vertex stays covered
+            sub = pts[rng.choice(len(pts), PROXY_FIT_VERTICES, replace=False)] if len(pts) > PROXY_FIT_VERTICES else pts
+            centres = sub[_farthest_points(sub, k, rng)]
+            for _ in range(20):
+                label = np.argmin(_sq_dist(sub, centres), axis=1)
+                centres = np.array([sub[label == j].mean(axis=0) if np.any(label == j) else centres[j] for j in range(k)])
+            label = np.argmin(_sq_dist(pts, centres), axis=1)
             for j in range(k):
                 if not np.any(label == j):
                     continue
@@ -325,6 +330,11 @@ def _pose(xpos: np.ndarray, xmat: np.ndarray) -> np.ndarray:
 
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(len(a), len(b)) squared distances."""
+    return (a * a).sum(axis=1)[:, None] - 2.0 * a @ b.T + (b * b).sum(axis=1)[None]
 
 
 def _farthest_points(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:

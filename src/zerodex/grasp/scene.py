@@ -14,6 +14,7 @@ may not import the simulator (`zerodex.sim`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import mujoco
 import numpy as np
@@ -46,7 +47,7 @@ class PhysicsSettings:
     keeps all three; MuJoCo takes the larger of two geoms' values).
     """
 
-    timestep_s: float = 0.002
+    timestep_s: float = 0.005
     friction: tuple[float, float, float] = (0.6, 0.02, 0.0001)
     condim: int = 6
     impratio: float = 10.0
@@ -212,10 +213,19 @@ class GraspScene:
         """Smallest signed distance (m) between a finger's (or the palm's) links and the object;
         negative is penetration depth; `distmax` when farther."""
         best = distmax
-        for g in self.finger_geoms[finger]:
-            for o in self.object_geoms:
-                best = min(best, mujoco.mj_geomDistance(self.model, self.data, int(g), int(o), distmax, self._fromto))
+        for g, o in self._near_pairs(self.finger_geoms[finger], distmax):
+            best = min(best, mujoco.mj_geomDistance(self.model, self.data, g, o, distmax, self._fromto))
         return float(best)
+
+    def _near_pairs(self, hand_geoms: np.ndarray, distmax: float) -> list[tuple[int, int]]:
+        """(hand geom, object geom) pairs whose bounding spheres come within `distmax` (a broad phase:
+        an object of many pieces needs only the few pieces near a finger measured)."""
+        xpos = self.data.geom_xpos
+        rb = self.model.geom_rbound
+        gap = (np.linalg.norm(xpos[hand_geoms][:, None] - xpos[self.object_geoms][None], axis=2)
+               - rb[hand_geoms][:, None] - rb[self.object_geoms][None])
+        gi, oi = np.nonzero(gap < distmax)
+        return [(int(hand_geoms[i]), int(self.object_geoms[j])) for i, j in zip(gi, oi)]
 
     def distances(self, distmax: float = 0.05) -> dict[str, float]:
         """`finger_distance` for the palm and every finger."""
@@ -258,6 +268,13 @@ def coarse_hull(mesh: trimesh.Trimesh, count: int) -> trimesh.Trimesh:
     return trimesh.convex.convex_hull(v[idx])
 
 
+@lru_cache(maxsize=4)
+def _link_hulls(hand: HandModel, count: int) -> dict[str, trimesh.Trimesh]:
+    """Each hand link's `coarse_hull`, by body name: computed once per hand model (most of a scene's
+    build time otherwise)."""
+    return {hand.model.body(b).name: coarse_hull(mesh, count) for b, mesh in hand.link_meshes.items()}
+
+
 def _hand_spec(hand: HandModel, physics: PhysicsSettings, drive: HandDrive, visual: bool) -> mujoco.MjSpec:
     spec = hand_description()
     spec.option.gravity = [0.0, 0.0, 0.0]
@@ -268,7 +285,7 @@ def _hand_spec(hand: HandModel, physics: PhysicsSettings, drive: HandDrive, visu
     spec.option.iterations = physics.solver_iterations
     spec.option.ls_iterations = physics.ls_iterations
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    hulls = {hand.model.body(b).name: coarse_hull(mesh, HULL_VERTICES) for b, mesh in hand.link_meshes.items()}
+    hulls = _link_hulls(hand, HULL_VERTICES)
     used = set()
     for geom in list(spec.geoms):
         if geom.type != mujoco.mjtGeom.mjGEOM_MESH:

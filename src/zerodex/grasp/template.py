@@ -21,6 +21,7 @@ from zerodex.grasp.closing import ClosingSettings, close_fingers
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.grasp import Grasp, GraspContact
 from zerodex.grasp.hand_model import FINGER_NAMES, command_from_normalized
+from zerodex.grasp.quality import epsilon_metric
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.validation import ValidationProtocol, validate_grasp
 
@@ -200,17 +201,23 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
     touching, plus the palm's seat (1 touching, falling linearly to 0 at 1 cm away), plus the thumb's
     opposition (0..1: minus the dot product of the object's normal at the thumb's contact with the
     mean normal at the other fingers' contacts), plus the balance (1 - the length of the mean of all
-    contact normals, palm included: a wrap's normals cancel), minus the penetration in cm; ties keep
-    the sampling order.
+    contact normals, palm included: a wrap's normals cancel), plus the force-closure term (2 when the
+    contacts are in force closure with mu 0.6, plus 10 x their epsilon metric, `quality.epsilon_metric`;
+    computed only when the thumb and two other fingers touch), minus the penetration in cm; ties keep
+    the sampling order. The terms are kept in `Grasp.energies`.
     """
     t0 = time.perf_counter()
     fit = fit_cylinder(points_obj, normals_obj)
+    vertices = np.concatenate([h.vertices for h in scene.object.hulls_obj])
+    centre, size = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0)), scene.object.size_m
     candidates: list[Grasp] = []
     rejected = 0
     tried = 0
     for T, label in template_poses(fit, points_obj, normals_obj, settings):
         if "dseat" in label:
             T, back = _seat(scene, T, settings.seat_gap_m)
+            if any(abs(-back - d) < SEAT_DUPLICATE_M for d in settings.offsets_m):
+                continue  # the same pose as a fixed offset's
             label = label.replace("dseat", f"dseat{back * 1000:.1f}mm")
         for thumb in settings.thumb_rotations_01:
             tried += 1
@@ -224,9 +231,9 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
             contacts = tuple(_contacts(scene, dist))
             touching = [f for f in FINGER_NAMES if dist[f] <= settings.protocol.touch_tolerance_m]
             penetration = max(0.0, -min(dist.values()))
-            score = _score(touching, dist["palm"], contacts, penetration)
+            terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size)
             candidates.append(Grasp(scene.object.name, T, q_pre, closed.q_grasp_rad, closed.q_squeeze_rad, contacts,
-                                    "template", float(score), {}, None, f"{label} t{thumb:.1f}"))
+                                    "template", float(sum(terms.values())), terms, None, f"{label} t{thumb:.1f}"))
     order = sorted(range(len(candidates)), key=lambda i: -candidates[i].score)
     ranked = [candidates[i] for i in order]
     t1 = time.perf_counter()
@@ -241,33 +248,52 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
 
 PALM_SEAT_RANGE_M = 0.01
 """The palm's seat term falls from 1 (touching) to 0 at this distance from the object."""
+SEAT_TRAVEL_M = 0.03
+"""How far the seated pose may move from the surface point along the approach axis, either way (m)."""
+SEAT_DUPLICATE_M = 0.0005
+"""A seated pose this close to a fixed offset's pose is that pose again, and is not tried twice."""
 
 
-def _score(touching: list[str], palm_distance_m: float, contacts: tuple[GraspContact, ...], penetration_m: float) -> float:
-    score = (2.0 if "thumb" in touching else 0.0) + sum(f != "thumb" for f in touching)
-    score += float(np.clip(1.0 - max(palm_distance_m, 0.0) / PALM_SEAT_RANGE_M, 0.0, 1.0))
+#: Weight of the force-closure indicator and of the epsilon metric in the score.
+FORCE_CLOSURE_BONUS = 2.0
+EPSILON_WEIGHT = 10.0
+
+
+def _score_terms(touching: list[str], palm_distance_m: float, contacts: tuple[GraspContact, ...], penetration_m: float,
+                 centre_obj: np.ndarray, size_m: float) -> dict[str, float]:
+    """The named terms of a candidate's score (their sum; kept in `Grasp.energies`)."""
+    terms = {"touch": (2.0 if "thumb" in touching else 0.0) + sum(f != "thumb" for f in touching)}
+    terms["palm_seat"] = float(np.clip(1.0 - max(palm_distance_m, 0.0) / PALM_SEAT_RANGE_M, 0.0, 1.0))
     normals = {c.finger: np.asarray(c.n_obj) for c in contacts}
     others = [normals[f] for f in FINGER_NAMES if f != "thumb" and f in normals]
+    terms["opposition"] = 0.0
     if "thumb" in normals and others:
         mean = np.mean(others, axis=0)
         if np.linalg.norm(mean) > 1e-9:
-            score += float(np.clip(-normals["thumb"] @ (mean / np.linalg.norm(mean)), 0.0, 1.0))
-    if normals:  # balance: the contact normals of a closed wrap cancel; a one-sided grip's do not
-        score += 1.0 - float(np.linalg.norm(np.mean(list(normals.values()), axis=0)))
-    return score - 100.0 * penetration_m
+            terms["opposition"] = float(np.clip(-normals["thumb"] @ (mean / np.linalg.norm(mean)), 0.0, 1.0))
+    # balance: the contact normals of a closed wrap cancel; a one-sided grip's do not
+    terms["balance"] = 1.0 - float(np.linalg.norm(np.mean(list(normals.values()), axis=0))) if normals else 0.0
+    eps = 0.0
+    if "thumb" in touching and len(others) >= 2:  # the protocol's touch rule: others fail before any load
+        eps = epsilon_metric(np.array([c.p_obj for c in contacts]), np.array([c.n_obj for c in contacts]), centre_obj,
+                             size_m)
+    terms["force_closure"] = FORCE_CLOSURE_BONUS * (eps > 0.0) + EPSILON_WEIGHT * eps
+    terms["penetration"] = -100.0 * penetration_m
+    return terms
 
 
 def _seat(scene: GraspScene, T_obj_palm: np.ndarray, gap_m: float) -> tuple[np.ndarray, float]:
-    """Back the palm off along its approach axis (-z) from `T_obj_palm` until the open hand's closest
-    link is `gap_m` off the object (two secant steps from the measured distance); returns the pose and
-    how far it moved (m, 0 when already clear by more: then it moves in, never past the start)."""
+    """Move the palm along its approach axis from `T_obj_palm` (at the surface point) until the open
+    hand's closest link is `gap_m` off the object: backed off (-z) when it starts inside, moved in (+z)
+    when it starts clear (a concave region: a handle's inside), by at most `SEAT_TRAVEL_M`; two secant
+    steps on the measured distance. Returns the pose and how far it was backed off (m, negative = in)."""
     q_open = command_from_normalized(np.zeros(6))
     back = 0.0
     for _ in range(2):
         T = T_obj_palm.copy()
         T[:3, 3] -= back * T_obj_palm[:3, 2]
         scene.set_grasp(T, q_open)
-        back = max(0.0, back + gap_m - min(scene.distances(distmax=0.05).values()))
+        back = float(np.clip(back + gap_m - min(scene.distances(distmax=0.05).values()), -SEAT_TRAVEL_M, SEAT_TRAVEL_M))
     T = T_obj_palm.copy()
     T[:3, 3] -= back * T_obj_palm[:3, 2]
     return T, back
