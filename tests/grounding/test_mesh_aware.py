@@ -220,3 +220,16 @@ def test_ground_keypoint_applies_the_mesh_aware_estimate_as_ground_does_and_grou
     np.testing.assert_allclose(kp["GRASP"]["free_point_world"], grasp.free_point_world)
     assert kp["WAYPOINT"]["mesh_aware"] is None
     assert kp["WAYPOINT"]["free_point_world"] == kp["WAYPOINT"]["point_world"]
+
+
+def test_the_surface_prior_keeps_a_free_point_deep_inside_a_part():
+    rig = _rig()
+    box = trimesh.creation.box((0.08, 0.08, 0.08))  # a thick part whose centre is the target
+    target = np.array([0.0, 0.0, 0.0])
+    obs = {cam.name: cam.project(target[None, :]).uv_px[0] for cam in rig}
+    free = np.asarray(robust_lift(rig, obs).point_world)
+    known = [KnownObject("box", "thing", box, np.eye(4))]
+    deep = mesh_aware_point(rig, obs, free, known, MeshAwareConfig(prior="surface"))
+    assert not deep.applied and "inside 'box'" in deep.reason
+    assert np.allclose(deep.best_point_world, free)
+    assert mesh_aware_point(rig, obs, free, known, MeshAwareConfig(prior="solid")).applied  # the solid prior has no such limit

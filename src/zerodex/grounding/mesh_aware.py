@@ -61,7 +61,8 @@ class MeshAwareConfig:
     sigma_px, epsilon_px: the pointing noise assumed and the truncation / "explained" threshold,
     both stated at 640x480 and scaled with each image's diagonal. max_free_distance_m: the free
     point must be this close to an object's solid. max_shift_m: the estimate may move this far
-    from the free point. extent_sigmas, min_extent_m, max_extent_m: the grid spans this many
+    from the free point. max_surface_depth_m: the surface prior keeps the free point when it lies
+    deeper than this inside the object's solid (a part's centre, not a point on its skin). extent_sigmas, min_extent_m, max_extent_m: the grid spans this many
     standard deviations of the linearised likelihood along each axis, clipped to these bounds.
     grid: samples along the two sharp axes and the flat one.
     """
@@ -74,6 +75,7 @@ class MeshAwareConfig:
     epsilon_px: float = 20.0
     max_free_distance_m: float = 0.03
     max_shift_m: float = 0.04
+    max_surface_depth_m: float = 0.015
     extent_sigmas: float = 3.5
     min_extent_m: float = 0.005
     max_extent_m: float = 0.08
@@ -84,7 +86,7 @@ class MeshAwareConfig:
             if prior not in ("solid", "surface"):
                 where = "" if label is None else f" of {label}"
                 raise GroundingError(f"mesh-aware prior{where} must be 'solid' or 'surface', got {prior!r}")
-        for name in ("sigma_px", "epsilon_px", "max_free_distance_m", "max_shift_m", "extent_sigmas", "min_extent_m", "max_extent_m"):
+        for name in ("sigma_px", "epsilon_px", "max_free_distance_m", "max_shift_m", "max_surface_depth_m", "extent_sigmas", "min_extent_m", "max_extent_m"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise GroundingError(f"mesh-aware {name} must be a positive number, got {value}")
@@ -204,7 +206,12 @@ def mesh_aware_points(
         _, obj, point = best
         shift = float(np.linalg.norm(point - free))
         explained = int(views.explained(point[None, :])[0])
-        if shift > cfg.max_shift_m:
+        depth = _solid_of(obj).depth_m(free) if prior == "surface" else 0.0
+        if depth > cfg.max_surface_depth_m:
+            reason = (f"kept: the free point lies {depth * 100:.1f} cm inside '{obj.name}' (surface prior limit "
+                      f"{cfg.max_surface_depth_m * 100:.1f} cm): an interior target")
+            out[prior] = MeshAwarePoint(None, free, obj.name, shift, explained_free, explained, reason)
+        elif shift > cfg.max_shift_m:
             reason = f"rejected: {shift * 100:.1f} cm from the free point (limit {cfg.max_shift_m * 100:.0f} cm)"
             out[prior] = MeshAwarePoint(None, free, obj.name, shift, explained_free, explained, reason)
         elif explained < explained_free:
@@ -346,6 +353,13 @@ class _Solid:
                 idx = np.flatnonzero(box)
                 inside[idx[comp.contains(pts[idx])]] = True
         return inside
+
+    def depth_m(self, point_world: np.ndarray) -> float:
+        """How deep a point lies inside the solid: its distance to the surface when inside, else 0."""
+        if not self.components or not self.contains(point_world[None, :])[0]:
+            return 0.0
+        _, dist, _ = trimesh.proximity.closest_point(self.surface, point_world[None, :])
+        return float(dist[0])
 
     def distance_m(self, point_world: np.ndarray, within_m: float = np.inf) -> float:
         """Distance from a point to the solid (0 inside); a lower bound (the distance to the
