@@ -149,7 +149,7 @@ POINTS = {"GRASP": HANDLE_WORLD, "WAYPOINT": PLACE_WORLD}
 def test_triangulation_is_accepted_when_views_agree():
     rig = _rig()
     vlm = OracleVLM(rig, POINTS)
-    result = Grounder(vlm, GrounderConfig(affordance="off", refine=False)).ground_sync(_capture(rig), _known())
+    result = Grounder(vlm, GrounderConfig(affordance="off", mesh_aware=False, refine=False)).ground_sync(_capture(rig), _known())
     grasp = result.keypoint("GRASP")
     assert grasp.method == "triangulation" and grasp.lift.support == 5
     assert np.linalg.norm(grasp.point_world - HANDLE_WORLD) < 1e-6
@@ -159,7 +159,7 @@ def test_triangulation_is_accepted_when_views_agree():
 
 def test_outlier_views_are_rejected_by_consensus():
     rig = _rig()
-    result = Grounder(OracleVLM(rig, POINTS, wrong_views={"cam3", "cam4"}), GrounderConfig(affordance="off", refine=False)).ground_sync(_capture(rig), _known())
+    result = Grounder(OracleVLM(rig, POINTS, wrong_views={"cam3", "cam4"}), GrounderConfig(affordance="off", mesh_aware=False, refine=False)).ground_sync(_capture(rig), _known())
     grasp = result.keypoint("GRASP")
     assert grasp.method == "triangulation" and set(grasp.lift.outlier_views) == {"cam3", "cam4"}
     assert np.linalg.norm(grasp.point_world - HANDLE_WORLD) < 1e-6
@@ -195,7 +195,7 @@ def test_plan_only_affordance_goes_out_with_the_points():
 
 def test_refinement_lifts_a_placement_out_of_the_table():
     rig = _rig()
-    result = Grounder(OracleVLM(rig, POINTS), GrounderConfig(affordance="off", refine=True)).ground_sync(_capture(rig), _known())
+    result = Grounder(OracleVLM(rig, POINTS), GrounderConfig(affordance="off", mesh_aware=False, refine=True)).ground_sync(_capture(rig), _known())
     (ref,) = result.refinements
     assert ref.kind == "placement" and ref.refinement is not None
     assert ref.refinement.penetration_before_m > 0.005
@@ -241,7 +241,7 @@ def _known_tool():
 def test_tool_terminal_points_are_refined_only_when_asked(refine_terminal):
     rig = _rig()
     vlm = OracleVLM(rig, TOOL_POINTS, tool=True)
-    cfg = GrounderConfig(affordance="off", refine_terminal=refine_terminal)
+    cfg = GrounderConfig(affordance="off", refine_terminal=refine_terminal, mesh_aware=False)
     result = Grounder(vlm, cfg).ground_sync(_capture(rig), _known_tool())
     assert result.mode == "tool" and result.manipulated_object == "stick"
     tip = result.keypoint("FUNCTIONAL_TIP")
@@ -277,7 +277,7 @@ def test_conditioned_boxes_wait_for_a_voted_grasp_point():
 def test_ground_keypoint_regrounds_one_point_as_ground_does():
     rig = _rig()
     vlm = OracleVLM(rig, POINTS, null_views={"cam2", "cam3", "cam4"})
-    grounder = Grounder(vlm, GrounderConfig(affordance="off", refine=False))
+    grounder = Grounder(vlm, GrounderConfig(affordance="off", mesh_aware=False, refine=False))
     full = grounder.ground_sync(_capture(rig), _known())
     grasp = full.keypoint("GRASP")
     vlm.kinds.clear()
@@ -320,7 +320,8 @@ def test_a_stereo_pair_tie_is_won_by_the_wide_pair():
 
 # ------------------------------------------------------------------------------- fallbacks
 def _cfg(**kw):
-    return GrounderConfig(**{"affordance": "off", "refine": False, **kw})
+    # the fallbacks are tested on the free points (the mesh-aware step: tests/grounding/test_mesh_aware.py)
+    return GrounderConfig(**{"affordance": "off", "refine": False, "mesh_aware": False, **kw})
 
 
 def test_a_declining_voter_re_asked_with_renumbered_markers_grounds_the_point():

@@ -41,7 +41,10 @@ def ground(
     affordance: str | None = typer.Option(None, "--affordance", help="conditioned, plan_only or off (default: the Grounder's)."),
     refine: bool = typer.Option(True, "--refine/--no-refine", help="Collision-aware refinement of placement points."),
     refine_terminal: bool = typer.Option(False, "--refine-terminal", help="Also refine tool terminal points (the tool kept in its current orientation)."),
-    mesh_aware: bool = typer.Option(False, "--mesh-aware", help="Re-estimate grasp and functional-tip points on the known objects' meshes (keeps the free point)."),
+    mesh_aware: bool = typer.Option(
+        True, "--mesh-aware/--free-points",
+        help="Re-estimate grasp, functional-tip and placement points on the known objects' meshes (default; the free point is kept in grounding.json).",
+    ),
     cache: Path | None = typer.Option(None, "--cache", help="Response cache folder (gemini/openai): repeated runs reuse answers."),
     cache_mode: str = typer.Option("read-write", "--cache-mode", help="read-write, or replay-only (a cache miss is an error)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (the grounding.json summary) instead of tables."),
@@ -189,7 +192,7 @@ def _backend(vlm: str, scene: Any, run_dir: Path, **kw: Any) -> Any:
                         cache=cache, truth=scene, profile=kw.get("profile", "default"), seed=kw.get("seed", 0))
 
 
-def _run_and_report(cap, known, backend, run_dir: Path, instruction, affordance, refine, json_out, truth, refine_terminal=False, mesh_aware=False) -> Any:
+def _run_and_report(cap, known, backend, run_dir: Path, instruction, affordance, refine, json_out, truth, refine_terminal=False, mesh_aware=True) -> Any:
     """Ground, write the run directory's files, print the results; returns the GroundingResult."""
     import asyncio
 

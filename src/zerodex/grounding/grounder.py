@@ -11,7 +11,9 @@ Queries are scheduled by dependency, not by stage number:
     round 4  only for keypoints whose voting found no winner: the fallback vote round (the
              regular voters re-asked with renumbered markers, and the views not asked before,
              such as the reference's stereo partner)
-    then     affordance region on the manipulated object's mesh, collision-aware refinement
+    then     mesh-aware keypoints (GrounderConfig.mesh_aware, on by default: grasp, tip and
+             placement points re-estimated on the known objects' meshes, `mesh_aware_keypoint`),
+             affordance region on the manipulated object's mesh, collision-aware refinement
 
 No single point of failure: a keypoint whose triangulation was not accepted and whose ray voting
 found no winner takes the first of these that yields a point (FALLBACKS), flagged with its name
@@ -29,7 +31,7 @@ closed loop) can re-run one of them: `Grounder.plan` -> PlanStage, `Grounder.loc
 Localization, `lift_keypoint` -> LiftedKeypoint, `vote_request` -> VoteRequest (the ray-vote
 queries of one keypoint), `resolve_keypoint` -> KeypointOutcome, `Grounder.manipulated_object`,
 `Grounder.affordance_region`, `Grounder.refine`. `Grounder.ground_keypoint` re-grounds ONE
-semantic point (localize, lift, vote) without re-asking the plan.
+semantic point (localize, lift, vote, mesh-aware) without re-asking the plan.
 
 The Grounder depends only on the capture (rig, images, optional depth), the known objects
 (meshes and poses) and a `VLMBackend`; it never reads simulator ground truth.
@@ -147,8 +149,9 @@ class GrounderConfig:
     refine_tolerance_m: float = 0.001
     object_match_radius_m: float = 0.05
     #: Re-estimate keypoints of these labels on the known objects' meshes and poses after the
-    #: lift / vote, keeping the free point (grounding/mesh_aware.py; off by default).
-    mesh_aware: bool = False
+    #: lift / vote, keeping the free point (grounding/mesh_aware.py; on by default: paired on the
+    #: benchmark's tuning seeds it lowers the mean keypoint error, docs/grounding.md).
+    mesh_aware: bool = True
     mesh_aware_labels: tuple[str, ...] = MESH_AWARE_LABELS
 
     def __post_init__(self) -> None:
