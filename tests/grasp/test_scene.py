@@ -62,3 +62,30 @@ def test_coarse_hull_lies_inside_the_finger_links_within_1_5_mm():
         full = mesh.convex_hull
         d = trimesh.proximity.signed_distance(coarse_hull(mesh, 96), full.vertices)  # > 0 inside
         assert -d.min() < 0.0015
+
+
+def test_the_scene_drives_the_hand_with_the_robot_descriptions_servos(scene):
+    import mujoco
+
+    from zerodex.robot import HAND_DOF_NAMES
+    from zerodex.robot.hand_drive import HAND_GAINS, HAND_JOINT_DAMPING
+
+    m = scene.model
+    for dof in HAND_DOF_NAMES:
+        a = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, dof)
+        assert m.actuator_gainprm[a, 0] == pytest.approx(HAND_GAINS[dof].kp)
+        assert m.actuator_forcerange[a].tolist() == pytest.approx([-HAND_GAINS[dof].force_limit_nm, HAND_GAINS[dof].force_limit_nm])
+        j = m.actuator_trnid[a, 0]
+        assert m.dof_damping[m.jnt_dofadr[j]] == pytest.approx(HAND_JOINT_DAMPING)
+
+
+def test_the_broad_phase_gives_the_same_distances_as_every_pair(scene):
+    import mujoco
+
+    T = wrap_pose(60.0, 0.01)
+    scene.set_grasp(T, command_from_normalized(np.array([0.3, 0.3, 0.3, 0.3, 0.5, 0.3])))
+    fromto = np.zeros(6)
+    for finger, geoms in scene.finger_geoms.items():
+        full = min(min(mujoco.mj_geomDistance(scene.model, scene.data, int(g), int(o), 0.05, fromto)
+                       for o in scene.object_geoms) for g in geoms)
+        assert scene.finger_distance(finger, 0.05) == pytest.approx(min(full, 0.05), abs=1e-9)
