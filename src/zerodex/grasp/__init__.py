@@ -16,15 +16,26 @@ from zerodex.grasp.hand_model import (
     command_limits_rad,
     joint_angles_12,
 )
+from zerodex.grasp.quality import contact_wrenches, epsilon_metric
+from zerodex.grasp.region import dense_region_samples, faces_of_vertices, sample_faces
 from zerodex.grasp.scene import GraspObject, GraspScene, HandDrive, PhysicsSettings
 from zerodex.grasp.template import CylinderFit, TemplateResult, TemplateSettings, fit_cylinder, sample_template_grasps
-from zerodex.grasp.validation import AXES, AxisOutcome, ValidationProtocol, ValidationResult, validate_grasp
+from zerodex.grasp.validation import (
+    AXES,
+    AxisOutcome,
+    SlipTrace,
+    ValidationProtocol,
+    ValidationResult,
+    slip_trace,
+    validate_grasp,
+)
 
 __all__ = [
     "AXES", "COUPLING_GAIN", "COUPLING_OFFSET_RAD", "FINGER_NAMES", "HAND_JOINT_NAMES", "AxisOutcome",
     "ClosingResult", "ClosingSettings", "CylinderFit", "Grasp", "GraspContact", "GraspError", "GraspObject",
-    "GraspScene", "HandDrive", "HandModel", "LinkPoints", "PhysicsSettings", "SphereProxy", "TemplateResult",
-    "TemplateSettings", "ValidationProtocol", "ValidationResult", "clip_command", "close_fingers",
-    "command_from_normalized", "command_limits_rad", "fit_cylinder", "joint_angles_12", "sample_template_grasps",
+    "GraspScene", "HandDrive", "HandModel", "LinkPoints", "PhysicsSettings", "SlipTrace", "SphereProxy",
+    "TemplateResult", "TemplateSettings", "ValidationProtocol", "ValidationResult", "clip_command", "close_fingers",
+    "command_from_normalized", "command_limits_rad", "contact_wrenches", "dense_region_samples", "epsilon_metric",
+    "faces_of_vertices", "fit_cylinder", "joint_angles_12", "sample_faces", "sample_template_grasps", "slip_trace",
     "validate_grasp",
 ]
