@@ -5,7 +5,7 @@ from zerodex.motion.errors import MotionError
 from zerodex.motion.grasp_selection import GraspSelection, select_grasp
 from zerodex.motion.infeasible import Infeasible
 from zerodex.motion.manipulation import ManipulationSettings, plan_manipulation
-from zerodex.motion.plan import SEGMENT_KINDS, GraspCandidate, MotionPlan, Segment
+from zerodex.motion.plan import SEGMENT_KINDS, GraspCandidate, MotionPlan, Segment, candidate_from_grasp
 from zerodex.motion.robot_model import (
     XARM7_ACCELERATION_LIMIT_RAD_S2,
     XARM7_VELOCITY_LIMIT_RAD_S,
@@ -49,6 +49,7 @@ __all__ = [
     "approach_poses",
     "backed_off",
     "build_planning_model",
+    "candidate_from_grasp",
     "check_path_densely",
     "limit_violation",
     "plan_manipulation",

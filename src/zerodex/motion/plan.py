@@ -54,6 +54,19 @@ class GraspCandidate:
             raise MotionError(f"grasp {self.label!r}: score must be finite")
 
 
+def candidate_from_grasp(grasp, label: str | None = None) -> GraspCandidate:
+    """The motion stage's view of a `zerodex.grasp.Grasp` (same palm frame: the robot
+    description's palm site): its palm pose and score, its squeeze command as the closed hand,
+    its pregrasp command as the open one."""
+    return GraspCandidate(
+        T_obj_palm=grasp.T_obj_palm,
+        score=float(grasp.score),
+        hand_closed_rad=grasp.q_squeeze_rad,
+        hand_open_rad=grasp.q_pregrasp_rad,
+        label=label if label is not None else f"{grasp.object_name}/{grasp.method}",
+    )
+
+
 @dataclass(frozen=True)
 class Segment:
     """One timed piece of a plan.
