@@ -369,8 +369,8 @@ def footer_lines(report: GroundingBenchReport) -> list[str]:
         + ", ".join(f"{n} views {_f(f['mean_cm'])} cm mean / {_f(f['median_cm'])} median" for n, f in report.noise_floor.items())
         + ".",
         (f"kp fail: keypoints with no point or more than {GROSS_ERROR_M * 100:g} cm from their target; gross: with a point more than "
-         f"{GROSS_ERROR_M * 100:g} cm off, whatever the method. ours_mesh_aware: the ours run's keypoints re-estimated on the known objects' "
-         f"meshes and poses ({_rule_text()}), same answers."),
+         f"{GROSS_ERROR_M * 100:g} cm off, whatever the method. ours_mesh_aware: the default Grounder, keypoints re-estimated on the known "
+         f"objects' meshes and poses ({_rule_text()}), on the same answers as ours (mesh-aware off)."),
         ("fail: episodes whose grasp / apply-or-place point failed (no lift, or no valid depth), excluded from the means; phi_m and "
          "coll.-free: the manipulated object at the placement (WAYPOINT before RELEASE, pick tasks), collision free at <= 1 mm; "
          "refine=no rows score the lifted points of the same runs."),
