@@ -7,7 +7,7 @@ from zerodex.grounding.grounder import Grounder, GrounderConfig
 
 def test_errors_use_the_refined_point_and_the_first_target_present():
     rig = _rig(3)
-    result = Grounder(OracleVLM(rig, POINTS), GrounderConfig(affordance="off")).ground_sync(_capture(rig), _known())
+    result = Grounder(OracleVLM(rig, POINTS), GrounderConfig(affordance="off", mesh_aware=False)).ground_sync(_capture(rig), _known())
     rows = {r["label"]: r for r in keypoint_errors(result, {"grasp": HANDLE_WORLD, "destination": PLACE_WORLD})}
     assert rows["GRASP"]["target"] == "grasp" and rows["GRASP"]["error_m"] < 1e-6
     place = rows["WAYPOINT"]
@@ -17,6 +17,6 @@ def test_errors_use_the_refined_point_and_the_first_target_present():
 
 def test_keypoints_without_a_target_have_no_error():
     rig = _rig(3)
-    result = Grounder(OracleVLM(rig, POINTS), GrounderConfig(affordance="off")).ground_sync(_capture(rig), _known())
+    result = Grounder(OracleVLM(rig, POINTS), GrounderConfig(affordance="off", mesh_aware=False)).ground_sync(_capture(rig), _known())
     rows = keypoint_errors(result, {})
     assert all(r["error_m"] is None and r["target"] is None for r in rows)
