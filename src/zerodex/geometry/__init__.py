@@ -25,6 +25,7 @@ from zerodex.geometry.se3 import (
 )
 from zerodex.geometry.triangulation import Triangulation, triangulate, triangulate_dlt
 from zerodex.geometry.vlm_coords import pixels_to_yx_1000, yx_1000_to_pixels
+from zerodex.geometry.winding import points_inside_mesh, winding_numbers
 
 __all__ = [
     "Camera",
@@ -58,4 +59,6 @@ __all__ = [
     "transform_points",
     "triangulate",
     "triangulate_dlt",
+    "points_inside_mesh",
+    "winding_numbers",
 ]

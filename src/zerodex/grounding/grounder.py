@@ -52,6 +52,7 @@ from zerodex.capture import Capture
 from zerodex.geometry.rays import RayCandidates, ray_candidates
 from zerodex.geometry.rig import Rig
 from zerodex.geometry.robust_lift import LiftResult, accepted, robust_lift
+from zerodex.geometry.winding import points_inside_mesh
 from zerodex.grounding.affordance import AffordanceRegion, AffordanceView, vote_affordance_region
 from zerodex.grounding.baseline_rgbd import lift_pixel_with_depth
 from zerodex.grounding.errors import (
@@ -933,7 +934,7 @@ def match_object(known: Sequence[KnownObject], point_world: np.ndarray, radius_m
         mesh = obj.mesh_world()
         _, dist, _ = trimesh.proximity.closest_point(mesh, np.asarray(point_world)[None, :])
         d = float(dist[0])
-        if mesh.is_watertight and mesh.contains(np.asarray(point_world)[None, :])[0]:
+        if mesh.is_watertight and points_inside_mesh(mesh.vertices, mesh.faces, np.asarray(point_world)[None, :])[0]:
             d = 0.0
         if best is None or d < best[0]:
             best = (d, obj)

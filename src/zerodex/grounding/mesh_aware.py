@@ -35,6 +35,7 @@ import numpy as np
 import trimesh
 
 from zerodex.geometry.rig import Rig
+from zerodex.geometry.winding import points_inside_mesh
 from zerodex.grounding.errors import GroundingError
 from zerodex.known_objects import KnownObject
 
@@ -351,7 +352,7 @@ class _Solid:
             box = np.all((pts >= lo - 1e-9) & (pts <= hi + 1e-9), axis=1) & ~inside
             if np.any(box):
                 idx = np.flatnonzero(box)
-                inside[idx[comp.contains(pts[idx])]] = True
+                inside[idx[points_inside_mesh(comp.vertices, comp.faces, pts[idx])]] = True
         return inside
 
     def depth_m(self, point_world: np.ndarray) -> float:
