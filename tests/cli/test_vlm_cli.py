@@ -4,40 +4,17 @@ from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Callable, Iterator
 
 import pytest
 from typer.testing import CliRunner
 
-from tests.vlm.helpers import FAKE_GEMINI_KEY, Script
+from tests.vlm.helpers import FAKE_GEMINI_KEY
 from zerodex.cli.app import app, main
 from zerodex.cli.vlm import PING_DISC_YX_1000, ping_query
 from zerodex.vlm.calllog import CallLog, CallRecord
-from zerodex.vlm.stub_server import StubReply, StubServer
+from zerodex.vlm.stub_server import StubReply
 
 runner = CliRunner()
-
-
-@pytest.fixture
-def stub() -> Iterator[Callable[[list[StubReply]], StubServer]]:
-    """stub([replies]) -> a started loopback StubServer playing them back; stopped after the test."""
-    servers: list[StubServer] = []
-
-    def start(replies: list[StubReply]) -> StubServer:
-        server = StubServer(Script(replies)).start()
-        servers.append(server)
-        return server
-
-    yield start
-    for server in servers:
-        server.stop()
-
-
-@pytest.fixture(autouse=True)
-def _no_real_keys(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The tests never see a real key from the environment."""
-    for name in ("GEMINI_API_KEY", "GOOGLE_API_KEY", "OPENAI_API_KEY"):
-        monkeypatch.delenv(name, raising=False)
 
 
 def _disc_answer(dy: float = 0.0) -> str:

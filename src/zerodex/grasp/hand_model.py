@@ -263,7 +263,7 @@ class HandModel:
             if keep.sum() < count:
                 raise GraspError(f"hand model: link {self.model.body(b).name!r} has only {int(keep.sum())} "
                                  f"inner surface samples")
-            idx = _farthest_points(p[keep], count, rng)
+            idx = farthest_point_indices(p[keep], count, rng)
             bodies += [b] * count
             fingers += [finger] * count
             ps.append(p[keep][idx])
@@ -279,7 +279,7 @@ class HandModel:
             # Lloyd iterations on a subsample (the meshes have up to tens of thousands of vertices);
             # the final assignment and the radii use every vertex, so every vertex stays covered
             sub = pts[rng.choice(len(pts), PROXY_FIT_VERTICES, replace=False)] if len(pts) > PROXY_FIT_VERTICES else pts
-            centres = sub[_farthest_points(sub, k, rng)]
+            centres = sub[farthest_point_indices(sub, k, rng)]
             for _ in range(20):
                 label = np.argmin(_sq_dist(sub, centres), axis=1)
                 centres = np.array([sub[label == j].mean(axis=0) if np.any(label == j) else centres[j] for j in range(k)])
@@ -337,7 +337,7 @@ def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a * a).sum(axis=1)[:, None] - 2.0 * a @ b.T + (b * b).sum(axis=1)[None]
 
 
-def _farthest_points(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+def farthest_point_indices(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
     """Indices of `k` points spread by farthest-point sampling from a random start."""
     idx = [int(rng.integers(len(points)))]
     dist = np.linalg.norm(points - points[idx[0]], axis=1)

@@ -20,7 +20,7 @@ import numpy as np
 from zerodex.grasp.closing import ClosingSettings, close_fingers
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.grasp import Grasp, GraspContact
-from zerodex.grasp.hand_model import FINGER_NAMES, command_from_normalized
+from zerodex.grasp.hand_model import FINGER_NAMES, command_from_normalized, farthest_point_indices
 from zerodex.grasp.quality import epsilon_metric
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.validation import ValidationProtocol, validate_grasp
@@ -161,7 +161,7 @@ def template_poses(fit: CylinderFit, points_obj: np.ndarray, normals_obj: np.nda
     if len(band) == 0:
         band = np.argsort(np.abs(t))[:1]
     rng = np.random.default_rng(settings.seed)
-    chosen = band[_spread(p[band], min(settings.surface_points, len(band)), rng)]
+    chosen = band[farthest_point_indices(p[band], min(settings.surface_points, len(band)), rng)]
     poses = []
     for i, j in enumerate(chosen):
         q = p[j]
@@ -324,13 +324,3 @@ def _points(a: np.ndarray, what: str) -> np.ndarray:
     if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
         raise GraspError(f"{what}: expected finite (N, 3) values, got shape {p.shape}")
     return p
-
-
-def _spread(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-    idx = [int(rng.integers(len(points)))]
-    dist = np.linalg.norm(points - points[idx[0]], axis=1)
-    for _ in range(1, k):
-        i = int(np.argmax(dist))
-        idx.append(i)
-        dist = np.minimum(dist, np.linalg.norm(points - points[i], axis=1))
-    return np.array(idx)
