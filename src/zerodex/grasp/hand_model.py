@@ -22,7 +22,8 @@ import mujoco
 import numpy as np
 import trimesh
 
-from zerodex.geometry.se3 import compose, invert, quat_wxyz_to_matrix
+from zerodex.geometry.errors import GeometryError
+from zerodex.geometry.se3 import compose, invert, quat_wxyz_to_matrix, rigid_transform
 from zerodex.grasp.errors import GraspError
 from zerodex.robot import HAND_DOF_NAMES, HAND_JOINTS, driver_ranges_rad, hand_description
 from zerodex.robot.mjcf import HAND_ROOT_BODY
@@ -311,14 +312,10 @@ def _command(q6_rad: np.ndarray) -> np.ndarray:
 
 def _palm_pose(T: np.ndarray) -> np.ndarray:
     """A cheap check of a 4x4 rigid transform (shape, finite, orthonormal rotation, last row)."""
-    T = np.asarray(T, dtype=np.float64)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise GraspError(f"T_world_palm: expected a finite 4x4 matrix, got shape {T.shape}")
-    R = T[:3, :3]
-    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if err > 1e-6 or np.linalg.det(R) < 0 or np.any(T[3] != (0.0, 0.0, 0.0, 1.0)):
-        raise GraspError(f"T_world_palm: not a rigid transform (max |R^T R - I| = {err:.1e})")
-    return T
+    try:
+        return rigid_transform(T, "T_world_palm")
+    except GeometryError as exc:
+        raise GraspError(str(exc)) from None
 
 
 def _pose(xpos: np.ndarray, xmat: np.ndarray) -> np.ndarray:

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from zerodex.geometry.errors import GeometryError
+from zerodex.geometry.se3 import rigid_transform
 from zerodex.motion.errors import MotionError
 
 SEGMENT_KINDS = ("transit", "approach", "close", "carry", "release", "retreat", "return")
@@ -36,11 +38,10 @@ class GraspCandidate:
     label: str = ""
 
     def __post_init__(self) -> None:
-        T = np.asarray(self.T_obj_palm, dtype=np.float64)
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-            raise MotionError(f"grasp {self.label!r}: T_obj_palm must be a finite 4x4 matrix")
-        if float(np.max(np.abs(T[:3, :3].T @ T[:3, :3] - np.eye(3)))) > 1e-6 or np.linalg.det(T[:3, :3]) < 0:
-            raise MotionError(f"grasp {self.label!r}: T_obj_palm rotation is not orthonormal")
+        try:
+            T = rigid_transform(self.T_obj_palm, f"grasp {self.label!r}: T_obj_palm")
+        except GeometryError as exc:
+            raise MotionError(str(exc)) from None
         object.__setattr__(self, "T_obj_palm", T)
         for name in ("hand_closed_rad", "hand_open_rad"):
             v = getattr(self, name)

@@ -28,6 +28,8 @@ from typing import Sequence, Union
 import mujoco
 import numpy as np
 
+from zerodex.geometry.errors import GeometryError
+from zerodex.geometry.se3 import rigid_transform
 from zerodex.known_objects import KnownObject
 from zerodex.motion.errors import MotionError
 from zerodex.robot import (
@@ -558,16 +560,10 @@ def _supports_base(bounds_world: np.ndarray, T_world_base: np.ndarray, tolerance
 
 
 def _check_transform(T: np.ndarray, what: str) -> np.ndarray:
-    T = np.asarray(T, dtype=np.float64)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise MotionError(f"{what}: expected a finite 4x4 transform, got shape {T.shape}")
-    R = T[:3, :3]
-    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if err > 1e-6 or np.linalg.det(R) < 0:
-        raise MotionError(f"{what}: rotation is not orthonormal (max |R^T R - I| = {err:.1e})")
-    if np.any(np.abs(T[3] - [0, 0, 0, 1]) > 1e-9):
-        raise MotionError(f"{what}: last row must be [0, 0, 0, 1], got {T[3].tolist()}")
-    return T.copy()
+    try:
+        return rigid_transform(T, what)
+    except GeometryError as exc:
+        raise MotionError(str(exc)) from None
 
 
 def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
