@@ -35,3 +35,13 @@ def test_unknown_category_and_method_are_user_errors(tmp_path):
     assert result.exit_code == 2 and "unknown category" in result.output
     result = runner.invoke(app, ["grasp", "generate", "--category", "can", "--method", "optimize", "--out", str(tmp_path / "b")])
     assert result.exit_code == 2 and "only 'template'" in result.output
+
+
+def test_generate_refuses_an_empty_out_before_any_work():
+    from typer.testing import CliRunner
+
+    from zerodex.cli.app import app
+
+    result = CliRunner().invoke(app, ["grasp", "generate", "--category", "mug", "--out", "", "--json"])
+    assert result.exit_code == 2
+    assert "--out" in json.loads(result.stdout)["error"]["message"]

@@ -25,3 +25,13 @@ def test_plan_writes_plan_json_and_a_contact_sheet(tmp_path):
 def test_unknown_scenario_is_a_user_error():
     result = runner.invoke(app, ["motion", "plan", "--scenario", "nope"])
     assert result.exit_code == 2 and "unknown scenario" in result.output
+
+
+def test_plan_refuses_an_empty_out_before_any_work():
+    from typer.testing import CliRunner
+
+    from zerodex.cli.app import app
+
+    result = CliRunner().invoke(app, ["motion", "plan", "--scenario", "throw_away_trash", "--out", " ", "--json"])
+    assert result.exit_code == 2
+    assert "--out" in json.loads(result.stdout)["error"]["message"]

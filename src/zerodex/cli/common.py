@@ -13,6 +13,7 @@ import math
 import re
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, NoReturn
 
 from rich.console import Console
@@ -148,3 +149,14 @@ def _error_message(exc: BaseException) -> str:
     if isinstance(inner, ValidationError) and str(inner) in message:
         message = message.replace(str(inner), validation_error_line(inner))
     return message
+
+
+def run_dir_option(out: str | None, default: Path) -> Path:
+    """The run directory `--out` names (`default` when not given); an empty or blank one is an error."""
+    from zerodex.errors import ZeroDexError
+
+    if out is None:
+        return default
+    if not out.strip():
+        raise ZeroDexError("--out: an empty path; name a run directory (or leave --out out for the default)")
+    return Path(out)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import typer
 
-from zerodex.cli.common import console, err_console, fail, print_json
+from zerodex.cli.common import console, err_console, fail, print_json, run_dir_option
 
 app = typer.Typer(help="Dexterous grasps for the Inspire RH56: generate and validate.", no_args_is_help=True)
 
@@ -30,7 +30,7 @@ def generate_cmd(
     seed: int = typer.Option(0, "--seed", min=0, help="Object parameter seed (0 or more)."),
     num: int = typer.Option(8, "--num", min=1, help="Candidates validated in physics, best first (and shown in the sheet, at most 4)."),
     method: str = typer.Option("template", "--method", help="template (the only method built so far)."),
-    out: Path | None = typer.Option(None, "--out", help="Run directory (default runs/grasp-<category>-<seed>)."),
+    out: str | None = typer.Option(None, "--out", help="Run directory (default runs/grasp-<category>-<seed>)."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty folder another command wrote."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
 ) -> None:
@@ -46,7 +46,7 @@ def generate_cmd(
         fail(f"--method {method!r}: only 'template' is built so far")
     if category not in graspable_categories():
         fail(f"unknown category {category!r}; known: {', '.join(graspable_categories())}")
-    folder = out if out is not None else Path("runs") / f"grasp-{category}-{seed}"
+    folder = run_dir_option(out, Path("runs") / f"grasp-{category}-{seed}")
     t0 = time.perf_counter()
     log: list[str] = []
     try:

@@ -11,7 +11,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from zerodex.cli.common import EXIT_NOTHING_GROUNDED, console, err_console, print_json
+from zerodex.cli.common import EXIT_NOTHING_GROUNDED, console, err_console, print_json, run_dir_option
 from zerodex.errors import ZeroDexError
 
 SIM_LABEL = "simulated VLM"
@@ -60,7 +60,7 @@ def ground(
 
     if instruction is not None and not instruction.strip():
         raise ZeroDexError("--instruction: empty; say the task in words, or leave --instruction out to use the capture's instruction.txt")
-    run_dir = _out_option(out, Path("runs") / f"ground-{time.strftime('%Y%m%d-%H%M%S')}")
+    run_dir = run_dir_option(out, Path("runs") / f"ground-{time.strftime('%Y%m%d-%H%M%S')}")
     _refuse_out_in_input(run_dir, capture, "--capture")
     cap = load_capture(capture)
     cap = _select_views(cap, views)
@@ -101,7 +101,7 @@ def demo(
     name = scenario or DEFAULT_SCENARIO
     get_scenario(name)  # an unknown name, a broken profile: one line before any rendering
     _check_profile(profile)
-    run_dir = _out_option(out, Path("runs/demo"))
+    run_dir = run_dir_option(out, Path("runs/demo"))
     with RunFolder.open(run_dir, "demo", force=force) as run:
         with err_console.status(f"rendering scenario '{name}' seed {seed} with {views} cameras"):
             scene = make_scene(name, seed, n_cameras=views)
@@ -145,15 +145,6 @@ def _select_views(cap: Any, views: str | None) -> Any:
         if len(chosen) < MIN_VIEWS:
             raise ZeroDexError(f"--views {views}: grounding needs at least {MIN_VIEWS} views (a point is lifted from two or more)")
     return cap.subset(chosen)
-
-
-def _out_option(out: str | None, default: Path) -> Path:
-    """The run directory `--out` names (`default` when not given); an empty or blank one is an error."""
-    if out is None:
-        return default
-    if not out.strip():
-        raise ZeroDexError("--out: an empty path; name a run directory (or leave --out out for the default)")
-    return Path(out)
 
 
 def _refuse_out_in_input(run_dir: Path, input_dir: Path, option: str) -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from zerodex.cli.common import console, err_console, fail, print_json
+from zerodex.cli.common import console, err_console, fail, print_json, run_dir_option
 
 app = typer.Typer(help="Arm-hand motion: plan a scenario's pick-and-place and picture it.", no_args_is_help=True)
 
@@ -29,7 +29,7 @@ SHEET_CAMERAS = ("front_left", "left")
 def plan_cmd(
     scenario: str = typer.Option(..., "--scenario", help="Scenario name (see `zerodex sim list`)."),
     seed: int = typer.Option(0, "--seed", help="Scene seed."),
-    out: Path | None = typer.Option(None, "--out", help="Run directory (default runs/motion-<scenario>-<seed>)."),
+    out: str | None = typer.Option(None, "--out", help="Run directory (default runs/motion-<scenario>-<seed>)."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty folder another command wrote."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
     video: bool = typer.Option(False, "--video", help="Also write replay.mp4: the plan replayed kinematically at 10 frames/s."),
@@ -46,7 +46,7 @@ def plan_cmd(
 
     if scenario not in list_scenarios():
         fail(f"unknown scenario {scenario!r}; known: {', '.join(list_scenarios())}")
-    folder = out if out is not None else Path("runs") / f"motion-{scenario}-{seed}"
+    folder = run_dir_option(out, Path("runs") / f"motion-{scenario}-{seed}")
     t0 = time.perf_counter()
     try:
         scene = make_scene(scenario, seed, n_cameras=3)
