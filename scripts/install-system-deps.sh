@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Installs the Debian packages MuJoCo's offscreen rendering needs (EGL / OSMesa), when run as root.
+# Installs the Debian packages MuJoCo's offscreen rendering needs (EGL / OSMesa) and libusb (which
+# pyrealsense2 loads), when run as root.
 # Without root it only reports what is missing; nothing else on the system is changed.
 set -u
-pkgs=(libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6)
+pkgs=(libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 libusb-1.0-0)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -17,8 +17,9 @@ PACKAGE = "zerodex"
 
 #: Imported by everyone: the error root, atomic file writes and folders written as one unit.
 FOUNDATION = frozenset({"errors", "atomic", "run_folder"})
-#: Values every layer and environment passes around (a capture, its known objects, its picture).
-LOW_FLOOR = frozenset({"capture", "known_objects", "contact_sheet"})
+#: Values every layer and environment passes around (a capture, its known objects, its picture,
+#: the environment protocol with the trajectory it executes and its report).
+LOW_FLOOR = frozenset({"capture", "known_objects", "contact_sheet", "env"})
 _BASE = FOUNDATION | {"geometry"}
 _PIPELINE_BASE = _BASE | LOW_FLOOR | {"robot"}
 
@@ -34,6 +35,7 @@ ALLOWED: dict[str, frozenset[str]] = {
     "contact_sheet": _BASE | LOW_FLOOR,
     "capture": _BASE | LOW_FLOOR,
     "known_objects": _BASE | LOW_FLOOR,
+    "env": _BASE | LOW_FLOOR,
     "vlm": _PIPELINE_BASE,
     "grounding": _PIPELINE_BASE | {"vlm"},
     "grasp": _PIPELINE_BASE | {"vlm", "grounding", "motion", "actions"},

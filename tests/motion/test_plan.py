@@ -27,6 +27,17 @@ def test_plan_samples_join_segments_and_interpolate_the_hand():
         plan.segment("retreat")
 
 
+def test_robot_trajectory_has_a_span_per_segment_and_the_carry_holds_the_object():
+    t = np.array([0.0, 0.5, 1.0])
+    a = Segment("close", t, np.zeros((3, 7)), np.zeros((3, 7)), np.zeros(6), np.ones(6))
+    b = Segment("carry", t + 1.0, np.ones((3, 7)), np.zeros((3, 7)), np.ones(6), np.ones(6), binding=True)
+    traj = MotionPlan((a, b), GraspCandidate(np.eye(4), 1.0, np.ones(6)), "mug").robot_trajectory()
+    assert [(s.kind, s.start, s.stop, s.holding, s.binding) for s in traj.spans] == [
+        ("close", 0, 3, None, False), ("carry", 3, 5, "mug", True)]
+    assert traj.rate_hz == pytest.approx(2.0) and traj.q_arm_rad.shape == (5, 7)
+    assert np.allclose(traj.hand_rad[1], 0.5) and traj.span_at(4).kind == "carry"
+
+
 def test_bad_values_raise():
     with pytest.raises(MotionError, match="kind"):
         Segment("dance", np.zeros(1), np.zeros((1, 7)), np.zeros((1, 7)), np.zeros(6), np.zeros(6))

@@ -144,6 +144,24 @@ class MotionPlan:
             hand.append(seg.hand_at(seg.t_s)[keep])
         return np.concatenate(t), np.concatenate(q), np.concatenate(qd), np.concatenate(hand)
 
+    def robot_trajectory(self):
+        """The plan as the environment executes it: a `zerodex.env.RobotTrajectory` at the plan's
+        control rate, one span per segment; the carry span holds the object."""
+        from zerodex.env import RobotTrajectory, TrajectorySpan
+
+        t, q, qd, hand = self.sampled()
+        spans, at = [], 0
+        for i, seg in enumerate(self.segments):
+            n = len(seg.t_s) - (1 if i > 0 else 0)
+            if n <= 0:
+                continue
+            spans.append(TrajectorySpan(seg.kind, at, at + n, self.object_name if seg.kind == "carry" else None,
+                                        seg.binding))
+            at += n
+        dt = np.diff(t)
+        rate = 1.0 / float(np.median(dt)) if len(dt) else 1.0
+        return RobotTrajectory(t - t[0], q, qd, hand, tuple(spans), rate)
+
     def to_json(self) -> dict[str, object]:
         """A JSON-ready summary with every segment's samples (radians, seconds)."""
         return {
