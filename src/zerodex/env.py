@@ -162,6 +162,10 @@ class Env(Protocol):
         """The robot's current joint angles and hand state."""
         ...
 
+    def T_world_base(self) -> np.ndarray:
+        """(4, 4) the arm's base in the world frame (the sim's layout; a real rig's registration)."""
+        ...
+
     def execute(self, trajectory: RobotTrajectory) -> ExecutionReport:
         """Run the trajectory on the robot and report what happened."""
         ...
