@@ -1,0 +1,90 @@
+"""The one entry point for grasps on an affordance region: template sampler, optimizer, or `auto`.
+
+`generate_grasps(scene, region_points_obj, region_normals_obj, method)` is what the CLI, the
+benchmark and the task pipeline call. `method`:
+
+- "template": the cylindrical template sampler (`template.sample_template_grasps`);
+- "optimize": the affordance-aware optimizer (`optimize.optimize_grasps`);
+- "auto": the cylinder fit of the region decides: a handle-like region (`CylinderFit.handle_like`)
+  goes to the template sampler, any other region to the optimizer.
+
+Either way the candidates come back best first, the first `num_validate` carrying their six-axis
+validation (`validation.validate_grasp`, the fixed protocol).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from zerodex.grasp.errors import GraspError
+from zerodex.grasp.grasp import Grasp
+from zerodex.grasp.scene import GraspScene
+from zerodex.grasp.template import CylinderFit, TemplateSettings, fit_cylinder, sample_template_grasps
+
+METHODS: tuple[str, ...] = ("template", "optimize", "auto")
+"""The names `generate_grasps` accepts."""
+
+
+@dataclass(frozen=True, eq=False)
+class GenerationResult:
+    """What `generate_grasps` made.
+
+    grasps: every candidate, best first; the validated ones (the first `num_validate`) carry their
+    validation. method_used: "template" or "optimize" (what `auto` chose). candidates: how many
+    candidates were generated (closed and scored). generate_s / validate_s: wall time of generation
+    (before validation) and of validation. fit: the region's cylinder fit (None when none was made).
+    """
+
+    grasps: tuple[Grasp, ...]
+    method_used: str
+    candidates: int
+    generate_s: float
+    validate_s: float
+    fit: CylinderFit | None
+
+    @property
+    def validated(self) -> tuple[Grasp, ...]:
+        """The grasps that passed validation."""
+        return tuple(g for g in self.grasps if g.validated)
+
+    @property
+    def candidates_per_s(self) -> float:
+        return self.candidates / self.generate_s if self.generate_s > 0 else 0.0
+
+
+def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_normals_obj: np.ndarray,
+                    method: str = "auto", num_validate: int = 8, seed: int = 0,
+                    use_affordance: bool = True) -> GenerationResult:
+    """Grasps of `scene`'s object on the region ((N, 3) points and outward normals, object frame).
+
+    use_affordance: the optimizer's L_aff on (False: the ablation); the template sampler places
+    the palm on the region by construction and ignores it.
+    """
+    if method not in METHODS:
+        raise GraspError(f"grasp generation: method must be one of {', '.join(METHODS)}, got {method!r}")
+    if num_validate < 0:
+        raise GraspError(f"grasp generation: num_validate must be at least 0, got {num_validate}")
+    p, n = _region(region_points_obj, region_normals_obj)
+    fit = fit_cylinder(p, n)
+    chosen = method
+    if method == "auto":
+        chosen = "template" if fit.handle_like else "optimize"
+    if chosen == "template":
+        r = sample_template_grasps(scene, p, n, TemplateSettings(max_validations=num_validate, seed=seed))
+        return GenerationResult(r.grasps, "template", len(r.grasps), r.generate_s, r.validate_s, r.fit)
+    raise GraspError("grasp generation: the optimizer (method 'optimize', or 'auto' on a region that is not "
+                     f"handle-like: fit quality {fit.quality:.2f}) is not built yet; use method='template'")
+
+def _region(points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    p = np.asarray(points, dtype=np.float64)
+    n = np.asarray(normals, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0 or not np.all(np.isfinite(p)):
+        raise GraspError(f"grasp generation: region points must be a finite, non-empty (N, 3) array, got shape {p.shape}")
+    if n.shape != p.shape or not np.all(np.isfinite(n)):
+        raise GraspError(f"grasp generation: region normals must be finite and match the points {p.shape}, got {n.shape}")
+    norm = np.linalg.norm(n, axis=1, keepdims=True)
+    if np.any(norm < 1e-9):
+        raise GraspError("grasp generation: a region normal has zero length")
+    return p, n / norm
