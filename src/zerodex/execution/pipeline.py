@@ -1,0 +1,297 @@
+"""The single-step pipeline: capture, ground, object trajectory, grasps, motion, execute, observe.
+
+`run_single_step` takes any `Env` (the simulator's or a real rig's) and a VLM backend, runs the
+stages in order, saves each stage's value to the run directory as it completes (so that
+`resume=True` continues from the last completed one), and returns an `EpisodeReport`. A stage
+that cannot produce its value ends the episode with a `StageFailure`; the closed loop acts on it.
+Success against the task's conditions is judged by the caller (only a simulator can).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from zerodex.capture import Capture, save_capture
+from zerodex.env import Env, ExecutionReport
+from zerodex.execution.errors import ExecutionError
+from zerodex.execution.stage_store import StageStore
+from zerodex.execution.stages import STAGES, StageFailure
+from zerodex.known_objects import KnownObject, save_known_objects
+
+#: Called as progress(stage, status) with status "start", "done", "resumed" or "failed".
+Progress = Callable[[str, str], None]
+
+
+@dataclass(frozen=True)
+class PipelineSettings:
+    """What the stages are asked to do.
+
+    grounder_config   a `grounding.GrounderConfig` (None: its defaults; the mesh-aware method)
+    grasp_method      template, optimize or auto
+    num_validate      grasps validated in physics per episode (the best by score)
+    max_candidates    grasps handed to motion selection, best first
+    seed              seeds the grasp sampler and the transit planner
+    """
+
+    grounder_config: Any = None
+    grasp_method: str = "auto"
+    num_validate: int = 8
+    max_candidates: int = 24
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.grasp_method not in ("template", "optimize", "auto"):
+            raise ExecutionError(f"pipeline: grasp_method must be template, optimize or auto, got {self.grasp_method!r}")
+        if self.num_validate < 0 or self.max_candidates < 1:
+            raise ExecutionError("pipeline: num_validate must be >= 0 and max_candidates >= 1")
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeReport:
+    """One episode of the single-step pipeline.
+
+    values      stage -> the stage's value ((Capture, known objects), GroundingResult,
+                ObjectTrajectory, GenerationResult, GraspSelection, ExecutionReport,
+                (Capture, known objects))
+    failure     why it stopped, or None when every stage completed
+    failed_value  what the failing stage produced before it failed (the rejected grasps, the
+                execution report of a dropped object), or None
+    resumed     the stages taken from an earlier run of the same directory
+    wall_s      stage -> wall-clock seconds spent in this run (resumed stages: 0)
+    """
+
+    instruction: str | None
+    values: dict[str, Any]
+    failure: StageFailure | None
+    resumed: tuple[str, ...]
+    wall_s: dict[str, float] = field(default_factory=dict)
+    failed_value: Any = None
+
+    @property
+    def completed(self) -> bool:
+        return self.failure is None and all(s in self.values for s in STAGES)
+
+    @property
+    def execution(self) -> ExecutionReport | None:
+        return self.values.get("execution")
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "format": "zerodex-episode",
+            "version": 1,
+            "instruction": self.instruction,
+            "completed": self.completed,
+            "stages_done": [s for s in STAGES if s in self.values],
+            "resumed": list(self.resumed),
+            "failure": None if self.failure is None else self.failure.to_json(),
+            "wall_s": dict(self.wall_s),
+        }
+
+
+def run_single_step(
+    env: Env,
+    backend: Any,
+    run_dir: str | Path,
+    instruction: str | None = None,
+    settings: PipelineSettings = PipelineSettings(),
+    resume: bool = False,
+    progress: Progress | None = None,
+    action_store: Any = None,
+) -> EpisodeReport:
+    """Run one subtask on `env` with the VLM `backend`, writing every stage under `run_dir`.
+
+    resume: take the stages already recorded in `run_dir` and continue after the last one (the
+    environment must be in the state that stage left it in: a fresh simulated scene for anything
+    before execution)."""
+    root = Path(run_dir)
+    store = StageStore(root)
+    done = store.completed() if resume else ()
+    if not resume:
+        store.clear_from(STAGES[0])
+    values: dict[str, Any] = {s: store.load(s) for s in done}
+    wall: dict[str, float] = {s: 0.0 for s in done}
+    say = progress or (lambda stage, status: None)
+    for s in done:
+        say(s, "resumed")
+    if "execution" in done and "observation" not in done:
+        raise ExecutionError(f"{root}: the execution stage is recorded but the observation is not; the robot has "
+                             "moved since, so the run cannot be resumed from there (start a new run)")
+
+    runners: dict[str, Callable[[], Any]] = {
+        "capture": lambda: _capture(env, root),
+        "grounding": lambda: _ground(backend, values["capture"], instruction, settings, root),
+        "trajectory": lambda: _trajectory(values["grounding"], values["capture"], action_store),
+        "grasps": lambda: _grasps(values["grounding"], values["capture"], settings),
+        "motion": lambda: _motion(env, values, settings),
+        "execution": lambda: _execute(env, values["motion"], root),
+        "observation": lambda: _capture(env, root, folder="capture_after"),
+    }
+    failure: StageFailure | None = None
+    failed_value: Any = None
+    for stage in STAGES:
+        if stage in values:
+            continue
+        say(stage, "start")
+        t0 = time.perf_counter()
+        outcome = runners[stage]()
+        wall[stage] = time.perf_counter() - t0
+        if isinstance(outcome, StageFailure):
+            outcome = _Outcome(None, {}, outcome)
+        elif isinstance(outcome, tuple):
+            outcome = _Outcome(*outcome)
+        if outcome.failure is not None:
+            failure, failed_value = outcome.failure, outcome.value
+            store.save_failure(stage, {**outcome.summary, "failure": failure.to_json(), "wall_s": wall[stage]})
+            say(stage, "failed")
+            break
+        values[stage] = outcome.value
+        store.save(stage, outcome.value, {**outcome.summary, "wall_s": wall[stage]})
+        say(stage, "done")
+    return EpisodeReport(instruction, values, failure, tuple(done), wall, failed_value)
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    value: Any
+    summary: dict[str, Any]
+    failure: StageFailure | None = None
+
+
+# ------------------------------------------------------------------------------------ the stages
+def _capture(env: Env, root: Path, folder: str = "capture") -> tuple[Capture, dict] | StageFailure:
+    try:
+        cap = env.capture()
+    except Exception as exc:  # a camera that does not answer is a failed stage, not a crash
+        return StageFailure("capture" if folder == "capture" else "observation", "capture_failed", f"{type(exc).__name__}: {exc}")
+    known = env.known_objects()
+    save_capture(cap, root / folder, remove_stale=False)
+    save_known_objects(known, root / folder)
+    return (cap, tuple(known)), {"folder": folder, "views": list(cap.rig.names), "known_objects": [o.name for o in known]}
+
+
+def _ground(backend: Any, captured: tuple[Capture, Sequence[KnownObject]], instruction: str | None,
+            settings: PipelineSettings, root: Path) -> tuple[Any, dict] | StageFailure:
+    from zerodex.grounding.grounder import Grounder, GrounderConfig
+    from zerodex.grounding.report import write_grounding_run
+
+    cap, known = captured
+    grounder = Grounder(backend, settings.grounder_config or GrounderConfig())
+
+    async def go():
+        try:
+            return await grounder.ground(cap, known, instruction)
+        finally:
+            await backend.aclose()
+
+    try:
+        result = asyncio.run(go())
+    except Exception as exc:  # a VLM that errs or times out on every retry: the loop can retry
+        return StageFailure("grounding", "vlm_error", f"{type(exc).__name__}: {exc}")
+    vlm_doc = {"backend": backend.name, "model": backend.model, "simulated": backend.name == "sim",
+               "label": ("simulated VLM " if backend.name == "sim" else "") + f"{backend.name} {backend.model}"}
+    write_grounding_run(root / "grounding", result, cap, known, vlm_doc, remove_stale=False)
+    grasp = result.keypoint("GRASP")
+    summary = {"mode": result.mode, "manipulated_object": result.manipulated_object,
+               "keypoints": {k.target.name: (None if k.point_world is None else k.point_world.tolist()) for k in result.keypoints},
+               "failures": list(result.failures), "vlm_calls": result.vlm_calls}
+    if result.manipulated_object is None or grasp is None or grasp.point_world is None:
+        why = "; ".join(result.failures) or "no grasp point or no manipulated object"
+        return _Outcome(result, summary, StageFailure("grounding", "no_grasp_point", why))
+    return result, summary
+
+
+def _trajectory(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], store: Any) -> tuple[Any, dict] | StageFailure:
+    from zerodex.actions import object_trajectory
+    from zerodex.actions.errors import ActionError
+
+    _, known = captured
+    obj = _known(known, grounding.manipulated_object)
+    try:
+        traj = object_trajectory(grounding, obj, known, store=store)
+    except ActionError as exc:
+        return StageFailure("trajectory", "no_trajectory", str(exc))
+    if isinstance(traj, StageFailure):
+        return traj
+    reason = getattr(traj, "failure", None)
+    if reason:
+        return StageFailure("trajectory", "no_trajectory", str(reason))
+    summary = {"kind": traj.kind, "waypoints": int(len(traj.T_world_obj)), "dt_s": traj.dt_s,
+               "binding_range": None if traj.binding_range is None else list(traj.binding_range),
+               "start_world": traj.T_world_obj[0][:3, 3].tolist(), "end_world": traj.T_world_obj[-1][:3, 3].tolist()}
+    return traj, summary
+
+
+def _grasps(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], settings: PipelineSettings) -> tuple[Any, dict] | StageFailure:
+    from zerodex.execution.grasp_input import grasp_problem
+    from zerodex.grasp import GraspScene
+    from zerodex.grasp.generate import generate_grasps
+
+    _, known = captured
+    obj = _known(known, grounding.manipulated_object)
+    problem = grasp_problem(grounding, obj)
+    scene = GraspScene(problem.object)
+    result = generate_grasps(scene, problem.region_points_obj, problem.region_normals_obj, method=settings.grasp_method,
+                             num_validate=settings.num_validate, seed=settings.seed)
+    usable = [g for g in result.grasps if g.validation is None or g.validation.passed]
+    summary = {"object": obj.name, "region": problem.region_source, "region_points": int(len(problem.region_points_obj)),
+               "method_used": result.method_used, "candidates": len(result.grasps),
+               "validated": sum(g.validation is not None for g in result.grasps),
+               "passed": sum(bool(g.validation is not None and g.validation.passed) for g in result.grasps),
+               "generate_s": result.generate_s, "validate_s": result.validate_s}
+    if not usable:
+        return _Outcome(result, summary, StageFailure("grasps", "no_grasp", f"{len(result.grasps)} candidates, none passed validation"))
+    return result, summary
+
+
+def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tuple[Any, dict] | StageFailure:
+    from zerodex.execution.grasp_input import ranked_candidates
+    from zerodex.motion import ManipulationSettings, build_planning_model, select_grasp
+
+    _, known = values["capture"]
+    grounding, traj, generation = values["grounding"], values["trajectory"], values["grasps"]
+    model = build_planning_model(list(known), env.T_world_base())
+    candidates = ranked_candidates(generation, settings.max_candidates)
+    motion_settings = ManipulationSettings()
+    kwargs: dict[str, Any] = {}
+    if traj.binding_range is not None:
+        kwargs["binding_range"] = traj.binding_range
+    q_start = env.robot_state().q_arm_rad
+    selection = select_grasp(candidates, model, grounding.manipulated_object, traj.T_world_obj, traj.dt_s, q_start,
+                             motion_settings, settings.seed, **kwargs)
+    summary = {"feasible": selection.feasible, "tried": len(selection.rejected) + int(selection.feasible),
+               "grasp": selection.grasp.label if selection.grasp is not None else None,
+               "rejected": [{"grasp": g.label, **why.to_json()} for g, why in selection.rejected],
+               "select_ms": selection.select_ms}
+    if not selection.feasible:
+        counts = selection.reason_counts()
+        reason = max(counts, key=counts.get) if counts else "no_candidates"
+        return _Outcome(selection, summary, StageFailure("motion", reason, f"{len(selection.rejected)} grasps rejected: {counts}"))
+    return selection, summary
+
+
+def _execute(env: Env, selection: Any, root: Path) -> tuple[ExecutionReport, dict] | StageFailure:
+    from zerodex.atomic import write_json_atomic
+
+    write_json_atomic(root / "motion_plan.json", selection.plan.to_json())
+    report = env.execute(selection.plan.robot_trajectory())
+    summary = {"completed": report.completed, "reason": report.reason, "failed_span": report.failed_span,
+               "failed_at_s": report.failed_at_s, "detail": report.detail,
+               "max_tracking_error_rad": report.max_tracking_error_rad, "hand_stalled": report.hand_stalled,
+               "hand_fully_closed": report.hand_fully_closed, "duration_s": report.duration_s, "wall_s": report.wall_s,
+               "artefacts": dict(report.artefacts)}
+    if not report.completed:
+        return _Outcome(report, summary, StageFailure("execution", report.reason or "unknown", report.detail))
+    return report, summary
+
+
+def _known(known: Sequence[KnownObject], name: str | None) -> KnownObject:
+    for obj in known:
+        if obj.name == name:
+            return obj
+    raise ExecutionError(f"pipeline: the grounded object {name!r} is not among the known objects "
+                         f"({', '.join(o.name for o in known)})")
+
