@@ -170,3 +170,53 @@ def test_region_on_the_object_library_mug_handle():
     assert is_handle[region.vertex_indices].sum() > 0.8 * is_handle.sum()
     centre = mug.part_center_obj("grasp") + [0.0, 0.0, mug.rest_height_m]
     assert np.linalg.norm(region.centroid_world - centre) < 0.01
+
+
+def _coarse_can_world():
+    """A 16-sided can (r 3.3 cm, h 12 cm) standing on the table at x = 0.05, turned 30 degrees about z:
+    its vertices are only the two rims."""
+    can = trimesh.creation.cylinder(radius=0.033, height=0.12, sections=16)
+    T = trimesh.transformations.rotation_matrix(np.radians(30), [0, 0, 1])
+    T[:3, 3] = [0.05, 0.0, 0.06]
+    world = can.copy()
+    world.apply_transform(T)
+    return can, world, T
+
+
+def _middle_band_boxes(world):
+    """Each camera's box around the can's middle band (heights 3-9 cm): it holds no rim vertex."""
+    views = []
+    for cam in CAMS:
+        ring = np.array([[0.05 + 0.033 * np.cos(a), 0.033 * np.sin(a), z] for a in np.linspace(0, 2 * np.pi, 48) for z in (0.035, 0.085)])
+        uv = cam.project(ring).uv_px
+        yx = cam.pixels_to_yx_1000(np.array([uv.min(0), uv.max(0)]))
+        views.append(AffordanceView(cam, tuple(np.clip([yx[0, 0], yx[0, 1], yx[1, 0], yx[1, 1]], 0, 1000))))
+    return views
+
+
+def test_dense_samples_cover_a_coarse_cans_side_between_its_rims():
+    can, world, T = _coarse_can_world()
+    views = _middle_band_boxes(world)
+    region = vote_affordance_region(world, views, occluders=[TABLE], T_world_obj=T)
+    assert region.sampling == "dense" and len(region.vertex_indices) == 0  # no rim vertex is in the boxes
+    p, n = region.samples_world, region.sample_normals_world
+    assert len(p) > 300 and p.shape == n.shape
+    # on the side between the rims (the boxes, axis-aligned in images looking down, reach a little
+    # above and below the band), centred on the band
+    assert np.all((p[:, 2] > 0.01) & (p[:, 2] < 0.115)) and 0.05 < np.median(p[:, 2]) < 0.07
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0) and np.all(np.abs(n[:, 2]) < 1e-6)  # side faces
+    # the object frame is the world frame undone by the pose
+    p_obj, n_obj = region.samples_obj, region.sample_normals_obj
+    assert np.allclose(p_obj @ T[:3, :3].T + T[:3, 3], p) and np.allclose(n_obj @ T[:3, :3].T, n)
+    assert np.all(np.abs(can.nearest.signed_distance(p_obj[:200])) < 1e-6)  # on the can's surface
+    with pytest.raises(EmptyAffordanceRegionError):
+        vote_affordance_region(world, views, occluders=[TABLE], sampling="vertices")
+
+
+def test_vertex_sampling_keeps_the_vertices_as_the_region_samples():
+    region = vote_affordance_region(MUG, [AffordanceView(c, handle_box(c)) for c in CAMS], occluders=[TABLE], sampling="vertices")
+    assert region.sampling == "vertices" and region.samples_obj is None
+    assert np.allclose(region.samples_world, MUG.vertices[region.vertex_indices])
+    assert np.all(region.sample_faces == -1)
+    with pytest.raises(AffordanceError, match="sampling must be"):
+        vote_affordance_region(MUG, [AffordanceView(c, handle_box(c)) for c in CAMS], sampling="faces")

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from zerodex.geometry import surface_sampling
+from zerodex.geometry.errors import GeometryError
 from zerodex.grasp.errors import GraspError
 
 #: Samples drawn when the caller names no count.
@@ -32,24 +34,17 @@ def faces_of_vertices(mesh_obj: trimesh.Trimesh, vertex_indices: np.ndarray) -> 
 def sample_faces(mesh_obj: trimesh.Trimesh, face_mask: np.ndarray, count: int = DEFAULT_REGION_SAMPLES,
                  seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """(count, 3) points and (count, 3) unit outward normals drawn area-weighted on the selected faces
-    (object frame); GraspError when the selection has no area."""
+    (object frame; `zerodex.geometry.surface_sampling.sample_faces`, the one copy grounding votes
+    with too); GraspError when the selection has no area."""
     mask = np.asarray(face_mask, dtype=bool)
     if mask.shape != (len(mesh_obj.faces),):
         raise GraspError(f"region: face mask of shape {mask.shape} for {len(mesh_obj.faces)} faces")
-    if count < 1:
-        raise GraspError(f"region: count must be at least 1, got {count}")
-    faces = np.flatnonzero(mask)
-    areas = np.asarray(mesh_obj.area_faces)[faces]
-    if len(faces) == 0 or not areas.sum() > 0:
-        raise GraspError("region: the selected faces have no area (no face has all its vertices in the region)")
-    rng = np.random.default_rng(seed)
-    pick = faces[rng.choice(len(faces), size=count, p=areas / areas.sum())]
-    tri = np.asarray(mesh_obj.triangles)[pick]
-    u, v = rng.random(count), rng.random(count)
-    flip = u + v > 1.0
-    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
-    p = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
-    n = np.asarray(mesh_obj.face_normals)[pick]
+    try:
+        p, n, _ = surface_sampling.sample_faces(mesh_obj, mask, count, seed)
+    except GeometryError as exc:
+        if count < 1:
+            raise GraspError(f"region: count must be at least 1, got {count}") from None
+        raise GraspError(f"region: the selected faces have no area (no face has all its vertices in the region): {exc}") from None
     return p, n
 
 

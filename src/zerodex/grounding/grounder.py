@@ -630,7 +630,8 @@ class Grounder:
         aviews = [AffordanceView(capture.rig[v], boxes.get(v), capture.depth.get(v)) for v in views]
         occluders = [o.mesh_world() for o in known if o.name != manip_obj.name]
         try:
-            region = vote_affordance_region(manip_obj.mesh_world(), aviews, occluders, tau=self.config.affordance_tau)
+            region = vote_affordance_region(manip_obj.mesh_world(), aviews, occluders, tau=self.config.affordance_tau,
+                                            T_world_obj=manip_obj.T_world_obj)
         except GroundingError as exc:
             failures.append(f"affordance: {exc}")
             return AffordanceResult(mode, boxes, None, manip_obj.name, f"{exc.reason}: {exc}")

@@ -215,6 +215,7 @@ def _affordance_dict(result: GroundingResult) -> dict[str, Any] | None:
             "views_used": list(a.region.views_used),
             "tau": a.region.tau,
             "vertex_indices": [int(i) for i in a.region.vertex_indices],
+            **_region_samples_dict(a.region),
         }
     return {
         "mode": a.mode,
@@ -222,6 +223,22 @@ def _affordance_dict(result: GroundingResult) -> dict[str, Any] | None:
         "boxes_yx_1000": {v: (None if b is None else [float(x) for x in b]) for v, b in a.boxes_yx_1000.items()},
         "region": region,
         "failure": a.failure,
+    }
+
+
+def _region_samples_dict(region: Any) -> dict[str, Any]:
+    """The region's surface points with outward normals (affordance.AffordanceRegion's samples), world
+    and object frame, rounded to the micrometre: what `zerodex grasp generate --grounding` reads."""
+    def rows(a: Any) -> list[list[float]] | None:
+        return None if a is None else np.round(np.asarray(a, dtype=np.float64), 6).tolist()
+
+    return {
+        "sampling": region.sampling,
+        "sample_count": 0 if region.samples_world is None else int(len(region.samples_world)),
+        "points_world": rows(region.samples_world),
+        "normals_world": rows(region.sample_normals_world),
+        "points_obj": rows(region.samples_obj),
+        "normals_obj": rows(region.sample_normals_obj),
     }
 
 
