@@ -10,12 +10,16 @@ Per scenario and seed (the scene's known objects only):
                         waypoints (the time to the first feasible plan, rejections included)
     infeasible_far      a palm line ending 1.2 m beyond the arm's reach: must be Infeasible
     infeasible_table    a palm pose 5 cm inside the table top: must be Infeasible
+    tool_<skill>        select_grasp over the 16 stand-in candidates on a parametric pour, sweep,
+                        hammer or wok toss above the object's rest (binding skill between a free
+                        carry and a free put-down; not labelled by construction: success is the
+                        share planned); the held segments are re-checked independently
 A feasible answer is judged by an independent re-check at ten times the planner's resolution
 (0.001 rad) on a model of the same scene without the clearance margin: a real contact there, or
 any feasible answer to an infeasible problem, counts as `false_feasible`; a path that only comes
 closer than the 1 cm margin somewhere between the planner's checks counts as a
 `clearance_violation`. A failure counts at the 5 s limit in the time statistics.
-MotionBenchMaker's problem sets (the external yardstick) are not loaded yet.
+MotionBenchMaker's problem sets (the external yardstick) are in `zerodex.bench.motionbenchmaker`.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from typing import Callable
 
 import numpy as np
 
-from zerodex.bench.motion_problems import scenario_problem, top_down_candidates
+from zerodex.bench.motion_problems import TOOL_SKILLS, scenario_problem, tool_trajectory, top_down_candidates
 from zerodex.motion import (
     CollisionMode,
     Infeasible,
@@ -153,6 +157,21 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
         cpu_ms=(time.process_time() - c0) * 1000.0, note=f"{len(sel50.rejected)} rejected",
     ))
 
+    # Tool trajectories (parametric skills, binding in the middle), over the scene's 16 candidates.
+    for skill in TOOL_SKILLS:
+        tool = tool_trajectory(obj_known, skill, float(table_top))
+        t0, c0 = time.perf_counter(), time.process_time()
+        sel_t = select_grasp(problem.candidates, model, problem.object_name, tool.T_world_obj_traj, tool.dt_s,
+                             binding_range=tool.binding_range)
+        ms, cpu = (time.perf_counter() - t0) * 1000.0, (time.process_time() - c0) * 1000.0
+        bad = sel_t.feasible and _plan_fails_independent_check(judge, sel_t.plan, problem.object_name)
+        reasons = sel_t.reason_counts()
+        report.outcomes.append(Outcome(
+            f"tool_{skill}", "mink+rrtconnect", True, sel_t.feasible, ms if sel_t.feasible else TIME_LIMIT_S * 1000.0,
+            cpu_ms=cpu, false_feasible=bad,
+            note=f"{len(sel_t.rejected)} rejected {reasons}" + (f"; {sel_t.grasp.label}" if sel_t.feasible else ""),
+        ))
+
     # Infeasible by construction.
     q0 = home
     T_home = model.T_world_palm(q0)
@@ -208,6 +227,14 @@ def _resample(T_traj: np.ndarray, n: int) -> np.ndarray:
     for j in range(3):
         out[:, j, 3] = np.interp(s_new, s_old, T_traj[:, j, 3])
     return out
+
+
+def _plan_fails_independent_check(judge, plan: MotionPlan, object_name: str) -> bool:
+    """The held segments (carry, skill, put_down) of a plan re-checked at INDEPENDENT_STEP_RAD
+    on the judge model, the object in the palm."""
+    mode = CollisionMode(plan.grasp.hand_closed_rad, attached=object_name, T_palm_obj=np.linalg.inv(plan.grasp.T_obj_palm))
+    return any(_fails_independent_check(judge, seg.q_rad, mode) for seg in plan.segments
+               if seg.kind in ("carry", "skill", "put_down"))
 
 
 def _fails_independent_check(model, q_path: np.ndarray, mode) -> bool:

@@ -147,14 +147,22 @@ def motion(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
     seeds: str = typer.Option("0-19", "--seeds", help="Scene seeds: a range 'a-b' or a comma list."),
     scenarios: str = typer.Option("", "--scenarios", help="Comma list of pick scenarios (default: all five)."),
+    suite: str = typer.Option("ours", "--suite", help="ours, motionbenchmaker or all."),
+    mbm_dir: str = typer.Option("", "--mbm-dir", help="MotionBenchMaker's resources/panda folder (or ZERODEX_MBM_DIR)."),
+    families: str = typer.Option("", "--families", help="Comma list of MotionBenchMaker families (default: all seven)."),
+    mbm_limit: int = typer.Option(0, "--mbm-limit", min=0, help="Problems per family (0: all)."),
 ) -> None:
-    """Motion planning on our suite: tracking, transit and infeasible-by-construction problems."""
+    """Motion planning on our suite (tracking, transit, tool, select_grasp and infeasible-by-construction
+    problems) and on MotionBenchMaker's Panda problems (the external yardstick)."""
     from rich.progress import Progress
 
+    from zerodex.bench import motionbenchmaker as mbm
     from zerodex.bench.machine import machine_info, machine_line
-    from zerodex.bench.motion import PICK_SCENARIOS, report_table, report_to_json, run_motion_bench
+    from zerodex.bench.motion import PICK_SCENARIOS, MotionBenchReport, report_table, report_to_json, run_motion_bench
     from zerodex.cli.common import console, err_console, fail, print_json
 
+    if suite not in ("ours", "motionbenchmaker", "all"):
+        fail(f"--suite: expected ours, motionbenchmaker or all, got {suite!r}")
     try:
         if "-" in seeds:
             a, b = seeds.split("-", 1)
@@ -167,14 +175,46 @@ def motion(
     unknown = [n for n in names if n not in PICK_SCENARIOS]
     if unknown:
         fail(f"--scenarios: unknown pick scenario(s) {unknown}; known: {', '.join(PICK_SCENARIOS)}")
+    fams = tuple(s.strip() for s in families.split(",") if s.strip()) or mbm.FAMILIES
+    mbm_folder, mbm_note = None, None
+    if suite in ("motionbenchmaker", "all"):
+        try:
+            mbm_folder = mbm.resolve_mbm_dir(mbm_dir or None)
+        except mbm.MbmError as exc:
+            if suite == "motionbenchmaker":
+                fail(str(exc))
+            mbm_note = f"motionbenchmaker skipped: {exc}"
+    report = MotionBenchReport()
+    mbm_report = None
     with Progress(console=err_console, transient=True) as bar:
-        task = bar.add_task("motion problems (scenes)", total=None)
-        report = run_motion_bench(names, seed_list, progress=lambda done, total: bar.update(task, completed=done, total=total))
+        if suite in ("ours", "all"):
+            task = bar.add_task("motion problems (scenes)", total=None)
+            report = run_motion_bench(names, seed_list, progress=lambda done, total: bar.update(task, completed=done, total=total))
+        if mbm_folder is not None:
+            task2 = bar.add_task("MotionBenchMaker problems", total=None)
+            try:
+                mbm_report = mbm.run_mbm_bench(mbm_folder, fams, mbm_limit or None,
+                                               progress=lambda done, total: bar.update(task2, completed=done, total=total))
+            except mbm.MbmError as exc:
+                fail(str(exc))
     machine = machine_info()
     if json_out:
-        print_json(report_to_json(report, machine))
+        doc = report_to_json(report, machine) if suite != "motionbenchmaker" else {
+            "machine": report_to_json(report, machine)["machine"], "results": [], "failures": [], "skipped": []}
+        if mbm_report is not None:
+            doc["results"] = doc["results"] + mbm.report_rows(mbm_report)
+            doc["mbm_failures"] = mbm.report_failures(mbm_report)
+            doc["mbm_dir"] = mbm_report.mbm_dir
+        if mbm_note:
+            doc["skipped"] = list(doc.get("skipped", [])) + [mbm_note]
+        print_json(doc)
         return
-    console.print(report_table(report))
-    for line in report.skipped:
-        console.print(f"skipped: {line}", highlight=False, markup=False)
+    if suite != "motionbenchmaker":
+        console.print(report_table(report))
+        for line in report.skipped:
+            console.print(f"skipped: {line}", highlight=False, markup=False)
+    if mbm_report is not None:
+        console.print(mbm.report_table(mbm_report))
+    if mbm_note:
+        console.print(mbm_note, highlight=False, markup=False)
     console.print(machine_line(machine), highlight=False)

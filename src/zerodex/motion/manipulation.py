@@ -60,10 +60,17 @@ def plan_manipulation(
     q_start_rad: np.ndarray | None = None,
     settings: ManipulationSettings = ManipulationSettings(),
     seed: int = 0,
+    binding_range: tuple[int, int] | None = None,
 ) -> MotionPlan | Infeasible:
     """Plan picking `object_name` with `grasp` and moving it along `T_world_obj_traj` (T, 4, 4),
     sampled every `dt_s` s, from `q_start_rad` (7,; default home) and back. Infeasible names the
-    segment that failed (transit, approach, close, carry, release, retreat, return)."""
+    segment that failed (transit, approach, close, carry, skill, put_down, release, retreat, return).
+
+    `binding_range` (start, stop): the half-open range of samples whose timing is the skill's (a
+    pour, a toss). The plan then carries the object freely (re-timed) to sample `start`, runs the
+    skill at its own timing (segment `skill`, binding: `too_fast` when it exceeds the limits), and
+    puts the object down freely from sample `stop - 1` (segment `put_down`, re-timed). A free
+    segment starts and ends at rest, so a skill should start and end slow."""
     t0 = time.perf_counter()
     if object_name not in model.movable_names:
         raise MotionError(f"plan_manipulation: '{object_name}' is not a movable known object of the model "
@@ -71,6 +78,16 @@ def plan_manipulation(
     T_obj = np.asarray(T_world_obj_traj, dtype=np.float64)
     if T_obj.ndim != 3 or T_obj.shape[1:] != (4, 4) or len(T_obj) < 1:
         raise MotionError(f"plan_manipulation: T_world_obj_traj must be (T, 4, 4), got {T_obj.shape}")
+    if binding_range is not None:
+        a, b = (int(v) for v in binding_range)
+        if not 0 <= a < b <= len(T_obj) or b - a < 2:
+            raise MotionError(f"plan_manipulation: binding_range {binding_range} must hold 2 or more of the "
+                              f"{len(T_obj)} samples")
+        if settings.carry_binding:
+            raise MotionError("plan_manipulation: give either binding_range or carry_binding, not both")
+        binding_range = (a, b)
+    elif settings.carry_binding:
+        binding_range = (0, len(T_obj))
     q_start = model.home_q_arm_rad.copy() if q_start_rad is None else np.asarray(q_start_rad, dtype=np.float64)
     hand_open = model.open_hand_rad if grasp.hand_open_rad is None else grasp.hand_open_rad
     hand_closed = grasp.hand_closed_rad
@@ -85,10 +102,10 @@ def plan_manipulation(
 
     stage = time.perf_counter()
     T_palm = T_obj @ grasp.T_obj_palm
-    carry = track_palm_poses(model, T_palm, dt_s, q_start, carry_mode, binding=settings.carry_binding, tolerances=tol)
+    carry = track_palm_poses(model, T_palm, dt_s, q_start, carry_mode, binding=binding_range or False, tolerances=tol)
     timings["carry_ms"] = _ms(stage)
     if isinstance(carry, Infeasible):
-        return carry.in_segment("carry")
+        return carry.in_segment(_held_segment(carry.waypoint, binding_range, len(T_obj)))
     q_grasp, q_release = carry.q_rad[0], carry.q_rad[-1]
 
     stage = time.perf_counter()
@@ -121,17 +138,27 @@ def plan_manipulation(
     share = settings.approach_speed_share
     slow = replace(model.limits, velocity_rad_s=model.limits.velocity_rad_s * share,
                    acceleration_rad_s2=model.limits.acceleration_rad_s2 * share)
-    if settings.carry_binding:
-        carry_timed = time_binding(carry.t_s, carry.q_rad, model.limits, rate)
-        if isinstance(carry_timed, Infeasible):
-            return carry_timed.in_segment("carry")
+    held: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = []
+    if binding_range is None:
+        held.append(("carry", time_free_path(carry.q_rad, model.limits, rate), hand_closed, hand_closed, carry_mode, "tracking_ik"))
     else:
-        carry_timed = time_free_path(carry.q_rad, model.limits, rate)
+        a, b = binding_range
+        skill_kind = "carry" if (a, b) == (0, len(T_obj)) else "skill"
+        skill = time_binding(carry.t_s[a:b], carry.q_rad[a:b], model.limits, rate)
+        if isinstance(skill, Infeasible):
+            return replace(skill, waypoint=None if skill.waypoint is None else skill.waypoint + a).in_segment(skill_kind)
+        if a > 0:
+            held.append(("carry", time_free_path(carry.q_rad[:a + 1], model.limits, rate), hand_closed, hand_closed,
+                         carry_mode, "tracking_ik"))
+        held.append((skill_kind, skill, hand_closed, hand_closed, carry_mode, "tracking_ik"))
+        if b < len(T_obj):
+            held.append(("put_down", time_free_path(carry.q_rad[b - 1:], model.limits, rate), hand_closed, hand_closed,
+                         carry_mode, "tracking_ik"))
     pieces: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
         ("transit", time_free_path(transit.q_rad, model.limits, rate), hand_open, hand_open, start_mode, transit.planner),
         ("approach", time_free_path(approach_q, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
         ("close", _hold(q_grasp, settings.close_duration_s, rate), hand_open, hand_closed, closing_mode, "hold"),
-        ("carry", carry_timed, hand_closed, hand_closed, carry_mode, "tracking_ik"),
+        *held,
         ("release", _hold(q_release, settings.release_duration_s, rate), hand_closed, hand_open, closing_mode, "hold"),
         ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
     ]
@@ -159,6 +186,14 @@ def plan_manipulation(
     timings["carry_max_position_error_m"] = float(carry.position_error_m.max())
     timings["carry_max_orientation_error_rad"] = float(carry.orientation_error_rad.max())
     return MotionPlan(tuple(segments), grasp, object_name, timings)
+
+
+def _held_segment(k: int | None, binding_range: tuple[int, int] | None, n: int) -> str:
+    """The held segment a carry waypoint belongs to: carry, skill or put_down."""
+    if binding_range is None or binding_range == (0, n) or k is None:
+        return "carry"
+    a, b = binding_range
+    return "carry" if k < a else ("skill" if k < b else "put_down")
 
 
 def _track_from(

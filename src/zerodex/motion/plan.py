@@ -16,8 +16,14 @@ from zerodex.geometry.errors import GeometryError
 from zerodex.geometry.se3 import rigid_transform
 from zerodex.motion.errors import MotionError
 
-SEGMENT_KINDS = ("transit", "approach", "close", "carry", "release", "retreat", "return")
-"""The segments of a pick-and-place (or tool-use) plan, in execution order."""
+SEGMENT_KINDS = ("transit", "approach", "close", "carry", "skill", "put_down", "release", "retreat", "return")
+"""The segments of a pick-and-place (or tool-use) plan, in execution order. A pick-and-place has
+one `carry`; a tool use has a free `carry` to the skill's start, the binding `skill` and a free
+`put_down` (either free part absent when the skill starts or ends the trajectory)."""
+HOLDING_KINDS = frozenset({"close", "carry", "skill", "put_down", "release"})
+"""Segments during which the object is in (or closing into, opening out of) the hand."""
+CARRYING_KINDS = frozenset({"carry", "skill", "put_down"})
+"""Segments during which the hand holds the object (the env's spans mark it held)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,7 +152,7 @@ class MotionPlan:
 
     def robot_trajectory(self):
         """The plan as the environment executes it: a `zerodex.env.RobotTrajectory` at the plan's
-        control rate, one span per segment; the carry span holds the object."""
+        control rate, one span per segment; the carry, skill and put_down spans hold the object."""
         from zerodex.env import RobotTrajectory, TrajectorySpan
 
         t, q, qd, hand = self.sampled()
@@ -155,7 +161,7 @@ class MotionPlan:
             n = len(seg.t_s) - (1 if i > 0 else 0)
             if n <= 0:
                 continue
-            spans.append(TrajectorySpan(seg.kind, at, at + n, self.object_name if seg.kind == "carry" else None,
+            spans.append(TrajectorySpan(seg.kind, at, at + n, self.object_name if seg.kind in CARRYING_KINDS else None,
                                         seg.binding))
             at += n
         dt = np.diff(t)

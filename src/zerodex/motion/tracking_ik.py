@@ -90,14 +90,15 @@ def track_palm_poses(
     dt_s: float,
     q_seed_rad: np.ndarray,
     mode: CollisionMode | None = None,
-    binding: bool = False,
+    binding: bool | tuple[int, int] = False,
     tolerances: TrackingTolerances = TrackingTolerances(),
     early_rejection: bool = True,
 ) -> JointTrajectory | Infeasible:
     """Track (T, 4, 4) palm poses sampled every `dt_s` seconds, starting the IK at `q_seed_rad` (7,).
 
     `binding`: the segment's timing is the skill's; joint steps faster than the velocity limits
-    make it `too_fast` (a free segment is re-timed later, so only its path must exist).
+    make it `too_fast` (a free segment is re-timed later, so only its path must exist). A
+    (start, stop) pair makes only the steps between samples start..stop-1 binding.
     Returns the trajectory, or the first failure (the early-rejection waypoints come first).
     """
     targets = _check_poses(T_world_palm_traj)
@@ -107,6 +108,12 @@ def track_palm_poses(
     mode = model.default_mode() if mode is None else mode
     solver = _solver_for(model)
     n = len(targets)
+    if binding is True:
+        bind_lo, bind_hi = 0, n
+    elif binding is False or binding is None:
+        bind_lo, bind_hi = 0, 0
+    else:
+        bind_lo, bind_hi = (int(v) for v in binding)
 
     if early_rejection and n > 2:
         for k in sorted({0, n // 2, n - 1}):
@@ -134,7 +141,7 @@ def track_palm_poses(
             return failure
         if k > 0:
             step = np.abs(q - q_prev)
-            if binding and np.any(step / dt_s > model.limits.velocity_rad_s * (1 + 1e-9)):
+            if bind_lo < k < bind_hi and np.any(step / dt_s > model.limits.velocity_rad_s * (1 + 1e-9)):
                 j = int(np.argmax(step / dt_s / model.limits.velocity_rad_s))
                 return Infeasible(
                     "too_fast", k,
