@@ -74,8 +74,11 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     if chosen == "template":
         r = sample_template_grasps(scene, p, n, TemplateSettings(max_validations=num_validate, seed=seed))
         return GenerationResult(r.grasps, "template", len(r.grasps), r.generate_s, r.validate_s, r.fit)
-    raise GraspError("grasp generation: the optimizer (method 'optimize', or 'auto' on a region that is not "
-                     f"handle-like: fit quality {fit.quality:.2f}) is not built yet; use method='template'")
+    from zerodex.grasp.optimize import OptimizeSettings, optimize_grasps
+
+    r = optimize_grasps(scene, p, n, OptimizeSettings(seed=seed, use_affordance=use_affordance,
+                                                      max_validations=num_validate))
+    return GenerationResult(r.grasps, "optimize", r.candidates, r.generate_s, r.validate_s, fit)
 
 def _region(points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = np.asarray(points, dtype=np.float64)
