@@ -7,6 +7,7 @@ from typing import Any
 import typer
 from typer.core import TyperGroup
 
+from zerodex.cli import actions as actions_cli
 from zerodex.cli import bench, rig
 from zerodex.cli import grasp as grasp_cli
 from zerodex.cli import ground as ground_cli
@@ -43,6 +44,7 @@ app.add_typer(vlm_cli.app, name="vlm")
 app.add_typer(sim_cli.app, name="sim")
 app.add_typer(motion_cli.app, name="motion")
 app.add_typer(grasp_cli.app, name="grasp")
+app.add_typer(actions_cli.app, name="actions")
 app.command("ground")(ground_cli.ground)
 app.command("demo")(ground_cli.demo)
 

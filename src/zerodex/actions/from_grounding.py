@@ -1,0 +1,100 @@
+"""The actions stage's entry: from a grounding result to the object trajectory, a transfer in pick
+mode or the retrieved, aligned atomic action in tool mode, or a `NoTrajectory` saying what is missing.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from zerodex.actions.action import AtomicAction
+from zerodex.actions.errors import ActionNotFoundError
+from zerodex.actions.store import ActionStore
+from zerodex.actions.tool_use import tool_use_trajectory
+from zerodex.actions.trajectory import NoTrajectory, ObjectTrajectory
+from zerodex.actions.transfer import TRANSFER_DT_S, TRANSFER_SPEED_M_S, transfer_trajectory
+from zerodex.grounding.grounder import GroundingResult
+from zerodex.known_objects import KnownObject
+
+#: Labels of the plan steps whose points can end a tool's skill (the terminal point).
+TERMINAL_LABELS = ("WAYPOINT", "APPLY_ACTION")
+
+
+def object_trajectory(
+    grounding: GroundingResult,
+    known_objects: Sequence[KnownObject],
+    store: ActionStore | None = None,
+    *,
+    speed_m_s: float = TRANSFER_SPEED_M_S,
+    dt_s: float = TRANSFER_DT_S,
+) -> ObjectTrajectory | NoTrajectory:
+    """The object trajectory for `grounding` (points: refined where refinement ran, else lifted).
+
+    Pick mode: `transfer_trajectory` of the manipulated object to the first WAYPOINT point (the
+    object's bottom centre there, as refinement places it), released at the end.
+    Tool mode: the action retrieved by the plan's recipe (a skill category of the store), else
+    the store's action for the tool's category; aligned with the first APPLY_ACTION point as the
+    apply point and the next WAYPOINT / APPLY_ACTION point after it, if any, as the terminal
+    point (one point: the action's single-anchor rule); put down and released when the plan's
+    last step is RELEASE, held at the skill's end when it is HOLD.
+    Reasons of a NoTrajectory: "no_manipulated_object", "missing_point:WAYPOINT",
+    "missing_point:APPLY_ACTION", "missing_point:terminal" (the action needs two points),
+    "no_action:<recipe or tool category>", "unknown_mode:<mode>".
+    """
+    by_name = {o.name: o for o in known_objects}
+    obj = by_name.get(grounding.manipulated_object or "")
+    if obj is None:
+        return NoTrajectory("no_manipulated_object", f"grounding names no known manipulated object (got {grounding.manipulated_object!r})")
+    others = [o for o in known_objects if o.name != obj.name and not _is_table(o)]
+    points = _points_in_plan_order(grounding)
+    if grounding.mode == "pick":
+        place = next((p for label, _, p in points if label == "WAYPOINT"), None)
+        if place is None:
+            return NoTrajectory("missing_point:WAYPOINT", "pick mode: the plan's WAYPOINT (placement) point was not grounded")
+        return transfer_trajectory(obj, place[:2], float(place[2]), others, speed_m_s, dt_s)
+    if grounding.mode != "tool":
+        return NoTrajectory(f"unknown_mode:{grounding.mode}", f"mode {grounding.mode!r} is neither pick nor tool")
+    store = store or ActionStore.builtin()
+    action = _retrieve(store, grounding.plan.recipe, obj.category)
+    if isinstance(action, NoTrajectory):
+        return action
+    apply_i = next((i for i, (label, _, p) in enumerate(points) if label == "APPLY_ACTION"), None)
+    if apply_i is None or points[apply_i][2] is None:
+        return NoTrajectory("missing_point:APPLY_ACTION", "tool mode: the plan's APPLY_ACTION point was not grounded")
+    X_app = points[apply_i][2]
+    later = [(label, p) for label, _, p in points[apply_i + 1:] if label in TERMINAL_LABELS]
+    X_term = later[0][1] if later else None
+    if later and X_term is None:
+        return NoTrajectory("missing_point:terminal", f"tool mode: the plan's terminal {later[0][0]} point was not grounded")
+    if X_term is None and action.single_anchor is None:
+        return NoTrajectory("missing_point:terminal", f"action {action.name!r} needs a terminal point after APPLY_ACTION; the plan has none")
+    last_label = grounding.plan.plan[-1].label if grounding.plan.plan else "RELEASE"
+    return tool_use_trajectory(action, X_app, X_term, obj, others, put_down=last_label == "RELEASE", speed_m_s=speed_m_s)
+
+
+def _retrieve(store: ActionStore, recipe: str | None, tool_category: str) -> AtomicAction | NoTrajectory:
+    if recipe:
+        try:
+            return store.retrieve(recipe, tool_category)
+        except ActionNotFoundError:
+            pass
+    action = store.for_tool(tool_category)
+    if action is not None:
+        return action
+    wanted = recipe or tool_category
+    return NoTrajectory(f"no_action:{wanted}", f"no action for recipe {recipe!r} or tool category {tool_category!r}; store has {', '.join(store.categories()) or 'none'}")
+
+
+def _points_in_plan_order(grounding: GroundingResult) -> list[tuple[str, int, np.ndarray | None]]:
+    """(label, step index, point or None) of every step keypoint, in plan order."""
+    out = []
+    for k in sorted(grounding.keypoints, key=lambda k: k.target.step_index):
+        if k.target.label in ("APPLY_ACTION", "WAYPOINT"):
+            p = grounding.refined_point(k.target.name)
+            out.append((k.target.label, k.target.step_index, None if p is None else np.asarray(p, dtype=float)))
+    return out
+
+
+def _is_table(obj: KnownObject) -> bool:
+    return obj.category == "table" or obj.name == "table"
