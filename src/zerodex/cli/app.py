@@ -12,6 +12,7 @@ from zerodex.cli import bench, rig
 from zerodex.cli import grasp as grasp_cli
 from zerodex.cli import ground as ground_cli
 from zerodex.cli import motion as motion_cli
+from zerodex.cli import robot as robot_cli
 from zerodex.cli import sim as sim_cli
 from zerodex.cli import vlm as vlm_cli
 from zerodex.cli.common import run_command_line
@@ -45,6 +46,7 @@ app.add_typer(sim_cli.app, name="sim")
 app.add_typer(motion_cli.app, name="motion")
 app.add_typer(grasp_cli.app, name="grasp")
 app.add_typer(actions_cli.app, name="actions")
+app.add_typer(robot_cli.app, name="robot")
 app.command("ground")(ground_cli.ground)
 app.command("demo")(ground_cli.demo)
 
