@@ -123,6 +123,8 @@ class ExecutionReport:
     sim_only                diagnostics read from simulator truth (object slip, true poses); only
                             `bench/` reads them, the pipeline never does
     artefacts               files written while executing (a video, a log), by role
+    trace                   what the robot sensed at every control sample, by name: t_s (N,) and,
+                            for example, tracking_error_rad (N,), hand_rad (N, 6), hand_force (N, 6)
     """
 
     completed: bool
@@ -138,6 +140,7 @@ class ExecutionReport:
     wall_s: float
     sim_only: dict[str, object] = field(default_factory=dict)
     artefacts: dict[str, str] = field(default_factory=dict)
+    trace: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.completed and self.reason is not None:
