@@ -389,6 +389,85 @@ def _planes(hull: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
     return n[np.sort(keep)], o[np.sort(keep)]
 
 
+# ---- the terms (each returns its value (B,) and its gradients) ---------------------------------
+
+
+def contact_distance(d: np.ndarray, delta_m: float = CONTACT_DELTA_M) -> tuple[np.ndarray, np.ndarray]:
+    """E_contact of contacts with signed distances d (B, G): mean_g sqrt(d^2 + delta^2) - delta,
+    and dE/dd (B, G)."""
+    root = np.sqrt(d ** 2 + delta_m ** 2)
+    G = d.shape[1]
+    return (root - delta_m).mean(axis=1), d / root / G
+
+
+def force_closure(c: np.ndarray, m: np.ndarray, centre: np.ndarray, size_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """E_fc = |sum_g m_g|^2 + |sum_g ((c_g - o) / L) x m_g|^2 of contacts c (B, G, 3) with unit
+    pushing directions m (B, G, 3); returns E (B,), dE/dc, dE/dm (B, G, 3)."""
+    F = m.sum(axis=1)
+    r = (c - centre) / size_m
+    tau = np.cross(r, m).sum(axis=1)
+    E = (F ** 2).sum(axis=1) + (tau ** 2).sum(axis=1)
+    dc = 2.0 / size_m * np.cross(m, tau[:, None])
+    dm = 2.0 * F[:, None] + 2.0 * np.cross(tau[:, None], r)
+    return E, dc, dm
+
+
+def affordance_loss(c: np.ndarray, m: np.ndarray, tree: cKDTree, region_p: np.ndarray, region_n: np.ndarray,
+                    gamma: float = GAMMA) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """L_dist (B,), L_dir (B,) of contacts c (B, G, 3) with hand normals m (B, G, 3) on the region,
+    and dL_dist/dc, dL_dir/dm (B, G, 3) (the nearest region point is held fixed: piecewise exact).
+    L_aff = W_DIST L_dist + W_DIR L_dir."""
+    B, G = c.shape[:2]
+    dist, nn = tree.query(c.reshape(-1, 3))
+    dist, nn = dist.reshape(B, G), nn.reshape(B, G)
+    rp, rn = region_p[nn], region_n[nn]
+    align = -np.einsum("bgi,bgi->bg", m, rn)
+    hinge = np.maximum(0.0, 1.0 - gamma - align)
+    d_dist = (c - rp) / np.maximum(dist, 1e-12)[..., None] / G
+    d_dir = (hinge > 0)[..., None] * rn / G
+    return dist.mean(axis=1), hinge.mean(axis=1), d_dist, d_dir, nn
+
+
+def penetration_depth(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """E_pen = sum_p max(0, -d_p) of signed distances d (B, N); returns E (B,) and dE/dd (B, N)."""
+    return np.maximum(0.0, -d).sum(axis=1), -1.0 * (d < 0)
+
+
+def table_penetration(x: np.ndarray, radii: np.ndarray, table_z: float) -> tuple[np.ndarray, np.ndarray]:
+    """E_table = sum_s max(0, r_s - (x_s,z - z_table)) of spheres at x (B, S, 3); E (B,), dE/dx."""
+    depth = radii - (x[..., 2] - table_z)
+    g = np.zeros_like(x)
+    g[..., 2] = -1.0 * (depth > 0)
+    return np.maximum(0.0, depth).sum(axis=1), g
+
+
+def self_penetration(x: np.ndarray, radii: np.ndarray, pairs: np.ndarray,
+                     incidence: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """E_self = sum over pairs (a, b) of max(0, r_a + r_b - |x_a - x_b|); E (B,), dE/dx (B, S, 3)."""
+    if incidence is None:
+        incidence = _incidence(pairs, len(radii))
+    a, b = pairs[:, 0], pairs[:, 1]
+    diff = x[:, a] - x[:, b]
+    nd = np.linalg.norm(diff, axis=2)
+    over = radii[a] + radii[b] - nd
+    u = -1.0 * (over > 0)[..., None] * diff / np.maximum(nd, 1e-12)[..., None]
+    g = np.matmul(u.transpose(0, 2, 1), incidence).transpose(0, 2, 1)
+    return np.maximum(0.0, over).sum(axis=1), g
+
+
+def limit_violation(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """E_limit = sum_k max(0, q_k - hi_k) + max(0, lo_k - q_k) of commands q (B, 6); E (B,), dE/dq."""
+    return (np.maximum(0.0, q - hi) + np.maximum(0.0, lo - q)).sum(axis=1), (q > hi) * 1.0 - (q < lo) * 1.0
+
+
+def _incidence(pairs: np.ndarray, count: int) -> np.ndarray:
+    """(P, S): +1 at a pair's first sphere, -1 at its second (scatters pair gradients onto spheres)."""
+    inc = np.zeros((len(pairs), count))
+    inc[np.arange(len(pairs)), pairs[:, 0]] = 1.0
+    inc[np.arange(len(pairs)), pairs[:, 1]] = -1.0
+    return inc
+
+
 # ---- the energy -----------------------------------------------------------------------------------
 
 
@@ -397,12 +476,12 @@ class EnergyWeights:
     """Weights of the total energy E = sum of weight x term (`affordance` multiplies L_aff)."""
 
     contact: float = 10.0
-    force_closure: float = 0.5
+    force_closure: float = 0.1
     penetration: float = 100.0
     table: float = 100.0
     self: float = 10.0
     limit: float = 10.0
-    affordance: float = 10.0
+    affordance: float = 20.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -419,7 +498,9 @@ class Evaluation:
 
 
 class GraspEnergy:
-    """The optimizer's energy on one object and region (object frame), for batches of candidates."""
+    """The optimizer's energy on one object and region (object frame), for batches of candidates:
+    E = w_contact E_contact + w_fc E_fc + w_pen E_pen + w_table E_table + w_self E_self + w_limit E_limit
+    + w_aff (W_DIST L_dist + W_DIR L_dir), the last only with `use_affordance`."""
 
     def __init__(self, hand: BatchedHand, obj: GraspObject, region_points_obj: np.ndarray, region_normals_obj: np.ndarray,
                  weights: EnergyWeights = EnergyWeights(), use_affordance: bool = True,
@@ -437,10 +518,7 @@ class GraspEnergy:
         self.centre = 0.5 * (v.min(axis=0) + v.max(axis=0))
         self.size = obj.size_m
         self.pairs = hand.self_pairs()
-        # +1 for a pair's first sphere, -1 for its second: scatters pair gradients onto spheres
-        self.incidence = np.zeros((len(self.pairs), len(hand.proxy.radii_m)))
-        self.incidence[np.arange(len(self.pairs)), self.pairs[:, 0]] = 1.0
-        self.incidence[np.arange(len(self.pairs)), self.pairs[:, 1]] = -1.0
+        self.incidence = _incidence(self.pairs, len(hand.proxy.radii_m))
 
     def __call__(self, T_obj_palm: np.ndarray, q6: np.ndarray, gradient: bool = True) -> Evaluation:
         h, w = self.hand, self.weights
@@ -453,65 +531,38 @@ class GraspEnergy:
         # contacts: per group, the candidate with the smallest sdf
         cp = h.points(xpos, xmat, h.contact)
         d_all, g_all = self.sdf(cp.p)
-        G = len(GROUPS)
-        sel = np.zeros((B, G), dtype=int)
-        for k in range(G):
+        sel = np.zeros((B, len(GROUPS)), dtype=int)
+        for k in range(len(GROUPS)):
             idx = np.flatnonzero(h.contact_group == k)
             sel[:, k] = idx[np.argmin(d_all[:, idx], axis=1)]
         rows = np.arange(B)[:, None]
         c, m = cp.p[rows, sel], cp.m[rows, sel]
         dc, gc = d_all[rows, sel], g_all[rows, sel]
-        delta = CONTACT_DELTA_M
-        rho = np.sqrt(dc ** 2 + delta ** 2) - delta
-        terms["contact"] = rho.mean(axis=1)
-        dE_dc = w.contact * (dc / np.sqrt(dc ** 2 + delta ** 2) / G)[..., None] * gc
-        dE_dm = np.zeros_like(m)
-        # force closure
-        F = m.sum(axis=1)
-        r = (c - self.centre) / self.size
-        tau = np.cross(r, m).sum(axis=1)
-        terms["force_closure"] = (F ** 2).sum(axis=1) + (tau ** 2).sum(axis=1)
-        dE_dc += w.force_closure * 2.0 / self.size * np.cross(m, tau[:, None])
-        dE_dm += w.force_closure * (2.0 * F[:, None] + 2.0 * np.cross(tau[:, None], r))
-        # affordance
-        dist, nn = self.tree.query(c.reshape(-1, 3))
-        dist, nn = dist.reshape(B, G), nn.reshape(B, G)
-        rp, rn = self.region_p[nn], self.region_n[nn]
-        terms["aff_dist"] = dist.mean(axis=1)
-        align = -np.einsum("bgi,bgi->bg", m, rn)
-        hinge = np.maximum(0.0, 1.0 - GAMMA - align)
-        terms["aff_dir"] = hinge.mean(axis=1)
+        terms["contact"], dd = contact_distance(dc)
+        dE_dc = w.contact * dd[..., None] * gc
+        terms["force_closure"], fc_c, fc_m = force_closure(c, m, self.centre, self.size)
+        dE_dc += w.force_closure * fc_c
+        dE_dm = w.force_closure * fc_m
+        terms["aff_dist"], terms["aff_dir"], a_c, a_m, _ = affordance_loss(c, m, self.tree, self.region_p, self.region_n)
         if self.use_affordance:
-            dvec = (c - rp) / np.maximum(dist, 1e-12)[..., None]
-            dE_dc += w.affordance * W_DIST / G * dvec
-            dE_dm += w.affordance * W_DIR / G * (hinge > 0)[..., None] * rn
+            dE_dc += w.affordance * W_DIST * a_c
+            dE_dm += w.affordance * W_DIR * a_m
         items.append((h.contact.body_ids[sel], c, dE_dc, m, dE_dm))
         # penetration of the surface samples
         sp = h.points(xpos, xmat, h.surface)
         ds, gs = self.sdf(sp.p)
-        terms["penetration"] = np.maximum(0.0, -ds).sum(axis=1)
-        bodies_s = h.surface.body_ids
-        items.append((bodies_s, sp.p, -w.penetration * (ds < 0)[..., None] * gs, None, None))
+        terms["penetration"], dpen = penetration_depth(ds)
+        items.append((h.surface.body_ids, sp.p, w.penetration * dpen[..., None] * gs, None, None))
         # table and self-penetration of the sphere proxy
         pr = h.proxy
         xs = h.sphere_centres(xpos, xmat, pr)
-        g_sph = np.zeros_like(xs)
         if self.table_z is not None:
-            depth = pr.radii_m - (xs[..., 2] - self.table_z)
-            terms["table"] = np.maximum(0.0, depth).sum(axis=1)
-            g_sph[..., 2] -= w.table * (depth > 0)
+            terms["table"], g_tab = table_penetration(xs, pr.radii_m, self.table_z)
         else:
-            terms["table"] = np.zeros(B)
-        a, b = self.pairs[:, 0], self.pairs[:, 1]
-        diff = xs[:, a] - xs[:, b]
-        nd = np.linalg.norm(diff, axis=2)
-        over = pr.radii_m[a] + pr.radii_m[b] - nd
-        terms["self"] = np.maximum(0.0, over).sum(axis=1)
-        u = -1.0 * (over > 0)[..., None] * diff / np.maximum(nd, 1e-12)[..., None] * w.self
-        g_sph += np.matmul(u.transpose(0, 2, 1), self.incidence).transpose(0, 2, 1)
-        items.append((pr.body_ids, xs, g_sph, None, None))
-        # joint limits
-        terms["limit"] = (np.maximum(0.0, q - h.hi) + np.maximum(0.0, h.lo - q)).sum(axis=1)
+            terms["table"], g_tab = np.zeros(B), np.zeros_like(xs)
+        terms["self"], g_self = self_penetration(xs, pr.radii_m, self.pairs, self.incidence)
+        items.append((pr.body_ids, xs, w.table * g_tab + w.self * g_self, None, None))
+        terms["limit"], g_lim = limit_violation(q, h.lo, h.hi)
         total = (w.contact * terms["contact"] + w.force_closure * terms["force_closure"] + w.penetration * terms["penetration"]
                  + w.table * terms["table"] + w.self * terms["self"] + w.limit * terms["limit"])
         if self.use_affordance:
@@ -519,5 +570,5 @@ class GraspEnergy:
         grad = None
         if gradient:
             grad = h.backward(T, axis, anchor, items)
-            grad[:, 6:] += w.limit * ((q > h.hi).astype(float) - (q < h.lo).astype(float))
+            grad[:, 6:] += w.limit * g_lim
         return Evaluation(total, terms, grad, c, m, dc)

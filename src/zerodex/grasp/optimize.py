@@ -17,7 +17,7 @@
    the object (MuJoCo distance) is rejected; the rest are closed to contact and squeezed with
    `closing.close_fingers`, as the template's are.
 4. **Ranking**: the template's score terms (touch, palm seat, opposition, balance, force closure,
-   penetration; `template._score_terms`) plus, with the affordance on, `region` = 2 x the fraction of
+   penetration; `template._score_terms`) plus, with the affordance on, `region` = 4 x the fraction of
    the closed grasp's contacts within 1 cm of a region point; the best `max_validations` go through
    `validate_grasp` (the fixed protocol).
 
@@ -45,6 +45,8 @@ from zerodex.grasp.validation import ValidationProtocol, validate_grasp
 #: A contact is "in the region" when it lies this close to a region point (the issue's 1 cm).
 IN_REGION_M = 0.01
 ARMIJO_C = 1e-4
+#: Score of a grasp whose contacts all lie in the region (with the affordance on).
+REGION_SCORE = 4.0
 
 
 @dataclass(frozen=True)
@@ -225,7 +227,7 @@ def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
         terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size)
         in_region = contact_in_region_frac(energy, contacts)
         if settings.use_affordance:
-            terms["region"] = 2.0 * in_region
+            terms["region"] = REGION_SCORE * in_region
         energies = dict(terms)
         energies.update({f"E_{k}": float(v[i]) for k, v in final.terms.items()})
         energies["E_total"] = float(final.total[i])
