@@ -1,0 +1,79 @@
+import numpy as np
+import pytest
+
+from zerodex.actions import ActionError, align_action, levelling_rotation
+
+from .conftest import straight_action, yaw
+
+
+def _pose(R, t):
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return T
+
+
+def test_alignment_recovers_a_known_yaw_and_translation():
+    action = straight_action(Xs=np.array([0.01, 0.02, 0.03]), Xe=np.array([0.21, -0.05, 0.0]))
+    R, t = yaw(0.7), np.array([0.3, -0.1, 0.05])
+    X_app, X_term = R @ action.Xs + t, R @ action.Xe + t
+    aligned = align_action(action, X_app, X_term, np.eye(4))
+    assert np.allclose(aligned.T_world_levelled, _pose(R, t), atol=1e-12)
+    assert np.allclose(aligned.T_world_obj, _pose(R, t)[None] @ action.poses, atol=1e-12)
+    assert np.allclose(aligned.anchors_world, [X_app, X_term], atol=1e-12)
+    assert abs(aligned.length_mismatch_m) < 1e-12 and aligned.end_error_m < 1e-12
+    assert aligned.mode == "two_anchor"
+
+
+def test_alignment_reports_the_length_mismatch_and_never_scales():
+    action = straight_action(length_m=0.2)
+    X_app, X_term = np.array([0.0, 0.0, 0.1]), np.array([0.0, 0.25, 0.1])
+    aligned = align_action(action, X_app, X_term, np.eye(4))
+    assert aligned.length_mismatch_m == pytest.approx(0.05)
+    assert aligned.alignment.length_ratio == pytest.approx(1.25)
+    assert aligned.end_error_m == pytest.approx(0.05)
+    steps = np.linalg.norm(np.diff(aligned.T_world_obj[:, :3, 3], axis=0), axis=1)
+    assert steps.sum() == pytest.approx(0.2)  # the stored length, not the scene's
+    assert np.allclose(aligned.T_world_obj[-1, :3, 3], [0.0, 0.2, 0.1])  # turned onto +y
+
+
+def test_alignment_keeps_the_up_axis_for_a_sloped_scene_segment():
+    action = straight_action()
+    aligned = align_action(action, np.zeros(3), np.array([0.1, 0.1, 0.15]), np.eye(4))
+    assert np.allclose(aligned.T_world_obj[:, :3, 2], [0.0, 0.0, 1.0])
+
+
+def test_tilted_tool_is_levelled_to_the_demonstrations_up():
+    action = straight_action()
+    tilt = np.array([[1, 0, 0], [0, np.cos(0.4), -np.sin(0.4)], [0, np.sin(0.4), np.cos(0.4)]])
+    T_now = _pose(yaw(0.3) @ tilt, [0.5, 0.0, 0.0])
+    aligned = align_action(action, np.zeros(3), np.array([0.2, 0.0, 0.0]), T_now)
+    assert np.allclose(aligned.T_world_obj[0][:3, :3] @ action.up_tool, [0, 0, 1], atol=1e-12)
+    R = levelling_rotation(T_now[:3, :3], np.array([0, 0, 1.0]))
+    assert np.allclose(R, yaw(0.3), atol=1e-12)  # the least turn: the tilt is undone, the yaw kept
+
+
+def test_single_anchor_keeps_the_tools_present_heading():
+    action = straight_action(single_anchor="end")
+    T_now = _pose(yaw(1.0), [0.4, 0.4, 0.0])
+    X = np.array([0.1, -0.2, 0.05])
+    aligned = align_action(action, X, None, T_now)
+    assert aligned.mode == "single_anchor_end" and aligned.length_mismatch_m is None
+    assert np.allclose(aligned.anchors_world[1], X)
+    assert np.allclose(aligned.T_world_obj[0][:3, :3], yaw(1.0))
+
+
+def test_single_point_is_refused_when_the_action_needs_two():
+    with pytest.raises(ActionError, match="needs an apply and a terminal point"):
+        align_action(straight_action(), np.zeros(3), None, np.eye(4))
+
+
+def test_vertical_anchors_are_flagged_degenerate_and_keep_the_heading():
+    action = straight_action(Xs=np.array([0, 0, 0.1]), Xe=np.zeros(3))
+    aligned = align_action(action, np.array([0.2, 0, 0.1]), np.array([0.2, 0, 0.0]), _pose(yaw(0.5), [0, 0, 0]))
+    assert aligned.alignment.degenerate and any("vertical" in n for n in aligned.notes)
+    assert np.allclose(aligned.T_world_obj[0][:3, :3], yaw(0.5))
+
+
+def test_alignment_rejects_coincident_scene_points():
+    with pytest.raises(ActionError, match="coincide"):
+        align_action(straight_action(), np.zeros(3), np.zeros(3), np.eye(4))

@@ -1,0 +1,49 @@
+"""The built-ins as shipped: consistent anchors, and timings an xArm7 can follow (tool speed well
+under its 1 m/s TCP limit, except the hammer's strike, turning under its 3.14 rad/s joint limit)."""
+
+import numpy as np
+import pytest
+
+from zerodex.actions import BUILTIN_CATEGORIES, ActionStore, hammer_demo, pour_demo, sweep_demo, wok_toss_demo
+from zerodex.actions.keyframes import pose
+
+
+def _peaks(action):
+    p = action.poses[:, :3, 3]
+    v = np.linalg.norm(np.diff(p, axis=0), axis=1) * action.rate_hz
+    rel = np.einsum("nji,njk->nik", action.poses[:-1, :3, :3], action.poses[1:, :3, :3])
+    w = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1)) * action.rate_hz
+    return v.max(), w.max()
+
+
+@pytest.mark.parametrize("category", BUILTIN_CATEGORIES)
+def test_builtins_load_and_are_physically_plausible(category):
+    action = ActionStore.builtin().retrieve(category)
+    v, w = _peaks(action)
+    assert w < 2.5
+    assert v < (1.5 if category == "hammer" else 1.0)
+    assert action.single_anchor in ("start", "end") and action.source.startswith("scripted:")
+    assert action.anchor_length_m > 0.05
+
+
+def test_the_wok_toss_flick_lasts_a_few_hundred_ms():
+    action = ActionStore.builtin().get("wok_toss")
+    v = np.linalg.norm(np.diff(action.poses[:, :3, 3], axis=0), axis=1) * action.rate_hz
+    fast = np.flatnonzero(v > 0.3)
+    assert 0.05 < (fast[-1] - fast[0] + 1) / action.rate_hz < 0.5
+
+
+def test_scripts_put_the_anchors_where_they_say():
+    T = pose(np.eye(3), [0.0, -0.2, 0.0])
+    tip = np.array([0.12, 0.0, 0.12])
+    opening = np.array([0.1, 0.1, 0.1])
+    pour = pour_demo(T, tip, opening, "test")
+    T0 = pour.poses[-1]
+    # Xe is the opening; the spout ends 5 cm above it
+    assert np.allclose((T0[:3, :3] @ tip + T0[:3, 3]) - pour.Xe, [0, 0, 0.05], atol=1e-9)
+    sweep = sweep_demo(T, np.array([0, 0, 0.02]), np.array([0.0, 0.0, 0.0]), np.array([0.0, 0.3, 0.0]), 0.0, "test")
+    assert sweep.Xe[1] - sweep.Xs[1] == pytest.approx(0.3)
+    hammer = hammer_demo(T, np.array([0, 0.05, 0.015]), np.array([0.1, 0.0, 0.1]), "test")
+    assert np.allclose(hammer.Xs - hammer.Xe, [0, 0, 0.1], atol=1e-9)
+    wok = wok_toss_demo(T, np.array([0, 0, 0.005]), "test")
+    assert np.allclose(wok.Xs, [0, 0, 0.005]) and np.allclose(wok.poses[-1][:3, :3], np.eye(3), atol=1e-9)

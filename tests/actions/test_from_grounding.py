@@ -1,0 +1,64 @@
+import numpy as np
+
+from zerodex.actions import ActionStore, NoTrajectory, ObjectTrajectory, object_trajectory
+from zerodex.grounding import GroundingResult, KeypointResult
+from zerodex.vlm.queries import PlanStep, PointTarget, RolesPlanAnswer
+
+from .conftest import box_object, straight_action
+
+
+def _grounding(mode, steps, points, manipulated="thing", recipe=None):
+    """A GroundingResult with plan `steps` (labels) and lifted `points` by step index (None: failed)."""
+    plan = RolesPlanAnswer.model_construct(
+        recipe=recipe, need_tool=mode == "tool",
+        plan=[PlanStep(label=l, moving_ref_kind="FUNCTIONAL_TIP", moving_ref_description="m", geometric_meaning="g") for l in steps],
+    )
+    kps = tuple(
+        KeypointResult(PointTarget(name=f"step{i}_{steps[i].lower()}", step_index=i, label=steps[i], description="d"),
+                       None if p is None else np.asarray(p, float), "triangulation" if p is not None else "failed", {}, None, p is not None)
+        for i, p in points.items()
+    )
+    return GroundingResult("do it", ("a",), plan, mode, "a", kps, manipulated, None, (), ())
+
+
+def _scene(category="box"):
+    return [box_object("thing", (0.05, 0.05, 0.05), (0.0, -0.2, 0.0), category=category),
+            box_object("table", (1.0, 1.0, 0.01), (0.0, 0.0, -0.01), category="table"),
+            box_object("bin", (0.1, 0.1, 0.12), (0.2, 0.2, 0.0))]
+
+
+def test_pick_mode_gives_a_transfer_to_the_waypoint():
+    g = _grounding("pick", ["GRASP", "WAYPOINT", "RELEASE"], {0: (0, -0.2, 0.03), 1: (0.2, 0.2, 0.12)})
+    traj = object_trajectory(g, _scene())
+    assert isinstance(traj, ObjectTrajectory) and traj.kind == "transfer" and traj.release_at_end
+    assert np.allclose(traj.T_world_obj[-1, :3, 3], [0.2, 0.2, 0.15])
+
+
+def test_missing_points_are_reasons_not_exceptions():
+    g = _grounding("pick", ["GRASP", "WAYPOINT", "RELEASE"], {0: (0, -0.2, 0.03), 1: None})
+    result = object_trajectory(g, _scene())
+    assert isinstance(result, NoTrajectory) and result.reason == "missing_point:WAYPOINT"
+    g = _grounding("tool", ["GRASP", "APPLY_ACTION", "HOLD"], {0: (0, -0.2, 0.03), 1: None})
+    assert object_trajectory(g, _scene("kettle")).reason == "missing_point:APPLY_ACTION"
+    g = _grounding("pick", ["GRASP", "WAYPOINT"], {1: (0.2, 0.2, 0.1)}, manipulated=None)
+    assert object_trajectory(g, _scene()).reason == "no_manipulated_object"
+
+
+def test_tool_mode_retrieves_by_recipe_then_by_tool_and_aligns(tmp_path):
+    store = ActionStore(tmp_path)
+    store.add(straight_action(name="push", category="push", tool_category="box"))
+    g = _grounding("tool", ["GRASP", "APPLY_ACTION", "WAYPOINT", "RELEASE"],
+                   {0: (0, -0.2, 0.03), 1: (0.0, 0.0, 0.05), 2: (0.0, 0.25, 0.05)}, recipe="push")
+    traj = object_trajectory(g, _scene(), store)
+    assert traj.kind == "push" and traj.action == "push" and traj.release_at_end
+    assert abs(traj.length_mismatch_m - 0.05) < 1e-9
+    g = _grounding("tool", ["GRASP", "APPLY_ACTION", "HOLD"], {1: (0.0, 0.0, 0.05)}, recipe=None)
+    assert object_trajectory(g, _scene(), store).reason == "missing_point:terminal"  # push needs two points
+    assert object_trajectory(g, _scene("wok"), store).reason == "no_action:wok"
+
+
+def test_tool_mode_with_the_builtins_and_one_point_holds_at_the_end():
+    g = _grounding("tool", ["GRASP", "APPLY_ACTION", "HOLD"], {0: (0, -0.2, 0.1), 1: (0.2, 0.2, 0.12)})
+    traj = object_trajectory(g, _scene("kettle"))
+    assert traj.kind == "pour" and not traj.release_at_end and traj.binding_range[1] == traj.n_samples
+    assert any("one scene point" in n for n in traj.notes)

@@ -1,0 +1,70 @@
+"""`zerodex actions list|show|record`: JSON objects, a user's action from an .npz and from a sim scene,
+bad input as one red line with exit code 2."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from zerodex.cli.app import app
+
+runner = CliRunner()
+
+
+def test_list_shows_the_builtins(tmp_path):
+    result = runner.invoke(app, ["actions", "list", "--store", str(tmp_path), "--json"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    rows = {r["name"]: r for r in doc["actions"]}
+    assert {"pour", "sweep", "hammer", "wok_toss"} <= set(rows) and all(r["builtin"] for r in rows.values())
+    table = runner.invoke(app, ["actions", "list", "--store", str(tmp_path)])
+    assert table.exit_code == 0 and "wok_toss" in table.stdout
+
+
+def test_show_gives_the_peak_speeds():
+    result = runner.invoke(app, ["actions", "show", "hammer", "--json"])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.stdout)
+    assert info["category"] == "hammer" and 0 < info["peak_speed_m_s"] < 1.5 and 0 < info["peak_turn_rad_s"] < 3.0
+
+
+def test_record_from_an_npz_then_show_and_list(tmp_path):
+    store = tmp_path / "store"
+    T = np.repeat(np.eye(4)[None], 30, axis=0)
+    T[:, :3, 3] = [0.3, 0.1, 0.2]
+    T[:, 1, 3] += np.linspace(0, 0.15, 30)
+    np.savez(tmp_path / "rec.npz", poses=T, Xs=np.array([0.3, 0.1, 0.2]), rate_hz=30.0)
+    result = runner.invoke(app, ["actions", "record", "scrub", "--from", str(tmp_path / "rec.npz"), "--category", "scrub",
+                                 "--tool-category", "sponge", "--xe", "0.3,0.25,0.2", "--single-anchor", "start",
+                                 "--store", str(store), "--json"])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.stdout)
+    assert info["Xs"] == [0.0, 0.0, 0.0] and np.allclose(info["Xe"], [0.0, 0.15, 0.0]) and info["rate_hz"] == 30.0
+    shown = json.loads(runner.invoke(app, ["actions", "show", "scrub", "--store", str(store), "--json"]).stdout)
+    assert shown["tool_category"] == "sponge" and shown["source"] == "file:rec.npz"
+    listed = json.loads(runner.invoke(app, ["actions", "list", "--store", str(store), "--json"]).stdout)
+    assert any(r["name"] == "scrub" and not r["builtin"] for r in listed["actions"])
+    again = runner.invoke(app, ["actions", "record", "scrub", "--from", str(tmp_path / "rec.npz"), "--category", "scrub",
+                                "--tool-category", "sponge", "--xe", "0.3,0.25,0.2", "--store", str(store)])
+    assert again.exit_code == 2 and "exists" in again.output
+
+
+def test_record_from_a_bad_npz_is_one_line_naming_the_field(tmp_path):
+    np.savez(tmp_path / "bad.npz", poses=np.zeros((4, 3, 3)))
+    result = runner.invoke(app, ["actions", "record", "x", "--from", str(tmp_path / "bad.npz"), "--category", "c",
+                                 "--tool-category", "t", "--rate-hz", "10", "--store", str(tmp_path)])
+    assert result.exit_code == 2
+    assert "bad.npz" in result.output and "'poses'" in result.output and "Traceback" not in result.output
+    missing = runner.invoke(app, ["actions", "show", "nope", "--store", str(tmp_path)])
+    assert missing.exit_code == 2 and "nope" in missing.output
+
+
+@pytest.mark.slow
+def test_record_from_sim_stages_the_pour(tmp_path):
+    result = runner.invoke(app, ["actions", "record", "my_pour", "--from-sim", "pour_kettle", "--seed", "1",
+                                 "--store", str(tmp_path), "--json"])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.stdout)
+    assert info["category"] == "pour" and info["tool_category"] == "kettle" and info["single_anchor"] == "end"
+    assert (tmp_path / "my_pour.toml").exists() and (tmp_path / "my_pour.npz").exists()
