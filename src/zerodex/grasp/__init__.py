@@ -1,7 +1,9 @@
 """Dexterous grasps for the Inspire RH56 on a grounded affordance region: hand model, sampler, validation."""
 
 from zerodex.grasp.closing import ClosingResult, ClosingSettings, close_fingers
+from zerodex.grasp.energy import BatchedHand, EnergyWeights, GraspEnergy, ObjectSDF
 from zerodex.grasp.errors import GraspError
+from zerodex.grasp.generate import METHODS, GenerationResult, generate_grasps
 from zerodex.grasp.grasp import Grasp, GraspContact
 from zerodex.grasp.hand_model import (
     COUPLING_GAIN,
@@ -16,6 +18,7 @@ from zerodex.grasp.hand_model import (
     command_limits_rad,
     joint_angles_12,
 )
+from zerodex.grasp.optimize import OptimizeResult, OptimizeSettings, optimize_grasps
 from zerodex.grasp.quality import contact_wrenches, epsilon_metric
 from zerodex.grasp.region import dense_region_samples, faces_of_vertices, sample_faces
 from zerodex.grasp.scene import GraspObject, GraspScene, HandDrive, PhysicsSettings
@@ -38,4 +41,6 @@ __all__ = [
     "command_from_normalized", "command_limits_rad", "contact_wrenches", "dense_region_samples", "epsilon_metric",
     "faces_of_vertices", "fit_cylinder", "joint_angles_12", "sample_faces", "sample_template_grasps", "slip_trace",
     "validate_grasp",
+    "BatchedHand", "EnergyWeights", "GenerationResult", "GraspEnergy", "METHODS", "ObjectSDF", "OptimizeResult",
+    "OptimizeSettings", "generate_grasps", "optimize_grasps",
 ]
