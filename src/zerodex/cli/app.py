@@ -9,6 +9,7 @@ from typer.core import TyperGroup
 
 from zerodex.cli import actions as actions_cli
 from zerodex.cli import bench, rig
+from zerodex.cli import capture as capture_cli
 from zerodex.cli import grasp as grasp_cli
 from zerodex.cli import ground as ground_cli
 from zerodex.cli import motion as motion_cli
@@ -49,6 +50,7 @@ app.add_typer(actions_cli.app, name="actions")
 app.add_typer(robot_cli.app, name="robot")
 app.command("ground")(ground_cli.ground)
 app.command("demo")(ground_cli.demo)
+app.command("capture")(capture_cli.capture)
 
 
 def main() -> None:
