@@ -30,3 +30,28 @@ def test_path_samples_and_resampling_keep_the_ends():
     T[:, 0, 3] = [0.0, 1.0, 3.0]
     R = _resample(T, 5)
     assert R.shape == (5, 4, 4) and R[0, 0, 3] == 0.0 and R[-1, 0, 3] == 3.0
+
+
+def test_independent_check_catches_a_thin_plate_the_coarse_check_steps_over():
+    from zerodex.bench.motion import INDEPENDENT_STEP_RAD, _fails_independent_check
+    from zerodex.motion import BoxObstacle, check_path_densely
+    from tests.motion.helpers import planning_model, table
+
+    probe = planning_model()
+    home = probe.home_q_arm_rad
+    T_palm = probe.T_world_palm(home)
+    T_plate = np.eye(4)
+    T_plate[:3, 3] = T_palm[:3, 3]
+    radial = T_palm[:2, 3] - probe.T_world_base[:2, 3]
+    yaw = np.arctan2(radial[1], radial[0])
+    T_plate[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]  # the plate's x along the radius
+    plate = BoxObstacle("plate", T_plate, np.array([0.08, 0.0025, 0.08]))
+    judge = planning_model([table(), plate], clearance_m=0.0)
+    q_a, q_b = home.copy(), home.copy()
+    q_a[0] -= 0.25
+    q_b[0] += 0.35
+    assert judge.first_collision(q_a) is None and judge.first_collision(q_b) is None
+    path = np.stack([q_a, q_b])
+    assert check_path_densely(judge, path, step_rad=0.6) is None  # only the ends: the plate is missed
+    assert _fails_independent_check(judge, path, judge.default_mode())
+    assert check_path_densely(judge, path, step_rad=INDEPENDENT_STEP_RAD).reason.endswith("plate")

@@ -25,3 +25,28 @@ def test_grasps_from_above_face_the_object_and_keep_the_fingers_off_the_table():
         to_centre = obj.T_world_obj[:3, 3] - T_world_palm[:3, 3]
         assert to_centre @ T_world_palm[:3, 2] > 0  # the palm faces the object
         assert T_world_palm[2, 3] >= 0.75 + 0.02
+
+
+def test_tool_skills_start_and_end_at_rest_and_return_the_object_above_its_rest():
+    from zerodex.bench.motion_problems import TOOL_SKILLS, tool_trajectory, transfer_trajectory
+    from zerodex.actions import transfer_trajectory as actions_transfer
+
+    obj = box_object("cup", (0.1, 0.0, 0.80), (0.06, 0.06, 0.10))
+    for skill in TOOL_SKILLS:
+        tool = tool_trajectory(obj, skill, table_top_z_m=0.75)
+        T = tool.T_world_obj_traj
+        a, b = tool.binding_range
+        assert 0 < a < b < len(T)
+        assert np.allclose(T[0], obj.T_world_obj)
+        assert np.allclose(T[-1][:3, 3], obj.T_world_obj[:3, 3] + [0, 0, RELEASE_HEIGHT_M])
+        p = T[a:b, :3, 3]
+        step = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        assert step[0] < 0.01 and step[-1] < 0.02, skill  # the skill starts and ends slow
+        assert np.all(T[a:b, 2, 3] - 0.05 > 0.75), skill  # the cup's bottom stays above the table
+    rot = tool_trajectory(obj, "pour", 0.75).T_world_obj_traj
+    tilt = np.degrees(np.arccos(np.clip(rot[:, 2, 2], -1, 1))).max()
+    assert 85.0 < tilt <= 90.0 + 1e-6
+    # One copy of the transfer: the bench's is the actions package's.
+    others = []
+    assert np.allclose(transfer_trajectory(obj, np.array([0.3, 0.2]), 0.75, others),
+                       actions_transfer(obj, np.array([0.3, 0.2]), 0.75, others).T_world_obj)

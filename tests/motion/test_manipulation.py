@@ -10,6 +10,7 @@ from zerodex.motion.transit import check_path_densely
 from zerodex.robot import normalized_to_rad
 from tests.motion.helpers import box_object, planning_model, table
 
+PICK_AND_PLACE_KINDS = ("transit", "approach", "close", "carry", "release", "retreat", "return")
 CUP = box_object("cup", (0.10, 0.10, 0.80), (0.06, 0.06, 0.10))
 
 
@@ -37,7 +38,7 @@ def pm():
 def test_pick_and_place_plan_has_every_segment_within_limits_and_free(pm):
     plan = plan_manipulation(pm, "cup", top_grasp(), transfer(), 0.05)
     assert isinstance(plan, MotionPlan), plan
-    assert tuple(s.kind for s in plan.segments) == SEGMENT_KINDS
+    assert tuple(s.kind for s in plan.segments) == PICK_AND_PLACE_KINDS
     t, q, qd, hand = plan.sampled()
     assert np.all(np.diff(t) > 0) and q.shape == (len(t), 7) and hand.shape == (len(t), 6)
     for seg in plan.segments:
@@ -52,7 +53,7 @@ def test_pick_and_place_plan_has_every_segment_within_limits_and_free(pm):
     assert np.allclose(plan.segment("close").hand_end_rad, top_grasp().hand_closed_rad)
     assert plan.checks["carry_max_position_error_m"] <= 0.005
     doc = plan.to_json()
-    assert doc["format"] == "zerodex-motion-plan" and len(doc["segments"]) == len(SEGMENT_KINDS)
+    assert doc["format"] == "zerodex-motion-plan" and len(doc["segments"]) == len(PICK_AND_PLACE_KINDS)
 
 
 def test_grasp_inside_the_table_fails_in_the_carry_with_a_collision(pm):
@@ -68,3 +69,55 @@ def test_transfer_out_of_reach_fails_as_unreachable(pm):
 def test_unknown_object_raises(pm):
     with pytest.raises(MotionError, match="not a movable"):
         plan_manipulation(pm, "table", top_grasp(), transfer(), 0.05)
+
+
+def skill_trajectory(n_pre: int = 8, n_skill: int = 21, n_post: int = 8, amplitude_m: float = 0.05,
+                     skill_s: float = 2.0) -> tuple[np.ndarray, float, tuple[int, int]]:
+    """Lift (free), a side-to-side shake of `amplitude_m` lasting `skill_s` (binding), lower (free)."""
+    dt = skill_s / (n_skill - 1)
+    lift = np.repeat(CUP.T_world_obj[None], n_pre, axis=0)
+    lift[:, 2, 3] += np.linspace(0.0, 0.12, n_pre)
+    u = np.linspace(0.0, 1.0, n_skill)
+    shake = np.repeat(lift[-1][None], n_skill, axis=0)
+    shake[:, 1, 3] += amplitude_m * np.sin(2 * np.pi * u) * np.sin(np.pi * u)
+    lower = np.repeat(shake[-1][None], n_post, axis=0)
+    lower[:, 2, 3] -= np.linspace(0.0, 0.10, n_post)
+    traj = np.concatenate([lift, shake[1:], lower[1:]])
+    a = n_pre - 1
+    return traj, dt, (a, a + n_skill)
+
+
+def test_binding_range_gives_a_free_carry_a_binding_skill_and_a_free_put_down(pm):
+    traj, dt, (a, b) = skill_trajectory()
+    plan = plan_manipulation(pm, "cup", top_grasp(), traj, dt, binding_range=(a, b))
+    assert isinstance(plan, MotionPlan), plan
+    kinds = tuple(s.kind for s in plan.segments)
+    assert kinds == ("transit", "approach", "close", "carry", "skill", "put_down", "release", "retreat", "return")
+    assert set(kinds) <= set(SEGMENT_KINDS)
+    skill = plan.segment("skill")
+    assert skill.binding and not plan.segment("carry").binding and not plan.segment("put_down").binding
+    assert skill.duration_s == pytest.approx((b - a - 1) * dt, abs=1e-6)  # the skill keeps its timing
+    for seg in plan.segments:
+        from zerodex.motion.timing import TimedTrajectory
+
+        assert limit_violation(TimedTrajectory(seg.t_s - seg.t_s[0], seg.q_rad, seg.qd_rad_s), pm.limits) is None
+    for x, y in zip(plan.segments[:-1], plan.segments[1:]):
+        assert np.allclose(x.q_rad[-1], y.q_rad[0], atol=1e-6)
+    # The palm follows the skill's poses at the skill's samples.
+    T_palm = pm.T_world_palm(skill.q_rad[-1])
+    assert np.linalg.norm(T_palm[:3, 3] - (traj[b - 1] @ top_grasp().T_obj_palm)[:3, 3]) <= 0.005
+    spans = {s.kind: s for s in plan.robot_trajectory().spans}
+    assert spans["carry"].holding == spans["skill"].holding == spans["put_down"].holding == "cup"
+    assert spans["transit"].holding is None and spans["skill"].binding
+
+
+def test_a_skill_too_fast_for_the_arm_is_too_fast_in_the_skill_segment(pm):
+    traj, dt, rng = skill_trajectory(amplitude_m=0.10, skill_s=0.25)
+    result = plan_manipulation(pm, "cup", top_grasp(), traj, dt, binding_range=rng)
+    assert isinstance(result, Infeasible) and result.reason == "too_fast" and result.segment == "skill", result
+    assert rng[0] <= result.waypoint < rng[1]
+
+
+def test_a_binding_range_outside_the_trajectory_raises(pm):
+    with pytest.raises(MotionError, match="binding_range"):
+        plan_manipulation(pm, "cup", top_grasp(), transfer(), 0.05, binding_range=(10, 40))
