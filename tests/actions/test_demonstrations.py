@@ -21,7 +21,7 @@ def test_builtins_load_and_are_physically_plausible(category):
     action = ActionStore.builtin().retrieve(category)
     v, w = _peaks(action)
     assert w < 2.5
-    assert v < (1.5 if category == "hammer" else 1.0)
+    assert v < 1.0
     assert action.single_anchor in ("start", "end") and action.source.startswith("scripted:")
     assert action.anchor_length_m > 0.05
 

@@ -18,6 +18,9 @@ from zerodex.geometry.se3 import invert, rigid_transform, transform_points
 #: Sample rate of the scripted demonstrations (Hz): 50 Hz, 20 ms, 4 samples per 80 ms.
 DEMO_RATE_HZ = 50.0
 UP = np.array([0.0, 0.0, 1.0])
+#: Speed of the hammer's face when it reaches its strike keyframe (m/s): the peak of the strike
+#: stays under the xArm7's 1 m/s tool speed.
+STRIKE_SPEED_M_S = 0.6
 
 
 def pour_demo(T_world_kettle: np.ndarray, tip_kettle: np.ndarray, opening_world: np.ndarray, source: str,
@@ -83,8 +86,8 @@ def hammer_demo(T_world_hammer: np.ndarray, tip_hammer: np.ndarray, peg_top_worl
                 name: str = "hammer", rate_hz: float = DEMO_RATE_HZ) -> AtomicAction:
     """Hammer: the hammer, lying on its side as on the table, rolls 90 degrees about its handle in
     1.4 s so that the striking face points down with the face 10 cm above the peg top, then strikes
-    twice: down in 0.15 s to 1 cm (then 2.5 cm) below the top, still moving at 0.8 m/s there,
-    stopped within 0.2 s, and back up to 10 cm in 0.5 s.
+    twice: down in 0.2 s to 1 cm (then 2.5 cm) below the top, still moving at STRIKE_SPEED_M_S
+    there, stopped within 0.2 s, and back up to 10 cm in 0.5 s.
 
     tip_hammer: (3,) the striking face centre in the hammer frame (face at +y). Xs: the face centre
     above the peg at the end of the roll; Xe: the peg top (the first impact). The anchors are
@@ -104,12 +107,12 @@ def hammer_demo(T_world_hammer: np.ndarray, tip_hammer: np.ndarray, peg_top_worl
     t = 1.4
     for depth in (0.01, 0.025):
         frames += [
-            Keyframe(t + 0.15, face_at(R_strike, top - depth * UP), (0.0, 0.0, -0.8)),
-            Keyframe(t + 0.35, face_at(R_strike, top - (depth + 0.01) * UP)),
-            Keyframe(t + 0.85, face_at(R_strike, above)),
+            Keyframe(t + 0.2, face_at(R_strike, top - depth * UP), (0.0, 0.0, -STRIKE_SPEED_M_S)),
+            Keyframe(t + 0.4, face_at(R_strike, top - (depth + 0.01) * UP)),
+            Keyframe(t + 0.9, face_at(R_strike, above)),
         ]
-        t += 0.85
-    return _action(name, "hammer", "roll the face down over the peg and strike it twice, 0.8 m/s at impact",
+        t += 0.9
+    return _action(name, "hammer", f"roll the face down over the peg and strike it twice, {STRIKE_SPEED_M_S} m/s at impact",
                    frames, rate_hz, above, top, "hammer", source, "end")
 
 

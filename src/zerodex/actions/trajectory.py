@@ -4,6 +4,7 @@ with the samples whose timing is the skill's own, and whether the hand lets go a
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from dataclasses import dataclass, field
@@ -115,8 +116,6 @@ class ObjectTrajectory:
     def save(self, folder: str | os.PathLike[str], stem: str = "object_trajectory") -> Path:
         """Write `<stem>.json` and `<stem>.npz` (the poses) under `folder`, atomically; returns the JSON path."""
         folder = Path(folder)
-        import io
-
         buf = io.BytesIO()
         np.savez(buf, T_world_obj=self.T_world_obj)
         write_bytes_atomic(folder / f"{stem}.npz", buf.getvalue())

@@ -172,7 +172,8 @@ def _vec_option(text: str | None, name: str) -> np.ndarray | None:
 def action_from_file(path: Path, name: str, category: str | None, tool_category: str | None, rate_hz: float | None,
                      xs: str | None, xe: str | None, single_anchor: str | None, description: str):
     """An AtomicAction from an .npz of tool poses in any fixed frame (made relative to the first)."""
-    from zerodex.actions import ActionFileError, AtomicAction, relative_to_start
+    from zerodex.actions import ActionError, ActionFileError, AtomicAction, relative_to_start
+    from zerodex.geometry.errors import GeometryError
     from zerodex.geometry.se3 import invert, transform_points
 
     if category is None or tool_category is None:
@@ -202,10 +203,8 @@ def action_from_file(path: Path, name: str, category: str | None, tool_category:
         anchors[key] = v
     try:
         T0_inv = invert(poses[0])
-    except Exception:  # noqa: BLE001 - a malformed first pose is reported by the validation below
-        T0_inv = np.eye(4)
-    from zerodex.actions import ActionError
-
+    except GeometryError as exc:
+        raise ActionFileError(f"{path}: field 'poses'[0]: {exc}") from None
     try:
         return AtomicAction(
             name=name, category=category, description=description, rate_hz=rate,
