@@ -236,6 +236,10 @@ class RobotDriver:
         self.clock, self.sleep = clock, sleep
         self.log = log
         self._connected = False
+        #: The last trajectory streamed (resampled) and the index of the last target sent (-1: none),
+        #: so that whoever catches a driver error can say where it stopped.
+        self.last_trajectory: RobotTrajectory | None = None
+        self.last_sample = -1
 
     @classmethod
     def dry_run(cls, q_start_rad: np.ndarray, guard: SafetyGuard | None = None, echo: Callable[[str], None] | None = None,
@@ -293,6 +297,7 @@ class RobotDriver:
         confirmation; a large gap from the arm's state to the first sample is first closed by a
         checked position move. Raises DriverError subclasses (the arm is stopped first)."""
         traj = resampled(trajectory, self.rate_hz)
+        self.last_trajectory, self.last_sample = traj, -1
         check = self.guard.check_trajectory(traj)
         hand_units = self._hand_units(traj.hand_rad)
         q_now = self.arm.q_rad()
@@ -338,6 +343,7 @@ class RobotDriver:
             elif delay < -dt:
                 late += 1
             self.arm.servo(q[i])
+            self.last_sample = i
             if (i % self.hand_every == 0 or i == n - 1) and not np.array_equal(hand_units[i], last_units):
                 self.hand.command_units(hand_units[i])
                 last_units = hand_units[i]
