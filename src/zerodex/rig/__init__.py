@@ -34,3 +34,40 @@ __all__ = [
     "load_board",
     "load_calibration_images",
 ]
+
+# Capture, drivers, safety, pose estimation and the real Env (zerodex.rig.capture ... real_env).
+from zerodex.rig.capture import CaptureSet, RigCapture, capture_rig, grab_set, save_rig_capture  # noqa: E402
+from zerodex.rig.driver_errors import (  # noqa: E402
+    ArmBoundaryError,
+    ArmCollisionError,
+    ArmError,
+    ArmEStopError,
+    ArmJointLimitError,
+    CaptureSourceError,
+    DriverError,
+    HandError,
+    HandFaultError,
+    PoseEstimationError,
+    SafetyError,
+    TrackingError,
+)
+from zerodex.rig.pose_estimation import (  # noqa: E402
+    ArucoPoseEstimator,
+    CatalogObject,
+    HttpPoseEstimator,
+    MarkerSpec,
+    PoseEstimate,
+    PoseEstimator,
+    load_catalog,
+)
+from zerodex.rig.real_env import RealEnv  # noqa: E402
+from zerodex.rig.safety import SafetyGuard, SafetyLimits, WorkspaceBox, slowed_to_caps  # noqa: E402
+from zerodex.rig.sources import Frame, OpenCVSource, RealSenseSource, load_sources  # noqa: E402
+
+__all__ += [
+    "ArmBoundaryError", "ArmCollisionError", "ArmEStopError", "ArmError", "ArmJointLimitError", "ArucoPoseEstimator",
+    "CaptureSet", "CaptureSourceError", "CatalogObject", "DriverError", "Frame", "HandError", "HandFaultError",
+    "HttpPoseEstimator", "MarkerSpec", "OpenCVSource", "PoseEstimate", "PoseEstimationError", "PoseEstimator", "RealEnv",
+    "RealSenseSource", "RigCapture", "SafetyError", "SafetyGuard", "SafetyLimits", "TrackingError", "WorkspaceBox",
+    "capture_rig", "grab_set", "load_catalog", "load_sources", "save_rig_capture", "slowed_to_caps",
+]
