@@ -39,6 +39,18 @@ WORKSPACE_CENTER_WORLD = (0.05, 0.0, TABLE_TOP_Z_M)
 MAX_PENETRATION_M = 1e-3
 #: Contact time constant of the table and the objects (seconds; MuJoCo's default is 0.02).
 CONTACT_TIMECONST_S = 0.005
+#: Friction cone regularisation (MuJoCo `impratio`): 10 makes friction as hard as the normal
+#: constraint, so a held object does not creep out of a grasp (docs/execution.md, measured).
+IMPRATIO = 10.0
+#: Contact dimension and friction (tangential, torsional, rolling) of the hand's collision geoms:
+#: condim 6 gives fingertip contacts torsional and rolling friction, so a pinch resists the object
+#: turning about the contact normal (MuJoCo uses the larger value of the two geoms in a contact).
+HAND_CONDIM = 6
+HAND_FRICTION = (1.0, 0.02, 0.0001)
+#: Collision bits of the hand's geoms: they collide with everything else (the arm, objects, the
+#: table: conaffinity 1) but not with each other (contype 2 & conaffinity 1 = 0), as in the grasp
+#: scene; a finger stalled on the thumb would read as a held object to the hand's own sensing.
+HAND_CONTYPE, HAND_CONAFFINITY = 2, 1
 #: Cell size of the vertex clustering that simplifies the robot's visual-only meshes, metres.
 VISUAL_MESH_CELL_M = 0.0025
 #: Speeds under which an object counts as at rest.
@@ -240,6 +252,7 @@ def build_world(
     spec.option.timestep = timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = IMPRATIO
     _set_visual(spec, rig)
     _add_room(spec)
     robot_binding = None
@@ -265,6 +278,7 @@ def build_world(
         raise SimError(f"scene does not compile: {exc}") from None
     _hide_duplicate_collision_geoms(model)
     _stiffen_object_contacts(model, list(body_names))
+    _set_hand_friction(model)
     data = mujoco.MjData(model)
     robot = robot_binding(model, data) if robot_binding is not None else None
     mujoco.mj_forward(model, data)
@@ -474,6 +488,20 @@ def _stiffen_object_contacts(model: mujoco.MjModel, object_names: list[str]) -> 
         head = name.partition("/")[0]
         if head in objects or head == "table":
             model.geom_solref[g] = [CONTACT_TIMECONST_S, 1.0]
+
+
+def _set_hand_friction(model: mujoco.MjModel) -> None:
+    """`HAND_CONDIM`, `HAND_FRICTION` and the collision bits on every colliding geom of the robot's hand."""
+    from zerodex.robot.mounting import HAND_PREFIX
+
+    head = ROBOT_PREFIX + HAND_PREFIX
+    for g in range(model.ngeom):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        if name.startswith(head) and (model.geom_contype[g] or model.geom_conaffinity[g]):
+            model.geom_condim[g] = HAND_CONDIM
+            model.geom_friction[g] = HAND_FRICTION
+            model.geom_contype[g] = HAND_CONTYPE
+            model.geom_conaffinity[g] = HAND_CONAFFINITY
 
 
 def _label_geoms(model: mujoco.MjModel, object_names: list[str]) -> tuple[tuple[tuple[str, str], ...], np.ndarray]:
