@@ -298,7 +298,7 @@ class _Execution:
                     self._frame(renderer, "grasp")
             if prev_span is not None and prev_span.holding and not (span is not None and span.holding):
                 if renderer is not None:
-                    self._frame(renderer, "lifted" if "lifted" not in self.key_frames else "before release")
+                    self._frame(renderer, "carry end")
             if failure is not None:
                 break
             hold_s = (traj.t_s[k + 1] - traj.t_s[k]) if k + 1 < n else 1.0 / traj.rate_hz
