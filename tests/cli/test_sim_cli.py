@@ -20,7 +20,7 @@ def test_list_prints_a_table_and_json_with_every_scenario():
     assert result.exit_code == 0, result.output
     for name in SUITE_ORDER:
         assert name in result.output
-    assert "7 scenarios" in result.output
+    assert f"{len(SUITE_ORDER)} scenarios" in result.output
     result = runner.invoke(app, ["sim", "list", "--json"])
     doc = json.loads(result.stdout)
     assert [s["name"] for s in doc["scenarios"]] == list(SUITE_ORDER)

@@ -43,6 +43,8 @@ def test_scenario_categories_parts_and_regions_exist_in_the_object_library(name)
         for o in target.objects:
             assert all(target.part in m.part_names for m in options(o)), (o, target.part)
     for cond in spec.success:
+        if cond.region_of is None:
+            continue  # moved_down: judged on the objects' own poses
         for m in options(cond.region_of):
             m.region(cond.part)  # raises if the container has no such region
         if cond.kind == "pouring":
@@ -80,8 +82,8 @@ def test_success_is_false_initially_and_true_once_solved(name):
     result = scene.evaluate()
     assert result["success"] is False and result["conditions"]
     assert scene.settle_report.at_rest and scene.settle_report.max_penetration_m <= 1e-3
-    scene.arrange_solved()
-    assert scene.evaluate()["success"] is True
+    history = scene.arrange_solved()
+    assert scene.evaluate(history)["success"] is True
     scene.reset()
     assert scene.evaluate()["success"] is False
     scene.close()

@@ -21,9 +21,14 @@ MAX_IMAGE_SIDE_PX = 4096
 
 @app.command("list")
 def list_cmd(json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table.")) -> None:
-    """Table of the registered scenarios: mode, instruction, objects and success condition."""
+    """Table of the registered scenarios: mode, instruction, objects and success conditions.
+
+    The success column words each condition from the fields `evaluate_success` judges
+    (`condition_summary`), so what is printed is what the benchmarks evaluate.
+    """
     from rich.table import Table
 
+    from zerodex.sim.ground_truth import condition_summary
     from zerodex.sim.scenarios import get_scenario, list_scenarios
 
     scenarios = [get_scenario(n) for n in list_scenarios()]
@@ -34,12 +39,22 @@ def list_cmd(json_out: bool = typer.Option(False, "--json", help="Print one JSON
                     {
                         "name": s.name,
                         "mode": s.spec.mode,
+                        "skill": s.spec.skill,
                         "instructions": list(s.spec.instructions),
                         "steps": list(s.spec.steps),
                         "objects": {o.name: o.categories for o in s.spec.objects},
                         "roles": dict(s.spec.roles),
                         "targets": {k: {"objects": t.objects, "part": t.part} for k, t in s.spec.targets.items()},
-                        "success": [c.description or c.kind for c in s.spec.success],
+                        "success": [
+                            {
+                                "kind": c.kind,
+                                "summary": condition_summary(c),
+                                "description": c.description,
+                                "needs_history": c.needs_history,
+                                "condition": c.model_dump(exclude={"description"}),
+                            }
+                            for c in s.spec.success
+                        ],
                         "description": s.description,
                         "source": s.source,
                     }
@@ -49,7 +64,8 @@ def list_cmd(json_out: bool = typer.Option(False, "--json", help="Print one JSON
         )
         return
     table = Table(title="ZeroDex simulated scenarios")
-    for col in ("scenario", "mode", "instruction", "objects", "success when"):
+    table.add_column("scenario", no_wrap=True)
+    for col in ("mode", "instruction", "objects", "success when (all of)"):
         table.add_column(col, overflow="fold")
     for s in scenarios:
         objects = ", ".join(
@@ -58,7 +74,8 @@ def list_cmd(json_out: bool = typer.Option(False, "--json", help="Print one JSON
         d = s.spec.distractors
         if d.count[1] > 0:
             objects += f", {d.count[0]}-{d.count[1]} distractors"
-        table.add_row(s.name, s.spec.mode, s.instruction, objects, "; ".join(c.description or c.kind for c in s.spec.success))
+        mode = s.spec.mode + (f" ({s.spec.skill})" if s.spec.skill else "")
+        table.add_row(s.name, mode, s.instruction, objects, "; ".join(f"{c.kind}: {condition_summary(c)}" for c in s.spec.success))
     console.print(table)
     console.print(f"{len(scenarios)} scenarios; `zerodex sim render --scenario NAME --seed N` renders one", highlight=False)
 

@@ -1,6 +1,11 @@
 """Ground truth of a simulated scene, for `sim/` and `bench/` only: object poses, part centres and
 meshes in the world frame, per-view visible fractions of every part, and the success checks.
 
+Success: `evaluate_success(spec, world, history)` judges every condition of a scenario, the
+state conditions on the world as it is and the history conditions (a wok toss: the food left the
+wok and came back) on a `PoseHistory` of true object poses sampled during an execution;
+`condition_summary` words a condition from the same fields, for `zerodex sim list`.
+
 Visible fraction of a part in a view = (pixels where the segmentation render shows one of the
 part's geoms) / (pixels the part would cover if nothing occluded it). The unoccluded area is
 computed by projecting the part's convex pieces through the camera and filling the convex hull
@@ -11,7 +16,11 @@ occlusion.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import cv2
@@ -26,6 +35,94 @@ from zerodex.sim.world import World
 
 #: Group name of objects a scenario adds as distractors.
 DISTRACTOR_GROUP = "distractor"
+
+
+@dataclass(frozen=True, eq=False)
+class PoseHistory:
+    """True object poses sampled during an execution (simulator truth: `bench/` and `sim/` only).
+
+    t_s: (T,) float64 seconds, strictly increasing (T >= 1); T_world_obj: object name -> (T, 4, 4)
+    float64 poses at those times. Arrays are copied and read-only.
+    """
+
+    t_s: np.ndarray
+    T_world_obj: Mapping[str, np.ndarray]
+
+    def __post_init__(self) -> None:
+        t = np.array(self.t_s, dtype=np.float64).reshape(-1)
+        if t.size == 0 or not np.all(np.isfinite(t)):
+            raise SimError(f"PoseHistory: t_s must be 1 or more finite times, got {t.size} value(s)")
+        if np.any(np.diff(t) <= 0.0):
+            raise SimError("PoseHistory: t_s must be strictly increasing")
+        t.setflags(write=False)
+        poses = {}
+        for name, T in self.T_world_obj.items():
+            arr = np.array(T, dtype=np.float64)
+            if arr.shape != (t.size, 4, 4) or not np.all(np.isfinite(arr)):
+                raise SimError(f"PoseHistory: object '{name}': poses must be ({t.size}, 4, 4) finite, got {arr.shape}")
+            arr.setflags(write=False)
+            poses[str(name)] = arr
+        object.__setattr__(self, "t_s", t)
+        object.__setattr__(self, "T_world_obj", MappingProxyType(poses))
+
+    def __len__(self) -> int:
+        return int(self.t_s.size)
+
+    @property
+    def objects(self) -> tuple[str, ...]:
+        return tuple(self.T_world_obj)
+
+    def poses(self, name: str) -> np.ndarray:
+        """(T, 4, 4) poses of object `name`; SimError naming the recorded objects otherwise."""
+        try:
+            return self.T_world_obj[name]
+        except KeyError:
+            raise SimError(f"PoseHistory: no object '{name}' (recorded: {', '.join(self.T_world_obj) or 'none'})") from None
+
+    def save_npz(self, path: str | Path) -> Path:
+        """Write `t_s` and one (T, 4, 4) array per object (key 'T_world_obj/<name>') atomically."""
+        import io
+
+        from zerodex.atomic import write_bytes_atomic
+
+        buf = io.BytesIO()
+        np.savez_compressed(buf, t_s=self.t_s, **{f"T_world_obj/{n}": T for n, T in self.T_world_obj.items()})
+        return write_bytes_atomic(path, buf.getvalue())
+
+    @classmethod
+    def load_npz(cls, path: str | Path) -> PoseHistory:
+        """Read a file written by `save_npz`; SimError for a missing or malformed file."""
+        try:
+            with np.load(Path(path)) as z:
+                return cls(z["t_s"], {k.partition("/")[2]: z[k] for k in z.files if k.startswith("T_world_obj/")})
+        except (OSError, KeyError, ValueError) as exc:
+            raise SimError(f"{path}: not a pose history: {exc}") from None
+
+
+@dataclass(eq=False)
+class PoseRecorder:
+    """Collects a `PoseHistory` from a world: call `sample(t_s)` after each control step.
+
+    names: the objects to record (default: every library object of the world).
+    """
+
+    world: World
+    names: tuple[str, ...] | None = None
+    _t: list[float] = field(default_factory=list, repr=False)
+    _T: dict[str, list[np.ndarray]] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        self.names = tuple(self.names) if self.names is not None else tuple(self.world.objects)
+        self._T = {n: [] for n in self.names}
+
+    def sample(self, t_s: float) -> None:
+        """Record every object's current pose (the world's `data` after a step) at time `t_s`."""
+        for n in self.names:
+            self._T[n].append(self.world.T_world_obj(n))
+        self._t.append(float(t_s))
+
+    def history(self) -> PoseHistory:
+        return PoseHistory(np.array(self._t), {n: np.array(v) for n, v in self._T.items()})
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,18 +267,69 @@ def view_truth(world: World, camera: Camera, geom_ids: np.ndarray) -> ViewTruth:
     return ViewTruth(camera.name, labels_map, fractions, visible, unoccluded)
 
 
-def evaluate_conditions(world: World, spec: ScenarioSpec, instances: dict[str, list[str]]) -> dict[str, Any]:
-    """Check every success condition of `spec` on the current state; returns a dict with `success`.
+def evaluate_success(
+    scenario_spec: ScenarioSpec,
+    world: World,
+    history: PoseHistory | None = None,
+    instances: dict[str, list[str]] | None = None,
+) -> dict[str, Any]:
+    """Judge every success condition of `scenario_spec`; the scenario succeeds when all hold.
 
-    instances: entry (group) name -> the object names it produced.
+    State conditions read `world` as it is (call it at the end of an execution); history
+    conditions read `history` (None: they are not met, with the reason). instances: entry (group)
+    name -> its object names (default: read from the world's object names, as the scene names them).
+    Returns {"success": bool, "conditions": [one dict per condition, in the spec's order, with
+    "kind", "summary" (`condition_summary`), "description", "satisfied", "value" (the measured
+    quantity: fraction, tilt, depth) and "need" (its threshold), plus the kind's details]}.
     """
-    results = []
-    for cond in spec.success:
-        results.append(_evaluate_condition(world, cond, instances))
+    world.forward()
+    if instances is None:
+        instances = instances_of(scenario_spec, world)
+    results = [_evaluate_condition(world, cond, instances, history) for cond in scenario_spec.success]
     return {
         "success": bool(all(r["satisfied"] for r in results)),
         "conditions": results,
     }
+
+
+def evaluate_conditions(world: World, spec: ScenarioSpec, instances: dict[str, list[str]]) -> dict[str, Any]:
+    """The state conditions' check of a scene without a history: `evaluate_success(spec, world, None, instances)`."""
+    return evaluate_success(spec, world, None, instances)
+
+
+def condition_summary(cond: Condition) -> str:
+    """One line saying what `cond` checks, from the fields `evaluate_success` reads."""
+    objs = ", ".join(cond.objects)
+    where = f"{cond.region_of}'s {cond.part} region" if cond.region_of else ""
+    if cond.kind == "in_region":
+        return f"every {objs} has its centre in {where}"
+    if cond.kind == "fraction_in_region":
+        return f"at least {cond.fraction:.0%} of {objs} have their centres in {where}"
+    if cond.kind == "pouring":
+        return (
+            f"{objs} tilted >= {cond.min_tilt_deg:g} deg with its {cond.tip_part} over {where} "
+            f"(up to {cond.max_height_above_m * 100:g} cm above it)"
+        )
+    if cond.kind == "moved_down":
+        return f"{objs} at least {cond.min_depth_m * 100:g} cm lower than at the start"
+    share = "every one" if cond.fraction >= 1.0 else f"at least {cond.fraction:.0%}"
+    return (
+        f"{share} of {objs} rose >= {cond.min_rise_m * 100:g} cm above the top of {where} for "
+        f">= {cond.min_away_s:g} s and lies in it at the end (pose history)"
+    )
+
+
+def instances_of(spec: ScenarioSpec, world: World) -> dict[str, list[str]]:
+    """Entry (group) name -> the world's object names it produced ('<name>' for a single instance,
+    '<name>_<i>' for counted ones, in index order), and the distractors."""
+    out: dict[str, list[str]] = {}
+    for entry in spec.objects:
+        if entry.count == 1:
+            out[entry.name] = [entry.name] if entry.name in world.objects else []
+        else:
+            out[entry.name] = _indexed(entry.name, world.objects)
+    out[DISTRACTOR_GROUP] = _indexed(DISTRACTOR_GROUP, world.objects)
+    return out
 
 
 def expand_names(names: list[str], instances: dict[str, list[str]]) -> list[str]:
@@ -208,17 +356,39 @@ def object_center_world(world: World, name: str) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- private
-def _evaluate_condition(world: World, cond: Condition, instances: dict[str, list[str]]) -> dict[str, Any]:
+def _evaluate_condition(
+    world: World, cond: Condition, instances: dict[str, list[str]], history: PoseHistory | None
+) -> dict[str, Any]:
     names = expand_names(cond.objects, instances)
-    (container,) = expand_names([cond.region_of], instances)
-    out: dict[str, Any] = {"kind": cond.kind, "description": cond.description, "objects": names, "region_of": container}
+    container = None
+    if cond.region_of:
+        (container,) = expand_names([cond.region_of], instances)
+    out: dict[str, Any] = {
+        "kind": cond.kind,
+        "summary": condition_summary(cond),
+        "description": cond.description,
+        "objects": names,
+        "region_of": container,
+    }
     if cond.kind in ("in_region", "fraction_in_region"):
-        centres = np.array([object_center_world(world, n) for n in names])
-        inside = region_contains(world, container, cond.part, centres)
+        centres = np.array([object_center_world(world, n) for n in names]).reshape(-1, 3)
+        inside = region_contains(world, container, cond.part, centres) if len(names) else np.zeros(0, bool)
         frac = float(inside.mean()) if len(names) else 0.0
         need = 1.0 if cond.kind == "in_region" else cond.fraction
-        out.update(inside={n: bool(b) for n, b in zip(names, inside)}, fraction=frac, satisfied=bool(frac >= need - 1e-9))
+        out.update(inside={n: bool(b) for n, b in zip(names, inside)}, fraction=frac, value=frac, need=need,
+                   satisfied=bool(len(names) > 0 and frac >= need - 1e-9))
         return out
+    if cond.kind == "moved_down":
+        depths = {}
+        for n in names:
+            z0 = history.poses(n)[0, 2, 3] if history is not None and n in history.T_world_obj else _placed_z(world, n)
+            depths[n] = float(z0 - world.T_world_obj(n)[2, 3])
+        worst = min(depths.values()) if depths else 0.0
+        out.update(depth_m=depths, value=worst, need=cond.min_depth_m,
+                   satisfied=bool(depths and worst >= cond.min_depth_m - 1e-9))
+        return out
+    if cond.kind == "left_and_returned":
+        return _left_and_returned(world, cond, names, container, history, out)
     # pouring
     (pourer,) = names[:1]
     T = world.T_world_obj(pourer)
@@ -235,9 +405,65 @@ def _evaluate_condition(world: World, cond: Condition, instances: dict[str, list
         tilt_deg=tilt_deg,
         tip_over_region=over,
         tip_height_above_region_m=height,
+        value=tilt_deg,
+        need=cond.min_tilt_deg,
         satisfied=bool(tilt_deg >= cond.min_tilt_deg and over and above),
     )
     return out
+
+
+def _left_and_returned(
+    world: World, cond: Condition, names: list[str], container: str, history: PoseHistory | None, out: dict[str, Any]
+) -> dict[str, Any]:
+    out.update(need=cond.fraction)
+    if history is None:
+        out.update(value=None, satisfied=False, reason="needs a pose history of the execution (none given)")
+        return out
+    region = world.objects[container].region(cond.part)
+    rim_z = float(region.box_max_obj[2])
+    T_c = history.poses(container)  # (T, 4, 4)
+    t = history.t_s
+    per: dict[str, dict[str, Any]] = {}
+    for n in names:
+        c_obj = world.objects[n].bounds_obj().mean(axis=0)
+        T_o = history.poses(n)
+        p_world = T_o[:, :3, :3] @ c_obj + T_o[:, :3, 3]  # (T, 3) centre in the world
+        p_c = np.einsum("tji,tj->ti", T_c[:, :3, :3], p_world - T_c[:, :3, 3])  # in the container's frame
+        rise = p_c[:, 2] - rim_z
+        away_s = _longest_run_s(t, rise >= cond.min_rise_m)
+        left = bool(np.any(rise >= cond.min_rise_m) and away_s >= cond.min_away_s - 1e-9)
+        back = bool(region.contains_obj(p_c[-1:])[0])
+        per[n] = {"max_rise_m": float(rise.max()), "away_s": away_s, "left": left, "back": back,
+                  "left_and_returned": left and back}
+    frac = float(np.mean([v["left_and_returned"] for v in per.values()])) if per else 0.0
+    out.update(per_object=per, fraction=frac, value=frac, satisfied=bool(per and frac >= cond.fraction - 1e-9))
+    return out
+
+
+def _longest_run_s(t_s: np.ndarray, mask: np.ndarray) -> float:
+    """Longest time span (last minus first sample) of consecutive True samples; 0 for none or one."""
+    best, start = 0.0, None
+    for i, m in enumerate(mask):
+        if m and start is None:
+            start = i
+        if start is not None and (not m or i == len(mask) - 1):
+            end = i if m else i - 1
+            best = max(best, float(t_s[end] - t_s[start]))
+            start = None
+    return best
+
+
+def _placed_z(world: World, name: str) -> float:
+    """World z of an object's origin where the scene placed it (the model's reference pose: its
+    joint at zero; a child of the world body)."""
+    bid = world.object_body_ids[name]
+    return float(world.model.body_pos[bid][2])
+
+
+def _indexed(group: str, names) -> list[str]:
+    pat = re.compile(re.escape(group) + r"_(\d+)$")
+    found = [(int(m.group(1)), n) for n in names if (m := pat.match(n))]
+    return [n for _, n in sorted(found)]
 
 
 def _piece_silhouette(camera: Camera, T_world_obj: np.ndarray, piece) -> np.ndarray | None:

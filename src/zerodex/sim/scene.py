@@ -22,17 +22,21 @@ import numpy as np
 
 from zerodex.capture import Capture
 from zerodex.geometry.rig import Rig
+from zerodex.geometry.se3 import transform_points
 from zerodex.sim.cameras import DEFAULT_HEIGHT, DEFAULT_WIDTH, default_rig
 from zerodex.sim.errors import SimError
 from zerodex.sim.ground_truth import (
     DISTRACTOR_GROUP,
     GroundTruth,
+    PoseHistory,
+    PoseRecorder,
     ViewTruth,
-    evaluate_conditions,
+    evaluate_success,
     expand_names,
     object_truths,
     view_truth,
 )
+from zerodex.sim.objects.model import SlideHold
 from zerodex.sim.objects.pieces import quat_wxyz_about_z
 from zerodex.sim.scenarios import Scenario, get_scenario
 from zerodex.sim.scenarios.spec import ObjectEntry
@@ -212,33 +216,48 @@ class SimScene:
             out[tname] = np.mean([objects[n].part_centers_world[t.part] for n in names], axis=0)
         return out
 
-    def evaluate(self) -> dict[str, Any]:
-        """Success check of the scenario on the current state: {'success': bool, 'conditions': [...]}."""
-        mujoco.mj_forward(self.world.model, self.world.data)
-        result = evaluate_conditions(self.world, self.scenario.spec, self.instances)
+    def evaluate(self, history: PoseHistory | None = None) -> dict[str, Any]:
+        """Success check of the scenario (`evaluate_success`): the state conditions on the current
+        state, the history conditions on `history` (unmet without one).
+        {'success': bool, 'conditions': [...], 'scenario': name}."""
+        result = evaluate_success(self.scenario.spec, self.world, history, self.instances)
         result["scenario"] = self.name
         return result
 
-    def success(self) -> bool:
-        """Whether the scenario's success conditions hold now (`evaluate()['success']`)."""
-        return bool(self.evaluate()["success"])
+    def success(self, history: PoseHistory | None = None) -> bool:
+        """Whether the scenario's success conditions hold now (`evaluate(history)['success']`)."""
+        return bool(self.evaluate(history)["success"])
 
-    def arrange_solved(self, settle_s: float = 1.0) -> None:
+    def arrange_solved(self, settle_s: float = 1.0) -> PoseHistory | None:
         """Teleport objects into a state that meets every success condition (an oracle for tests and
         demos, not a policy): items dropped into their container or onto their support, spread
-        along it; a pourer held tilted over its receiver (not settled: it would fall)."""
+        along it; a pourer held tilted over its receiver (not settled: it would fall); a held
+        object pushed down its slide by the depth asked plus 5 mm. History conditions (food tossed
+        out of a wok and back) are met by physics: the items get an upward speed in their
+        container's frame, fly and land, and the poses of that flight are returned as the
+        `PoseHistory` to evaluate with (None when no condition needs one)."""
         hold: list[str] = []
+        tossed: list[tuple[list[str], str, Any]] = []
         for cond in self.scenario.spec.success:
             names = expand_names(cond.objects, self.instances)
-            (container,) = expand_names([cond.region_of], self.instances)
+            container = expand_names([cond.region_of], self.instances)[0] if cond.region_of else None
             if cond.kind == "pouring":
                 _arrange_pouring(self.world, names[0], container, cond)
                 hold.append(names[0])
+            elif cond.kind == "moved_down":
+                for n in names:
+                    _push_down_slide(self.world, n, cond.min_depth_m + 0.005)
+            elif cond.kind == "left_and_returned":
+                tossed.append((names, container, cond))
             else:
                 _arrange_in_region(self.world, names, container, cond.part)
         if not hold:
             self.world.settle(max_time_s=settle_s, min_time_s=min(settle_s, 0.5))
+        history = None
+        for names, container, cond in tossed:
+            history = _toss_straight_up(self.world, names, container, cond)
         mujoco.mj_forward(self.world.model, self.world.data)
+        return history
 
     def capture(self, views: dict[str, SimView] | None = None, depth: bool = True) -> Capture:
         """The scene as a `Capture`: rig, images, depth, instruction, and scene.json ground truth."""
@@ -337,33 +356,74 @@ def _sample_layout(scn: Scenario, rng: np.random.Generator):
         obj = build_object(category, f"{DISTRACTOR_GROUP}_{i}", rng=rng)
         to_place.append((obj, DISTRACTOR_GROUP, None))
 
-    footprints: list[np.ndarray] = [_robot_keepout()]
+    footprints: list[tuple[str, np.ndarray]] = [("", _robot_keepout())]
     placed: list[PlacedObject] = []
     layout: list[LayoutObject] = []
+    planned: dict[str, tuple[float, float, float, float, Any, bool]] = {}  # name -> x, y, yaw, z, obj, fixed
+    parent_of: dict[str, str] = {}
     for obj, group, entry in to_place:
         x_rng = entry.x_m if entry is not None else d.x_m
         y_rng = entry.y_m if entry is not None else d.y_m
         yaw_rng = np.radians(entry.yaw_deg) if entry is not None else (-np.pi, np.pi)
         local = _footprint_obj(obj)
+        parent = entry.inside if entry is not None else None
+        ancestors = set()
+        while parent is not None:
+            ancestors.add(parent)
+            parent = parent_of.get(parent)
         for _ in range(PLACEMENT_TRIES):
             x, y = rng.uniform(*x_rng), rng.uniform(*y_rng)
             yaw = rng.uniform(*yaw_rng)
+            if ancestors:
+                x, y, yaw = _in_parent(planned[entry.inside], entry.inside_part, x, y, yaw)
             poly = _place_polygon(local, x, y, yaw)
-            if _on_table(poly) and not any(_overlap(poly, f, PLACEMENT_GAP_M) for f in footprints):
+            if _on_table(poly) and not any(
+                _overlap(poly, f, PLACEMENT_GAP_M) for owner, f in footprints if owner not in ancestors
+            ):
                 break
         else:
             if group == DISTRACTOR_GROUP:
                 continue  # a distractor that finds no free spot is left out
             raise _NoFreeSpot(f"no free spot for '{obj.name}' after {PLACEMENT_TRIES} tries")
-        footprints.append(poly)
+        footprints.append((obj.name, poly))
         if group == DISTRACTOR_GROUP:
             instances[DISTRACTOR_GROUP].append(obj.name)
         fixed = entry.fixed if entry is not None and entry.fixed is not None else obj.fixed_by_default
-        z = TABLE_TOP_Z_M + obj.rest_height_m + (0.0 if fixed else DROP_HEIGHT_M)
+        held = entry is not None and entry.hold is not None and not fixed
+        base_z = TABLE_TOP_Z_M
+        if ancestors:
+            parent_of[obj.name] = entry.inside
+            base_z = _floor_z_in_parent(planned[entry.inside], entry.inside_part) + entry.z_m
+            if held and not planned[entry.inside][5]:
+                raise SimError(f"object '{obj.name}' is held in '{entry.inside}', which is not fixed: fix it to the table")
+        if held:
+            h = entry.hold
+            obj = obj.with_hold(SlideHold(h.frictionloss_n, h.travel_down_m, h.travel_up_m, h.armature_kg))
+        z = base_z + obj.rest_height_m + (0.0 if fixed or held else DROP_HEIGHT_M)
         quat = quat_wxyz_about_z(float(yaw))
         placed.append(PlacedObject(obj, (float(x), float(y), float(z)), quat, free=not fixed))
+        planned[obj.name] = (float(x), float(y), float(yaw), float(z), obj, bool(fixed))
         layout.append(LayoutObject(obj.name, group, obj.category, float(x), float(y), float(yaw)))
     return placed, instances, tuple(layout)
+
+
+def _in_parent(parent, part: str, dx: float, dy: float, dyaw: float) -> tuple[float, float, float]:
+    """World (x, y, yaw) of an object put at offset (dx, dy) from the centre of `part`'s region of
+    a planned parent object, turned by dyaw from the parent's yaw."""
+    px, py, pyaw, _, pobj, _ = parent
+    cx, cy, _ = pobj.region(part).center_obj
+    c, s = np.cos(pyaw), np.sin(pyaw)
+    lx, ly = cx + dx, cy + dy
+    return px + c * lx - s * ly, py + s * lx + c * ly, pyaw + dyaw
+
+
+def _floor_z_in_parent(parent, part: str) -> float:
+    """World z of the floor of a planned parent's region: an opening's cavity floor (its box
+    reaches 2 mm below it, as the library builds them), a support's top surface."""
+    _, _, _, pz, pobj, _ = parent
+    region = pobj.region(part)
+    floor = region.box_min_obj[2] + 0.002 if part == "opening" else region.center_obj[2]
+    return pz + float(floor)
 
 
 def _arrange_in_region(world: World, names: list[str], container: str, part: str) -> None:
@@ -434,6 +494,44 @@ def _arrange_pouring(world: World, pourer: str, receiver: str, cond) -> None:
     T[:3, :3] = R
     T[:3, 3] = target_w - R @ tip_obj
     world.set_object_pose(pourer, T)
+
+
+def _push_down_slide(world: World, name: str, depth_m: float) -> None:
+    """Set a friction-held object's slide joint `depth_m` down (clipped to its travel)."""
+    m = world.model
+    jnt = m.body_jntadr[world.object_body_ids[name]]
+    if jnt < 0 or m.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_SLIDE:
+        raise SimError(f"object '{name}' has no slide joint: it cannot be pushed down")
+    lo = float(m.jnt_range[jnt][0])
+    world.data.qpos[m.jnt_qposadr[jnt]] = max(-depth_m, lo)
+    world.data.qvel[m.jnt_dofadr[jnt]] = 0.0
+    mujoco.mj_forward(m, world.data)
+
+
+def _toss_straight_up(world: World, names: list[str], container: str, cond, flight_s: float = 1.5) -> PoseHistory:
+    """Launch `names` straight up along their container's z axis fast enough to rise
+    cond.min_rise_m + 3 cm above its rim, then record every object's pose while they fly and land."""
+    m, d = world.model, world.data
+    T_c = world.T_world_obj(container)
+    rim_z = float(world.objects[container].region(cond.part).box_max_obj[2])
+    up = T_c[:3, 2]
+    for n in names:
+        c = transform_points(world.T_world_obj(n), world.objects[n].bounds_obj().mean(axis=0))
+        height = rim_z + cond.min_rise_m + 0.03 - float((c - T_c[:3, 3]) @ up)
+        speed = float(np.sqrt(2.0 * 9.81 * max(height, 0.0)))
+        jnt = m.body_jntadr[world.object_body_ids[n]]
+        v = m.jnt_dofadr[jnt]
+        d.qvel[v : v + 3] = speed * up
+        d.qvel[v + 3 : v + 6] = 0.0
+    recorder = PoseRecorder(world)
+    dt = float(m.opt.timestep)
+    t = 0.0
+    recorder.sample(t)
+    for _ in range(round(flight_s / (5 * dt))):
+        mujoco.mj_step(m, d, nstep=5)
+        t += 5 * dt
+        recorder.sample(t)
+    return recorder.history()
 
 
 def _rot_z(a: float) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Procedural household objects and tools with semantic parts, as compounds of convex pieces."""
 
 from zerodex.sim.objects.errors import ObjectLibraryError
-from zerodex.sim.objects.model import ObjectModel, PartRegion
+from zerodex.sim.objects.model import ObjectModel, PartRegion, SlideHold
 from zerodex.sim.objects.mujoco_spec import (
     OBJECT_GEOM_GROUP,
     add_object_to_spec,
@@ -29,6 +29,7 @@ __all__ = [
     "ObjectLibraryError",
     "ObjectModel",
     "PartRegion",
+    "SlideHold",
     "add_object_to_spec",
     "build_object",
     "categories_in_group",

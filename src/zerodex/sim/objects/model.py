@@ -7,6 +7,7 @@ and the regions (inside of a container, top of a support) that success checks us
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,6 +17,36 @@ from zerodex.sim.objects.errors import ObjectLibraryError
 from zerodex.sim.objects.pieces import GeomPiece
 
 REGION_PARTS = ("opening", "support")
+
+
+@dataclass(frozen=True)
+class SlideHold:
+    """A joint that holds an object in its place by dry friction: a peg standing in a board.
+
+    The object's body gets a slide joint along its own z axis (instead of a free joint) whose
+    Coulomb friction `frictionloss_n` (newtons) it must overcome to move, within
+    [-travel_down_m, travel_up_m] of where it was placed. A load under the friction moves it only
+    by the solver's creep (see `SLIDE_SOLIMP_FRICTION`); a hammer strike, whose contact force
+    peaks far above it for a few milliseconds, drives it. The joint is attached to the world, so
+    the object holding it (the board) must be fixed to the table too. armature_kg: inertia added
+    to the joint (the board material a driven peg drags along); it divides the solver's creep
+    under a steady load by (mass + armature) / mass and barely changes a strike.
+    """
+
+    frictionloss_n: float
+    travel_down_m: float
+    travel_up_m: float = 0.0
+    armature_kg: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not self.frictionloss_n > 0.0:
+            raise ObjectLibraryError(f"SlideHold: frictionloss_n must be > 0, got {self.frictionloss_n}")
+        if self.armature_kg < 0.0:
+            raise ObjectLibraryError(f"SlideHold: armature_kg must be >= 0, got {self.armature_kg}")
+        if not self.travel_down_m > 0.0 or self.travel_up_m < 0.0:
+            raise ObjectLibraryError(
+                f"SlideHold: travel_down_m must be > 0 and travel_up_m >= 0, got {self.travel_down_m}, {self.travel_up_m}"
+            )
 
 
 @dataclass(frozen=True)
@@ -53,6 +84,8 @@ class ObjectModel:
     its origin above a flat support it rests upright on. Piece i becomes the MuJoCo geom
     `<name>/<piece.part>/<i>`; `piece_indices(part)` lists the pieces of a part including those
     that carry it as an extra part (compact objects whose body is also their grasp area).
+    `hold`: when set, a placed non-fixed object gets that friction-held slide joint instead of a
+    free joint (`with_hold`); scenarios set it, categories do not.
     """
 
     name: str
@@ -67,6 +100,7 @@ class ObjectModel:
     fixed_by_default: bool = False
     description: str = ""
     params: object = None
+    hold: SlideHold | None = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -91,6 +125,10 @@ class ObjectModel:
                 )
         if self.condim not in (1, 3, 4, 6):
             raise ObjectLibraryError(f"object {self.name!r}: condim must be 1, 3, 4 or 6, got {self.condim}")
+
+    def with_hold(self, hold: SlideHold | None) -> ObjectModel:
+        """The same object held by `hold` (None: free again)."""
+        return dataclasses.replace(self, hold=hold, _cache={})
 
     # ------------------------------------------------------------------ parts
     def piece_indices(self, part: str) -> tuple[int, ...]:

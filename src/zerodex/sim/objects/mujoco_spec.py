@@ -17,6 +17,15 @@ OBJECT_GEOM_GROUP = 1
 # MuJoCo's contact solver rock them forever at a 2 ms step; their principal inertias are raised
 # to at least mass * MIN_GYRATION_RADIUS_M**2 (it changes nothing for larger objects).
 MIN_GYRATION_RADIUS_M = 0.008
+# A friction-held slide joint (`SlideHold`) sticks through MuJoCo's soft friction constraint,
+# which lets a load under the friction limit creep at a speed proportional to the constraint's
+# regularisation (1 - d) / d and its time constant. With MuJoCo's defaults (d = 0.9, 0.02 s) an
+# 11 N press creeps a 20 g peg by centimetres a second; with the stiffest impedance MuJoCo
+# allows (d = 0.9999) and a time constant of two 2 ms steps it creeps about 0.01 mm/s per newton
+# (measured: 11.3 N for 3 s moves it 0.35 mm); the hold's armature (50 g by default) cuts that
+# by the ratio of the masses (0.11 mm in 3 s for a 10 g peg). The joint limit is as stiff.
+SLIDE_SOLREF = (0.004, 1.0)
+SLIDE_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
 _GEOM_TYPES = {
     "box": mujoco.mjtGeom.mjGEOM_BOX,
     "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -37,8 +46,9 @@ def add_object_to_spec(
 ) -> mujoco.MjsBody:
     """Add `obj` as a child body of `parent` at pos_world / quat_world_wxyz (w, x, y, z).
 
-    free: give the body a freejoint `<prefix><object>/free` (only under the world body);
-    otherwise it is fixed to its parent. Returns the new body, named `<prefix><object>`.
+    free: give the body a freejoint `<prefix><object>/free` (only under the world body), or,
+    when the object has a `hold`, a slide joint `<prefix><object>/slide` along its z axis with the
+    hold's friction and travel; otherwise it is fixed to its parent. Returns the new body, named `<prefix><object>`.
     Mass and inertia are set explicitly on the body (total = obj.mass_kg) and, consistently,
     through per-geom densities. The default class `<prefix><object>/main` gives every geom
     friction obj.friction, condim obj.condim, contype = conaffinity = 1 and group
@@ -119,7 +129,9 @@ def _object_spec(obj: ObjectModel, free: bool) -> mujoco.MjSpec:
     child.default.geom.conaffinity = 1
     child.default.geom.group = OBJECT_GEOM_GROUP
     body = child.worldbody.add_body(name="root")
-    if free:
+    if free and obj.hold is not None:
+        _add_slide_hold(body, obj.hold)
+    elif free:
         body.add_freejoint(name="free")
     com, inertia, rho = inertia_of(obj)
     inertia = _with_min_gyration_radius(inertia, obj.mass_kg)
@@ -141,6 +153,18 @@ def _object_spec(obj: ObjectModel, free: bool) -> mujoco.MjSpec:
         geom.rgba = list(piece.rgba)
         geom.density = float(rho[i])
     return child
+
+
+def _add_slide_hold(body: mujoco.MjsBody, hold) -> None:
+    joint = body.add_joint(name="slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, 0.0, 1.0])
+    joint.frictionloss = float(hold.frictionloss_n)
+    joint.armature = float(hold.armature_kg)
+    joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    joint.range = [-float(hold.travel_down_m), float(hold.travel_up_m)]
+    joint.solref_friction = list(SLIDE_SOLREF)
+    joint.solimp_friction = list(SLIDE_SOLIMP)
+    joint.solref_limit = list(SLIDE_SOLREF)
+    joint.solimp_limit = list(SLIDE_SOLIMP)
 
 
 def _with_min_gyration_radius(inertia: np.ndarray, mass_kg: float) -> np.ndarray:

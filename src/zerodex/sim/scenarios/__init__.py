@@ -10,8 +10,11 @@ from zerodex.sim.scenarios.registry import (
     register_scenario_file,
 )
 from zerodex.sim.scenarios.spec import (
+    HISTORY_KINDS,
+    STATE_KINDS,
     Condition,
     Distractors,
+    HoldSpec,
     ObjectEntry,
     ScenarioSpec,
     TargetSpec,
@@ -20,9 +23,12 @@ from zerodex.sim.scenarios.spec import (
 
 __all__ = [
     "DEFAULT_SCENARIO",
+    "HISTORY_KINDS",
+    "STATE_KINDS",
     "SUITE_ORDER",
     "Condition",
     "Distractors",
+    "HoldSpec",
     "ObjectEntry",
     "Scenario",
     "ScenarioSpec",

@@ -11,13 +11,16 @@ from zerodex.sim.scenarios.spec import ScenarioSpec, load_scenario_file
 
 #: The scenario benchmarks and examples use when none is named.
 DEFAULT_SCENARIO = "throw_away_trash"
-#: The order `list_scenarios` reports the built-in suite in (the paper's tasks).
+#: The order `list_scenarios` reports the built-in suite in: the paper's single-step tasks, one
+#: task for each built-in atomic action not covered by them (hammer, wok_toss), the long ones.
 SUITE_ORDER = (
     "throw_away_trash",
     "place_pot_on_stove",
     "cluttered_precise_pick_place",
     "broom_clean",
     "pour_kettle",
+    "hammer",
+    "wok_toss",
     "organize_objects",
     "cooking",
 )

@@ -24,10 +24,27 @@ from zerodex.sim.errors import SimError
 
 #: Roles the pipeline and metrics know: the object grasped and moved, the tool, where it goes.
 ROLES = ("target", "tool", "destination", "support")
+#: Success condition kinds read from the state at the end, and those that need a pose history.
+STATE_KINDS = ("in_region", "fraction_in_region", "pouring", "moved_down")
+HISTORY_KINDS = ("left_and_returned",)
+#: Condition kinds that test objects against a region of another object (need region_of, part).
+REGION_KINDS = ("in_region", "fraction_in_region", "pouring", "left_and_returned")
 
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class HoldSpec(_Strict):
+    """A friction-held vertical slide joint instead of a free joint (`zerodex.sim.objects.SlideHold`):
+    the object moves along its z axis only when pushed with more than `frictionloss_n` newtons,
+    between `travel_down_m` below and `travel_up_m` above where it was placed; `armature_kg` is
+    inertia added to the joint (it keeps the solver's creep under a steady load small)."""
+
+    frictionloss_n: float = Field(gt=0.0)
+    travel_down_m: float = Field(gt=0.0)
+    travel_up_m: float = Field(default=0.0, ge=0.0)
+    armature_kg: float = Field(default=0.05, ge=0.0)
 
 
 class ObjectEntry(_Strict):
@@ -37,6 +54,12 @@ class ObjectEntry(_Strict):
     object's origin on the table; yaw_deg: range of its rotation about z. params: fixed category
     parameters (others are drawn). rgba: fixed main colour (otherwise the category's palette).
     fixed: weld the object to the world (default: the category's own default).
+    inside: the name of an earlier single-instance entry to place this one in or on: its
+      `inside_part` region ('opening' or 'support'); x_m and y_m are then offsets from the region's
+      centre and yaw_deg a rotation, all in that object's frame, and the object's lowest point goes
+      `z_m` above the region's floor (the cavity floor, or the top surface of a support).
+    hold: hold the object with a friction-held slide joint (a peg in a board) instead of a free
+      joint; whatever it stands in must then be fixed.
     """
 
     name: str
@@ -49,6 +72,10 @@ class ObjectEntry(_Strict):
     rgba: tuple[float, float, float, float] | None = None
     fixed: bool | None = None
     description: str = ""
+    inside: str | None = None
+    inside_part: Literal["opening", "support"] = "opening"
+    z_m: float = Field(default=0.0, ge=0.0)
+    hold: HoldSpec | None = None
 
     @field_validator("name")
     @classmethod
@@ -96,31 +123,62 @@ class TargetSpec(_Strict):
 class Condition(_Strict):
     """One success condition; the scenario succeeds when all hold.
 
+    An object's centre is the centre of its bounding box (object frame). State conditions read
+    the state at the end:
     in_region: the centre of every object in `objects` lies in the `part` region ('opening' or
       'support') of object `region_of`.
     fraction_in_region: at least `fraction` of `objects` do.
     pouring: object `objects[0]` is tilted by at least `min_tilt_deg` from upright and its
       `tip_part` lies over the `part` region of `region_of` (horizontally inside it, and from the
       region's bottom up to `max_height_above_m` above its top: a spout dipped into the opening counts).
+    moved_down: every object in `objects` lies at least `min_depth_m` lower (its origin, world z)
+      than at the start: the first sample of the pose history when there is one, else where the
+      scene placed it (a friction-held object does not move while the scene settles).
+    History conditions need the poses sampled during the execution (`PoseHistory`):
+    left_and_returned: at least `fraction` of `objects` left the `part` region of `region_of` and
+      came back: each one's centre rose at least `min_rise_m` above the region's top (the rim), in
+      `region_of`'s frame at the same instant, for at least `min_away_s` without a break, and lies
+      in the region at the last sample.
     """
 
-    kind: Literal["in_region", "fraction_in_region", "pouring"]
+    kind: Literal["in_region", "fraction_in_region", "pouring", "moved_down", "left_and_returned"]
     objects: list[str]
-    region_of: str
-    part: str
-    fraction: float = 1.0
+    region_of: str | None = None
+    part: str | None = None
+    fraction: float = Field(default=1.0, gt=0.0, le=1.0)
     tip_part: str = "functional_tip"
     min_tilt_deg: float = 35.0
     max_height_above_m: float = 0.25
+    min_depth_m: float = Field(default=0.01, gt=0.0)
+    min_rise_m: float = Field(default=0.01, ge=0.0)
+    min_away_s: float = Field(default=0.05, ge=0.0)
     description: str = ""
+
+    @model_validator(mode="after")
+    def _kind_fields_ok(self) -> Condition:
+        if not self.objects:
+            raise ValueError(f"condition '{self.kind}': objects must not be empty")
+        if self.kind in REGION_KINDS and (not self.region_of or not self.part):
+            raise ValueError(f"condition '{self.kind}' needs region_of and part")
+        return self
+
+    @property
+    def needs_history(self) -> bool:
+        """Whether the condition is judged on a pose history rather than on the final state."""
+        return self.kind in HISTORY_KINDS
 
 
 class ScenarioSpec(_Strict):
-    """A whole scenario file. `description` documents the randomizations and the success condition."""
+    """A whole scenario file. `description` documents the randomizations and the success condition.
+
+    skill: in tool mode, the skill category of the atomic action the task needs ('pour', 'sweep',
+    'hammer', 'wok_toss'); the simulated VLM answers it as the plan's recipe.
+    """
 
     name: str
     description: str
     mode: Literal["pick", "tool"]
+    skill: str | None = None
     instructions: list[str]
     steps: list[str] = Field(default_factory=list)
     objects: list[ObjectEntry]
@@ -146,10 +204,23 @@ class ScenarioSpec(_Strict):
             for o in t.objects:
                 if not _names_object(o, known):
                     raise ValueError(f"target {tname!r} names unknown object {o!r}")
+        if self.skill is not None and self.mode != "tool":
+            raise ValueError(f"skill {self.skill!r} is given but mode is {self.mode!r}: a skill belongs to a tool task")
+        placed: dict[str, ObjectEntry] = {}
+        for o in self.objects:
+            if o.inside is not None:
+                parent = placed.get(o.inside)
+                if parent is None:
+                    raise ValueError(f"object '{o.name}': inside names {o.inside!r}, which is not an earlier object")
+                if parent.count != 1:
+                    raise ValueError(f"object '{o.name}': inside names {o.inside!r}, which has several instances")
+            if o.hold is not None and o.count != 1:
+                raise ValueError(f"object '{o.name}': a held object must be a single instance")
+            placed[o.name] = o
         if not self.success:
             raise ValueError("success must list at least one condition")
         for i, c in enumerate(self.success):
-            for o in [*c.objects, c.region_of]:
+            for o in [*c.objects, *([c.region_of] if c.region_of else [])]:
                 if not _names_object(o, known):
                     raise ValueError(f"success[{i}] names unknown object {o!r}")
         return self

@@ -5,8 +5,8 @@ those of the pieces that make it up, including pieces that carry it as an extra 
 naming a group of several instances (the debris a broom sweeps) becomes one group surface whose
 centre is the scenario's evaluation target and whose points aim at the mean of the visible
 instances' centroids (each instance once, as in that target). Region parts ('opening', 'support')
-aim at their projected centre. The task comes from the scenario's spec: mode, roles, and the parts
-its evaluation targets name. The seed key holds the scenario, its seed and every object's pose.
+aim at their projected centre. The task comes from the scenario's spec: mode, roles, the parts
+its evaluation targets name, and (tool mode) its skill as the plan's recipe. The seed key holds the scenario, its seed and every object's pose.
 """
 
 from __future__ import annotations
@@ -190,6 +190,7 @@ def _task(gt: Any, spec: Any, objects: dict[str, ObjectSurfaces], success: bool 
             apply_part=_part_or_none(objects, target, apply_part),
             place_part=_part_or_none(objects, destination, target_part("destination", None)),
             final_step="HOLD",
+            recipe=getattr(spec, "skill", None),
             subtasks=subtasks,
             success=success,
             holding=holding,

@@ -1,7 +1,9 @@
-"""Fruit categories: apple, banana and orange, with their real sizes and masses.
+"""Food categories: apple, banana and orange, with their real sizes and masses, and small pieces
+of cooked food (diced vegetables, balls, slices) to toss in a wok.
 
-Round fruit roll, so they use condim 6 (rolling friction). Object frames: z up; origin at the
-fruit's centre for round fruit, at the bottom of the middle of the arc for the banana.
+Round fruit and balls roll, so they use condim 6 (rolling friction). Object frames: z up; origin
+at the fruit's centre for round fruit, at the bottom of the middle of the arc for the banana, at
+the bottom centre for food pieces.
 """
 
 from __future__ import annotations
@@ -11,12 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from zerodex.sim.objects.palette import colour, palette
-from zerodex.sim.objects.params import ranged
+from zerodex.sim.objects.params import choice, ranged
 from zerodex.sim.objects.registry import Shape, pick_colour, register
 from zerodex.sim.objects.shapes import (
+    box_piece,
     capsule_between,
     cylinder_between,
     ellipsoid_piece,
+    sphere_piece,
 )
 
 FRUIT_FRICTION = (0.9, 0.01, 0.002)
@@ -101,3 +105,38 @@ def build_banana(p: BananaParams, rng, rgba) -> Shape:
         a[2] = rr
         pieces.append(cylinder_between(a, a + length * d, 0.35 * rr, part, tip_c))
     return Shape(pieces=pieces, mass_kg=p.mass_kg, friction=FRUIT_FRICTION)
+
+
+@dataclass(frozen=True)
+class FoodPieceParams:
+    """A small piece of cooked food: a diced vegetable, a ball (meatball, fish ball) or a slice."""
+
+    size_m: float = ranged(0.014, 0.022)
+    mass_kg: float = ranged(0.003, 0.008)
+    kind: str = choice("dice", "ball", "slice")
+
+
+#: Cooked food on oiled steel: slippery (the wok's 0.4 applies where it is larger).
+FOOD_PIECE_FRICTION = (0.35, 0.005, 0.0005)
+
+
+@register("food_piece", FoodPieceParams, "food")
+def build_food_piece(p: FoodPieceParams, rng, rgba) -> Shape:
+    """Food piece: a diced cube (green, orange, red or yellow vegetable), a ball (brown) or a
+    thick slice (a flat slab, pale), `size_m` across, all MuJoCo primitives (a squat ellipsoid
+    touches at one point and spins on MuJoCo's soft contacts for ever). Balls roll (condim 6).
+    Parts: body and grasp (the piece)."""
+    s = p.size_m
+    if p.kind == "dice":
+        c = pick_colour(rng, palette("green", "orange", "red", "yellow"), rgba)
+        pieces = [box_piece((0.0, 0.0, s / 2), (s / 2, s / 2, s / 2), "body", c, extra_parts=("grasp",))]
+        condim = 4
+    elif p.kind == "ball":
+        c = pick_colour(rng, palette("brown", "tan"), rgba)
+        pieces = [sphere_piece((0.0, 0.0, s / 2), s / 2, "body", c, extra_parts=("grasp",))]
+        condim = 6
+    else:
+        c = pick_colour(rng, palette("cream", "tan", "apple_green"), rgba)
+        pieces = [box_piece((0.0, 0.0, 0.175 * s), (s / 2, 0.4 * s, 0.175 * s), "body", c, extra_parts=("grasp",))]
+        condim = 4
+    return Shape(pieces=pieces, mass_kg=p.mass_kg, friction=FOOD_PIECE_FRICTION, condim=condim, description=f"food piece ({p.kind})")

@@ -1,4 +1,4 @@
-"""Kitchen categories: mug, cup, plate, bowl, pot, pan, kettle, stove and bottle.
+"""Kitchen categories: mug, cup, plate, bowl, pot, pan, wok, kettle, stove and bottle.
 
 Vessels are thin walls of revolution made of convex sectors, so items dropped in stay inside.
 Object frames: origin at the centre of the bottom, z up, handles and spouts towards +x.
@@ -278,6 +278,56 @@ def build_pan(p: PanParams, rng, rgba) -> Shape:
         regions=(cavity_region(rb - t, bt, h),),
         description="wok" if p.style == "wok" else "frying pan",
     )
+
+
+# ---------------------------------------------------------------------------- wok
+@dataclass(frozen=True)
+class WokParams:
+    """Carbon-steel wok: a wide shallow bowl with one long handle (a small, tabletop-sized one)."""
+
+    rim_radius_m: float = ranged(0.11, 0.14)
+    depth_m: float = ranged(0.05, 0.065)
+    base_ratio: float = ranged(0.40, 0.48)
+    wall_m: float = ranged(0.003, 0.004)
+    handle_length_m: float = ranged(0.16, 0.20)
+    handle_radius_m: float = ranged(0.012, 0.014)
+    mass_kg: float = ranged(0.5, 0.8)
+
+
+#: Friction of an oiled carbon-steel wok (MuJoCo takes the larger of two touching geoms' values,
+#: so food on it slides as on 0.4 when its own is lower; the hand's fingers keep their own).
+WOK_FRICTION = (0.4, 0.005, 0.0001)
+
+
+@register("wok", WokParams, "kitchen")
+def build_wok(p: WokParams, rng, rgba) -> Shape:
+    """Wok: a wide shallow bowl, a flat base curving up to a steep rim in rings of convex
+    sectors (4 rings of 20), and one long handle towards +x rising 12 degrees from just under the rim.
+    Parts: grasp (handle grip), body (wall and handle neck), opening (the flat base; region =
+    the bowl up to its rim), functional_tip (the centre of the base, where the food sits and the
+    toss acts: an extra part of the base)."""
+    c = pick_colour(rng, palette("black", "dark_grey", "steel"), rgba)
+    hc = colour("wood") if c != colour("steel") else colour("black")
+    R, D, t = p.rim_radius_m, p.depth_m, p.wall_m
+    rb = R * p.base_ratio
+    bt = 0.004
+    prof = [(rb + (R - rb) * np.sin(np.pi * s / 2), bt + (D - bt) * (1 - np.cos(np.pi * s / 2)))
+            for s in np.linspace(0.0, 1.0, 5)]
+    pieces = revolved_wall(prof, t, 20, lambda a, k: "body", c)
+    pieces.append(disc_piece(0.0, bt, rb, "opening", c, extra_parts=("functional_tip",)))
+    z0 = 0.85 * D
+    tilt = np.radians(12.0)
+    d = np.array([np.cos(tilt), 0.0, np.sin(tilt)])
+    r_wall = float(np.interp(z0, [z for _, z in prof], [r for r, _ in prof]))
+    p0 = np.array([r_wall - 0.5 * t, 0.0, z0])
+    neck = p0 + 0.3 * p.handle_length_m * d
+    end = p0 + p.handle_length_m * d
+    pieces.append(cylinder_between(p0, neck, 0.55 * p.handle_radius_m, "body", c, density_scale=0.35))
+    pieces.append(capsule_between(neck, end, p.handle_radius_m, "grasp", hc, density_scale=0.1))
+    half = 0.7 * (R - t)
+    region = PartRegion(part="opening", center_obj=(0.0, 0.0, 0.5 * (bt + D)),
+                        box_min_obj=(-half, -half, bt - 0.002), box_max_obj=(half, half, D))
+    return Shape(pieces=pieces, mass_kg=p.mass_kg, friction=WOK_FRICTION, regions=(region,), description="wok")
 
 
 # ---------------------------------------------------------------------------- kettle
