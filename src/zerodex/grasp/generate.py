@@ -14,7 +14,8 @@ validation (`validation.validate_grasp`, the fixed protocol).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 
@@ -56,11 +57,15 @@ class GenerationResult:
 
 def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_normals_obj: np.ndarray,
                     method: str = "auto", num_validate: int = 8, seed: int = 0,
-                    use_affordance: bool = True) -> GenerationResult:
+                    use_affordance: bool = True, pose_filter: Callable[[np.ndarray], bool] | None = None,
+                    template_settings: TemplateSettings | None = None) -> GenerationResult:
     """Grasps of `scene`'s object on the region ((N, 3) points and outward normals, object frame).
 
     use_affordance: the optimizer's L_aff on (False: the ablation); the template sampler places
-    the palm on the region by construction and ignores it.
+    the palm on the region by construction and ignores it. pose_filter: a palm pose `T_obj_palm`
+    it answers False for is dropped (before closing the fingers in the template; from the
+    optimizer's output). template_settings: the template's grid (its max_validations and seed are
+    set from `num_validate` and `seed`).
     """
     if method not in METHODS:
         raise GraspError(f"grasp generation: method must be one of {', '.join(METHODS)}, got {method!r}")
@@ -72,13 +77,15 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     if method == "auto":
         chosen = "template" if fit.handle_like else "optimize"
     if chosen == "template":
-        r = sample_template_grasps(scene, p, n, TemplateSettings(max_validations=num_validate, seed=seed))
+        base = template_settings or TemplateSettings()
+        r = sample_template_grasps(scene, p, n, replace(base, max_validations=num_validate, seed=seed), pose_filter)
         return GenerationResult(r.grasps, "template", len(r.grasps), r.generate_s, r.validate_s, r.fit)
     from zerodex.grasp.optimize import OptimizeSettings, optimize_grasps
 
     r = optimize_grasps(scene, p, n, OptimizeSettings(seed=seed, use_affordance=use_affordance,
                                                       max_validations=num_validate))
-    return GenerationResult(r.grasps, "optimize", r.candidates, r.generate_s, r.validate_s, fit)
+    grasps = r.grasps if pose_filter is None else tuple(g for g in r.grasps if pose_filter(g.T_obj_palm))
+    return GenerationResult(grasps, "optimize", r.candidates, r.generate_s, r.validate_s, fit)
 
 def _region(points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = np.asarray(points, dtype=np.float64)

@@ -12,6 +12,7 @@ margin, and validates the best candidates (`validation.validate_grasp`).
 from __future__ import annotations
 
 import time
+from typing import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -194,7 +195,8 @@ def template_poses(fit: CylinderFit, points_obj: np.ndarray, normals_obj: np.nda
 
 
 def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_obj: np.ndarray | None = None,
-                           settings: TemplateSettings = TemplateSettings()) -> TemplateResult:
+                           settings: TemplateSettings = TemplateSettings(),
+                           pose_filter: Callable[[np.ndarray], bool] | None = None) -> TemplateResult:
     """Template grasps of `scene`'s object on the region (object frame), best first.
 
     Score of a closed candidate (`_score`): 2 when the thumb touches, plus the number of other fingers
@@ -205,6 +207,10 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
     contacts are in force closure with mu 0.6, plus 10 x their epsilon metric, `quality.epsilon_metric`;
     computed only when the thumb and two other fingers touch), minus the penetration in cm; ties keep
     the sampling order. The terms are kept in `Grasp.energies`.
+
+    pose_filter: called with each palm pose `T_obj_palm` before its fingers are closed; a pose it
+    answers False for is skipped (the task pipeline drops poses the arm cannot take, such as a palm
+    facing up from under the table). Skipped poses count in `pregrasp_rejected`.
     """
     t0 = time.perf_counter()
     fit = fit_cylinder(points_obj, normals_obj)
@@ -219,6 +225,10 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
             if any(abs(-back - d) < SEAT_DUPLICATE_M for d in settings.offsets_m):
                 continue  # the same pose as a fixed offset's
             label = label.replace("dseat", f"dseat{back * 1000:.1f}mm")
+        if pose_filter is not None and not pose_filter(T):
+            tried += len(settings.thumb_rotations_01)
+            rejected += len(settings.thumb_rotations_01)
+            continue
         for thumb in settings.thumb_rotations_01:
             tried += 1
             q_pre = command_from_normalized(np.array([0.0, 0.0, 0.0, 0.0, 0.0, thumb]))
