@@ -68,7 +68,13 @@ def _inside_convex(hull, points: np.ndarray, depth_m: float) -> np.ndarray:
 
 
 def graspable_categories() -> list[str]:
-    """Every library category (each has a grasp part by the library's rules)."""
-    from zerodex.sim.objects import list_categories
+    """The library categories an RH56 may pick: movable (not fixed in the scene by default) and with
+    a grasp part (every category has one by the library's rules; stove and trash_bin are fixed)."""
+    from zerodex.sim.objects import build_object, list_categories
 
-    return list(list_categories())
+    out = []
+    for c in list_categories():
+        model = build_object(c, c, rng=np.random.default_rng(0))
+        if not model.fixed_by_default and len(model.piece_indices("grasp")):
+            out.append(c)
+    return out

@@ -218,3 +218,5 @@ def motion(
     if mbm_note:
         console.print(mbm_note, highlight=False, markup=False)
     console.print(machine_line(machine), highlight=False)
+
+from zerodex.cli import bench_grasp as _bench_grasp  # noqa: E402,F401  (registers `zerodex bench grasp`)

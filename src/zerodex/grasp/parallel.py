@@ -58,7 +58,7 @@ class ValidationPool:
         self.physics = physics
         self.drive = drive
         self._local: OrderedDict[str, GraspScene] = OrderedDict()
-        HandModel.load()  # compiled once here; forked workers inherit it
+        _warm_up()  # the hand model and its links' hulls, computed once here; forked workers inherit them
         self._pool = None
         if workers > 1:
             method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
@@ -96,6 +96,14 @@ class ValidationPool:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _warm_up() -> None:
+    """Build a scene of a small box once: compiles the hand model and caches its links' coarse hulls
+    (both per process, lru_cache), so that forked workers need neither."""
+    import trimesh
+
+    GraspScene(GraspObject.from_mesh("warm-up box", trimesh.creation.box(extents=(0.05, 0.05, 0.05))), HandModel.load())
 
 
 def default_workers() -> int:
