@@ -139,3 +139,26 @@ def test_files_under_a_kept_folder_are_never_listed_so_never_removed(tmp_path):
     with RunFolder.open(out, "ground", keep=(out / "cache",)):
         pass
     assert (out / "cache" / "answer.json").read_text() == "reused across runs"
+
+
+def test_a_resumed_folder_keeps_the_earlier_files_and_lists_both_runs(tmp_path):
+    out = tmp_path / "run"
+    with RunFolder.open(out, "run") as run:
+        _write(run.path / "stages" / "00_capture.json")
+    with RunFolder.resume(out, "run") as run:
+        assert (out / "stages" / "00_capture.json").exists()  # nothing removed
+        assert read_marker(out).complete is False
+        _write(run.path / "stages" / "01_grounding.json")
+    assert read_marker(out).files == ("stages/00_capture.json", "stages/01_grounding.json")
+
+
+def test_resume_refuses_folders_of_other_commands_and_unmarked_ones(tmp_path):
+    with RunFolder.open(tmp_path / "g", "ground") as run:
+        _write(run.path / "grounding.json")
+    with pytest.raises(RunFolderError, match="zerodex ground"):
+        RunFolder.resume(tmp_path / "g", "run")
+    _write(tmp_path / "plain" / "x.txt")
+    with pytest.raises(RunFolderError, match="not a run folder"):
+        RunFolder.resume(tmp_path / "plain", "run")
+    with pytest.raises(RunFolderError, match="no such run folder"):
+        RunFolder.resume(tmp_path / "missing", "run")

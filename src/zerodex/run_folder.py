@@ -93,6 +93,7 @@ class RunFolder:
         self._had_marker = had_marker
         self._started = _now()
         self._closed = False
+        self._earlier_files: tuple[str, ...] = ()
 
     @classmethod
     def open(cls, path: str | os.PathLike[str], command: str, *, force: bool = False, option: str = "--out",
@@ -142,6 +143,23 @@ class RunFolder:
             raise RunFolderError(f"{option} {root}: cannot write into the folder: {exc.strerror or exc}") from None
         return run
 
+    @classmethod
+    def resume(cls, path: str | os.PathLike[str], command: str, *, option: str = "--resume") -> RunFolder:
+        """Take up a folder an earlier run of `command` wrote, removing nothing: the files it listed
+        stay (a resumed run builds on them) and are listed again, with this run's, when it finishes."""
+        root = Path(path)
+        if not root.is_dir():
+            raise RunFolderError(f"{option} {root}: no such run folder")
+        marker = read_marker(root)
+        if marker is None:
+            raise RunFolderError(f"{option} {root}: not a run folder (no {MARKER_FILE}); name a folder `zerodex {command}` wrote")
+        if marker.command != command:
+            raise RunFolderError(f"{option} {root}: written by `zerodex {marker.command}`, not `zerodex {command}`")
+        run = cls(root, command, None, _snapshot(root), True)
+        run._earlier_files = tuple(marker.files)
+        run._write_marker(complete=False, files=run._earlier_files)
+        return run
+
     def written(self) -> tuple[str, ...]:
         """Files (relative posix paths) new or rewritten since the folder was opened, the marker excluded."""
         now = _snapshot(self.path, self._keep)
@@ -152,7 +170,8 @@ class RunFolder:
         if self._closed:
             return
         self._closed = True
-        self._write_marker(complete=True, files=self.written(), finished=_now())
+        files = tuple(sorted(set(self._earlier_files) | set(self.written())))
+        self._write_marker(complete=True, files=files, finished=_now())
 
     def abort(self) -> None:
         """After a failure: remove the folder if this run made it and wrote nothing (or drop the
@@ -161,7 +180,7 @@ class RunFolder:
             return
         self._closed = True
         try:
-            files = self.written()
+            files = tuple(sorted(set(self._earlier_files) | set(self.written())))
             if files:
                 self._write_marker(complete=False, files=files)
             elif self._created_top is not None or self._had_marker:
