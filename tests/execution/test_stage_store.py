@@ -41,3 +41,11 @@ def test_broken_records_raise_naming_the_file(tmp_path):
         store.load("motion")
     with pytest.raises(ExecutionError, match="unknown stage"):
         store.save("lunch", 1, {})
+
+
+def test_values_holding_read_only_mappings_round_trip(tmp_path):
+    from types import MappingProxyType
+
+    store = StageStore(tmp_path)
+    store.save("capture", {"poses": MappingProxyType({"mug": 1})}, {})
+    assert dict(store.load("capture")["poses"]) == {"mug": 1}

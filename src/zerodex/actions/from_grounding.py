@@ -13,7 +13,7 @@ from zerodex.actions.errors import ActionNotFoundError
 from zerodex.actions.store import ActionStore
 from zerodex.actions.tool_use import tool_use_trajectory
 from zerodex.actions.trajectory import NoTrajectory, ObjectTrajectory
-from zerodex.actions.transfer import TRANSFER_DT_S, TRANSFER_SPEED_M_S, transfer_trajectory
+from zerodex.actions.transfer import TRANSFER_DT_S, TRANSFER_SPEED_M_S, object_bounds_world, transfer_trajectory
 from zerodex.grounding.grounder import GroundingResult
 from zerodex.known_objects import KnownObject
 
@@ -52,7 +52,7 @@ def object_trajectory(
         place = next((p for label, _, p in points if label == "WAYPOINT"), None)
         if place is None:
             return NoTrajectory("missing_point:WAYPOINT", "pick mode: the plan's WAYPOINT (placement) point was not grounded")
-        return transfer_trajectory(obj, place[:2], float(place[2]), others, speed_m_s, dt_s)
+        return transfer_trajectory(obj, place[:2], release_floor_z(place, others), others, speed_m_s, dt_s)
     if grounding.mode != "tool":
         return NoTrajectory(f"unknown_mode:{grounding.mode}", f"mode {grounding.mode!r} is neither pick nor tool")
     store = store or ActionStore.builtin()
@@ -71,6 +71,19 @@ def object_trajectory(
         return NoTrajectory("missing_point:terminal", f"action {action.name!r} needs a terminal point after APPLY_ACTION; the plan has none")
     last_label = grounding.plan.plan[-1].label if grounding.plan.plan else "RELEASE"
     return tool_use_trajectory(action, X_app, X_term, obj, others, put_down=last_label == "RELEASE", speed_m_s=speed_m_s)
+
+
+def release_floor_z(place_world: np.ndarray, others: Sequence[KnownObject]) -> float:
+    """The height the placed object's lowest point is released above: the grounded placement
+    point's, or the top of any known object under it when that is higher. The planner sees each
+    known object as its convex hull, so a bin or a bowl is solid to it: the object is released
+    above the rim and falls in, rather than being lowered into a hull the hand cannot enter."""
+    z = float(place_world[2])
+    for other in others:
+        lo, hi = object_bounds_world(other)
+        if lo[0] <= place_world[0] <= hi[0] and lo[1] <= place_world[1] <= hi[1]:
+            z = max(z, float(hi[2]))
+    return z
 
 
 def _retrieve(store: ActionStore, recipe: str | None, tool_category: str) -> AtomicAction | NoTrajectory:

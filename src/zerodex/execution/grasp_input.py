@@ -3,12 +3,16 @@
 `grasp_problem` turns the grounded object (a known mesh at its estimated pose) and its voted
 affordance region into the grasp generator's input in the object frame; when the region is
 missing (a VLM that gave no boxes) it falls back to the mesh around the grounded grasp point, and
-says so. `ranked_candidates` orders grasps for motion selection: validated passes first.
+says so. `ArmPrior` judges a palm pose in the world before any finger is closed: a palm that would face up
+from under the object, or sit below the table, is dropped, and among the rest the ones the arm
+takes easily (approaching from above, fingers pointing away from the base) rank first.
+`ranked_candidates` orders grasps for motion selection.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -79,23 +83,88 @@ def grasp_problem(grounding: Any, obj: KnownObject, seed: int = 0) -> GraspProbl
     return GraspProblem(grasp_object_from_known(obj), pts_obj, normals_obj, source)
 
 
-def ranked_candidates(generation: Any, limit: int) -> list[Any]:
-    """Motion candidates from a grasp `GenerationResult`: grasps that passed validation first, then
-    the unvalidated ones, each group by score; failed ones are left out. At most `limit`."""
-    from zerodex.motion import candidate_from_grasp
+@dataclass(frozen=True, eq=False)
+class ArmPrior:
+    """What the arm can take, judged on the palm pose alone (no IK; motion decides for real).
+
+    T_world_obj (4, 4) the object's estimated pose; T_world_base (4, 4) the arm's base;
+    table_top_z_m the table's height; max_approach_up: the largest upward component of the
+    approach axis (palm +z) allowed (0.34: 20 degrees above horizontal); max_fingers_up: the
+    same for the finger axis (palm +x; the wrist above the fingers is the arm's easy side);
+    palm_table_clearance_m: the palm origin's least height above the table; weight: the
+    prior's weight against the grasp's own score in `ranked_candidates`.
+    """
+
+    T_world_obj: np.ndarray
+    T_world_base: np.ndarray
+    table_top_z_m: float
+    max_approach_up: float = 0.34
+    max_fingers_up: float = 0.5
+    palm_table_clearance_m: float = 0.01
+    weight: float = 2.0
+
+    def palm_world(self, T_obj_palm: np.ndarray) -> np.ndarray:
+        return self.T_world_obj @ np.asarray(T_obj_palm, dtype=np.float64)
+
+    def allows(self, T_obj_palm: np.ndarray) -> bool:
+        """False for a palm pose the arm cannot take at this object: approaching from below,
+        fingers pointing up, or the palm under the table top."""
+        T = self.palm_world(T_obj_palm)
+        return bool(T[2, 2] <= self.max_approach_up and T[2, 0] <= self.max_fingers_up
+                    and T[2, 3] >= self.table_top_z_m + self.palm_table_clearance_m)
+
+    def score(self, T_obj_palm: np.ndarray) -> float:
+        """In [-1.5, 1.5]: approaching downwards (+1 straight down) plus half the alignment of the
+        fingers' heading with the direction from the base to the object."""
+        T = self.palm_world(T_obj_palm)
+        away = T[:2, 3] - self.T_world_base[:2, 3]
+        away = away / max(float(np.linalg.norm(away)), 1e-9)
+        fingers = T[:2, 0] / max(float(np.linalg.norm(T[:2, 0])), 1e-9)
+        return float(-T[2, 2] + 0.5 * fingers @ away)
+
+
+def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None) -> list[tuple[Any, Any]]:
+    """(motion candidate, grasp) pairs from a grasp `GenerationResult`, best first, at most `limit`:
+    grasps that failed validation are left out; the rest rank by their score plus the prior's
+    weighted score (validated passes keep a lead of 1000). Labels are "<object>/<method>/<rank>"."""
+    from zerodex.motion import GraspCandidate, candidate_from_grasp
 
     if limit < 1:
         raise ExecutionError(f"ranked_candidates: limit must be >= 1, got {limit}")
-    passed = [g for g in generation.grasps if g.validation is not None and g.validation.passed]
-    untested = [g for g in generation.grasps if g.validation is None]
-    ordered = sorted(passed, key=lambda g: -g.score) + sorted(untested, key=lambda g: -g.score)
+
+    def rank(g: Any) -> float:
+        lead = 1000.0 if g.validation is not None and g.validation.passed else 0.0
+        return lead + g.score + (prior.weight * prior.score(g.T_obj_palm) if prior is not None else 0.0)
+
+    usable = [g for g in generation.grasps if g.validation is None or g.validation.passed]
+    ordered = sorted(usable, key=lambda g: -rank(g))[:limit]
     out = []
-    for i, g in enumerate(ordered[:limit]):
+    for i, g in enumerate(ordered):
         c = candidate_from_grasp(g, label=f"{g.object_name}/{g.method}/{i}")
-        # validated grasps outrank untested ones whatever their raw scores
-        bonus = 1000.0 if g.validation is not None else 0.0
-        out.append(type(c)(c.T_obj_palm, c.score + bonus, c.hand_closed_rad, c.hand_open_rad, c.label))
+        out.append((GraspCandidate(c.T_obj_palm, rank(g), c.hand_closed_rad, c.hand_open_rad, c.label), g))
     return out
+
+
+def arm_prior(obj: KnownObject, known: Any, T_world_base: np.ndarray) -> ArmPrior:
+    """The `ArmPrior` for `obj` among the known objects (the table's top from the one named 'table',
+    else the lowest point of `obj`)."""
+    tables = [o for o in known if o.name == "table"]
+    top = float(tables[0].mesh_world().vertices[:, 2].max()) if tables else float(obj.mesh_world().vertices[:, 2].min())
+    return ArmPrior(obj.T_world_obj, np.asarray(T_world_base, dtype=np.float64), top)
+
+
+@lru_cache(maxsize=1)
+def _hand_model() -> Any:
+    from zerodex.grasp import HandModel
+
+    return HandModel.load()
+
+
+def grasp_scene(problem: GraspProblem) -> Any:
+    """The grasp stage's physics scene for the problem's object (the hand model is loaded once per process)."""
+    from zerodex.grasp import GraspScene
+
+    return GraspScene(problem.object, hand=_hand_model())
 
 
 def _to_obj(T_obj_world: np.ndarray, points_world: np.ndarray) -> np.ndarray:

@@ -32,14 +32,15 @@ class PipelineSettings:
 
     grounder_config   a `grounding.GrounderConfig` (None: its defaults; the mesh-aware method)
     grasp_method      template, optimize or auto
-    num_validate      grasps validated in physics per episode (the best by score)
+    num_validate      most grasps validated in physics per episode: each one motion found
+                      feasible, in rank order, until one passes (0: none, the first feasible runs)
     max_candidates    grasps handed to motion selection, best first
     seed              seeds the grasp sampler and the transit planner
     """
 
     grounder_config: Any = None
     grasp_method: str = "auto"
-    num_validate: int = 8
+    num_validate: int = 4
     max_candidates: int = 24
     seed: int = 0
 
@@ -55,7 +56,7 @@ class EpisodeReport:
     """One episode of the single-step pipeline.
 
     values      stage -> the stage's value ((Capture, known objects), GroundingResult,
-                ObjectTrajectory, GenerationResult, GraspSelection, ExecutionReport,
+                ObjectTrajectory, GenerationResult, GraspChoice, ExecutionReport,
                 (Capture, known objects))
     failure     why it stopped, or None when every stage completed
     failed_value  what the failing stage produced before it failed (the rejected grasps, the
@@ -125,7 +126,7 @@ def run_single_step(
         "capture": lambda: _capture(env, root),
         "grounding": lambda: _ground(backend, values["capture"], instruction, settings, root),
         "trajectory": lambda: _trajectory(values["grounding"], values["capture"], action_store),
-        "grasps": lambda: _grasps(values["grounding"], values["capture"], settings),
+        "grasps": lambda: _grasps(env, values["grounding"], values["capture"], settings),
         "motion": lambda: _motion(env, values, settings),
         "execution": lambda: _execute(env, values["motion"], root),
         "observation": lambda: _capture(env, root, folder="capture_after"),
@@ -205,79 +206,123 @@ def _ground(backend: Any, captured: tuple[Capture, Sequence[KnownObject]], instr
 
 
 def _trajectory(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], store: Any) -> tuple[Any, dict] | StageFailure:
-    from zerodex.actions import object_trajectory
-    from zerodex.actions.errors import ActionError
+    from zerodex.actions import NoTrajectory, object_trajectory
 
     _, known = captured
-    obj = _known(known, grounding.manipulated_object)
-    try:
-        traj = object_trajectory(grounding, obj, known, store=store)
-    except ActionError as exc:
-        return StageFailure("trajectory", "no_trajectory", str(exc))
-    if isinstance(traj, StageFailure):
-        return traj
-    reason = getattr(traj, "failure", None)
-    if reason:
-        return StageFailure("trajectory", "no_trajectory", str(reason))
-    summary = {"kind": traj.kind, "waypoints": int(len(traj.T_world_obj)), "dt_s": traj.dt_s,
+    traj = object_trajectory(grounding, known, store)
+    if isinstance(traj, NoTrajectory):
+        return StageFailure("trajectory", traj.reason, traj.detail)
+    summary = {"kind": traj.kind, "action": traj.action, "waypoints": int(len(traj.T_world_obj)), "dt_s": traj.dt_s,
                "binding_range": None if traj.binding_range is None else list(traj.binding_range),
+               "phases": [list(p) for p in traj.phases], "release_at_end": traj.release_at_end,
+               "length_mismatch_m": traj.length_mismatch_m, "end_error_m": traj.end_error_m, "notes": list(traj.notes),
                "start_world": traj.T_world_obj[0][:3, 3].tolist(), "end_world": traj.T_world_obj[-1][:3, 3].tolist()}
     return traj, summary
 
 
-def _grasps(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], settings: PipelineSettings) -> tuple[Any, dict] | StageFailure:
-    from zerodex.execution.grasp_input import grasp_problem
-    from zerodex.grasp import GraspScene
+def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], settings: PipelineSettings) -> tuple[Any, dict] | StageFailure:
+    from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene
     from zerodex.grasp.generate import generate_grasps
 
     _, known = captured
     obj = _known(known, grounding.manipulated_object)
-    problem = grasp_problem(grounding, obj)
-    scene = GraspScene(problem.object)
-    result = generate_grasps(scene, problem.region_points_obj, problem.region_normals_obj, method=settings.grasp_method,
-                             num_validate=settings.num_validate, seed=settings.seed)
-    usable = [g for g in result.grasps if g.validation is None or g.validation.passed]
+    problem = grasp_problem(grounding, obj, settings.seed)
+    prior = arm_prior(obj, known, env.T_world_base())
+    result = generate_grasps(grasp_scene(problem), problem.region_points_obj, problem.region_normals_obj,
+                             method=settings.grasp_method, num_validate=0, seed=settings.seed, pose_filter=prior.allows)
     summary = {"object": obj.name, "region": problem.region_source, "region_points": int(len(problem.region_points_obj)),
-               "method_used": result.method_used, "candidates": len(result.grasps),
-               "validated": sum(g.validation is not None for g in result.grasps),
-               "passed": sum(bool(g.validation is not None and g.validation.passed) for g in result.grasps),
-               "generate_s": result.generate_s, "validate_s": result.validate_s}
-    if not usable:
-        return _Outcome(result, summary, StageFailure("grasps", "no_grasp", f"{len(result.grasps)} candidates, none passed validation"))
+               "method_used": result.method_used, "candidates": len(result.grasps), "generate_s": result.generate_s,
+               "arm_prior": {"max_approach_up": prior.max_approach_up, "max_fingers_up": prior.max_fingers_up,
+                             "table_top_z_m": prior.table_top_z_m}}
+    if not result.grasps:
+        return _Outcome(result, summary, StageFailure("grasps", "no_grasp", "no grasp candidate the arm can take"))
     return result, summary
 
 
+@dataclass(frozen=True)
+class GraspChoice:
+    """The motion stage's value: the selection (plan and rejected candidates) and the physics
+    validation of each grasp that motion found feasible, in the order they were checked."""
+
+    selection: Any
+    grasp: Any
+    validations: tuple[tuple[str, Any], ...]
+
+    @property
+    def plan(self) -> Any:
+        return self.selection.plan
+
+
 def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tuple[Any, dict] | StageFailure:
-    from zerodex.execution.grasp_input import ranked_candidates
+    """Grasps in rank order: the first one motion finds feasible over the whole trajectory is
+    validated in physics (six axes); a failed validation drops it and selection goes on with the
+    ones after it, up to `settings.num_validate` validations."""
+    from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene, ranked_candidates
+    from zerodex.grasp import validate_grasp
     from zerodex.motion import ManipulationSettings, build_planning_model, select_grasp
 
     _, known = values["capture"]
     grounding, traj, generation = values["grounding"], values["trajectory"], values["grasps"]
+    obj = _known(known, grounding.manipulated_object)
     model = build_planning_model(list(known), env.T_world_base())
-    candidates = ranked_candidates(generation, settings.max_candidates)
-    motion_settings = ManipulationSettings()
-    kwargs: dict[str, Any] = {}
-    if traj.binding_range is not None:
-        kwargs["binding_range"] = traj.binding_range
+    pairs = ranked_candidates(generation, settings.max_candidates, arm_prior(obj, known, env.T_world_base()))
     q_start = env.robot_state().q_arm_rad
-    selection = select_grasp(candidates, model, grounding.manipulated_object, traj.T_world_obj, traj.dt_s, q_start,
-                             motion_settings, settings.seed, **kwargs)
-    summary = {"feasible": selection.feasible, "tried": len(selection.rejected) + int(selection.feasible),
-               "grasp": selection.grasp.label if selection.grasp is not None else None,
-               "rejected": [{"grasp": g.label, **why.to_json()} for g, why in selection.rejected],
-               "select_ms": selection.select_ms}
-    if not selection.feasible:
-        counts = selection.reason_counts()
-        reason = max(counts, key=counts.get) if counts else "no_candidates"
-        return _Outcome(selection, summary, StageFailure("motion", reason, f"{len(selection.rejected)} grasps rejected: {counts}"))
-    return selection, summary
+    remaining = list(pairs)
+    rejected: list[dict[str, Any]] = []
+    validations: list[tuple[str, Any]] = []
+    scene = None
+    selection = None
+    chosen = None
+    t0 = time.perf_counter()
+    while remaining:
+        selection = select_grasp([c for c, _ in remaining], model, grounding.manipulated_object, traj.T_world_obj,
+                                 traj.dt_s, q_start, ManipulationSettings(), settings.seed, binding_range=traj.binding_range)
+        rejected += [{"grasp": g.label, **why.to_json()} for g, why in selection.rejected]
+        if not selection.feasible:
+            break
+        at = next(i for i, (c, _) in enumerate(remaining) if c is selection.grasp)
+        grasp = remaining[at][1]
+        if settings.num_validate == 0:
+            chosen = grasp
+            break
+        if scene is None:
+            scene = grasp_scene(grasp_problem(grounding, obj, settings.seed))
+        outcome = validate_grasp(scene, grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad)
+        validations.append((selection.grasp.label, outcome))
+        if outcome.passed:
+            chosen = grasp.with_validation(outcome)
+            break
+        rejected.append({"grasp": selection.grasp.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
+                         "waypoint": 0, "detail": "feasible for the arm but failed the six-axis validation"})
+        remaining = remaining[at + 1:]
+        if len(validations) >= settings.num_validate:
+            break
+    summary = {"feasible": chosen is not None, "candidates": len(pairs),
+               "grasp": None if chosen is None else selection.grasp.label, "rejected": rejected,
+               "validations": [{"grasp": label, "passed": v.passed, "reason": v.reason, "failed_axis": v.failed_axis,
+                                "wall_s": v.wall_s} for label, v in validations],
+               "select_s": time.perf_counter() - t0}
+    choice = GraspChoice(selection, chosen, tuple(validations))
+    if chosen is None:
+        reasons: dict[str, int] = {}
+        for r in rejected:
+            key = r["reason"].split(":")[0]
+            reasons[key] = reasons.get(key, 0) + 1
+        if not pairs:
+            return _Outcome(choice, summary, StageFailure("grasps", "no_grasp", "no usable grasp candidate"))
+        if validations and not any(v.passed for _, v in validations) and len(validations) >= settings.num_validate:
+            return _Outcome(choice, summary, StageFailure("grasps", "no_grasp",
+                                                          f"{len(validations)} arm-feasible grasps failed validation"))
+        reason = max(reasons, key=reasons.get) if reasons else "no_candidates"
+        return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} grasps rejected: {reasons}"))
+    return choice, summary
 
 
-def _execute(env: Env, selection: Any, root: Path) -> tuple[ExecutionReport, dict] | StageFailure:
+def _execute(env: Env, choice: GraspChoice, root: Path) -> tuple[ExecutionReport, dict] | StageFailure:
     from zerodex.atomic import write_json_atomic
 
-    write_json_atomic(root / "motion_plan.json", selection.plan.to_json())
-    report = env.execute(selection.plan.robot_trajectory())
+    write_json_atomic(root / "motion_plan.json", choice.plan.to_json())
+    report = env.execute(choice.plan.robot_trajectory())
     summary = {"completed": report.completed, "reason": report.reason, "failed_span": report.failed_span,
                "failed_at_s": report.failed_at_s, "detail": report.detail,
                "max_tracking_error_rad": report.max_tracking_error_rad, "hand_stalled": report.hand_stalled,

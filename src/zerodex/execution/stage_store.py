@@ -7,9 +7,11 @@ Both are written atomically; the JSON is written last, so its presence marks the
 
 from __future__ import annotations
 
+import copyreg
 import json
 import pickle
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 from zerodex.atomic import write_bytes_atomic, write_json_atomic
@@ -17,6 +19,16 @@ from zerodex.execution.errors import ExecutionError
 from zerodex.execution.stages import STAGES
 
 STAGE_FOLDER = "stages"
+
+
+
+def read_only_mapping(items: dict) -> MappingProxyType:
+    """A read-only view of `items` (what an unpickled read-only mapping is rebuilt with)."""
+    return MappingProxyType(items)
+
+
+# Read-only mappings (frozen values use them) pickle as the plain dict they wrap.
+copyreg.pickle(MappingProxyType, lambda m: (read_only_mapping, (dict(m),)))
 
 
 class StageStore:
