@@ -231,6 +231,10 @@ class PlanningModel:
             name: int(m.body_mocapid[_id(m, mujoco.mjtObj.mjOBJ_BODY, "obstacle/" + name)]) for name in self.movable_names
         }
         self._mocap_home = (self.data.mocap_pos.copy(), self.data.mocap_quat.copy())
+        self._aabb_centre = m.geom_aabb[:, :3].copy()
+        self._aabb_half = m.geom_aabb[:, 3:].copy()
+        self._rbound_sq = m.geom_rbound.astype(np.float64) ** 2
+        self._carried_cache: dict = {}
         self._default_contype = m.geom_contype.copy()
         self._default_conaffinity = m.geom_conaffinity.copy()
         self._mode_key: tuple | None = None
@@ -370,33 +374,42 @@ class PlanningModel:
         """The carried object against the arm (not the hand) and the other obstacles, as geom
         distances: MuJoCo never collides a mocap body with a static one (both are welded to the
         world), and its contacts with the hand are all allowed. A bounding-sphere test against each
-        geom's box skips the pairs that are far apart."""
+        geom's oriented box (all pairs at once) skips the pairs that are far apart."""
         m, d = self.model, self.data
-        carried = self._obstacle_geoms[mode.attached]
-        others = [(self._labels[g], g, -self.attached_tolerance_m) for g in self._arm_geom_ids]
-        for name in self.obstacle_names:
-            if name != mode.attached and name not in mode.ignored:
-                others.extend((name, g, -self.attached_tolerance_m) for g in self._obstacle_geoms[name])
-        for i, (label, g_other, limit) in enumerate(others):
-            if i < len(self._arm_geom_ids):
-                limit = 0.0
-            for g in carried:
-                if self._sphere_clears_box(int(g), int(g_other)):
-                    continue
-                dist = mujoco.mj_geomDistance(m, d, int(g), int(g_other), 0.01, None)
-                if dist < limit:
-                    a, b = sorted((mode.attached, label))
+        carried, others, labels, limits = self._carried_pairs(mode)
+        if not len(others):
+            return None
+        xmat = d.geom_xmat[others].reshape(-1, 3, 3)
+        centre, half = self._aabb_centre[others], self._aabb_half[others]
+        for g in carried:
+            offset = d.geom_xpos[g][None, :] - d.geom_xpos[others]
+            local = np.einsum("nji,nj->ni", xmat, offset) - centre
+            outside = np.maximum(np.abs(local) - half, 0.0)
+            near = np.flatnonzero(np.einsum("ni,ni->n", outside, outside) <= self._rbound_sq[g])
+            for k in near.tolist():
+                dist = mujoco.mj_geomDistance(m, d, int(g), int(others[k]), 0.01, None)
+                if dist < limits[k]:
+                    a, b = sorted((mode.attached, labels[k]))
                     return Collision(a, b, float(dist))
         return None
 
-    def _sphere_clears_box(self, g_sphere: int, g_box: int) -> bool:
-        """True when geom `g_sphere`'s bounding sphere misses geom `g_box`'s bounding box (its
-        oriented AABB in the geom frame): then the two cannot touch."""
-        m, d = self.model, self.data
-        offset = d.geom_xpos[g_sphere] - d.geom_xpos[g_box]
-        local = d.geom_xmat[g_box].reshape(3, 3).T @ offset - m.geom_aabb[g_box, :3]
-        outside = np.maximum(np.abs(local) - m.geom_aabb[g_box, 3:], 0.0)
-        return float(outside @ outside) > float(m.geom_rbound[g_sphere]) ** 2
+    def _carried_pairs(self, mode: CollisionMode) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
+        """(carried geoms, geoms it is checked against, their labels, their distance limits), cached per mode."""
+        key = (mode.attached, mode.ignored)
+        cached = self._carried_cache.get(key)
+        if cached is None:
+            arm = list(self._arm_geom_ids)
+            others, labels, limits = arm[:], [self._labels[g] for g in arm], [0.0] * len(arm)
+            for name in self.obstacle_names:
+                if name != mode.attached and name not in mode.ignored:
+                    for g in self._obstacle_geoms[name]:
+                        others.append(int(g))
+                        labels.append(name)
+                        limits.append(-self.attached_tolerance_m)
+            cached = (np.asarray(self._obstacle_geoms[mode.attached], dtype=int), np.asarray(others, dtype=int), labels,
+                      np.asarray(limits))
+            self._carried_cache[key] = cached
+        return cached
 
     def _threshold(self, g1: int, g2: int, mode: CollisionMode) -> float | None:
         """Distance under which the pair is a hit, or None when the pair is not checked."""

@@ -117,7 +117,7 @@ def track_palm_poses(
 
     if early_rejection and n > 2:
         for k in sorted({0, n // 2, n - 1}):
-            q, pos_err, rot_err = solver.solve(targets[k], q_seed, tolerances.seed_iterations, tolerances)
+            q, pos_err, rot_err = solver.cold_solve(targets[k], q_seed, tolerances)
             failure = _waypoint_failure(model, solver, targets[k], q_seed, q, pos_err, rot_err, k, mode, tolerances)
             if failure is not None:
                 return failure
@@ -131,8 +131,12 @@ def track_palm_poses(
     for k in range(n):
         iters = tolerances.seed_iterations if k == 0 else tolerances.iterations
         # Warm start at the constant-velocity prediction: one QP step then usually suffices.
-        start = q_prev if q_before is None else np.clip(2 * q_prev - q_before, lo, hi)
-        q, pos_err, rot_err = solver.solve(targets[k], start, iters, tolerances)
+        start = q_prev if q_before is None else np.minimum(np.maximum(2 * q_prev - q_before, lo), hi)
+        if k == 0:
+            q, pos_err, rot_err = solver.cold_solve(targets[k], start, tolerances)
+        else:
+            fast = solver.fast_solve(targets[k], start, FAST_STEPS, tolerances)
+            q, pos_err, rot_err = fast if fast is not None else solver.solve(targets[k], start, iters, tolerances)
         if not (pos_err <= tolerances.position_m and rot_err <= tolerances.orientation_rad) and k > 0:
             # A warm start that lags (fast target) gets the full effort before it is rejected.
             q, pos_err, rot_err = solver.solve(targets[k], q, tolerances.seed_iterations, tolerances)
@@ -178,6 +182,13 @@ def pose_errors(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     return dp, float(math.acos(max(-1.0, min(1.0, cos))))
 
 
+FAST_STEPS = 4
+"""Damped least-squares steps a warm-started waypoint gets before mink's QP takes over."""
+FAST_SHARE = 0.05
+"""The fast steps stop within this share of the tolerances (tighter than the QP's fifth: a
+path that zigzags inside the tolerances makes the re-timed trajectory jerky)."""
+COLD_FAST_STEPS = 40
+"""Damped least-squares steps a cold solve (first, middle, last waypoint) gets before mink's QP."""
 SINGULAR_NEAR_MISS_M = 0.05
 """A waypoint missed by more than this is `unreachable` whatever the Jacobian (a fully stretched
 arm, reaching for a point beyond its reach, is singular as well)."""
@@ -201,6 +212,60 @@ class _Solver:
         self.with_limits = [mink.ConfigurationLimit(m)]
         self.q_full = self.configuration.q.copy()
         self.ik_dt = 1.0
+        # The fast step's buffers: the palm Jacobian (6, nv), the residual weights (mink's costs).
+        self._jac = np.zeros((6, m.nv))
+        self._weights = np.array([1.0, 1.0, 1.0, 0.5, 0.5, 0.5])
+        self._quat_cur, self._quat_tgt, self._rot_err = np.zeros(4), np.zeros(4), np.zeros(3)
+        self.fast_steps = self.qp_steps = 0
+
+    def cold_solve(
+        self, T_target: np.ndarray, q_start: np.ndarray, tol: TrackingTolerances,
+    ) -> tuple[np.ndarray, float, float]:
+        """A solve from far away: damped least squares first (COLD_FAST_STEPS), mink's QP with
+        `tol.seed_iterations` when that does not converge."""
+        fast = self.fast_solve(T_target, q_start, COLD_FAST_STEPS, tol)
+        return fast if fast is not None else self.solve(T_target, q_start, tol.seed_iterations, tol)
+
+    def fast_solve(
+        self, T_target: np.ndarray, q_start: np.ndarray, iterations: int, tol: TrackingTolerances,
+    ) -> tuple[np.ndarray, float, float] | None:
+        """Damped least-squares steps on the same frame task (position cost 1, orientation 0.5,
+        the same Levenberg-Marquardt damping), each clipped into the joint limits, for a
+        warm-started waypoint; None when it does not get within FAST_SHARE of the tolerances in
+        `iterations` steps (the caller then runs mink's QP)."""
+        import mujoco
+
+        pm = self.pm
+        m, data = pm.model, self.configuration.data
+        adr, dof, sid = pm.arm_qpos_adr, pm.arm_dof_adr, pm.palm_site_id
+        lo, hi = pm.limits.lower_rad, pm.limits.upper_rad
+        q = np.minimum(np.maximum(np.asarray(q_start, dtype=np.float64), lo), hi)
+        mujoco.mju_mat2Quat(self._quat_tgt, np.ascontiguousarray(T_target[:3, :3]).reshape(9))
+        p_tgt = T_target[:3, 3]
+        w = self._weights
+        err = np.zeros(6)
+        for _ in range(iterations + 1):
+            data.qpos[adr] = q  # only the arm moves the palm
+            mujoco.mj_kinematics(m, data)
+            err[:3] = p_tgt - data.site_xpos[sid]
+            mujoco.mju_mat2Quat(self._quat_cur, data.site_xmat[sid])
+            mujoco.mju_subQuat(self._rot_err, self._quat_tgt, self._quat_cur)  # in the palm frame
+            err[3:] = data.site_xmat[sid].reshape(3, 3) @ self._rot_err
+            pos_err = math.sqrt(float(err[:3] @ err[:3]))
+            rot_err = math.sqrt(float(err[3:] @ err[3:]))
+            if pos_err <= FAST_SHARE * tol.position_m and rot_err <= FAST_SHARE * tol.orientation_rad:
+                return q, pos_err, rot_err
+            mujoco.mj_comPos(m, data)
+            mujoco.mj_jacSite(m, data, self._jac[:3], self._jac[3:], sid)
+            J = self._jac[:, dof] * w[:, None]
+            e = err * w
+            damping = 1e-3 * float(e @ e) + 1e-9
+            A = J.T @ J
+            A.flat[::len(dof) + 1] += damping
+            dq = np.linalg.solve(A, J.T @ e)
+            q = np.minimum(np.maximum(q + dq, lo), hi)
+            self.fast_steps += 1
+        return None
 
     def solve(
         self, T_target: np.ndarray, q_start: np.ndarray, iterations: int, tol: TrackingTolerances,
