@@ -27,6 +27,26 @@ def test_list_prints_a_table_and_json_with_every_scenario():
     assert all(s["success"] and s["instructions"] for s in doc["scenarios"])
 
 
+def test_list_shows_the_success_conditions_that_evaluate_success_judges():
+    from zerodex.sim.ground_truth import condition_summary, evaluate_success
+    from zerodex.sim.scenarios import get_scenario
+    from zerodex.sim.scene import make_scene
+
+    doc = json.loads(runner.invoke(app, ["sim", "list", "--json"]).stdout)
+    for entry in doc["scenarios"]:
+        spec = get_scenario(entry["name"]).spec
+        assert [c["summary"] for c in entry["success"]] == [condition_summary(c) for c in spec.success]
+        assert [c["condition"]["kind"] for c in entry["success"]] == [c.kind for c in spec.success]
+    by_name = {e["name"]: e for e in doc["scenarios"]}
+    assert by_name["wok_toss"]["success"][0]["needs_history"] is True and by_name["hammer"]["skill"] == "hammer"
+    scene = make_scene("hammer", 0, n_cameras=1, width=32, height=24, include_robot=False)
+    result = evaluate_success(scene.scenario.spec, scene.world, None)
+    scene.close()
+    assert [c["summary"] for c in result["conditions"]] == [c["summary"] for c in by_name["hammer"]["success"]]
+    table = runner.invoke(app, ["sim", "list"]).output
+    assert "moved_down" in table and "left_and_returned" in table
+
+
 def test_render_writes_a_capture_and_a_contact_sheet(tmp_path):
     out = tmp_path / "cap"
     args = ["sim", "render", "--scenario", "place_pot_on_stove", "--seed", "2", "--out", str(out)]

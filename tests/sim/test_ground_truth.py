@@ -105,3 +105,158 @@ def test_occlusion_lowers_the_visible_fraction():
     clear, occluded = fractions
     assert clear > 0.97
     assert occluded < clear - 0.1
+
+
+# ---------------------------------------------------------------------------- success and histories
+from zerodex.sim.errors import SimError  # noqa: E402
+from zerodex.sim.ground_truth import (  # noqa: E402
+    PoseHistory,
+    PoseRecorder,
+    condition_summary,
+    evaluate_success,
+    instances_of,
+)
+
+
+@pytest.fixture(scope="module")
+def wok_scene():
+    s = make_scene("wok_toss", 2, n_cameras=1, width=64, height=48, include_robot=False)
+    yield s
+    s.close()
+
+
+def _static_history(scene, n=40, dt=0.01):
+    names = list(scene.world.objects)
+    return {n_: np.repeat(scene.world.T_world_obj(n_)[None], n, axis=0) for n_ in names}, np.arange(n) * dt
+
+
+def _lift(T_seq, container_T, dz_of_t):
+    """Copy of T_seq (T, 4, 4) moved along the container's z axis by dz_of_t (T,) metres."""
+    out = T_seq.copy()
+    out[:, :3, 3] += dz_of_t[:, None] * container_T[:3, 2][None]
+    return out
+
+
+def _food(scene):
+    return scene.instances["food"]
+
+
+def test_food_that_never_leaves_the_wok_is_not_a_toss(wok_scene):
+    poses, t = _static_history(wok_scene)
+    result = evaluate_success(wok_scene.scenario.spec, wok_scene.world, PoseHistory(t, poses))
+    toss, held = result["conditions"]
+    assert toss["kind"] == "left_and_returned" and toss["satisfied"] is False and toss["value"] == 0.0
+    assert held["satisfied"] is True  # the food is in the wok
+    assert result["success"] is False
+    assert all(not v["left"] and v["back"] for v in toss["per_object"].values())
+
+
+def test_food_that_leaves_and_lands_back_in_the_wok_is_a_toss(wok_scene):
+    poses, t = _static_history(wok_scene)
+    T_wok = poses["wok"][0]
+    rise = 0.10 * np.clip(np.sin(np.pi * (t - 0.05) / 0.3), 0.0, None) * (t < 0.35)  # up 10 cm and back
+    for n in _food(wok_scene):
+        poses[n] = _lift(poses[n], T_wok, rise)
+    result = evaluate_success(wok_scene.scenario.spec, wok_scene.world, PoseHistory(t, poses))
+    toss = result["conditions"][0]
+    assert toss["satisfied"] is True and toss["value"] == 1.0
+    assert all(v["away_s"] >= 0.05 and v["back"] for v in toss["per_object"].values())
+    assert result["success"] is True
+
+
+def test_food_that_leaves_and_lands_outside_the_wok_is_not_a_toss(wok_scene):
+    poses, t = _static_history(wok_scene)
+    T_wok = poses["wok"][0]
+    rise = 0.10 * (t > 0.05)  # up 10 cm and still there ...
+    for n in _food(wok_scene):
+        p = _lift(poses[n], T_wok, rise)
+        p[-1, :3, 3] = T_wok[:3, 3] + np.array([0.0, 0.0, -0.02]) + 0.4 * T_wok[:3, 1]  # ... lands 40 cm aside
+        poses[n] = p
+    toss = evaluate_success(wok_scene.scenario.spec, wok_scene.world, PoseHistory(t, poses))["conditions"][0]
+    assert toss["satisfied"] is False
+    assert all(v["left"] and not v["back"] for v in toss["per_object"].values())
+
+
+def test_a_toss_needs_the_stated_time_above_the_rim_and_half_of_the_food(wok_scene):
+    poses, t = _static_history(wok_scene)
+    T_wok = poses["wok"][0]
+    blip = 0.10 * (np.abs(t - 0.2) < 0.015)  # 3 samples above the rim: 0.02 s < 0.05 s
+    food = _food(wok_scene)
+    for n in food:
+        poses[n] = _lift(poses[n], T_wok, blip)
+    toss = evaluate_success(wok_scene.scenario.spec, wok_scene.world, PoseHistory(t, poses))["conditions"][0]
+    assert toss["satisfied"] is False and all(not v["left"] for v in toss["per_object"].values())
+    poses, t = _static_history(wok_scene)
+    up = 0.10 * ((t > 0.05) & (t < 0.3))
+    k = int(np.ceil(0.5 * len(food)))
+    for n in food[:k]:  # half (rounded up) of the pieces flip: enough
+        poses[n] = _lift(poses[n], T_wok, up)
+    toss = evaluate_success(wok_scene.scenario.spec, wok_scene.world, PoseHistory(t, poses))["conditions"][0]
+    assert toss["satisfied"] is True and toss["value"] == pytest.approx(k / len(food))
+    for n in food[: k - 1]:
+        poses[n] = np.repeat(poses[n][:1], len(t), axis=0)
+    toss = evaluate_success(wok_scene.scenario.spec, wok_scene.world, PoseHistory(t, poses))["conditions"][0]
+    assert toss["satisfied"] is (1 / len(food) >= 0.5)
+
+
+def test_food_carried_by_a_moving_wok_has_not_left_it(wok_scene):
+    """The rim is measured in the wok's own frame: lifting and tilting the wok with the food in it is no toss."""
+    poses, t = _static_history(wok_scene)
+    a = np.radians(30.0) * np.sin(np.pi * t / t[-1])
+    for k in range(len(t)):
+        M = np.eye(4)
+        M[:3, :3] = np.array([[np.cos(a[k]), 0, np.sin(a[k])], [0, 1, 0], [-np.sin(a[k]), 0, np.cos(a[k])]])
+        M[2, 3] = 0.3 * np.sin(np.pi * t[k] / t[-1])
+        pivot = poses["wok"][0][:3, 3]
+        S = np.eye(4)
+        S[:3, 3] = -pivot
+        U = np.eye(4)
+        U[:3, 3] = pivot
+        move = U @ M @ S
+        for n in ["wok", *_food(wok_scene)]:
+            poses[n][k] = move @ poses[n][0]
+    toss = evaluate_success(wok_scene.scenario.spec, wok_scene.world, PoseHistory(t, poses))["conditions"][0]
+    assert toss["satisfied"] is False and max(v["max_rise_m"] for v in toss["per_object"].values()) < 0.0
+
+
+def test_a_history_condition_without_a_history_is_not_met_and_says_why(wok_scene):
+    result = evaluate_success(wok_scene.scenario.spec, wok_scene.world, None)
+    toss = result["conditions"][0]
+    assert toss["satisfied"] is False and "pose history" in toss["reason"]
+    assert result["success"] is False
+    assert [c["summary"] for c in result["conditions"]] == [condition_summary(c) for c in wok_scene.scenario.spec.success]
+
+
+def test_instances_are_read_from_the_world_object_names(wok_scene):
+    inst = instances_of(wok_scene.scenario.spec, wok_scene.world)
+    assert inst["food"] == wok_scene.instances["food"] and inst["wok"] == ["wok"]
+    assert inst["distractor"] == wok_scene.instances["distractor"]
+
+
+def test_pose_history_validates_and_round_trips(tmp_path, wok_scene):
+    rec = PoseRecorder(wok_scene.world, ("wok", "food_0"))
+    for k in range(3):
+        rec.sample(0.01 * k)
+    h = rec.history()
+    assert len(h) == 3 and h.objects == ("wok", "food_0") and h.poses("wok").shape == (3, 4, 4)
+    back = PoseHistory.load_npz(h.save_npz(tmp_path / "poses.npz"))
+    assert np.array_equal(back.t_s, h.t_s) and np.array_equal(back.poses("food_0"), h.poses("food_0"))
+    with pytest.raises(SimError, match="strictly increasing"):
+        PoseHistory(np.array([0.0, 0.0]), {})
+    with pytest.raises(SimError, match=r"object 'x': poses must be \(2, 4, 4\)"):
+        PoseHistory(np.array([0.0, 1.0]), {"x": np.zeros((3, 4, 4))})
+    with pytest.raises(SimError, match="no object 'mug'"):
+        h.poses("mug")
+    with pytest.raises(SimError, match="not a pose history"):
+        PoseHistory.load_npz(tmp_path / "missing.npz")
+
+
+def test_condition_summaries_state_the_thresholds_evaluated():
+    from zerodex.sim.scenarios import get_scenario
+
+    (down,) = get_scenario("hammer").spec.success
+    assert condition_summary(down) == "peg at least 1 cm lower than at the start"
+    toss, _ = get_scenario("wok_toss").spec.success
+    assert "50%" in condition_summary(toss) and "1 cm" in condition_summary(toss) and "0.05 s" in condition_summary(toss)
+    (pour,) = get_scenario("pour_kettle").spec.success
+    assert "35 deg" in condition_summary(pour)

@@ -90,3 +90,21 @@ def test_bottle_cap_is_on_top(seed):
     b = _build("bottle", seed)
     assert b.part_center_obj("functional_tip")[2] > 0.9 * b.params.height_m
     assert b.condim == 6
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_wok_is_wide_and_shallow_with_a_long_handle_and_its_tip_at_the_base_centre(seed):
+    w = _build("wok", seed)
+    p = w.params
+    grip, tip = w.part_center_obj("grasp"), w.part_center_obj("functional_tip")
+    assert 2 * p.rim_radius_m > 3 * p.depth_m  # wide and shallow
+    assert grip[0] > p.rim_radius_m + 0.05 and grip[2] > p.depth_m * 0.8  # the handle reaches out from the rim
+    assert 0.024 <= 2 * p.handle_radius_m <= 0.028
+    assert np.allclose(tip[:2], 0.0, atol=1e-9) and tip[2] < 0.005  # the centre of the base
+    region = w.region("opening")
+    assert region.contains_obj([[0.0, 0.0, 0.01], [0.6 * p.rim_radius_m, 0.0, p.depth_m - 0.005]]).all()
+    assert not region.contains_obj([[0.0, 0.0, p.depth_m + 0.01]])[0]
+    from zerodex.sim.objects import inertia_of
+
+    com, _, _ = inertia_of(w)
+    assert abs(com[0]) < 0.6 * p.base_ratio * p.rim_radius_m  # stands on its base, handle and all

@@ -17,7 +17,7 @@ from zerodex.sim.objects import (
 from zerodex.sim.objects.mujoco_spec import _object_spec
 from zerodex.sim.objects.pieces import quat_wxyz_to_matrix
 
-CONTAINERS = ("trash_bin", "bowl", "basket", "mug", "cup", "pot", "pan", "peg_board")
+CONTAINERS = ("trash_bin", "bowl", "basket", "mug", "cup", "pot", "pan", "wok", "peg_board")
 
 
 @pytest.mark.slow
@@ -116,6 +116,28 @@ def test_fixed_object_has_no_joint_and_free_needs_the_world_body():
     assert model.njnt == 0 and model.body_parentid[2] == 1
     with pytest.raises(ObjectLibraryError, match="must be a child of the world body, not of 'table'"):
         add_object_to_spec(table, build_object("mug", "m"), (0, 0, 0))
+
+
+def test_a_held_object_slides_along_its_z_axis_against_its_friction():
+    from zerodex.sim.objects import SlideHold
+
+    peg = build_object("peg", "peg", rng=np.random.default_rng(1)).with_hold(SlideHold(15.0, 0.014, 0.01))
+    assert peg.hold.armature_kg == 0.05 and build_object("peg", "peg").hold is None
+    spec = mujoco.MjSpec()
+    add_object_to_spec(spec.worldbody, peg, (0.1, 0.2, 0.3), free=True)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    assert model.njnt == 1 and model.jnt_type[0] == mujoco.mjtJoint.mjJNT_SLIDE
+    assert mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, 0) == "peg/slide"
+    assert model.dof_frictionloss[0] == 15.0 and np.allclose(model.jnt_range[0], [-0.014, 0.01])
+    mujoco.mj_step(model, data, nstep=500)  # its own weight (0.1 to 0.3 N) does not move it
+    assert abs(data.qpos[0]) < 1e-5
+    data.xfrc_applied[1] = [3.0, -2.0, -30.0, 0.0, 0.0, 0.0]  # a push over the friction moves it down only
+    mujoco.mj_step(model, data, nstep=100)
+    assert data.qpos[0] == pytest.approx(-0.014, abs=1e-3)  # to the end of its travel
+    assert np.allclose(data.xpos[1][:2], [0.1, 0.2])
+    with pytest.raises(ObjectLibraryError, match="travel_down_m must be > 0"):
+        SlideHold(15.0, 0.0)
 
 
 @pytest.mark.parametrize(
