@@ -102,8 +102,9 @@ def board_pose(center_world, yaw_deg: float, tilt_deg: float = 0.0, tilt_axis_de
     return T
 
 
-def default_placements(n: int = 8) -> dict[str, np.ndarray]:
-    """`n` (up to 10) board placements: 'world' flat on the table, the rest raised and tilted."""
+def default_placements(n: int = 8, seed: int = 0) -> dict[str, np.ndarray]:
+    """`n` board placements: 'world' flat on the table, the rest raised and tilted (the first ten
+    fixed, more drawn at random with `seed`)."""
     top = TABLE_TOP_Z_M + BOARD_THICKNESS_M
     poses = {"world": board_pose((0.05, 0.0, top), 0.0)}
     more = [
@@ -119,6 +120,10 @@ def default_placements(n: int = 8) -> dict[str, np.ndarray]:
     ]
     for i, (c, yaw, tilt, axis) in enumerate(more[: n - 1]):
         poses[f"p{i + 1:02d}"] = board_pose(c, yaw, tilt, axis)
+    rng = np.random.default_rng(seed)
+    while len(poses) < n:  # beyond the fixed ten: random raised, tilted placements
+        c = (0.05 + rng.uniform(-0.08, 0.08), rng.uniform(-0.08, 0.08), rng.uniform(0.78, 0.92))
+        poses[f"p{len(poses):02d}"] = board_pose(c, rng.uniform(-180, 180), rng.uniform(15, 45), rng.uniform(-180, 180))
     return poses
 
 
@@ -160,7 +165,7 @@ def degrade(rgb: np.ndarray, blur_sigma_px: float, noise_sigma: float, rng: np.r
     return np.clip(np.round(img), 0, 255).astype(np.uint8)
 
 
-def test_rig(names=("front_left", "front_right", "left", "right", "back"), width: int = 1280, height: int = 960) -> Rig:
+def sim_rig(names=("front_left", "front_right", "left", "right", "back"), width: int = 1280, height: int = 960) -> Rig:
     rig = default_rig(5, width, height)
     return rig.subset(list(names))
 
@@ -208,7 +213,7 @@ def main() -> None:
     ap.add_argument("--supersample", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    rig = test_rig(tuple(args.cameras.split(",")), args.width, args.height)
+    rig = sim_rig(tuple(args.cameras.split(",")), args.width, args.height)
     placements = default_placements(args.poses)
     images = render_board_images(rig, placements, blur_sigma_px=args.blur, noise_sigma=args.noise, seed=args.seed, supersample=args.supersample)
     write_image_folder(args.out, images, rig, placements, TEST_BOARD)

@@ -30,6 +30,10 @@ DistortionModel = Literal["none", "radial", "radtan", "full"]
 _DIST_COUNT = {"none": 0, "radial": 4, "radtan": 4, "full": 5}
 #: Fewest detected board views a camera needs for its own intrinsics.
 MIN_VIEWS_FOR_INTRINSICS = 3
+#: After a first adjustment, corners whose residual exceeds this many times the median residual
+#: (and OUTLIER_MIN_PX) are left out of the final one: a mislocated corner at a grazing view.
+OUTLIER_FACTOR = 6.0
+OUTLIER_MIN_PX = 1.0
 #: Views whose rotation differs more than this from the best view's are left out of a pose average.
 POSE_AVERAGE_OUTLIER_DEG = 10.0
 
@@ -37,13 +41,15 @@ POSE_AVERAGE_OUTLIER_DEG = 10.0
 @dataclass(frozen=True, eq=False)
 class ImageReport:
     """One image: camera, frame (board placement), corners detected, reprojection RMS after the
-    bundle adjustment (px; NaN when the image had no usable detection)."""
+    bundle adjustment (px; NaN when the image had no usable detection), and the corners left out of
+    the final adjustment as outliers (their residuals are in `max_px`, not in `rms_px`)."""
 
     camera: str
     frame: str
     corners: int
     rms_px: float
     max_px: float
+    rejected: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,6 +243,20 @@ def calibrate_from_detections(
         refine_intrinsics=refine_intrinsics,
     )
 
+    # 3b. one round of outlier rejection, then the final adjustment from the first one's values
+    norms = np.linalg.norm(result.residuals_px, axis=1)
+    keep = norms <= max(OUTLIER_MIN_PX, OUTLIER_FACTOR * float(np.median(norms)))
+    if not keep.all():
+        kept_obs = []
+        for i, o in enumerate(observations):
+            m = keep[result.observation_of_point == i]
+            kept_obs.append(Observation(o.camera, o.frame, o.points_board_m[m], o.uv_px[m]))
+        first = result
+        result = bundle_adjust(first.T_cam_ref, first.T_ref_board, list(first.cameras), [o for o in kept_obs if len(o.uv_px)],
+                               reference=cam_index[reference], refine_intrinsics=refine_intrinsics)
+    # residuals of every detected corner (kept or not) under the final values
+    all_res = _residuals_all(result, observations)
+
     # 4. the world frame from one placement
     world = world_frame or target.spec.world.image
     if world is None:
@@ -259,18 +279,19 @@ def calibrate_from_detections(
     image_reports = []
     reprojected: dict[tuple[str, str], np.ndarray] = {}
     for i, (c, f) in enumerate(obs_keys):
-        mask = result.observation_of_point == i
-        r = result.residuals_px[mask]
+        r = all_res[i]
+        k = keep[_corner_slice(observations, i)] if not keep.all() else np.ones(len(r), bool)
         reprojected[(c, f)] = detections[(c, f)].uv_px + r
-        image_reports.append(ImageReport(c, f, int(mask.sum()), result.rms_px(mask), float(np.max(np.linalg.norm(r, axis=1)))))
+        rms = float(np.sqrt(np.mean(np.sum(r[k] ** 2, axis=1)))) if k.any() else float("nan")
+        image_reports.append(ImageReport(c, f, int(k.sum()), rms, float(np.max(np.linalg.norm(r, axis=1))), int((~k).sum())))
     for c in cam_names:
         for f in counts.get(c, ()):
             if (c, f) not in detections:
                 image_reports.append(ImageReport(c, f, 0, float("nan"), float("nan")))
     cam_reports = []
-    obs_cam = np.array([cam_index[c] for c, _ in obs_keys])[result.observation_of_point]
+    point_cam = np.array([o.camera for o in _kept(observations, keep)])[result.observation_of_point]
     for c in cam_names:
-        mask = obs_cam == cam_index[c]
+        mask = point_cam == cam_index[c]
         cam_reports.append(CameraReport(c, len(counts.get(c, ())), sum(1 for (cc, _) in obs_keys if cc == c), int(mask.sum()), intr_rms[c], result.rms_px(mask)))
     T_world_board = {f: T_world_ref @ result.T_ref_board[frame_index[f]] for f in frame_names}
     return CalibrationResult(rig, T_world_board, tuple(cam_reports), tuple(image_reports), detections, reprojected,
@@ -278,6 +299,35 @@ def calibrate_from_detections(
 
 
 # ---------------------------------------------------------------------------- private
+def _corner_slice(observations: list[Observation], i: int) -> np.ndarray:
+    """Slice of observation `i`'s corners in the flattened corner order of all observations."""
+    start = sum(len(o.uv_px) for o in observations[:i])
+    return np.arange(start, start + len(observations[i].uv_px))
+
+
+def _kept(observations: list[Observation], keep: np.ndarray) -> list[Observation]:
+    """The observations the final adjustment used, in its order (those with a corner left)."""
+    out = []
+    for i, o in enumerate(observations):
+        if keep[_corner_slice(observations, i)].any():
+            out.append(o)
+    return out
+
+
+def _residuals_all(result: BundleResult, observations: list[Observation]) -> list[np.ndarray]:
+    """(K, 2) residual of every corner of every observation under the adjusted cameras and boards."""
+    from zerodex.rig.bundle import project_cam
+
+    out = []
+    for o in observations:
+        T = result.T_cam_ref[o.camera] @ result.T_ref_board[o.frame]
+        p = o.points_board_m @ T[:3, :3].T + T[:3, 3]
+        m = result.cameras[o.camera]
+        intr = np.tile(np.concatenate([[m.K[0, 0], m.K[1, 1], m.K[0, 2], m.K[1, 2]], m.dist]), (len(p), 1))
+        out.append(project_cam(p, intr) - o.uv_px)
+    return out
+
+
 def _intrinsics(cam: str, views, size: tuple[int, int], target: CharucoTarget, distortion: str) -> tuple[CameraModel, float]:
     import cv2
 
