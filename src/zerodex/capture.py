@@ -203,11 +203,17 @@ def contact_sheet(capture: Capture, columns: int = 3, max_width_px: int | None =
     return tile({n: capture.images[n] for n in names}, columns=columns, max_width_px=max_width_px, captions=captions)
 
 
+def png_bytes(rgb: np.ndarray) -> bytes:
+    """An (H, W, 3) uint8 image encoded as PNG at zlib level 3 (PIL's `optimize=True` took 3-4 s
+    per contact sheet here for files about an eighth smaller: not worth it for run pictures)."""
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgb, dtype=np.uint8), mode="RGB").save(buf, format="PNG", compress_level=3)
+    return buf.getvalue()
+
+
 def save_png(path: str | os.PathLike[str], rgb: np.ndarray) -> Path:
     """Write an (H, W, 3) uint8 image as PNG, atomically."""
-    buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(rgb, dtype=np.uint8), mode="RGB").save(buf, format="PNG", optimize=True)
-    return write_bytes_atomic(path, buf.getvalue())
+    return write_bytes_atomic(path, png_bytes(rgb))
 
 
 # ---------------------------------------------------------------------------- private
