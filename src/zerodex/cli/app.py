@@ -14,6 +14,7 @@ from zerodex.cli import grasp as grasp_cli
 from zerodex.cli import ground as ground_cli
 from zerodex.cli import motion as motion_cli
 from zerodex.cli import robot as robot_cli
+from zerodex.cli import run as run_cli
 from zerodex.cli import sim as sim_cli
 from zerodex.cli import vlm as vlm_cli
 from zerodex.cli.common import run_command_line
@@ -51,6 +52,7 @@ app.add_typer(robot_cli.app, name="robot")
 app.command("ground")(ground_cli.ground)
 app.command("demo")(ground_cli.demo)
 app.command("capture")(capture_cli.capture)
+app.command("run")(run_cli.run)
 
 
 def main() -> None:

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import asyncio
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from zerodex.capture import Capture, save_capture
 from zerodex.env import Env, ExecutionReport
+from zerodex.errors import ZeroDexError
 from zerodex.execution.errors import ExecutionError
 from zerodex.execution.stage_store import StageStore
 from zerodex.execution.stages import STAGES, StageFailure
@@ -31,6 +32,9 @@ class PipelineSettings:
     """What the stages are asked to do.
 
     grounder_config   a `grounding.GrounderConfig` (None: its defaults; the mesh-aware method)
+    grounding_method  "ours" (the Grounder on every view) or "rgbd_stereo" (the single-view RGB-D
+                      baseline: the Grounder on the stereo pair's left camera alone, its points
+                      lifted with StereoSGBM depth from the pair, free points, not mesh-aware)
     grasp_method      template, optimize or auto
     num_validate      most grasps validated in physics per episode: each one motion found
                       feasible, in rank order, until one passes (0: none, the first feasible runs)
@@ -40,6 +44,7 @@ class PipelineSettings:
 
     grounder_config: Any = None
     grasp_method: str = "auto"
+    grounding_method: str = "ours"
     num_validate: int = 4
     max_candidates: int = 24
     seed: int = 0
@@ -47,6 +52,8 @@ class PipelineSettings:
     def __post_init__(self) -> None:
         if self.grasp_method not in ("template", "optimize", "auto"):
             raise ExecutionError(f"pipeline: grasp_method must be template, optimize or auto, got {self.grasp_method!r}")
+        if self.grounding_method not in ("ours", "rgbd_stereo"):
+            raise ExecutionError(f"pipeline: grounding_method must be ours or rgbd_stereo, got {self.grounding_method!r}")
         if self.num_validate < 0 or self.max_candidates < 1:
             raise ExecutionError("pipeline: num_validate must be >= 0 and max_candidates >= 1")
 
@@ -180,7 +187,14 @@ def _ground(backend: Any, captured: tuple[Capture, Sequence[KnownObject]], instr
     from zerodex.grounding.report import write_grounding_run
 
     cap, known = captured
-    grounder = Grounder(backend, settings.grounder_config or GrounderConfig())
+    config = settings.grounder_config or GrounderConfig()
+    if settings.grounding_method == "rgbd_stereo":
+        try:
+            cap = stereo_baseline_capture(cap)
+        except ZeroDexError as exc:
+            return StageFailure("grounding", "no_stereo_depth", str(exc))
+        config = replace(config, mesh_aware=False)
+    grounder = Grounder(backend, config)
 
     async def go():
         try:
@@ -203,6 +217,19 @@ def _ground(backend: Any, captured: tuple[Capture, Sequence[KnownObject]], instr
         why = "; ".join(result.failures) or "no grasp point or no manipulated object"
         return _Outcome(result, summary, StageFailure("grounding", "no_grasp_point", why))
     return result, summary
+
+
+def stereo_baseline_capture(cap: Capture) -> Capture:
+    """The RGB-D baseline's input: the rig's first stereo pair's left camera alone, with the depth
+    StereoSGBM computes from the pair (the capture's own depth images are not used)."""
+    from zerodex.grounding.baseline_rgbd import stereo_depth_sgbm
+
+    if not cap.rig.stereo_pairs:
+        raise ExecutionError(f"{cap.source}: the rgbd_stereo baseline needs a stereo pair in the rig")
+    pair = cap.rig.stereo_pairs[0]
+    stereo = stereo_depth_sgbm(cap.images[pair.left], cap.images[pair.right], cap.rig[pair.left], cap.rig[pair.right])
+    one = cap.subset([pair.left])
+    return replace(one, depth={pair.left: stereo.depth_m.astype("float32")})
 
 
 def _trajectory(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], store: Any) -> tuple[Any, dict] | StageFailure:

@@ -1,0 +1,193 @@
+"""`zerodex run`: one task from the instruction to the executed plan, on a simulated scenario.
+
+Stages (capture, grounding, trajectory, grasps, motion, execution, observation) are shown live,
+each one's value is written under the run directory as it completes (`stages/`), and
+`--resume RUN` continues a run from its last completed stage. In simulation the scenario's
+success conditions are evaluated at the end from the simulator (`episode.json`).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.markup import escape
+from rich.table import Table
+
+from zerodex.cli.common import console, err_console, print_json, run_dir_option
+from zerodex.errors import ZeroDexError
+
+SIM_LABEL = "simulated VLM"
+EPISODE_FILE = "episode.json"
+RUN_SETTINGS_FILE = "run_settings.json"
+
+
+def run(
+    scenario: str | None = typer.Option(None, "--scenario", help="Simulated scenario (zerodex sim list); needed unless --resume."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Scene seed (and the simulated VLM's noise seed)."),
+    instruction: str | None = typer.Option(None, "--instruction", help="Task in words (default: the scenario's)."),
+    vlm: str = typer.Option("sim", "--vlm", help="sim, gemini or openai."),
+    views: int | None = typer.Option(None, "--views", min=2, max=6, help="Cameras of the rig (default 5)."),
+    grounding: str = typer.Option("ours", "--grounding", help="ours (multi-view, mesh-aware) or rgbd_stereo (the single-view baseline)."),
+    grasp_method: str = typer.Option("auto", "--grasp-method", help="template, optimize or auto."),
+    profile: str = typer.Option("default", "--profile", help="sim: the simulated VLM's noise profile."),
+    model: str | None = typer.Option(None, "--model", help="Model name for gemini/openai."),
+    base_url: str | None = typer.Option(None, "--base-url", help="Server URL for openai or gemini."),
+    out: str | None = typer.Option(None, "--out", help="Run directory (default runs/run-<scenario>-<seed>)."),
+    resume: Path | None = typer.Option(None, "--resume", help="A run directory to continue from its last completed stage."),
+    video: bool = typer.Option(True, "--video/--no-video", help="Record the execution as an MP4 with a contact sheet of key frames."),
+    force: bool = typer.Option(False, "--force", help="Write into a non-empty --out another command wrote (deletes nothing in it)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object (episode.json) instead of tables."),
+) -> None:
+    """Run one task end to end in simulation: ground the instruction with the VLM, build the object
+    trajectory, generate and select grasps, plan the arm, execute it in physics, judge success."""
+    from zerodex.atomic import write_json_atomic
+    from zerodex.run_folder import RunFolder
+
+    if resume is not None:
+        settings = _read_settings(resume)
+        run_dir = resume
+        folder = RunFolder.resume(resume, "run")
+    else:
+        if scenario is None:
+            raise ZeroDexError("--scenario: name a scenario (zerodex sim list), or --resume a run directory")
+        settings = {"scenario": scenario, "seed": seed, "instruction": instruction, "vlm": vlm, "views": views,
+                    "grounding": grounding, "grasp_method": grasp_method, "profile": profile, "model": model,
+                    "base_url": base_url, "video": video}
+        _check_settings(settings)
+        run_dir = run_dir_option(out, Path("runs") / f"run-{scenario}-{seed}")
+        folder = RunFolder.open(run_dir, "run", force=force)
+    with folder:
+        if resume is None:
+            write_json_atomic(run_dir / RUN_SETTINGS_FILE, settings)
+        doc = run_episode(settings, Path(run_dir), resume=resume is not None, show=not json_out)
+        write_json_atomic(Path(run_dir) / EPISODE_FILE, doc)
+    if json_out:
+        print_json({**doc, "run_dir": str(run_dir)})
+        return
+    _print_human(doc)
+    console.print(str(run_dir), markup=False)
+
+
+def run_episode(settings: dict[str, Any], run_dir: Path, resume: bool = False, show: bool = True) -> dict[str, Any]:
+    """One episode for `settings` (as `run` records them) in `run_dir`; the episode document."""
+    from zerodex.cli.backends import make_backend
+    from zerodex.execution import PipelineSettings, run_single_step
+    from zerodex.sim.env import SimEnv
+    from zerodex.vlm.calllog import CallLog
+
+    t0 = time.perf_counter()
+    video_dir = run_dir / "video" if settings.get("video", True) else None
+    with err_console.status(f"building scenario {settings['scenario']!r} seed {settings['seed']}"):
+        env = SimEnv(settings["scenario"], int(settings["seed"]), views=settings.get("views"), record_video=video_dir)
+    build_s = time.perf_counter() - t0
+    backend = make_backend(settings["vlm"], model=settings.get("model"), base_url=settings.get("base_url"),
+                           call_log=CallLog(run_dir / "vlm_calls.jsonl"), truth=env.scene,
+                           profile=settings.get("profile", "default"), seed=int(settings["seed"]))
+    simulated = backend.name == "sim"
+    label = f"{SIM_LABEL} ({backend.model})" if simulated else f"{backend.name} {backend.model}"
+    status = {"s": None}
+
+    def progress(stage: str, state: str) -> None:
+        if not show:
+            return
+        if state == "start":
+            status["s"] = err_console.status(f"{stage} ...")
+            status["s"].start()
+            return
+        if status["s"] is not None:
+            status["s"].stop()
+            status["s"] = None
+        mark = {"done": "[green]done[/]", "resumed": "[cyan]resumed[/]", "failed": "[red]failed[/]"}[state]
+        err_console.print(f"{stage}: {mark}")
+
+    pipeline = PipelineSettings(grasp_method=settings.get("grasp_method", "auto"), seed=int(settings["seed"]),
+                                grounding_method=settings.get("grounding", "ours"))
+    try:
+        report = run_single_step(env, backend, run_dir, settings.get("instruction"), pipeline, resume=resume, progress=progress)
+    finally:
+        if status["s"] is not None:
+            status["s"].stop()
+    evaluation = env.evaluate()
+    env.close()
+    doc = report.to_json()
+    doc.update({
+        "scenario": settings["scenario"], "seed": int(settings["seed"]), "vlm": label, "simulated_vlm": simulated,
+        "grounding_method": settings.get("grounding", "ours"),
+        "success": bool(evaluation.get("success")) and report.completed,
+        "evaluation": _jsonable(evaluation),
+        "build_s": build_s, "wall_s_total": time.perf_counter() - t0,
+    })
+    execution = report.execution or (report.failed_value if report.failure and report.failure.stage == "execution" else None)
+    if execution is not None:
+        doc["artefacts"] = dict(execution.artefacts)
+    return doc
+
+
+def _print_human(doc: dict[str, Any]) -> None:
+    table = Table(title=escape(f"zerodex run: {doc['scenario']} seed {doc['seed']} ({doc['vlm']})"))
+    for col in ("stage", "status", "wall (s)"):
+        table.add_column(col)
+    failure = doc.get("failure")
+    for stage in ("capture", "grounding", "trajectory", "grasps", "motion", "execution", "observation"):
+        if stage in doc["stages_done"]:
+            state = "resumed" if stage in doc["resumed"] else "done"
+        elif failure and failure["stage"] == stage:
+            state = f"failed: {failure['code']}"
+        else:
+            state = "-"
+        wall = doc["wall_s"].get(stage)
+        table.add_row(stage, escape(state), "-" if wall is None else f"{wall:.1f}")
+    console.print(table)
+    if failure:
+        console.print(f"failure at {failure['stage']}: {failure['code']}: {failure['detail']}", markup=False)
+    verdict = "SUCCESS" if doc["success"] else "not achieved"
+    conditions = "; ".join(f"{c.get('description', c.get('kind'))}: {'yes' if c.get('satisfied') else 'no'}"
+                           for c in doc["evaluation"].get("conditions", []))
+    console.print(f"task {verdict} ({conditions}) [{doc['vlm']}], {doc['wall_s_total']:.0f} s", markup=False)
+    if doc.get("artefacts"):
+        console.print("video: " + ", ".join(f"{k} {v}" for k, v in doc["artefacts"].items()), markup=False)
+
+
+def _check_settings(settings: dict[str, Any]) -> None:
+    from zerodex.sim.scenarios import get_scenario
+
+    get_scenario(settings["scenario"])
+    if settings["vlm"] not in ("sim", "gemini", "openai"):
+        raise ZeroDexError(f"--vlm {settings['vlm']!r}: choose sim, gemini or openai")
+    if settings["grounding"] not in ("ours", "rgbd_stereo"):
+        raise ZeroDexError(f"--grounding {settings['grounding']!r}: choose ours or rgbd_stereo")
+    if settings["grasp_method"] not in ("template", "optimize", "auto"):
+        raise ZeroDexError(f"--grasp-method {settings['grasp_method']!r}: choose template, optimize or auto")
+    if settings["instruction"] is not None and not settings["instruction"].strip():
+        raise ZeroDexError("--instruction: empty; say the task in words or leave it out")
+
+
+def _read_settings(run_dir: Path) -> dict[str, Any]:
+    path = Path(run_dir) / RUN_SETTINGS_FILE
+    try:
+        settings = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ZeroDexError(f"--resume {run_dir}: no {RUN_SETTINGS_FILE}; name a folder `zerodex run` wrote") from None
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ZeroDexError(f"{path}: cannot read the run's settings ({exc})") from None
+    if not isinstance(settings, dict) or "scenario" not in settings or "seed" not in settings:
+        raise ZeroDexError(f"{path}: not a run settings file (needs scenario and seed)")
+    return settings
+
+
+def _jsonable(value: Any) -> Any:
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    return value
