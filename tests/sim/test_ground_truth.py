@@ -260,3 +260,33 @@ def test_condition_summaries_state_the_thresholds_evaluated():
     assert "50%" in condition_summary(toss) and "1 cm" in condition_summary(toss) and "0.05 s" in condition_summary(toss)
     (pour,) = get_scenario("pour_kettle").spec.success
     assert "35 deg" in condition_summary(pour)
+
+
+def test_the_env_report_form_of_a_history_is_accepted(wok_scene):
+    from zerodex.sim.ground_truth import evaluate_conditions
+
+    poses, t = _static_history(wok_scene)
+    up = 0.10 * ((t > 0.05) & (t < 0.3))
+    for n in _food(wok_scene):
+        poses[n] = _lift(poses[n], poses["wok"][0], up)
+    doc = {"t_s": t, "rate_hz": 100.0, "objects": poses}
+    assert evaluate_success(wok_scene.scenario.spec, wok_scene.world, doc)["success"] is True
+    assert evaluate_conditions(wok_scene.world, wok_scene.scenario.spec, wok_scene.instances, pose_history=doc)["success"] is True
+    with pytest.raises(SimError, match="needs 't_s' and 'objects'"):
+        PoseHistory.from_dict({"t_s": t})
+
+
+def test_moved_down_starts_from_the_history_or_from_where_the_scene_put_the_object():
+    from zerodex.sim.scenarios import get_scenario
+
+    scene = make_scene("hammer", 1, n_cameras=1, width=32, height=24, include_robot=False)
+    spec = scene.scenario.spec
+    assert evaluate_success(spec, scene.world)["conditions"][0]["value"] == pytest.approx(0.0, abs=1e-5)
+    T0 = scene.world.T_world_obj("peg")
+    higher = T0.copy()
+    higher[2, 3] += 0.012  # a history that starts 1.2 cm higher: the peg went down 1.2 cm since
+    doc = {"t_s": [0.0, 1.0], "objects": {"peg": [higher, T0]}}
+    result = evaluate_success(spec, scene.world, doc)
+    assert result["conditions"][0]["value"] == pytest.approx(0.012) and result["success"] is True
+    assert get_scenario("hammer").spec.success[0].needs_history is False
+    scene.close()

@@ -79,6 +79,15 @@ class PoseHistory:
         except KeyError:
             raise SimError(f"PoseHistory: no object '{name}' (recorded: {', '.join(self.T_world_obj) or 'none'})") from None
 
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> PoseHistory:
+        """From `{"t_s": (T,), "objects": {name: (T, 4, 4)}}` (extra keys such as "rate_hz" are
+        ignored): the form `SimEnv` reports as `report.sim_only["pose_history"]`."""
+        try:
+            return cls(doc["t_s"], doc["objects"])
+        except (KeyError, TypeError) as exc:
+            raise SimError(f"PoseHistory.from_dict: needs 't_s' and 'objects', got {sorted(doc) if isinstance(doc, Mapping) else type(doc).__name__}: {exc}") from None
+
     def save_npz(self, path: str | Path) -> Path:
         """Write `t_s` and one (T, 4, 4) array per object (key 'T_world_obj/<name>') atomically."""
         import io
@@ -270,19 +279,23 @@ def view_truth(world: World, camera: Camera, geom_ids: np.ndarray) -> ViewTruth:
 def evaluate_success(
     scenario_spec: ScenarioSpec,
     world: World,
-    history: PoseHistory | None = None,
+    history: PoseHistory | Mapping[str, Any] | None = None,
     instances: dict[str, list[str]] | None = None,
 ) -> dict[str, Any]:
     """Judge every success condition of `scenario_spec`; the scenario succeeds when all hold.
 
     State conditions read `world` as it is (call it at the end of an execution); history
-    conditions read `history` (None: they are not met, with the reason). instances: entry (group)
-    name -> its object names (default: read from the world's object names, as the scene names them).
+    conditions read `history` (None: they are not met, with the reason; a mapping is read with
+    `PoseHistory.from_dict`, the form of `report.sim_only["pose_history"]`). An object the
+    history lacks (a non-free one) is read from the world. instances: entry (group) name -> its
+    object names (default: read from the world's object names, as the scene names them).
     Returns {"success": bool, "conditions": [one dict per condition, in the spec's order, with
     "kind", "summary" (`condition_summary`), "description", "satisfied", "value" (the measured
     quantity: fraction, tilt, depth) and "need" (its threshold), plus the kind's details]}.
     """
     world.forward()
+    if history is not None and not isinstance(history, PoseHistory):
+        history = PoseHistory.from_dict(history)
     if instances is None:
         instances = instances_of(scenario_spec, world)
     results = [_evaluate_condition(world, cond, instances, history) for cond in scenario_spec.success]
@@ -292,9 +305,11 @@ def evaluate_success(
     }
 
 
-def evaluate_conditions(world: World, spec: ScenarioSpec, instances: dict[str, list[str]]) -> dict[str, Any]:
-    """The state conditions' check of a scene without a history: `evaluate_success(spec, world, None, instances)`."""
-    return evaluate_success(spec, world, None, instances)
+def evaluate_conditions(
+    world: World, spec: ScenarioSpec, instances: dict[str, list[str]], pose_history: PoseHistory | Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """`evaluate_success(spec, world, pose_history, instances)` in the argument order of the first scenes."""
+    return evaluate_success(spec, world, pose_history, instances)
 
 
 def condition_summary(cond: Condition) -> str:
@@ -421,7 +436,10 @@ def _left_and_returned(
         return out
     region = world.objects[container].region(cond.part)
     rim_z = float(region.box_max_obj[2])
-    T_c = history.poses(container)  # (T, 4, 4)
+    if container in history.T_world_obj:
+        T_c = history.poses(container)  # (T, 4, 4)
+    else:  # a fixed container is not recorded: it stayed where it is
+        T_c = np.repeat(world.T_world_obj(container)[None], len(history), axis=0)
     t = history.t_s
     per: dict[str, dict[str, Any]] = {}
     for n in names:
