@@ -122,17 +122,8 @@ def plan_manipulation(
         if hit is not None:
             return Infeasible(hit.reason, 0, kind, "the closed hand hits something besides the object")
 
-    stage = time.perf_counter()
-    transit = plan_transit(model, q_start, approach_q[0], start_mode, settings.transit, seed)
-    if isinstance(transit, Infeasible):
-        return transit.in_segment("transit")
-    back = None
-    if settings.return_to_start:
-        back = plan_transit(model, retreat.q_rad[-1], q_start, end_mode, settings.transit, seed)
-        if isinstance(back, Infeasible):
-            return back.in_segment("return")
-    timings["transit_ms"] = _ms(stage)
-
+    # Time the tracked segments before the transits are planned: a timed trajectory that leaves
+    # the joint limits (toppra's spline overshoots a path that hugs one) rejects the grasp now.
     stage = time.perf_counter()
     rate = settings.control_rate_hz
     share = settings.approach_speed_share
@@ -154,17 +145,38 @@ def plan_manipulation(
         if b < len(T_obj):
             held.append(("put_down", time_free_path(carry.q_rad[b - 1:], model.limits, rate), hand_closed, hand_closed,
                          carry_mode, "tracking_ik"))
-    pieces: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
-        ("transit", time_free_path(transit.q_rad, model.limits, rate), hand_open, hand_open, start_mode, transit.planner),
+    middle: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
         ("approach", time_free_path(approach_q, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
         ("close", _hold(q_grasp, settings.close_duration_s, rate), hand_open, hand_closed, closing_mode, "hold"),
         *held,
         ("release", _hold(q_release, settings.release_duration_s, rate), hand_closed, hand_open, closing_mode, "hold"),
         ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
     ]
+    for kind, timed, _, _, _, _ in middle:
+        bad = _first_limit_violation(model, timed.q_rad)
+        if bad is not None:
+            return Infeasible("joint_limit", bad[0], kind, f"the timed trajectory leaves joint{bad[1] + 1}'s range")
+    timings["timing_ms"] = _ms(stage)
+
+    stage = time.perf_counter()
+    transit = plan_transit(model, q_start, approach_q[0], start_mode, settings.transit, seed)
+    if isinstance(transit, Infeasible):
+        return transit.in_segment("transit")
+    back = None
+    if settings.return_to_start:
+        back = plan_transit(model, retreat.q_rad[-1], q_start, end_mode, settings.transit, seed)
+        if isinstance(back, Infeasible):
+            return back.in_segment("return")
+    timings["transit_ms"] = _ms(stage)
+
+    stage = time.perf_counter()
+    pieces: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
+        ("transit", time_free_path(transit.q_rad, model.limits, rate), hand_open, hand_open, start_mode, transit.planner),
+        *middle,
+    ]
     if back is not None:
         pieces.append(("return", time_free_path(back.q_rad, model.limits, rate), hand_open, hand_open, end_mode, back.planner))
-    timings["timing_ms"] = _ms(stage)
+    timings["timing_ms"] += _ms(stage)
 
     stage = time.perf_counter()
     for kind, timed, _, _, mode, _ in pieces:
@@ -186,6 +198,16 @@ def plan_manipulation(
     timings["carry_max_position_error_m"] = float(carry.position_error_m.max())
     timings["carry_max_orientation_error_rad"] = float(carry.orientation_error_rad.max())
     return MotionPlan(tuple(segments), grasp, object_name, timings)
+
+
+def _first_limit_violation(model: PlanningModel, q_rad: np.ndarray) -> tuple[int, int] | None:
+    """(sample, joint) of the first sample outside the joint ranges, or None (vectorised)."""
+    lo, hi = model.limits.lower_rad - 1e-6, model.limits.upper_rad + 1e-6
+    out = (q_rad < lo) | (q_rad > hi)
+    if not out.any():
+        return None
+    k, j = np.argwhere(out)[0]
+    return int(k), int(j)
 
 
 def _held_segment(k: int | None, binding_range: tuple[int, int] | None, n: int) -> str:

@@ -111,13 +111,23 @@ def check_path_densely(
     model: PlanningModel, q_path_rad: np.ndarray, mode: CollisionMode | None = None, step_rad: float = 0.005
 ) -> Infeasible | None:
     """None when every configuration on the piecewise-linear path (N, 7) is within limits and free,
-    checked at most `step_rad` apart on every joint; else the first failure (waypoint: segment)."""
+    checked at most `step_rad` apart on every joint; else the first failure (waypoint: segment).
+    A vertex shared by two segments, or repeated (a hold), is checked once."""
     counter = _Counter(model, model.default_mode() if mode is None else mode)
     path = np.asarray(q_path_rad, dtype=np.float64)
-    for k in range(len(path)):
-        bad = first_invalid_on_path(counter, path[k:k + 2], step_rad)
-        if bad is not None:
-            return Infeasible(bad, k, detail=f"dense check at {step_rad} rad")
+    why = counter.reason(path[0])
+    if why is not None:
+        return Infeasible(why, 0, detail=f"dense check at {step_rad} rad")
+    for k in range(len(path) - 1):
+        a, b = path[k], path[k + 1]
+        span = float(np.max(np.abs(b - a)))
+        if span <= 1e-12:
+            continue
+        n = max(1, int(math.ceil(span / step_rad)))
+        for i in range(1, n + 1):
+            why = counter.reason(a + (b - a) * (i / n))
+            if why is not None:
+                return Infeasible(why, k, detail=f"dense check at {step_rad} rad")
     return None
 
 
