@@ -1,0 +1,103 @@
+"""What the grasp stage takes from grounding and what motion takes from it: the arm prior on palm
+poses, the ranking of candidates, and the region with its fallbacks."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import trimesh
+
+from zerodex.execution.grasp_input import ArmPrior, arm_prior, grasp_problem, ranked_candidates
+from zerodex.grasp import Grasp
+from zerodex.known_objects import KnownObject
+
+
+def _palm(z_axis, x_axis, origin=(0.0, 0.0, 0.1)):
+    z = np.asarray(z_axis, float) / np.linalg.norm(z_axis)
+    x = np.asarray(x_axis, float) / np.linalg.norm(x_axis)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, origin
+    return T
+
+
+def _prior():
+    T_world_obj = np.eye(4)
+    T_world_obj[:3, 3] = [0.4, 0.0, 0.8]
+    return ArmPrior(T_world_obj, np.eye(4), table_top_z_m=0.75)
+
+
+def test_the_prior_refuses_palms_from_below_fingers_up_and_under_the_table():
+    prior = _prior()
+    assert prior.allows(_palm([0, 0, -1], [1, 0, 0]))          # from above
+    assert prior.allows(_palm([1, 0, 0], [0, 0, -1]))          # from the side, fingers down
+    assert not prior.allows(_palm([0, 0, 1], [1, 0, 0]))       # palm facing up: from below
+    assert not prior.allows(_palm([1, 0, 0], [0, 0, 1]))       # fingers pointing up
+    assert not prior.allows(_palm([0, 0, -1], [1, 0, 0], origin=(0, 0, -0.06)))  # palm under the table top
+
+
+def test_the_prior_prefers_top_down_and_fingers_pointing_away_from_the_base():
+    prior = _prior()
+    top_away = prior.score(_palm([0, 0, -1], [1, 0, 0]))
+    top_towards = prior.score(_palm([0, 0, -1], [-1, 0, 0]))
+    side = prior.score(_palm([1, 0, 0], [0, 0, -1]))
+    assert top_away == pytest.approx(1.5) and top_towards == pytest.approx(0.5)
+    assert top_away > top_towards > side
+
+
+def _grasp(score, passed=None, z=(0, 0, -1), x=(1, 0, 0)):
+    validation = None if passed is None else SimpleNamespace(passed=passed)
+    g = Grasp("box", _palm(z, x), np.zeros(6), np.zeros(6), np.full(6, 0.5), (), "template", score)
+    object.__setattr__(g, "validation", validation)
+    return g
+
+
+def test_ranking_drops_failed_grasps_and_puts_validated_passes_first():
+    gen = SimpleNamespace(grasps=(_grasp(5.0, passed=False), _grasp(1.0), _grasp(0.5, passed=True), _grasp(3.0)))
+    pairs = ranked_candidates(gen, 10)
+    scores = [g.score for _, g in pairs]
+    assert scores == [0.5, 3.0, 1.0]
+    assert [c.label for c, _ in pairs] == ["box/template/0", "box/template/1", "box/template/2"]
+    assert ranked_candidates(gen, 1)[0][1].score == 0.5
+    # with the prior, a top-down grasp outranks a sideways one of the same score
+    side, top = _grasp(1.0, z=(1, 0, 0), x=(0, 0, -1)), _grasp(1.0)
+    pairs = ranked_candidates(SimpleNamespace(grasps=(side, top)), 2, _prior())
+    assert pairs[0][1] is top
+
+
+def _box_object():
+    T = np.eye(4)
+    T[:3, 3] = [0.4, 0.0, 0.8]
+    return KnownObject("box", "box", trimesh.creation.box((0.06, 0.06, 0.1)), T)
+
+
+def test_the_region_falls_back_to_the_mesh_around_the_grasp_point_then_to_the_whole_object():
+    obj = _box_object()
+    grasp_kp = SimpleNamespace(point_world=np.array([0.43, 0.0, 0.8]))
+    grounding = SimpleNamespace(affordance=None, keypoint=lambda label: grasp_kp if label == "GRASP" else None)
+    problem = grasp_problem(grounding, obj)
+    assert problem.region_source == "grasp_point_neighbourhood"
+    assert np.all(np.linalg.norm(problem.region_points_obj - [0.03, 0.0, 0.0], axis=1) <= 0.04 + 1e-9)
+    assert np.allclose(np.linalg.norm(problem.region_normals_obj, axis=1), 1.0)
+    nothing = SimpleNamespace(affordance=None, keypoint=lambda label: None)
+    assert grasp_problem(nothing, obj).region_source == "whole_object"
+
+
+def test_the_region_comes_from_the_affordance_vote_in_the_object_frame():
+    obj = _box_object()
+    pts_world = np.array([[0.43, 0.0, 0.8], [0.43, 0.01, 0.81], [0.43, -0.01, 0.79]])
+    region = SimpleNamespace(points_world=pts_world)
+    grounding = SimpleNamespace(affordance=SimpleNamespace(region=region, object_name="box"), keypoint=lambda label: None)
+    problem = grasp_problem(grounding, obj)
+    assert problem.region_source == "affordance_region"
+    assert np.allclose(problem.region_points_obj[:, 0], 0.03, atol=1e-6)
+    assert np.allclose(problem.region_normals_obj, [1.0, 0.0, 0.0], atol=1e-6)
+    assert len(problem.object.pieces_obj) == 1
+
+
+def test_the_prior_takes_the_table_top_from_the_known_table():
+    obj = _box_object()
+    T = np.eye(4)
+    T[:3, 3] = [0, 0, 0.73]
+    table = KnownObject("table", "table", trimesh.creation.box((1.0, 1.0, 0.04)), T, fixed=True)
+    assert arm_prior(obj, [obj, table], np.eye(4)).table_top_z_m == pytest.approx(0.75)
+    assert arm_prior(obj, [obj], np.eye(4)).table_top_z_m == pytest.approx(0.75)
