@@ -2,6 +2,7 @@
 
 import json
 
+import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
@@ -35,3 +36,39 @@ def test_plan_refuses_an_empty_out_before_any_work():
     result = CliRunner().invoke(app, ["motion", "plan", "--scenario", "throw_away_trash", "--out", " ", "--json"])
     assert result.exit_code == 2
     assert "--out" in json.loads(result.stdout)["error"]["message"]
+
+
+def _write_grasps_json(path, object_name="pot"):
+    from zerodex.bench.motion_problems import scenario_problem
+    from zerodex.robot import driver_ranges_rad
+
+    problem = scenario_problem("place_pot_on_stove", 100)
+    open_hand = driver_ranges_rad()[:, 0]
+    grasps = [{"object": object_name, "label": g.label, "method": "test", "score": g.score,
+               "T_obj_palm": g.T_obj_palm.tolist(), "q_pregrasp_rad": open_hand.tolist(),
+               "q_squeeze_rad": g.hand_closed_rad.tolist(), "validation": {"passed": i % 2 == 0}}
+              for i, g in enumerate(problem.candidates)]
+    path.write_text(json.dumps({"object": object_name, "grasps": grasps}))
+
+
+
+@pytest.mark.slow
+def test_plan_takes_the_grasps_of_a_grasps_json_and_writes_a_gif(tmp_path):
+    grasps = tmp_path / "grasps.json"
+    _write_grasps_json(grasps)
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["motion", "plan", "--scenario", "place_pot_on_stove", "--seed", "100", "--out", str(out),
+                                 "--grasp", str(grasps), "--gif", "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["feasible"] and summary["grasps_from"] == str(grasps) and summary["candidates"] == 16
+    gif = Image.open(out / "replay.gif")
+    assert gif.n_frames > 10
+
+
+def test_grasps_json_for_another_object_is_a_user_error(tmp_path):
+    grasps = tmp_path / "grasps.json"
+    grasps.write_text(json.dumps({"object": "mug", "grasps": [{"T_obj_palm": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}]}))
+    result = runner.invoke(app, ["motion", "plan", "--scenario", "place_pot_on_stove", "--seed", "100", "--out",
+                                 str(tmp_path / "run"), "--grasp", str(grasps)])
+    assert result.exit_code == 2 and "mug" in result.output

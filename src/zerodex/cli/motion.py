@@ -19,6 +19,7 @@ app = typer.Typer(help="Arm-hand motion: plan a scenario's pick-and-place and pi
 
 PLAN_FILE = "plan.json"
 REPLAY_FILE = "replay.mp4"
+REPLAY_GIF_FILE = "replay.gif"
 REPLAY_FPS = 10
 CONTACT_SHEET_FILE = "contact_sheet.png"
 #: Cameras of the default rig that show the arm best in the contact sheet.
@@ -33,9 +34,13 @@ def plan_cmd(
     force: bool = typer.Option(False, "--force", help="Write into a non-empty folder another command wrote."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
     video: bool = typer.Option(False, "--video", help="Also write replay.mp4: the plan replayed kinematically at 10 frames/s."),
+    gif: bool = typer.Option(False, "--gif", help="Also write replay.gif (half size, 10 frames/s)."),
+    grasp: str | None = typer.Option(None, "--grasp", help="grasps.json of `zerodex grasp generate` for this object "
+                                                            "(default: stand-in grasps from above)."),
 ) -> None:
-    """Plan picking the scenario's target (or tool) and placing it above its destination, with
-    stand-in grasps from above; write plan.json and a contact sheet of key frames (and a replay)."""
+    """Plan picking the scenario's target (or tool) and placing it above its destination, with the
+    grasps of a grasps.json or stand-in grasps from above; write plan.json and a contact sheet of
+    key frames (and a replay)."""
     from zerodex.atomic import write_bytes_atomic, write_json_atomic
     from zerodex.bench.motion_problems import scenario_problem
     from zerodex.errors import ZeroDexError
@@ -51,8 +56,9 @@ def plan_cmd(
     try:
         scene = make_scene(scenario, seed, n_cameras=3)
         problem = scenario_problem(scenario, seed, scene=scene)
+        candidates = problem.candidates if grasp is None else candidates_from_grasps_json(Path(grasp), problem.object_name)
         model = build_planning_model(problem.known, problem.T_world_base)
-        selection = select_grasp(problem.candidates, model, problem.object_name, problem.T_world_obj_traj, problem.dt_s)
+        selection = select_grasp(candidates, model, problem.object_name, problem.T_world_obj_traj, problem.dt_s)
     except ZeroDexError as exc:
         fail(str(exc))
     summary = {
@@ -62,7 +68,8 @@ def plan_cmd(
         "destination": problem.destination,
         "feasible": selection.feasible,
         "grasp": selection.grasp.label if selection.grasp else None,
-        "candidates": len(problem.candidates),
+        "candidates": len(candidates),
+        "grasps_from": str(grasp) if grasp else "stand-in (top-down)",
         "rejected": [{"grasp": g.label, **why.to_json()} for g, why in selection.rejected],
         "select_ms": selection.select_ms,
         "wall_s": None,
@@ -78,8 +85,9 @@ def plan_cmd(
             write_json_atomic(folder / PLAN_FILE, {"summary": summary, "plan": plan.to_json()})
             sheet = _contact_sheet(scene, plan, f"{scenario} seed {seed}: {problem.object_name} with {plan.grasp.label}")
             write_bytes_atomic(folder / CONTACT_SHEET_FILE, _png(sheet))
-            if video:
-                _write_replay(scene, plan, folder / REPLAY_FILE)
+            if video or gif:
+                _write_replay(scene, plan, problem.T_world_obj_traj[0], folder / REPLAY_FILE if video else None,
+                              folder / REPLAY_GIF_FILE if gif else None)
         else:
             write_json_atomic(folder / PLAN_FILE, {"summary": summary, "plan": None})
     summary["wall_s"] = time.perf_counter() - t0
@@ -147,18 +155,54 @@ def _contact_sheet(scene, plan, title: str) -> np.ndarray:
     return contact_sheet(images, columns=3, title=title)
 
 
-def _write_replay(scene, plan, path: Path) -> None:
-    """Every 1 / REPLAY_FPS s of the plan, replayed kinematically, as an MP4 (imageio-ffmpeg)."""
+def candidates_from_grasps_json(path: Path, object_name: str) -> list:
+    """The grasps of a `zerodex grasp generate` grasps.json as motion candidates: palm pose in the
+    object frame, score, squeeze command closed, pregrasp command open (validated ones that held
+    first: their score is raised above every other's, keeping their order)."""
+    import json
+
+    from zerodex.motion import GraspCandidate
+
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        fail(f"{path}: cannot read: {exc}")
+    if not isinstance(doc, dict) or not isinstance(doc.get("grasps"), list) or not doc["grasps"]:
+        fail(f"{path}: no 'grasps' list (written by `zerodex grasp generate`)")
+    if doc.get("object") not in (None, object_name):
+        fail(f"{path}: grasps for {doc.get('object')!r}, but the scenario moves {object_name!r}")
+    entries = doc["grasps"]
+    top = max(float(g.get("score", 0.0)) for g in entries)
+    bottom = min(float(g.get("score", 0.0)) for g in entries)
+    out = []
+    for i, g in enumerate(entries):
+        try:
+            passed = bool((g.get("validation") or {}).get("passed"))
+            score = float(g.get("score", 0.0)) + ((top - bottom) + 1.0 if passed else 0.0)
+            out.append(GraspCandidate(np.asarray(g["T_obj_palm"], dtype=np.float64), score,
+                                      np.asarray(g["q_squeeze_rad"], dtype=np.float64),
+                                      np.asarray(g["q_pregrasp_rad"], dtype=np.float64),
+                                      label=str(g.get("label") or f"{g.get('method', 'grasp')}_{i}")))
+        except (KeyError, TypeError, ValueError) as exc:
+            fail(f"{path}: grasps[{i}]: {exc}")
+    return out
+
+
+def _write_replay(scene, plan, T_obj_start: np.ndarray, path: Path | None, gif_path: Path | None = None) -> None:
+    """Every 1 / REPLAY_FPS s of the plan, replayed kinematically, as an MP4 (imageio-ffmpeg)
+    and/or a half-size GIF."""
     import imageio.v2 as imageio
+
+    from zerodex.motion.plan import HOLDING_KINDS
 
     robot = scene.robot
     obj = plan.object_name
-    T_obj_start = scene.world.T_world_obj(obj)
     T_palm_obj = np.linalg.inv(plan.grasp.T_obj_palm)
     camera = [c for c in SHEET_CAMERAS if c in scene.rig.names][:1]
-    carrying = {"close", "carry", "release"}
+    carrying = HOLDING_KINDS
     T_placed = None
-    writer = imageio.get_writer(str(path), fps=REPLAY_FPS, codec="libx264", macro_block_size=8)
+    writer = imageio.get_writer(str(path), fps=REPLAY_FPS, codec="libx264", macro_block_size=8) if path else None
+    gif_frames = []
     try:
         for seg in plan.segments:
             times = np.arange(seg.t_s[0], seg.t_s[-1], 1.0 / REPLAY_FPS)
@@ -172,9 +216,24 @@ def _write_replay(scene, plan, path: Path) -> None:
                 else:
                     scene.world.set_object_pose(obj, T_obj_start if T_placed is None else T_placed)
                 view = next(iter(scene.render(cameras=camera, depth=False, segmentation=False).values()))
-                writer.append_data(view.rgb)
+                if writer is not None:
+                    writer.append_data(view.rgb)
+                if gif_path is not None:
+                    gif_frames.append(view.rgb[::2, ::2])
     finally:
-        writer.close()
+        if writer is not None:
+            writer.close()
+    if gif_path is not None and gif_frames:
+        import io
+
+        from PIL import Image
+
+        from zerodex.atomic import write_bytes_atomic
+
+        images = [Image.fromarray(f).convert("P", palette=Image.ADAPTIVE, colors=128) for f in gif_frames]
+        buf = io.BytesIO()
+        images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / REPLAY_FPS), loop=0)
+        write_bytes_atomic(gif_path, buf.getvalue())
 
 
 def _png(image: np.ndarray) -> bytes:
