@@ -9,6 +9,7 @@ from zerodex.execution.stages import STAGES, StageFailure
     ("trajectory", "missing_apply_point", "no_trajectory"),
     ("grasps", "no_grasp", "no_grasp"),
     ("motion", "collision", "motion_infeasible:collision"),
+    ("motion", "no_grasp", "no_grasp"),
     ("execution", "grasp_lost", "execution:grasp_lost"),
 ])
 def test_failure_codes_are_the_benchmark_breakdown_keys(stage, reason, code):

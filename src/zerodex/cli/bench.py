@@ -220,3 +220,4 @@ def motion(
     console.print(machine_line(machine), highlight=False)
 
 from zerodex.cli import bench_grasp as _bench_grasp  # noqa: E402,F401  (registers `zerodex bench grasp`)
+from zerodex.cli import bench_tasks as _bench_tasks  # noqa: E402,F401  (registers `zerodex bench tasks`)

@@ -20,7 +20,6 @@ from rich.table import Table
 from zerodex.cli.common import console, err_console, print_json, run_dir_option
 from zerodex.errors import ZeroDexError
 
-SIM_LABEL = "simulated VLM"
 EPISODE_FILE = "episode.json"
 RUN_SETTINGS_FILE = "run_settings.json"
 
@@ -73,58 +72,31 @@ def run(
 
 
 def run_episode(settings: dict[str, Any], run_dir: Path, resume: bool = False, show: bool = True) -> dict[str, Any]:
-    """One episode for `settings` (as `run` records them) in `run_dir`; the episode document."""
-    from zerodex.cli.backends import make_backend
-    from zerodex.execution import PipelineSettings, run_single_step
-    from zerodex.sim.env import SimEnv
-    from zerodex.vlm.calllog import CallLog
+    """One episode for `settings` (as `run` records them) in `run_dir`, with the stages shown live."""
+    from zerodex.bench.episode import run_sim_episode
 
-    t0 = time.perf_counter()
-    video_dir = run_dir / "video" if settings.get("video", True) else None
-    with err_console.status(f"building scenario {settings['scenario']!r} seed {settings['seed']}"):
-        env = SimEnv(settings["scenario"], int(settings["seed"]), views=settings.get("views"), record_video=video_dir)
-    build_s = time.perf_counter() - t0
-    backend = make_backend(settings["vlm"], model=settings.get("model"), base_url=settings.get("base_url"),
-                           call_log=CallLog(run_dir / "vlm_calls.jsonl"), truth=env.scene,
-                           profile=settings.get("profile", "default"), seed=int(settings["seed"]))
-    simulated = backend.name == "sim"
-    label = f"{SIM_LABEL} ({backend.model})" if simulated else f"{backend.name} {backend.model}"
-    status = {"s": None}
+    status: dict[str, Any] = {"s": None}
 
     def progress(stage: str, state: str) -> None:
         if not show:
             return
+        if status["s"] is not None:
+            status["s"].stop()
+            status["s"] = None
         if state == "start":
             status["s"] = err_console.status(f"{stage} ...")
             status["s"].start()
             return
-        if status["s"] is not None:
-            status["s"].stop()
-            status["s"] = None
         mark = {"done": "[green]done[/]", "resumed": "[cyan]resumed[/]", "failed": "[red]failed[/]"}[state]
         err_console.print(f"{stage}: {mark}")
 
-    pipeline = PipelineSettings(grasp_method=settings.get("grasp_method", "auto"), seed=int(settings["seed"]),
-                                grounding_method=settings.get("grounding", "ours"))
+    if show:
+        err_console.print(f"building scenario {settings['scenario']!r} seed {settings['seed']} ...")
     try:
-        report = run_single_step(env, backend, run_dir, settings.get("instruction"), pipeline, resume=resume, progress=progress)
+        return run_sim_episode(settings, run_dir, resume=resume, progress=progress)
     finally:
         if status["s"] is not None:
             status["s"].stop()
-    evaluation = env.evaluate()
-    env.close()
-    doc = report.to_json()
-    doc.update({
-        "scenario": settings["scenario"], "seed": int(settings["seed"]), "vlm": label, "simulated_vlm": simulated,
-        "grounding_method": settings.get("grounding", "ours"),
-        "success": bool(evaluation.get("success")) and report.completed,
-        "evaluation": _jsonable(evaluation),
-        "build_s": build_s, "wall_s_total": time.perf_counter() - t0,
-    })
-    execution = report.execution or (report.failed_value if report.failure and report.failure.stage == "execution" else None)
-    if execution is not None:
-        doc["artefacts"] = dict(execution.artefacts)
-    return doc
 
 
 def _print_human(doc: dict[str, Any]) -> None:
@@ -177,17 +149,3 @@ def _read_settings(run_dir: Path) -> dict[str, Any]:
     if not isinstance(settings, dict) or "scenario" not in settings or "seed" not in settings:
         raise ZeroDexError(f"{path}: not a run settings file (needs scenario and seed)")
     return settings
-
-
-def _jsonable(value: Any) -> Any:
-    import numpy as np
-
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    return value

@@ -336,9 +336,9 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             key = r["reason"].split(":")[0]
             reasons[key] = reasons.get(key, 0) + 1
         if not pairs:
-            return _Outcome(choice, summary, StageFailure("grasps", "no_grasp", "no usable grasp candidate"))
-        if validations and not any(v.passed for _, v in validations) and len(validations) >= settings.num_validate:
-            return _Outcome(choice, summary, StageFailure("grasps", "no_grasp",
+            return _Outcome(choice, summary, StageFailure("motion", "no_grasp", "no usable grasp candidate"))
+        if validations and len(validations) >= settings.num_validate:
+            return _Outcome(choice, summary, StageFailure("motion", "no_grasp",
                                                           f"{len(validations)} arm-feasible grasps failed validation"))
         reason = max(reasons, key=reasons.get) if reasons else "no_candidates"
         return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} grasps rejected: {reasons}"))

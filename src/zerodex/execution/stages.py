@@ -3,6 +3,8 @@
 A failure is a value the closed loop acts on (retry, replan), not an exception: `StageFailure`
 names the stage and a stable code (`grounding`, `no_trajectory`, `no_grasp`,
 `motion_infeasible:<reason>`, `execution:<reason>`), the task benchmark's failure breakdown.
+Grasps are validated in physics inside the motion stage (only the arm-feasible ones); when none
+passes, that stage fails with reason and code `no_grasp`.
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ class StageFailure:
     @property
     def code(self) -> str:
         """The failure's key in the task benchmark's breakdown."""
+        if self.reason == "no_grasp":  # also from the motion stage: arm-feasible grasps, none validated
+            return "no_grasp"
         base = FAILURE_CODES[self.stage]
         if self.stage in ("motion", "execution"):
             return f"{base}:{self.reason}"

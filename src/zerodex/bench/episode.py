@@ -1,0 +1,94 @@
+"""One simulated episode of the single-step pipeline, judged by the simulator: what `zerodex run`
+and `zerodex bench tasks` both run.
+
+The pipeline (zerodex.execution) never sees simulator truth; here the scenario's success
+conditions are evaluated after it, and the episode's outcome gets one failure key of the task
+benchmark's breakdown: the pipeline's failure code (`grounding`, `no_trajectory`, `no_grasp`,
+`motion_infeasible:<reason>`, `execution:<reason>`) or `condition_not_met` when every stage ran
+but the task is not done.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+SIM_LABEL = "simulated VLM"
+SINGLE_STEP_SCENARIOS = ("throw_away_trash", "place_pot_on_stove", "cluttered_precise_pick_place", "broom_clean",
+                         "pour_kettle", "wok_toss", "hammer")
+"""The single-step scenarios of the task benchmark (the issue's five, plus the wok_toss and hammer tasks)."""
+
+
+def run_sim_episode(
+    settings: dict[str, Any],
+    run_dir: str | Path,
+    resume: bool = False,
+    progress: Callable[[str, str], None] | None = None,
+) -> dict[str, Any]:
+    """One episode for `settings` (keys: scenario, seed, and optionally instruction, vlm, views,
+    grounding, grasp_method, profile, model, base_url, video) in `run_dir`; the episode document
+    (the pipeline's report, the simulator's evaluation, `success`, `failure_key`, timings)."""
+    from zerodex.execution import PipelineSettings, run_single_step
+    from zerodex.sim.env import SimEnv
+    from zerodex.vlm.calllog import CallLog
+
+    run_dir = Path(run_dir)
+    t0 = time.perf_counter()
+    video_dir = run_dir / "video" if settings.get("video", False) else None
+    env = SimEnv(settings["scenario"], int(settings["seed"]), views=settings.get("views"), record_video=video_dir)
+    build_s = time.perf_counter() - t0
+    backend = _backend(settings, env, CallLog(run_dir / "vlm_calls.jsonl"))
+    simulated = backend.name == "sim"
+    label = f"{SIM_LABEL} ({backend.model})" if simulated else f"{backend.name} {backend.model}"
+    pipeline = PipelineSettings(grasp_method=settings.get("grasp_method", "auto"), seed=int(settings["seed"]),
+                                grounding_method=settings.get("grounding", "ours"))
+    try:
+        report = run_single_step(env, backend, run_dir, settings.get("instruction"), pipeline, resume=resume, progress=progress)
+        evaluation = env.evaluate()
+    finally:
+        env.close()
+    success = bool(evaluation.get("success")) and report.completed
+    if report.failure is not None:
+        failure_key = report.failure.code
+    else:
+        failure_key = None if success else "condition_not_met"
+    doc = report.to_json()
+    doc.update({
+        "scenario": settings["scenario"], "seed": int(settings["seed"]), "vlm": label, "simulated_vlm": simulated,
+        "grounding_method": settings.get("grounding", "ours"), "views": settings.get("views"),
+        "success": success, "failure_key": failure_key, "evaluation": jsonable(evaluation),
+        "build_s": build_s, "wall_s_total": time.perf_counter() - t0,
+    })
+    execution = report.execution
+    if execution is None and report.failure is not None and report.failure.stage == "execution":
+        execution = report.failed_value
+    if execution is not None:
+        doc["artefacts"] = dict(execution.artefacts)
+        doc["execution_sim_only"] = jsonable({k: v for k, v in execution.sim_only.items() if k != "pose_history"})
+    return doc
+
+
+def _backend(settings: dict[str, Any], env: Any, call_log: Any) -> Any:
+    from zerodex.vlm.factory import make_backend
+
+    if settings.get("vlm", "sim") == "sim":
+        import zerodex.sim.sim_vlm  # noqa: F401  (registers the simulated VLM)
+    return make_backend(settings.get("vlm", "sim"), model=settings.get("model"), base_url=settings.get("base_url"),
+                        call_log=call_log, truth=env.scene, profile=settings.get("profile", "default"),
+                        seed=int(settings["seed"]))
+
+
+def jsonable(value: Any) -> Any:
+    """`value` with numpy arrays and scalars turned into lists and Python numbers."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    return value
