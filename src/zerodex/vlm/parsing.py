@@ -70,8 +70,9 @@ def extract_json(text: str) -> tuple[Any, str | None]:
             value = _strict_value(span)
             if value is not None:
                 found.append(value[0])
-        if not found:
-            found = [v for v in (_repair(span) for span in spans) if v is not None]
+        if not any(_answer_shaped(v) for v in found):
+            # nothing answer-shaped parsed strictly (a '[...]' inside a broken object did): repair
+            found += [v for v in (_repair(span) for span in spans) if v is not None]
         if found:
             return next((v for v in found if _answer_shaped(v)), found[0]), None
     return None, "no JSON object found in the answer"

@@ -124,6 +124,9 @@ def _targets_text(targets: tuple[PointTarget, ...]) -> str:
 def _kind_fields(
     query: VLMQuery, adapter: CoordinateAdapter | None = None, image_size_px: tuple[int, int] | None = None
 ) -> dict[str, str]:
+    own = getattr(query, "prompt_fields", None)
+    if callable(own):  # queries defined beside this module (zerodex.vlm.long_horizon) render their own fields
+        return own()
     if isinstance(query, RolesPlanQuery):
         return {"recipes": ", ".join(query.recipes) if query.recipes else "(none known; use null)"}
     if isinstance(query, ReferencePointsQuery):

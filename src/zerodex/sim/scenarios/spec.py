@@ -168,6 +168,30 @@ class Condition(_Strict):
         return self.kind in HISTORY_KINDS
 
 
+class SubtaskSpec(_Strict):
+    """One subtask of a long scenario, as a single-step task of its own: its instruction, mode and
+    skill, its roles and evaluation targets (as a scenario's, `grasp` naming the one object it
+    moves) and the success conditions that say it is achieved. `ScenarioSpec.subtask_spec(i)`
+    turns it into a single-step spec over the same objects."""
+
+    instruction: str = Field(min_length=1)
+    mode: Literal["pick", "tool"]
+    skill: str | None = None
+    roles: dict[str, str]
+    targets: dict[str, TargetSpec]
+    success: list[Condition] = Field(min_length=1)
+
+
+class PerturbationSpec(_Strict):
+    """The scene changes a long scenario opts into (`zerodex.sim.perturbation`): which kinds,
+    how many events per episode, and the reserve objects a person may bring in (they start off
+    the table, on the floor out of every camera's view)."""
+
+    kinds: list[Literal["move_placed", "add_object", "remove_object"]] = Field(min_length=1)
+    events: int = Field(default=1, ge=0)
+    reserve: list[str] = Field(default_factory=list)
+
+
 class ScenarioSpec(_Strict):
     """A whole scenario file. `description` documents the randomizations and the success condition.
 
@@ -181,6 +205,8 @@ class ScenarioSpec(_Strict):
     skill: str | None = None
     instructions: list[str]
     steps: list[str] = Field(default_factory=list)
+    subtasks: list[SubtaskSpec] = Field(default_factory=list)
+    perturbation: PerturbationSpec | None = None
     objects: list[ObjectEntry]
     distractors: Distractors = Field(default_factory=Distractors)
     roles: dict[str, str]
@@ -217,6 +243,22 @@ class ScenarioSpec(_Strict):
             if o.hold is not None and o.count != 1:
                 raise ValueError(f"object '{o.name}': a held object must be a single instance")
             placed[o.name] = o
+        if self.subtasks and [t.instruction for t in self.subtasks] != self.steps:
+            raise ValueError("steps must list the subtasks' instructions, in order")
+        for i, t in enumerate(self.subtasks):
+            for role, obj in t.roles.items():
+                if role not in ROLES or not _names_object(obj, known):
+                    raise ValueError(f"subtasks[{i}]: role {role!r} -> {obj!r} is not a known role and object")
+            for tname, tgt in t.targets.items():
+                if not all(_names_object(o, known) for o in tgt.objects):
+                    raise ValueError(f"subtasks[{i}]: target {tname!r} names an unknown object")
+            for c in t.success:
+                if not all(_names_object(o, known) for o in [*c.objects, *([c.region_of] if c.region_of else [])]):
+                    raise ValueError(f"subtasks[{i}]: a success condition names an unknown object")
+        if self.perturbation is not None:
+            for r in self.perturbation.reserve:
+                if not _names_object(r, known):
+                    raise ValueError(f"perturbation.reserve names unknown object {r!r}")
         if not self.success:
             raise ValueError("success must list at least one condition")
         for i, c in enumerate(self.success):
@@ -224,6 +266,15 @@ class ScenarioSpec(_Strict):
                 if not _names_object(o, known):
                     raise ValueError(f"success[{i}] names unknown object {o!r}")
         return self
+
+
+def subtask_spec(spec: ScenarioSpec, index: int) -> ScenarioSpec:
+    """Subtask `index` of a long scenario as a single-step spec over the same objects (same name,
+    objects and distractors; the subtask's mode, skill, roles, targets and success)."""
+    t = spec.subtasks[index]
+    return spec.model_copy(update={"mode": t.mode, "skill": t.skill, "roles": dict(t.roles), "targets": dict(t.targets),
+                                   "success": list(t.success), "instructions": [t.instruction], "steps": [],
+                                   "subtasks": [], "perturbation": None})
 
 
 def _names_object(name: str, groups: set[str]) -> bool:

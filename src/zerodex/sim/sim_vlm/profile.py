@@ -67,6 +67,19 @@ class PlanErrors(_Frozen):
     wrong_best_view_probability: float = Field(0.0, ge=0.0, le=1.0, description="name a uniformly drawn other view as best")
 
 
+class LongHorizonErrors(_Frozen):
+    """Injected mistakes of the closed loop's plan and verification answers (`sim_vlm.long_horizon`)."""
+
+    false_success_probability: float = Field(
+        0.0, ge=0.0, le=1.0, description="a failed attempt judged 'succeeded' (per verification)"
+    )
+    false_failure_probability: float = Field(
+        0.0, ge=0.0, le=1.0, description="a successful attempt judged 'failed' (per verification)"
+    )
+    missing_step_probability: float = Field(0.0, ge=0.0, le=1.0, description="the plan leaves out one subtask")
+    wrong_order_probability: float = Field(0.0, ge=0.0, le=1.0, description="the plan swaps two neighbouring subtasks")
+
+
 class LatencyModel(_Frozen):
     """Simulated answer time, so that orchestration (concurrency, caps) can be timed; off by default."""
 
@@ -86,6 +99,7 @@ class NoiseProfile(_Frozen):
     box: BoxNoise = BoxNoise()
     ray_vote: RayVoteModel = RayVoteModel()
     plan: PlanErrors = PlanErrors()
+    long_horizon: LongHorizonErrors = LongHorizonErrors()
     latency: LatencyModel = LatencyModel()
 
     def point_sigma_px(self, width: int, height: int) -> float:
