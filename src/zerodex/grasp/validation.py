@@ -12,6 +12,7 @@ squeeze. The test stops at the first failing direction and names it.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -247,13 +248,18 @@ def _wrench(axis: str, force: float, torque: float) -> np.ndarray:
 
 def _displacement(scene: GraspScene) -> tuple[float, float]:
     """Translation (m) and rotation angle (deg) of the object from the identity (its reset pose);
-    NaN positions (a diverged simulation) count as infinitely far."""
-    T = scene.object_pose()
-    if not np.all(np.isfinite(T)):
+    NaN positions (a diverged simulation) count as infinitely far.
+
+    Read from the body's position and unit quaternion (angle = 2 atan2(|xyz|, |w|), the same angle
+    as from the rotation matrix's trace) with scalar math: it runs every 0.1 s of every load, and
+    numpy's small-array calls cost more than the arithmetic."""
+    b = scene.object_body
+    x, y, z = scene.data.xpos[b]
+    w, qx, qy, qz = scene.data.xquat[b]
+    if not math.isfinite(x + y + z + w + qx + qy + qz):  # a NaN or inf anywhere makes the sum non-finite
         return float("inf"), float("inf")
-    trans = float(np.linalg.norm(T[:3, 3]))
-    cos = np.clip((np.trace(T[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)
-    return trans, float(np.degrees(np.arccos(cos)))
+    trans = math.sqrt(x * x + y * y + z * z)
+    return trans, math.degrees(2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(w)))
 
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
