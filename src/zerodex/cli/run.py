@@ -25,7 +25,7 @@ RUN_SETTINGS_FILE = "run_settings.json"
 
 
 def run(
-    scenario: str | None = typer.Option(None, "--scenario", help="Simulated scenario (zerodex sim list); needed unless --resume."),
+    scenario: str | None = typer.Option(None, "--scenario", help="Simulated scenario (zerodex sim list; default: the embedded default scene)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Scene seed (and the simulated VLM's noise seed)."),
     instruction: str | None = typer.Option(None, "--instruction", help="Task in words (default: the scenario's)."),
     vlm: str = typer.Option("sim", "--vlm", help="sim, gemini or openai."),
@@ -52,7 +52,9 @@ def run(
         folder = RunFolder.resume(resume, "run")
     else:
         if scenario is None:
-            raise ZeroDexError("--scenario: name a scenario (zerodex sim list), or --resume a run directory")
+            from zerodex.sim.scenarios import DEFAULT_SCENARIO
+
+            scenario = DEFAULT_SCENARIO
         settings = {"scenario": scenario, "seed": seed, "instruction": instruction, "vlm": vlm, "views": views,
                     "grounding": grounding, "grasp_method": grasp_method, "profile": profile, "model": model,
                     "base_url": base_url, "video": video}
