@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from zerodex.actions import ActionStore, NoTrajectory, ObjectTrajectory, object_trajectory
 from zerodex.grounding import GroundingResult, KeypointResult
@@ -62,3 +63,21 @@ def test_tool_mode_with_the_builtins_and_one_point_holds_at_the_end():
     traj = object_trajectory(g, _scene("kettle"))
     assert traj.kind == "pour" and not traj.release_at_end and traj.binding_range[1] == traj.n_samples
     assert any("one scene point" in n for n in traj.notes)
+
+
+def test_release_and_pour_points_rise_above_the_object_under_them():
+    import numpy as np
+    import trimesh
+
+    from zerodex.actions.from_grounding import _above_objects, release_floor_z
+    from zerodex.known_objects import KnownObject
+
+    T = np.eye(4)
+    T[:3, 3] = [0.2, 0.1, 0.80]
+    bin_ = KnownObject("bin", "trash_bin", trimesh.creation.box((0.2, 0.2, 0.1)), T)  # top at z 0.85
+    inside = np.array([0.2, 0.1, 0.78])
+    beside = np.array([0.6, 0.1, 0.78])
+    assert release_floor_z(inside, [bin_]) == pytest.approx(0.85)
+    assert release_floor_z(beside, [bin_]) == pytest.approx(0.78)
+    assert _above_objects(inside, [bin_], 0.03)[2] == pytest.approx(0.88)
+    assert _above_objects(beside, [bin_], 0.03)[2] == pytest.approx(0.78)

@@ -19,6 +19,11 @@ from zerodex.known_objects import KnownObject
 
 #: Labels of the plan steps whose points can end a tool's skill (the terminal point).
 TERMINAL_LABELS = ("WAYPOINT", "APPLY_ACTION")
+#: Skills whose tool must stay clear of the object under the grounded point, and by how much (m):
+#: a pour's spout goes over the cup's rim, not into it. The grounded point (the opening's centre)
+#: is raised to that object's top plus this clearance. Skills that touch their target (sweep,
+#: hammer) are not listed.
+CLEAR_ABOVE_TARGET_M = {"pour": 0.03}
 
 
 def object_trajectory(
@@ -69,6 +74,10 @@ def object_trajectory(
         return NoTrajectory("missing_point:terminal", f"tool mode: the plan's terminal {later[0][0]} point was not grounded")
     if X_term is None and action.single_anchor is None:
         return NoTrajectory("missing_point:terminal", f"action {action.name!r} needs a terminal point after APPLY_ACTION; the plan has none")
+    clearance = CLEAR_ABOVE_TARGET_M.get(action.category)
+    if clearance is not None:
+        X_app = _above_objects(X_app, others, clearance)
+        X_term = None if X_term is None else _above_objects(X_term, others, clearance)
     last_label = grounding.plan.plan[-1].label if grounding.plan.plan else "RELEASE"
     return tool_use_trajectory(action, X_app, X_term, obj, others, put_down=last_label == "RELEASE", speed_m_s=speed_m_s)
 
@@ -78,12 +87,19 @@ def release_floor_z(place_world: np.ndarray, others: Sequence[KnownObject]) -> f
     point's, or the top of any known object under it when that is higher. The planner sees each
     known object as its convex hull, so a bin or a bowl is solid to it: the object is released
     above the rim and falls in, rather than being lowered into a hull the hand cannot enter."""
-    z = float(place_world[2])
-    for other in others:
-        lo, hi = object_bounds_world(other)
-        if lo[0] <= place_world[0] <= hi[0] and lo[1] <= place_world[1] <= hi[1]:
-            z = max(z, float(hi[2]))
-    return z
+    tops = [float(hi[2]) for lo, hi in (object_bounds_world(o) for o in others)
+            if lo[0] <= place_world[0] <= hi[0] and lo[1] <= place_world[1] <= hi[1]]
+    return max([float(place_world[2]), *tops])
+
+
+def _above_objects(point_world: np.ndarray, others: Sequence[KnownObject], clearance_m: float) -> np.ndarray:
+    """`point_world` raised to `clearance_m` above the top of any known object under it."""
+    out = np.array(point_world, dtype=np.float64)
+    tops = [float(hi[2]) for lo, hi in (object_bounds_world(o) for o in others)
+            if lo[0] <= out[0] <= hi[0] and lo[1] <= out[1] <= hi[1]]
+    if tops:
+        out[2] = max(out[2], max(tops) + clearance_m)
+    return out
 
 
 def _retrieve(store: ActionStore, recipe: str | None, tool_category: str) -> AtomicAction | NoTrajectory:
