@@ -159,7 +159,7 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
 
     # Tool trajectories (parametric skills, binding in the middle), over the scene's 16 candidates.
     for skill in TOOL_SKILLS:
-        tool = tool_trajectory(obj_known, skill, float(table_top))
+        tool = tool_trajectory(obj_known, skill, float(table_top_z))
         t0, c0 = time.perf_counter(), time.process_time()
         sel_t = select_grasp(problem.candidates, model, problem.object_name, tool.T_world_obj_traj, tool.dt_s,
                              binding_range=tool.binding_range)
