@@ -55,9 +55,8 @@ def test_reports_cover_every_camera_and_image(rendered, clean_result):
 
 @pytest.mark.slow
 def test_blurred_noisy_renders_with_half_pixel_corner_noise_meet_the_goals(rendered):
-    import cv2  # noqa: F401
-
-    truth, placements, spec, _ = rendered
+    truth, _, spec, _ = rendered
+    placements = default_placements(20)  # with noise, 8 placements leave the far cameras ~1 cm off; 20 is a real calibration's count
     images = render_board_images(truth, placements, blur_sigma_px=0.8, noise_sigma=2.0, seed=100)
     target = CharucoTarget.from_spec(spec)
     dets, sizes, frames = detect_images(images, target)

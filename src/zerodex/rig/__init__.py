@@ -12,7 +12,19 @@ from zerodex.rig.calibrate import (
     detect_images,
     load_calibration_images,
 )
+from zerodex.rig.calibration_report import detection_picture, report_markdown, write_calibration_report
 from zerodex.rig.errors import RigCalibrationError
+from zerodex.rig.formats import (
+    load_kalibr,
+    load_multical,
+    rig_from_kalibr,
+    rig_from_multical,
+    rig_to_kalibr,
+    rig_to_multical,
+    save_kalibr,
+    save_multical,
+)
+from zerodex.rig.hand_eye import Registration, T_base_flange, board_pose_in_world, register_robot
 
 __all__ = [
     "BoardDetection",
@@ -24,7 +36,22 @@ __all__ = [
     "CharucoTarget",
     "ImageReport",
     "Observation",
+    "Registration",
     "RigCalibrationError",
+    "T_base_flange",
+    "board_pose_in_world",
+    "detection_picture",
+    "load_kalibr",
+    "load_multical",
+    "register_robot",
+    "report_markdown",
+    "rig_from_kalibr",
+    "rig_from_multical",
+    "rig_to_kalibr",
+    "rig_to_multical",
+    "save_kalibr",
+    "save_multical",
+    "write_calibration_report",
     "WorldPlacement",
     "board_to_toml",
     "bundle_adjust",
