@@ -151,3 +151,20 @@ def test_a_capture_without_simulator_ground_truth_is_refused(pick_scene, pick_ca
     edited = Capture(saved.rig, images, instruction=saved.instruction, scene=saved.scene)
     with pytest.raises(MissingGroundTruthError, match="cannot recover the simulator ground truth.*does not match"):
         SimulatedVLM(edited)
+
+
+@pytest.mark.parametrize(
+    "scenario, tool, target, apply_part",
+    [("hammer", "hammer", "peg", "top"), ("wok_toss", "wok", "food", "body")],
+)
+def test_the_tool_scenarios_plan_grasps_the_handle_and_acts_with_their_skill(scenario, tool, target, apply_part):
+    from zerodex.sim.scene import make_scene
+    from zerodex.sim.sim_vlm.from_world import truth_from_source
+    from zerodex.sim.sim_vlm.plans import plan_steps
+
+    scene = make_scene(scenario, 0, n_cameras=2, width=160, height=120, include_robot=False)
+    task = truth_from_source(scene).task
+    scene.close()
+    assert (task.mode, task.recipe, task.tool, task.target, task.tip_part) == ("tool", scenario, tool, target, "functional_tip")
+    steps = [(s.label, s.object_name, s.part_name) for s in plan_steps(task)]
+    assert steps == [("GRASP", tool, "grasp"), ("APPLY_ACTION", target, apply_part), ("HOLD", target, apply_part)]
