@@ -70,11 +70,18 @@ def extract_json(text: str) -> tuple[Any, str | None]:
             value = _strict_value(span)
             if value is not None:
                 found.append(value[0])
-        if not any(_answer_shaped(v) for v in found):
-            # nothing answer-shaped parsed strictly (a '[...]' inside a broken object did): repair
-            found += [v for v in (_repair(span) for span in spans) if v is not None]
+        if found and _answer_shaped(found[0]) and _strict_value(spans[0]) is not None:
+            return found[0], None
+        # the earliest span did not parse strictly (a broken object whose inner '[...]' did):
+        # each span strict or repaired, in order, the first answer-shaped one wins
+        ordered = [v for v in ((_strict_value(sp) or (_repair(sp),))[0] for sp in spans) if v is not None]
+        shaped = [v for v in ordered if _answer_shaped(v)]
+        if shaped:
+            return shaped[0], None
         if found:
-            return next((v for v in found if _answer_shaped(v)), found[0]), None
+            return found[0], None
+        if ordered:
+            return ordered[0], None
     return None, "no JSON object found in the answer"
 
 
