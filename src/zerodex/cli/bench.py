@@ -221,3 +221,4 @@ def motion(
 
 from zerodex.cli import bench_grasp as _bench_grasp  # noqa: E402,F401  (registers `zerodex bench grasp`)
 from zerodex.cli import bench_tasks as _bench_tasks  # noqa: E402,F401  (registers `zerodex bench tasks`)
+from zerodex.cli import bench_long_horizon as _bench_long_horizon  # noqa: E402,F401  (registers `zerodex bench long-horizon`)
