@@ -122,3 +122,75 @@ def test_rtu_frames_over_tcp_reach_the_same_registers():
         hand.connect()
         hand.command_units(np.array([900] * 6))
         assert emu.writes[-1] == (REG_ANGLE_SET, [900] * 6)
+
+
+def test_modbus_rtu_through_pyserial_reaches_the_registers():
+    """The serial client (pyserial's socket:// URL, as for an RS485-to-Ethernet serial server) to the
+    emulator speaking RTU frames: the serial client's framing, CRC and timing code paths."""
+    with InspireEmulator(framer="rtu", object_at_units={2: 600}) as emu:
+        hand = InspireHand.modbus_rtu(f"socket://127.0.0.1:{emu.port}", 115200)
+        hand.connect(speed_units=1000)
+        hand.command_units(np.array([0] * 6))
+        assert emu.writes[-1] == (REG_ANGLE_SET, [0] * 6)
+        for _ in range(12):
+            reading = hand.reading()
+        assert reading.angles_units[2] == 600 and reading.status[2] == 3 and reading.stalled
+        emu.inject_error(4, 1)
+        with pytest.raises(HandFaultError, match="thumb_bend: over_temperature"):
+            hand.check()
+        hand.close()
+
+
+def test_modbus_rtu_on_a_pseudo_terminal():
+    """A real tty: the driver opens the slave side of a pty pair; a relay thread carries the bytes
+    between its master side and the emulator (RTU frames), as a USB-RS485 adapter carries them to the hand."""
+    import os
+    import pty
+    import select
+    import socket
+    import threading
+    import tty
+
+    with InspireEmulator(framer="rtu") as emu:
+        master, slave = pty.openpty()
+        tty.setraw(slave)
+        link = socket.create_connection(("127.0.0.1", emu.port))
+        done = threading.Event()
+
+        def relay() -> None:
+            while not done.is_set():
+                ready, _, _ = select.select([master, link], [], [], 0.05)
+                if master in ready:
+                    link.sendall(os.read(master, 4096))
+                if link in ready:
+                    data = link.recv(4096)
+                    if not data:
+                        return
+                    os.write(master, data)
+
+        thread = threading.Thread(target=relay, daemon=True)
+        thread.start()
+        try:
+            hand = InspireHand.modbus_rtu(os.ttyname(slave), 115200)
+            assert "/dev/pts/" in hand.where
+            hand.connect(speed_units=1000)
+            hand.command_units(np.array([500] * 6))
+            for _ in range(8):
+                reading = hand.reading()
+            np.testing.assert_array_equal(reading.angles_units, [500] * 6)
+            assert (REG_SPEED_SET, [1000] * 6) in emu.writes
+            hand.close()
+        finally:
+            done.set()
+            thread.join(2)
+            link.close()
+            os.close(master)
+            os.close(slave)
+
+
+def test_a_missing_serial_port_is_a_hand_error(tmp_path):
+    hand = InspireHand.modbus_rtu(str(tmp_path / "ttyUSB9"), 115200)
+    with pytest.raises(HandError, match="cannot open the serial port"):
+        hand.connect()
+    with pytest.raises(HandError, match="parity"):
+        InspireHand.modbus_rtu("/dev/ttyUSB0", parity="X")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -46,19 +47,14 @@ def replay(
     """Check a motion plan against the safety limits and stream it to the robot (or dry)."""
     from zerodex.atomic import write_json_atomic, write_text_atomic
     from zerodex.rig.driver_errors import DriverError
-    from zerodex.rig.drivers.driver import RobotDriver
-    from zerodex.rig.safety import SafetyGuard, SafetyLimits, WorkspaceBox, slowed_to_caps
+    from zerodex.rig.safety import slowed_to_caps
     from zerodex.robot import HOME_QPOS_ARM
     from zerodex.run_folder import RunFolder
 
-    if not dry_run:
-        if not robot_ip:
-            fail("a real replay needs --robot-ip (or pass --dry-run)")
-        if bool(hand_ip) == bool(hand_port):
-            fail("a real replay needs exactly one of --hand-ip (Modbus TCP) and --hand-port (Modbus RTU)")
+    check_driver_options(dry_run, robot_ip, hand_ip, hand_port, "replay")
     plan = load_plan(plan_path)
-    box = parse_workspace(workspace) if workspace else WorkspaceBox()
-    limits = SafetyLimits(workspace=box, joint_speed_cap_rad_s=(speed_cap,) * 7)
+    limits = safety_limits(speed_cap, workspace)
+    box = limits.workspace
     trajectory = plan.robot_trajectory()
     slowed = 1.0
     if slow_to_cap:
@@ -69,11 +65,9 @@ def replay(
         if not json_out:
             err_console.print(line, markup=False, highlight=False)
 
-    if dry_run:
-        q_start = np.asarray(HOME_QPOS_ARM) if from_home else trajectory.q_arm_rad[0]
-        driver = RobotDriver.dry_run(q_start, SafetyGuard(limits, dry_run=True), echo=echo, rate_hz=rate_hz)
-    else:
-        driver = _real_driver(robot_ip, hand_ip, hand_port, hand_baud, limits, rate_hz, collision_sensitivity, yes)
+    q_start = np.asarray(HOME_QPOS_ARM) if from_home else trajectory.q_arm_rad[0]
+    driver = make_driver(DriverOptions(dry_run, robot_ip, hand_ip, hand_port, hand_baud, rate_hz, collision_sensitivity, yes),
+                         limits, q_start, echo)
     summary: dict[str, object] = {
         "plan": str(plan_path), "dry_run": dry_run, "object": plan.object_name, "segments": [s.kind for s in plan.segments],
         "plan_duration_s": plan.duration_s, "slowed_by": slowed, "rate_hz": rate_hz,
@@ -162,27 +156,65 @@ def parse_workspace(text: str):
     return WorkspaceBox(lo_m=tuple(v[:3]), hi_m=tuple(v[3:]))
 
 
-def _real_driver(robot_ip, hand_ip, hand_port, hand_baud, limits, rate_hz, collision_sensitivity, yes):
+@dataclass(frozen=True)
+class DriverOptions:
+    """The driver connection options `zerodex robot replay` and `zerodex run --robot real` share."""
+
+    dry_run: bool
+    robot_ip: str | None = None
+    hand_ip: str | None = None
+    hand_port: str | None = None
+    hand_baud: int = 115200
+    rate_hz: float = 100.0
+    collision_sensitivity: int = 3
+    yes: bool = False
+
+
+def check_driver_options(dry_run: bool, robot_ip: str | None, hand_ip: str | None, hand_port: str | None, what: str) -> None:
+    """A real (not dry) run needs the arm's address and exactly one of the hand's."""
+    if dry_run:
+        return
+    if not robot_ip:
+        fail(f"a real {what} needs --robot-ip (or pass --dry-run)")
+    if bool(hand_ip) == bool(hand_port):
+        fail(f"a real {what} needs exactly one of --hand-ip (Modbus TCP) and --hand-port (Modbus RTU)")
+
+
+def safety_limits(speed_cap: float, workspace: str | None):
+    """SafetyLimits from --max-joint-speed and --workspace."""
+    from zerodex.rig.safety import SafetyLimits, WorkspaceBox
+
+    box = parse_workspace(workspace) if workspace else WorkspaceBox()
+    return SafetyLimits(workspace=box, joint_speed_cap_rad_s=(speed_cap,) * 7)
+
+
+def make_driver(opts: DriverOptions, limits, q_start_rad, echo):
+    """The RobotDriver of `opts`: recording stand-ins starting at `q_start_rad` on a simulated clock
+    (dry run, `echo(line)` prints what would be sent), or the xArm and the Inspire hand with a
+    confirmation before the first motion (`--yes` answers it)."""
     from zerodex.rig.drivers.arm_xarm import XArmArm, XArmSettings
     from zerodex.rig.drivers.driver import RobotDriver
     from zerodex.rig.drivers.hand_inspire import MODBUS_TCP_PORT, InspireHand
     from zerodex.rig.safety import SafetyGuard
 
-    settings = XArmSettings(collision_sensitivity=collision_sensitivity, tcp_boundary_mm=limits.workspace.tcp_boundary_mm(),
+    if opts.dry_run:
+        return RobotDriver.dry_run(np.asarray(q_start_rad, dtype=np.float64), SafetyGuard(limits, dry_run=True), echo=echo,
+                                   rate_hz=opts.rate_hz)
+    settings = XArmSettings(collision_sensitivity=opts.collision_sensitivity, tcp_boundary_mm=limits.workspace.tcp_boundary_mm(),
                             reduced_joint_speed_rad_s=max(limits.joint_speed_cap_rad_s))
-    arm = XArmArm(robot_ip, settings)
-    if hand_ip:
-        host, _, port = hand_ip.partition(":")
+    arm = XArmArm(opts.robot_ip, settings)
+    if opts.hand_ip:
+        host, _, port = opts.hand_ip.partition(":")
         hand = InspireHand.modbus_tcp(host, int(port) if port else MODBUS_TCP_PORT)
     else:
-        hand = InspireHand.modbus_rtu(hand_port, hand_baud)
+        hand = InspireHand.modbus_rtu(opts.hand_port, opts.hand_baud)
 
     def confirm(message: str) -> bool:
-        if yes:
+        if opts.yes:
             return True
         return typer.confirm(f"The robot will move: {message}", default=False, err=True)
 
-    return RobotDriver(arm, hand, SafetyGuard(limits, confirm=confirm), rate_hz=rate_hz)
+    return RobotDriver(arm, hand, SafetyGuard(limits, confirm=confirm), rate_hz=opts.rate_hz)
 
 
 def _write_report(folder, summary, driver, write_json_atomic, write_text_atomic) -> None:

@@ -118,12 +118,19 @@ class InspireHand:
                    f"Inspire hand {host}:{port}" + (" (RTU over TCP)" if rtu_framing else ""))
 
     @classmethod
-    def modbus_rtu(cls, port: str, baudrate: int = 115200, device_id: int = 1, timeout_s: float = 1.0) -> InspireHand:
-        """Modbus RTU on a serial line (e.g. /dev/ttyUSB0 through an RS485 adapter); needs pyserial."""
+    def modbus_rtu(cls, port: str, baudrate: int = 115200, device_id: int = 1, timeout_s: float = 1.0,
+                   parity: str = "N", stopbits: int = 1) -> InspireHand:
+        """Modbus RTU on a serial line through pyserial: `port` is a device (/dev/ttyUSB0 through an
+        RS485 adapter, COM3) or a pyserial URL (socket://HOST:PORT, rfc2217://HOST:PORT for a
+        serial server). The RH56 ships at 115200 baud, 8 data bits, no parity, 1 stop bit."""
+        from pymodbus import FramerType
         from pymodbus.client import ModbusSerialClient
 
+        if parity not in ("N", "E", "O") or stopbits not in (1, 2):
+            raise HandError(f"Inspire hand {port}: parity must be N, E or O and stopbits 1 or 2, got {parity!r}, {stopbits!r}")
         try:
-            client = ModbusSerialClient(port, baudrate=int(baudrate), timeout=timeout_s, retries=1)
+            client = ModbusSerialClient(str(port), framer=FramerType.RTU, baudrate=int(baudrate), bytesize=8, parity=parity,
+                                        stopbits=int(stopbits), timeout=timeout_s, retries=1)
         except RuntimeError as exc:  # pymodbus says so when pyserial is missing
             raise HandError(f"Inspire hand {port}: Modbus RTU needs the pyserial package: {exc}") from None
         return cls(client, device_id, f"Inspire hand {port}@{baudrate}")
@@ -136,7 +143,8 @@ class InspireHand:
         except Exception as exc:  # pymodbus raises ConnectionException and OSErrors
             raise HandError(f"{self.where}: cannot connect: {exc}") from None
         if not ok:
-            raise HandError(f"{self.where}: cannot connect (no Modbus server answered)")
+            what = "cannot open the serial port" if type(self.client).__name__ == "ModbusSerialClient" else "no Modbus server answered"
+            raise HandError(f"{self.where}: cannot connect ({what})")
         self.check()
         self.write(REG_SPEED_SET, _six_units(speed_units, "speed"))
         self.write(REG_FORCE_SET, _six_units(force_limit_units, "force limit"))
