@@ -38,11 +38,14 @@ def run(
     out: str | None = typer.Option(None, "--out", help="Run directory (default runs/run-<scenario>-<seed>)."),
     resume: Path | None = typer.Option(None, "--resume", help="A run directory to continue from its last completed stage."),
     video: bool = typer.Option(True, "--video/--no-video", help="Record the execution as an MP4 with a contact sheet of key frames."),
+    perturb: bool = typer.Option(False, "--perturb", help="Long tasks: a seeded person moves, adds or removes objects between steps."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out another command wrote (deletes nothing in it)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (episode.json) instead of tables."),
 ) -> None:
     """Run one task end to end in simulation: ground the instruction with the VLM, build the object
-    trajectory, generate and select grasps, plan the arm, execute it in physics, judge success."""
+    trajectory, generate and select grasps, plan the arm, execute it in physics, judge success.
+    A scenario with steps (organize_objects, cooking, clear_and_sweep) runs as a long task through
+    the closed loop, its decisions shown live (docs/long-horizon.md)."""
     from zerodex.atomic import write_json_atomic
     from zerodex.run_folder import RunFolder
 
@@ -60,6 +63,14 @@ def run(
                     "base_url": base_url, "video": video}
         _check_settings(settings)
         run_dir = run_dir_option(out, Path("runs") / f"run-{scenario}-{seed}")
+        if _has_steps(scenario):  # a long task: the closed loop of zerodex.execution.closed_loop
+            from zerodex.cli.long_horizon import run_long_horizon_cmd
+
+            with RunFolder.open(run_dir, "run", force=force):
+                write_json_atomic(Path(run_dir) / RUN_SETTINGS_FILE, {**settings, "perturb": perturb})
+                run_long_horizon_cmd(scenario, seed, Path(run_dir), perturb=perturb, vlm=vlm, views=views or 5,
+                                     json_out=json_out)
+            return
         folder = RunFolder.open(run_dir, "run", force=force)
     with folder:
         if resume is None:
@@ -124,6 +135,12 @@ def _print_human(doc: dict[str, Any]) -> None:
     console.print(f"task {verdict} ({conditions}) [{doc['vlm']}], {doc['wall_s_total']:.0f} s", markup=False)
     if doc.get("artefacts"):
         console.print("video: " + ", ".join(f"{k} {v}" for k, v in doc["artefacts"].items()), markup=False)
+
+
+def _has_steps(scenario: str) -> bool:
+    from zerodex.sim.scenarios import get_scenario
+
+    return bool(get_scenario(scenario).spec.steps)
 
 
 def _check_settings(settings: dict[str, Any]) -> None:
