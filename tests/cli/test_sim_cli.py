@@ -10,7 +10,7 @@ import pytest
 
 from zerodex.capture import CaptureError, load_capture
 from zerodex.cli.app import app
-from zerodex.sim.scenarios import SUITE_ORDER
+from zerodex.sim.scenarios import SUITE_ORDER, list_scenarios
 
 runner = CliRunner()
 
@@ -20,10 +20,10 @@ def test_list_prints_a_table_and_json_with_every_scenario():
     assert result.exit_code == 0, result.output
     for name in SUITE_ORDER:
         assert name in result.output
-    assert f"{len(SUITE_ORDER)} scenarios" in result.output
+    assert f"{len(list_scenarios())} scenarios" in result.output
     result = runner.invoke(app, ["sim", "list", "--json"])
     doc = json.loads(result.stdout)
-    assert [s["name"] for s in doc["scenarios"]] == list(SUITE_ORDER)
+    assert [s["name"] for s in doc["scenarios"]] == list_scenarios()  # the suite first, in its order
     assert all(s["success"] and s["instructions"] for s in doc["scenarios"])
 
 
