@@ -4,6 +4,8 @@ Stages (capture, grounding, trajectory, grasps, motion, execution, observation) 
 each one's value is written under the run directory as it completes (`stages/`), and
 `--resume RUN` continues a run from its last completed stage. In simulation the scenario's
 success conditions are evaluated at the end from the simulator (`episode.json`).
+`--robot real` runs the same pipeline on the real rig instead (`zerodex.cli.run_real`): its
+cameras, pose estimator and drivers, or with --dry-run recording stand-ins that send nothing.
 """
 
 from __future__ import annotations
@@ -41,6 +43,23 @@ def run(
     perturb: bool = typer.Option(False, "--perturb", help="Long tasks: a seeded person moves, adds or removes objects between steps."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out another command wrote (deletes nothing in it)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (episode.json) instead of tables."),
+    robot: str = typer.Option("sim", "--robot", help="sim (a simulated scenario) or real (the rig of --rig, its cameras and drivers)."),
+    rig: Path | None = typer.Option(None, "--rig", help="real: the calibrated rig.json (with a 'source' per camera unless --sources)."),
+    sources: Path | None = typer.Option(None, "--sources", help="real: TOML file naming each camera's source."),
+    objects: Path | None = typer.Option(None, "--objects", help="real: folder with objects/objects.json (a marker per movable object)."),
+    estimator: str = typer.Option("aruco", "--estimator", help="real: pose estimator, aruco or a pose service's URL."),
+    robot_base: Path | None = typer.Option(None, "--robot-base", help="real: robot.json of `zerodex rig register` (T_world_base)."),
+    dry_run: bool = typer.Option(False, "--dry-run", help="real: send nothing; record what would be sent (commands.jsonl)."),
+    robot_ip: str | None = typer.Option(None, "--robot-ip", help="real: the xArm controller's IP address."),
+    hand_ip: str | None = typer.Option(None, "--hand-ip", help="real: the hand over Modbus TCP, HOST or HOST:PORT (port 6000 by default)."),
+    hand_port: str | None = typer.Option(None, "--hand-port", help="real: the hand over Modbus RTU, a serial device (/dev/ttyUSB0) or pyserial URL."),
+    hand_baud: int = typer.Option(115200, "--hand-baud", help="real: baud rate of --hand-port."),
+    rate_hz: float = typer.Option(100.0, "--rate-hz", help="real: servo stream rate (Hz, at most 250)."),
+    speed_cap: float = typer.Option(1.0, "--max-joint-speed", help="real: cap on every joint's speed (rad/s, at most pi)."),
+    slow_to_cap: bool = typer.Option(False, "--slow-to-cap", help="real: stretch a plan too fast for the cap in time until it fits."),
+    workspace: str | None = typer.Option(None, "--workspace", help="real: workspace box in the base frame, metres: xmin,ymin,zmin,xmax,ymax,zmax."),
+    collision_sensitivity: int = typer.Option(3, "--collision-sensitivity", help="real: xArm collision sensitivity 0-5."),
+    yes: bool = typer.Option(False, "--yes", help="real: answer the confirmation before the first motion with yes."),
 ) -> None:
     """Run one task end to end in simulation: ground the instruction with the VLM, build the object
     trajectory, generate and select grasps, plan the arm, execute it in physics, judge success.
@@ -49,6 +68,20 @@ def run(
     from zerodex.atomic import write_json_atomic
     from zerodex.run_folder import RunFolder
 
+    if robot not in ("sim", "real"):
+        raise ZeroDexError(f"--robot {robot!r}: choose sim or real")
+    real = robot == "real" if resume is None else _read_settings(resume).get("robot") == "real"
+    if real:
+        driver = {"dry_run": dry_run, "robot_ip": robot_ip, "hand_ip": hand_ip, "hand_port": hand_port, "hand_baud": hand_baud,
+                  "rate_hz": rate_hz, "max_joint_speed": speed_cap, "slow_to_cap": slow_to_cap, "workspace": workspace,
+                  "collision_sensitivity": collision_sensitivity, "yes": yes}
+        settings = {"robot": "real", "scenario": None, "seed": seed, "instruction": instruction, "vlm": vlm, "grounding": grounding,
+                    "grasp_method": grasp_method, "model": model, "base_url": base_url,
+                    "rig": None if rig is None else str(rig), "sources": None if sources is None else str(sources),
+                    "objects": None if objects is None else str(objects), "estimator": estimator,
+                    "robot_base": None if robot_base is None else str(robot_base), "driver": driver}
+        _run_real(settings, out, resume, force, json_out)
+        return
     if resume is not None:
         settings = _read_settings(resume)
         run_dir = resume
@@ -81,6 +114,32 @@ def run(
         print_json({**doc, "run_dir": str(run_dir)})
         return
     _print_human(doc)
+    console.print(str(run_dir), markup=False)
+
+
+def _run_real(settings: dict[str, Any], out: str | None, resume: Path | None, force: bool, json_out: bool) -> None:
+    from zerodex.atomic import write_json_atomic
+    from zerodex.cli.run_real import check_real_settings, print_real, run_real
+    from zerodex.run_folder import RunFolder
+
+    if resume is not None:
+        # the run's settings, with this command line's driver options (a dry run resumed for real needs them)
+        settings = {**_read_settings(resume), "driver": settings["driver"]}
+        run_dir, folder = resume, RunFolder.resume(resume, "run")
+    else:
+        run_dir = run_dir_option(out, Path("runs") / f"run-real-{time.strftime('%Y%m%d-%H%M%S')}")
+    check_real_settings(settings)
+    if resume is None:
+        folder = RunFolder.open(run_dir, "run", force=force)
+    with folder:
+        if resume is None:
+            write_json_atomic(Path(run_dir) / RUN_SETTINGS_FILE, {**settings, "driver": {**settings["driver"], "yes": False}})
+        doc = run_real(settings, Path(run_dir), resume=resume is not None, show=not json_out)
+        write_json_atomic(Path(run_dir) / EPISODE_FILE, doc)
+    if json_out:
+        print_json({**doc, "run_dir": str(run_dir)})
+        return
+    print_real(doc)
     console.print(str(run_dir), markup=False)
 
 

@@ -5,7 +5,9 @@ catalogue's poses on the latest capture (a capture is taken first if there is no
 `execute(trajectory)` streams the trajectory through the `RobotDriver` and answers with an
 `ExecutionReport`: a driver error becomes its reason (`collision`, `stopped`, `tracking_error`,
 `driver_error`), a hand that closed on nothing while holding becomes `grasp_lost`. Ctrl-C is not
-a report: the driver stops the robot and the interrupt goes on to the caller.
+a report: the driver stops the robot and the interrupt goes on to the caller. With
+`slow_to_cap`, a trajectory faster than the driver's joint speed caps is stretched in time to fit
+them (`zerodex.rig.safety.slowed_to_caps`) instead of being refused.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from zerodex.rig.capture import MAX_SPREAD_S, RigCapture, capture_rig
 from zerodex.rig.driver_errors import DriverError, PoseEstimationError
 from zerodex.rig.drivers.driver import RobotDriver
 from zerodex.rig.pose_estimation import CatalogObject, PoseEstimate, PoseEstimator
+from zerodex.rig.safety import slowed_to_caps
 from zerodex.rig.sources import CameraSource
 
 
@@ -33,13 +36,16 @@ class RealEnv:
 
     def __init__(self, rig: Rig, sources: dict[str, CameraSource], driver: RobotDriver,
                  estimator: PoseEstimator | None = None, catalog: Sequence[CatalogObject] = (), instruction: str = "",
-                 max_spread_s: float = MAX_SPREAD_S, T_world_base: np.ndarray | None = None) -> None:
+                 max_spread_s: float = MAX_SPREAD_S, T_world_base: np.ndarray | None = None, slow_to_cap: bool = False) -> None:
         self.rig, self.sources, self.driver = rig, sources, driver
         self._T_world_base = None if T_world_base is None else rigid_transform(T_world_base, "real rig: T_world_base")
         self.estimator, self.catalog = estimator, tuple(catalog)
         self.instruction, self.max_spread_s = instruction, max_spread_s
         self.last_capture: RigCapture | None = None
         self.last_estimate: PoseEstimate | None = None
+        self.slow_to_cap = bool(slow_to_cap)
+        #: How much the last executed trajectory was slowed to fit the caps (1.0: not at all).
+        self.last_slowed_by = 1.0
 
     def capture(self) -> Capture:
         self.last_capture = capture_rig(self.rig, self.sources, self.instruction, self.max_spread_s)
@@ -65,6 +71,9 @@ class RealEnv:
 
     def execute(self, trajectory: RobotTrajectory) -> ExecutionReport:
         t0 = time.perf_counter()
+        self.last_slowed_by = 1.0
+        if self.slow_to_cap:
+            trajectory, self.last_slowed_by = slowed_to_caps(trajectory, self.driver.guard.limits.joint_speed_cap_rad_s)
         try:
             result = self.driver.move_joints(trajectory)
         except DriverError as exc:
