@@ -38,13 +38,33 @@ def test_auto_takes_the_template_on_a_handle(can):
     assert r.validate_s >= 0 and r.generate_s > 0
 
 
-def test_auto_takes_the_optimizer_on_a_flat_face():
+@pytest.mark.slow
+def test_auto_starts_with_the_template_and_adds_the_optimizer_when_too_few_touch(monkeypatch):
+    import zerodex.grasp.generate as generate
+
     obj = GraspObject.from_mesh("box", trimesh.creation.box((0.06, 0.06, 0.1)))
     p, n = obj.surface_points(3000, seed=1)
     keep = n[:, 0] > 0.9  # one flat face: no cylinder
-    r = generate_grasps(GraspScene(obj), p[keep], n[keep], method="auto", num_validate=0)
+    scene = GraspScene(obj)
+    r = generate_grasps(scene, p[keep], n[keep], method="auto", num_validate=0)
     assert not r.fit.handle_like
-    assert r.method_used == "optimize"
-    assert all(g.method == "optimize" for g in r.grasps)
+    gated = sum(g.energies["gate"] > 0 for g in r.grasps if g.method == "template")
+    assert r.method_used == ("template" if gated >= generate.AUTO_ENOUGH else "template+optimize")
+    # a bar no template can meet: the optimizer runs too, and the merged list is best first
+    monkeypatch.setattr(generate, "AUTO_ENOUGH", 10_000)
+    both = generate_grasps(scene, p[keep], n[keep], method="auto", num_validate=1)
+    assert both.method_used == "template+optimize"
+    assert {g.method for g in both.grasps} == {"template", "optimize"}
+    assert both.candidates == len(both.grasps)
+    assert np.all(np.diff([g.score for g in both.grasps]) <= 0)
+    assert both.grasps[0].validation is not None and all(g.validation is None for g in both.grasps[1:])
+
+
+def test_optimize_method_runs_the_optimizer_only():
+    obj = GraspObject.from_mesh("box", trimesh.creation.box((0.06, 0.06, 0.1)))
+    p, n = obj.surface_points(3000, seed=1)
+    keep = n[:, 0] > 0.9
+    r = generate_grasps(GraspScene(obj), p[keep], n[keep], method="optimize", num_validate=0)
+    assert r.method_used == "optimize" and all(g.method == "optimize" for g in r.grasps)
     assert r.candidates == len(r.grasps)
     assert np.all(np.diff([g.score for g in r.grasps]) <= 0)

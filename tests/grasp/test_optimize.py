@@ -55,3 +55,33 @@ def test_bad_inputs_raise(box_problem):
         OptimizeSettings(batch_size=0)
     with pytest.raises(GraspError):
         OptimizeSettings(table_z_obj="floor")
+
+
+def test_initial_poses_keep_to_the_pose_filter_and_start_outside_a_thin_plate():
+    from zerodex.grasp.energy import ObjectSDF
+    from zerodex.grasp.optimize import initial_poses
+
+    # a 7 mm plate (a wrapper on the table): its top and bottom normals cancel within the normal radius
+    obj = GraspObject.from_mesh("plate", trimesh.creation.box((0.1, 0.066, 0.007)))
+    p, n = obj.surface_points(3000, seed=2)
+    settings = OptimizeSettings(batch_size=24, seed=3)
+
+    def from_above(T):  # the palm's approach axis (+z) points down: no palm from under the table
+        return T[2, 2] <= -0.3
+
+    T, q = initial_poses(p, n, settings, np.random.default_rng(3), from_above)
+    assert T.shape == (24, 4, 4) and q.shape == (24, 6)
+    assert all(from_above(t) for t in T)
+    d = ObjectSDF.exact(obj.hulls_obj, T[:, :3, 3])
+    assert np.all(d > 0.004)  # every palm starts outside the plate, off its faces
+    # without a filter some start from below (the plate's underside is region too)
+    T_all, _ = initial_poses(p, n, settings, np.random.default_rng(3))
+    assert np.any(T_all[:, 2, 2] > 0.3)
+    assert np.all(ObjectSDF.exact(obj.hulls_obj, T_all[:, :3, 3]) > 0.004)
+
+
+def test_optimizer_closes_only_poses_the_filter_allows(box_problem):
+    scene, p, n = box_problem
+    never = optimize_grasps(scene, p, n, OptimizeSettings(batch_size=4, iterations=2, max_validations=0, seed=5),
+                            pose_filter=lambda T: False)
+    assert never.grasps == () and never.pregrasp_rejected == 4

@@ -6,7 +6,7 @@ from tests.grasp.helpers import CAN_RADIUS_M, can_object, can_side_region
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.hand_model import HandModel
 from zerodex.grasp.scene import GraspObject, GraspScene
-from zerodex.grasp.template import TemplateSettings, fit_cylinder, sample_template_grasps, template_poses
+from zerodex.grasp.template import THIN_HANDLE_RADIUS_M, TemplateSettings, fit_cylinder, sample_template_grasps, template_poses
 from zerodex.grasp.validation import ValidationProtocol
 
 
@@ -97,3 +97,39 @@ def test_template_on_an_object_out_of_reach_yields_no_validated_grasp():
     assert not result.fit.handle_like
     assert result.validated == ()
     assert all(g.validation.reason for g in result.grasps[:2])
+
+
+def test_a_thin_handle_is_wrapped_with_the_lateral_axis_along_it():
+    p, n = _handle(0.012, 0.08, (1, 0, 0))
+    fit = fit_cylinder(p, n)
+    assert fit.handle_like and fit.radius_m <= THIN_HANDLE_RADIUS_M
+    s = TemplateSettings(surface_points=2)
+    poses = template_poses(fit, p, n, s)
+    assert len(poses) == 2 * (len(s.offsets_m) + 1) * len(s.thin_rotations_deg) * 2
+    for T, _ in poses:  # within 15 degrees of the handle: the power wrap, never the diagonal one
+        assert abs(T[:3, 1] @ fit.axis_obj) >= np.cos(np.radians(15.0)) - 1e-9
+    # a can is no thin handle: it keeps the full set of turns
+    can = can_object()
+    cp, cn = can_side_region(can)
+    assert len(template_poses(fit_cylinder(cp, cn), cp, cn, s)) == 2 * (len(s.offsets_m) + 1) * len(s.rotations_deg) * 2
+
+
+def test_the_protocol_gate_outranks_every_other_term():
+    from zerodex.grasp.grasp import GraspContact
+    from zerodex.grasp.template import PROTOCOL_GATE, _score_terms
+
+    def contact(finger, p, nrm):
+        return GraspContact(finger, tuple(p), tuple(nrm), 0.0)
+
+    # four fingers and the palm on one side, well balanced by the palm: no thumb, fails the touch rule
+    many = tuple(contact(f, (0.03, 0.01 * i, 0), (1, 0, 0)) for i, f in enumerate(("index", "middle", "ring", "little")))
+    many += (contact("palm", (-0.03, 0, 0), (-1, 0, 0)),)
+    no_thumb = _score_terms(["index", "middle", "ring", "little"], 0.0, many, 0.0, np.zeros(3), 0.05)
+    # the thumb and two fingers: meets it
+    few = (contact("thumb", (-0.03, 0, 0), (-1, 0, 0)), contact("index", (0.03, 0, 0), (1, 0, 0)),
+           contact("middle", (0.03, 0.01, 0), (1, 0, 0)))
+    meets = _score_terms(["thumb", "index", "middle"], 0.02, few, 0.0, np.zeros(3), 0.05)
+    assert meets["gate"] == PROTOCOL_GATE and no_thumb["gate"] == 0.0
+    assert sum(meets.values()) > sum(no_thumb.values()) + 2 * 2 * 1.5  # more than the arm prior's swing
+    # a link 1.2 cm deep fails the protocol's penetration rule: no gate
+    assert _score_terms(["thumb", "index", "middle"], 0.0, few, 0.012, np.zeros(3), 0.05)["gate"] == 0.0

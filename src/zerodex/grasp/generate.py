@@ -5,8 +5,11 @@ benchmark and the task pipeline call. `method`:
 
 - "template": the cylindrical template sampler (`template.sample_template_grasps`);
 - "optimize": the affordance-aware optimizer (`optimize.optimize_grasps`);
-- "auto": the cylinder fit of the region decides: a handle-like region (`CylinderFit.handle_like`)
-  goes to the template sampler, any other region to the optimizer.
+- "auto": the template sampler first, on any region (a handle-like one is wrapped about the fitted
+  cylinder's axis, any other is approached along the region's normals); when fewer than
+  `AUTO_ENOUGH` of its candidates meet the protocol's touch rule (the score's `gate` term), the
+  optimizer runs too and the two lists are merged by score. `method_used` says "template" or
+  "template+optimize".
 
 Either way the candidates come back best first, the first `num_validate` carrying their six-axis
 validation (`validation.validate_grasp`, the fixed protocol).
@@ -14,6 +17,7 @@ validation (`validation.validate_grasp`, the fixed protocol).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, replace
 from typing import Callable
 
@@ -23,9 +27,12 @@ from zerodex.grasp.errors import GraspError
 from zerodex.grasp.grasp import Grasp
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.template import CylinderFit, TemplateSettings, fit_cylinder, sample_template_grasps
+from zerodex.grasp.validation import validate_grasp
 
 METHODS: tuple[str, ...] = ("template", "optimize", "auto")
 """The names `generate_grasps` accepts."""
+AUTO_ENOUGH = 4
+"""`auto` runs the optimizer only when fewer template candidates than this meet the touch rule."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,7 +40,7 @@ class GenerationResult:
     """What `generate_grasps` made.
 
     grasps: every candidate, best first; the validated ones (the first `num_validate`) carry their
-    validation. method_used: "template" or "optimize" (what `auto` chose). candidates: how many
+    validation. method_used: "template", "optimize" or "template+optimize" (what `auto` ran). candidates: how many
     candidates were generated (closed and scored). generate_s / validate_s: wall time of generation
     (before validation) and of validation. fit: the region's cylinder fit (None when none was made).
     """
@@ -73,19 +80,35 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
         raise GraspError(f"grasp generation: num_validate must be at least 0, got {num_validate}")
     p, n = _region(region_points_obj, region_normals_obj)
     fit = fit_cylinder(p, n)
-    chosen = method
-    if method == "auto":
-        chosen = "template" if fit.handle_like else "optimize"
-    if chosen == "template":
+    if method == "template":
         base = template_settings or TemplateSettings()
         r = sample_template_grasps(scene, p, n, replace(base, max_validations=num_validate, seed=seed), pose_filter)
         return GenerationResult(r.grasps, "template", len(r.grasps), r.generate_s, r.validate_s, r.fit)
+    if method == "optimize":
+        o = _optimize(scene, p, n, num_validate, seed, use_affordance, pose_filter)
+        return GenerationResult(o.grasps, "optimize", o.candidates, o.generate_s, o.validate_s, fit)
+    # auto: the template; the optimizer too when too few template candidates touch as the protocol asks
+    base = template_settings or TemplateSettings()
+    r = sample_template_grasps(scene, p, n, replace(base, max_validations=0, seed=seed), pose_filter)
+    grasps, used, count, generate_s = r.grasps, "template", len(r.grasps), r.generate_s
+    if sum(g.energies.get("gate", 0.0) > 0 for g in r.grasps) < AUTO_ENOUGH:
+        o = _optimize(scene, p, n, 0, seed, use_affordance, pose_filter)
+        grasps = tuple(sorted(r.grasps + o.grasps, key=lambda g: -g.score))
+        used, count, generate_s = "template+optimize", count + o.candidates, generate_s + o.generate_s
+    t0 = time.perf_counter()
+    protocol = base.protocol
+    grasps = tuple(g.with_validation(validate_grasp(scene, g.T_obj_palm, g.q_grasp_rad, g.q_squeeze_rad, protocol))
+                   if i < num_validate else g for i, g in enumerate(grasps))
+    return GenerationResult(grasps, used, count, generate_s, time.perf_counter() - t0, r.fit)
+
+
+def _optimize(scene: GraspScene, p: np.ndarray, n: np.ndarray, num_validate: int, seed: int, use_affordance: bool,
+              pose_filter: Callable[[np.ndarray], bool] | None):
     from zerodex.grasp.optimize import OptimizeSettings, optimize_grasps
 
-    r = optimize_grasps(scene, p, n, OptimizeSettings(seed=seed, use_affordance=use_affordance,
-                                                      max_validations=num_validate))
-    grasps = r.grasps if pose_filter is None else tuple(g for g in r.grasps if pose_filter(g.T_obj_palm))
-    return GenerationResult(grasps, "optimize", r.candidates, r.generate_s, r.validate_s, fit)
+    return optimize_grasps(scene, p, n, OptimizeSettings(seed=seed, use_affordance=use_affordance,
+                                                         max_validations=num_validate), pose_filter)
+
 
 def _region(points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = np.asarray(points, dtype=np.float64)

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -116,31 +117,84 @@ class OptimizeResult:
 
 
 def initial_poses(region_points_obj: np.ndarray, region_normals_obj: np.ndarray, settings: OptimizeSettings,
-                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """(B, 4, 4) palm poses and (B, 6) commands around the region (step 1 of the module docstring)."""
+                  rng: np.random.Generator, pose_filter: Callable[[np.ndarray], bool] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(B, 4, 4) palm poses and (B, 6) commands around the region (step 1 of the module docstring).
+
+    n at a point is the mean region normal within `normal_radius_m`, or the point's own normal where
+    that mean cancels (a thin part's two faces: a wrapper's top and bottom). With `pose_filter`, each
+    candidate's approach is drawn up to `INIT_TRIES` times until the filter allows it, from region
+    points visited in farthest-point order (more of them than B); points whose draws are all refused
+    (a wrapper's underside, a palm that would face up from the table) are skipped. When fewer than B
+    poses are allowed the allowed ones are repeated with fresh turns (all refused: the unfiltered draws).
+    """
     p = np.asarray(region_points_obj, dtype=np.float64)
     n = np.asarray(region_normals_obj, dtype=np.float64)
     B = settings.batch_size
-    idx = farthest_point_indices(p, min(B, len(p)), rng)
-    idx = np.resize(idx, B)
-    T = np.zeros((B, 4, 4))
+    pool = farthest_point_indices(p, min(INIT_POOL * B, len(p)), rng)
+    Ts, qs, fallback = [], [], []
+    for j in pool:
+        if len(Ts) >= B:
+            break
+        nj = _init_normal(p, n, j, settings.normal_radius_m)
+        for _ in range(INIT_TRIES if pose_filter is not None else 1):
+            T = _init_pose(p[j], nj, settings, rng)
+            if pose_filter is None or pose_filter(T):
+                Ts.append(T)
+                break
+        else:
+            if len(fallback) < B:
+                fallback.append(T)
+        if pose_filter is None and len(Ts) >= min(B, len(p)):
+            break
+    if not Ts:
+        Ts = fallback or [_init_pose(p[pool[0]], _init_normal(p, n, pool[0], settings.normal_radius_m), settings, rng)]
+    k = len(Ts)
+    while len(Ts) < B:  # repeat the allowed poses, each turned about its approach axis by a fresh angle
+        T = Ts[len(Ts) % k].copy()
+        a = rng.uniform(-np.pi / 6, np.pi / 6)
+        T[:3, :3] = _rodrigues_np(T[:3, 2], a) @ T[:3, :3]
+        if pose_filter is None or pose_filter(T):
+            Ts.append(T)
+        else:
+            Ts.append(Ts[len(Ts) % k].copy())
+    T = np.stack(Ts[:B])
     q = np.zeros((B, 6))
-    for i, j in enumerate(idx):
-        near = np.linalg.norm(p - p[j], axis=1) < settings.normal_radius_m
-        nj = n[near].sum(axis=0)
-        nj = nj / np.linalg.norm(nj) if np.linalg.norm(nj) > 1e-9 else n[j] / np.linalg.norm(n[j])
-        z = -nj
-        tilt = np.radians(settings.init_tilt_deg) * np.sqrt(rng.random())
-        t_dir = _perpendicular(z, rng)
-        z = np.cos(tilt) * z + np.sin(tilt) * t_dir
-        x = _perpendicular(z, rng)
-        y = np.cross(z, x)
-        T[i, :3, 0], T[i, :3, 1], T[i, :3, 2] = x, y, z
-        T[i, :3, 3] = p[j] + rng.uniform(*settings.init_offset_m) * nj
-        T[i, 3, 3] = 1.0
+    for i in range(B):
         c = rng.uniform(*settings.init_close_01)
         q[i] = command_from_normalized(np.array([c, c, c, c, c, rng.uniform(*settings.init_thumb_01)]))
     return T, q
+
+
+#: Region points visited for initial poses, as a multiple of the batch size (with a pose filter).
+INIT_POOL = 4
+#: Draws of tilt and turn per region point before the point is given up (with a pose filter).
+INIT_TRIES = 6
+
+
+def _init_normal(p: np.ndarray, n: np.ndarray, j: int, radius_m: float) -> np.ndarray:
+    near = np.linalg.norm(p - p[j], axis=1) < radius_m
+    s = n[near].sum(axis=0)
+    if np.linalg.norm(s) > 0.5 * near.sum():
+        return s / np.linalg.norm(s)
+    return n[j] / np.linalg.norm(n[j])
+
+
+def _init_pose(q: np.ndarray, nj: np.ndarray, settings: OptimizeSettings, rng: np.random.Generator) -> np.ndarray:
+    z = -nj
+    tilt = np.radians(settings.init_tilt_deg) * np.sqrt(rng.random())
+    t_dir = _perpendicular(z, rng)
+    z = np.cos(tilt) * z + np.sin(tilt) * t_dir
+    x = _perpendicular(z, rng)
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2] = x, y, z
+    T[:3, 3] = q + rng.uniform(*settings.init_offset_m) * nj
+    return T
+
+
+def _rodrigues_np(axis: np.ndarray, angle: float) -> np.ndarray:
+    return exp_so3((np.asarray(axis, dtype=np.float64) * angle)[None])[0]
 
 
 def descend(energy: GraspEnergy, T0: np.ndarray, q0: np.ndarray, settings: OptimizeSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -184,9 +238,11 @@ def _merge(a, b, take_b: np.ndarray):
 
 
 def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_normals_obj: np.ndarray,
-                    settings: OptimizeSettings = OptimizeSettings()) -> OptimizeResult:
+                    settings: OptimizeSettings = OptimizeSettings(),
+                    pose_filter: Callable[[np.ndarray], bool] | None = None) -> OptimizeResult:
     """Affordance-aware grasps of `scene`'s object on the region ((N, 3) points, outward normals,
-    object frame), best first."""
+    object frame), best first. pose_filter: a palm pose `T_obj_palm` it answers False for is not
+    started from (initialisation) and not closed after the descent (counted in `pregrasp_rejected`)."""
     t0 = time.perf_counter()
     p = np.asarray(region_points_obj, dtype=np.float64)
     n = np.asarray(region_normals_obj, dtype=np.float64)
@@ -201,7 +257,7 @@ def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     hand = _batched_hand(scene.hand)
     sdf = ObjectSDF.build(obj, cell_m=settings.sdf_cell_m)
     energy = GraspEnergy(hand, obj, p, n, settings.weights, settings.use_affordance, table, sdf)
-    T0, q0 = initial_poses(p, n, settings, rng)
+    T0, q0 = initial_poses(p, n, settings, rng, pose_filter)
     t1 = time.perf_counter()
     T, q, e0, e1 = descend(energy, T0, q0, settings)
     lim = command_limits_rad()
@@ -213,6 +269,9 @@ def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     candidates: list[Grasp] = []
     rejected = 0
     for i in range(len(T)):
+        if pose_filter is not None and not pose_filter(T[i]):
+            rejected += 1
+            continue
         q_pre = q[i].copy()
         q_pre[:5] = np.maximum(q_pre[:5] - settings.pregrasp_open_rad, lim[:5, 0])
         scene.set_grasp(T[i], q_pre)
@@ -224,7 +283,7 @@ def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
         contacts = tuple(_contacts(scene, dist))
         touching = [f for f in FINGER_NAMES if dist[f] <= settings.protocol.touch_tolerance_m]
         penetration = max(0.0, -min(dist.values()))
-        terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size)
+        terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size, settings.protocol)
         in_region = contact_in_region_frac(energy, contacts)
         if settings.use_affordance:
             terms["region"] = REGION_SCORE * in_region

@@ -114,6 +114,7 @@ class TemplateSettings:
     surface_points: how many q near the region's centre (spread by farthest-point sampling among the
     region points within `central_band_m` of the centre along the axis); offsets_m: palm stand-off
     d; rotations_deg: turns of the lateral axis about n (each also mirrored, +180 degrees);
+    thin_rotations_deg: the turns on a thin handle (handle-like, radius <= THIN_HANDLE_RADIUS_M);
     thumb_rotations_01: thumb opposition at the pregrasp (normalized); max_validations: how many
     candidates, best first, go through the physics validation (0: none). seat_palm: besides the fixed
     offsets, one more pose per surface point and turn with the palm seated on the object: backed off
@@ -124,8 +125,9 @@ class TemplateSettings:
     central_band_m: float = 0.02
     offsets_m: tuple[float, ...] = (0.0, 0.01, 0.02, 0.03)
     rotations_deg: tuple[float, ...] = (0.0, 30.0, 60.0, 90.0, 120.0, 150.0)
+    thin_rotations_deg: tuple[float, ...] = (-15.0, 0.0, 15.0)
     mirrored: bool = True
-    thumb_rotations_01: tuple[float, ...] = (0.3, 0.6)
+    thumb_rotations_01: tuple[float, ...] = (0.3, 0.6, 1.0)
     max_pregrasp_penetration_m: float = 0.001
     seat_palm: bool = True
     seat_gap_m: float = 0.0005
@@ -177,7 +179,10 @@ def template_poses(fit: CylinderFit, points_obj: np.ndarray, normals_obj: np.nda
             y0 = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
         y0 /= np.linalg.norm(y0)
         x0 = np.cross(y0, z)
-        angles = list(settings.rotations_deg) + ([a + 180.0 for a in settings.rotations_deg] if settings.mirrored else [])
+        rotations = settings.rotations_deg
+        if fit.handle_like and fit.radius_m <= THIN_HANDLE_RADIUS_M:
+            rotations = settings.thin_rotations_deg
+        angles = list(rotations) + ([a + 180.0 for a in rotations] if settings.mirrored else [])
         for d in (*settings.offsets_m, *(("seat",) if settings.seat_palm else ())):
             for a in angles:
                 c, s = np.cos(np.radians(a)), np.sin(np.radians(a))
@@ -241,7 +246,9 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
             contacts = tuple(_contacts(scene, dist))
             touching = [f for f in FINGER_NAMES if dist[f] <= settings.protocol.touch_tolerance_m]
             penetration = max(0.0, -min(dist.values()))
-            terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size)
+            terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size, settings.protocol)
+            if fit.handle_like and fit.radius_m <= THIN_HANDLE_RADIUS_M:
+                terms["wrap_axis"] = WRAP_AXIS_WEIGHT * abs(float(T[:3, 1] @ fit.axis_obj)) ** 8
             candidates.append(Grasp(scene.object.name, T, q_pre, closed.q_grasp_rad, closed.q_squeeze_rad, contacts,
                                     "template", float(sum(terms.values())), terms, None, f"{label} t{thumb:.1f}"))
     order = sorted(range(len(candidates)), key=lambda i: -candidates[i].score)
@@ -267,12 +274,30 @@ SEAT_DUPLICATE_M = 0.0005
 #: Weight of the force-closure indicator and of the epsilon metric in the score.
 FORCE_CLOSURE_BONUS = 2.0
 EPSILON_WEIGHT = 10.0
+#: Score of a candidate that meets the protocol's touch rule (the thumb and two other fingers within the
+#: touch tolerance, no link deeper than the penetration limit): larger than every other term together
+#: and than the task pipeline's arm prior (at most 2 x 1.5 either way), so such candidates rank first.
+PROTOCOL_GATE = 20.0
+#: A handle-like region of at most this radius (m) is a thin handle: its grasps are ranked by how well
+#: the palm's lateral axis lies along the handle (`wrap_axis` = WRAP_AXIS_WEIGHT x |y_palm . axis|),
+#: the power wrap whose four fingers and opposed thumb circle the handle (8th power: 30 degrees off
+#: keeps a third). A diagonal wrap of a thin handle lets it spin about its own axis under the
+#: protocol's torques (measured on the tuning hammers); a thin handle's turns are
+#: `TemplateSettings.thin_rotations_deg` instead of `rotations_deg`.
+THIN_HANDLE_RADIUS_M = 0.02
+WRAP_AXIS_WEIGHT = 6.0
 
 
 def _score_terms(touching: list[str], palm_distance_m: float, contacts: tuple[GraspContact, ...], penetration_m: float,
-                 centre_obj: np.ndarray, size_m: float) -> dict[str, float]:
-    """The named terms of a candidate's score (their sum; kept in `Grasp.energies`)."""
-    terms = {"touch": (2.0 if "thumb" in touching else 0.0) + sum(f != "thumb" for f in touching)}
+                 centre_obj: np.ndarray, size_m: float,
+                 protocol: ValidationProtocol = ValidationProtocol()) -> dict[str, float]:
+    """The named terms of a candidate's score (their sum; kept in `Grasp.energies`). `gate` is
+    PROTOCOL_GATE when the candidate meets the protocol's touch and penetration rules (a hard filter
+    in effect: no other term can lift a candidate that fails them above one that meets them)."""
+    n_others = sum(f != "thumb" for f in touching)
+    meets = "thumb" in touching and n_others >= protocol.min_fingers_touching and penetration_m <= protocol.max_penetration_m
+    terms = {"gate": PROTOCOL_GATE if meets else 0.0}
+    terms["touch"] = (2.0 if "thumb" in touching else 0.0) + n_others
     terms["palm_seat"] = float(np.clip(1.0 - max(palm_distance_m, 0.0) / PALM_SEAT_RANGE_M, 0.0, 1.0))
     normals = {c.finger: np.asarray(c.n_obj) for c in contacts}
     others = [normals[f] for f in FINGER_NAMES if f != "thumb" and f in normals]
