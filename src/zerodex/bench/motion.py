@@ -210,11 +210,13 @@ def _transit_outcome(model, judge, family, qa, qb, mode, settings, seed) -> Outc
     # The robot's clearance only: a carried object starts resting on the table by design.
     robot_only = CollisionMode(mode.hand_rad, ignored=mode.ignored | ({mode.attached} if mode.attached else set()))
     clearance = min(model.min_clearance_m(q, robot_only) for q in _samples_along(path.q_rad, CLEARANCE_SAMPLES))
+    judged = check_path_densely(judge, path.q_rad, mode, INDEPENDENT_STEP_RAD)
     return Outcome(
         family, "straight+rrtconnect", True, True, min(path.plan_ms, settings.time_limit_s * 1000.0), cpu_ms=cpu,
-        false_feasible=_fails_independent_check(judge, path.q_rad, mode),
+        false_feasible=judged is not None,
         clearance_violation=_fails_independent_check(model, path.q_rad, mode),
-        path_length_rad=path.length_rad, min_clearance_mm=clearance * 1000.0, note=path.planner,
+        path_length_rad=path.length_rad, min_clearance_mm=clearance * 1000.0,
+        note=path.planner + ("" if judged is None else f"; judge: {judged.reason} on segment {judged.waypoint}"),
     )
 
 

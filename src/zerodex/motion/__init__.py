@@ -5,7 +5,15 @@ from zerodex.motion.errors import MotionError
 from zerodex.motion.grasp_selection import GraspSelection, select_grasp
 from zerodex.motion.infeasible import Infeasible
 from zerodex.motion.manipulation import ManipulationSettings, plan_manipulation
-from zerodex.motion.plan import SEGMENT_KINDS, GraspCandidate, MotionPlan, Segment, candidate_from_grasp
+from zerodex.motion.plan import (
+    CARRYING_KINDS,
+    HOLDING_KINDS,
+    SEGMENT_KINDS,
+    GraspCandidate,
+    MotionPlan,
+    Segment,
+    candidate_from_grasp,
+)
 from zerodex.motion.robot_model import (
     XARM7_ACCELERATION_LIMIT_RAD_S2,
     XARM7_VELOCITY_LIMIT_RAD_S,
@@ -24,7 +32,9 @@ from zerodex.motion.transit import JointPath, TransitSettings, check_path_densel
 
 __all__ = [
     "APPROACH_DISTANCE_M",
+    "CARRYING_KINDS",
     "CONTROL_RATE_HZ",
+    "HOLDING_KINDS",
     "SEGMENT_KINDS",
     "XARM7_ACCELERATION_LIMIT_RAD_S2",
     "XARM7_VELOCITY_LIMIT_RAD_S",
