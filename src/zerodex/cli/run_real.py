@@ -177,14 +177,14 @@ def print_real(doc: dict[str, Any]) -> None:
         if stage in doc["stages_done"]:
             state = "resumed" if stage in doc["resumed"] else "done"
         elif failure and failure["stage"] == stage:
-            state = f"failed: {failure['code']}"
+            state = f"failed: {failure['reason']}"
         else:
             state = "-"
         wall = doc["wall_s"].get(stage)
         table.add_row(stage, escape(state), "-" if wall is None else f"{wall:.1f}")
     console.print(table)
     if failure:
-        console.print(f"failure at {failure['stage']}: {failure['code']}: {failure['detail']}", markup=False)
+        console.print(f"failure at {failure['stage']}: {failure['reason']}: {failure['detail']}", markup=False)
     ex = doc.get("execution")
     if ex is not None:
         verb = "would run" if doc["dry_run"] else "ran"

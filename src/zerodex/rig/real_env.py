@@ -81,7 +81,8 @@ class RealEnv:
             at_s = float(traj.t_s[i]) if traj is not None and i >= 0 else None
             span = traj.span_at(i) if traj is not None and i >= 0 else None
             return ExecutionReport(False, exc.reason, span.kind if span else None, at_s, f"{type(exc).__name__}: {exc}",
-                                   float("nan"), self._state_or_nan(), False, False, at_s or 0.0, time.perf_counter() - t0)
+                                   self.driver.last_max_tracking_error_rad, self._state_or_nan(), False, False, at_s or 0.0,
+                                   time.perf_counter() - t0)
         state = self._state_or_nan()
         if result.completed:
             detail = f"{result.samples_sent} targets at {result.rate_hz:g} Hz" + (" after a move to the start" if result.moved_to_start else "")

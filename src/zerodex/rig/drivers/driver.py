@@ -240,6 +240,8 @@ class RobotDriver:
         #: so that whoever catches a driver error can say where it stopped.
         self.last_trajectory: RobotTrajectory | None = None
         self.last_sample = -1
+        #: The largest tracking error of the last (or current) stream so far, rad.
+        self.last_max_tracking_error_rad = 0.0
 
     @classmethod
     def dry_run(cls, q_start_rad: np.ndarray, guard: SafetyGuard | None = None, echo: Callable[[str], None] | None = None,
@@ -298,6 +300,7 @@ class RobotDriver:
         checked position move. Raises DriverError subclasses (the arm is stopped first)."""
         traj = resampled(trajectory, self.rate_hz)
         self.last_trajectory, self.last_sample = traj, -1
+        self.last_max_tracking_error_rad = 0.0
         check = self.guard.check_trajectory(traj)
         hand_units = self._hand_units(traj.hand_rad)
         q_now = self.arm.q_rad()
@@ -353,6 +356,7 @@ class RobotDriver:
                 recent = q[max(0, i - 3):i]
                 err = float(np.min(np.max(np.abs(self.arm.measured_q_rad()[None] - recent), axis=1)))
                 max_err = max(max_err, err)
+                self.last_max_tracking_error_rad = max_err
                 if err > self.tracking_limit_rad:
                     raise TrackingError(f"arm tracking error {err:.3f} rad at t = {traj.t_s[i]:.3f} s exceeds "
                                         f"{self.tracking_limit_rad:.3f} rad; stopped")
