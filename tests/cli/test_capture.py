@@ -43,3 +43,27 @@ def test_capture_reads_sources_from_rig_json_and_names_a_missing_one(tmp_path):
     res = runner.invoke(app, ["capture", "--rig", str(tmp_path / "rig.json"), "--out", str(tmp_path / "c"), "--max-spread-ms", "5000"])
     assert res.exit_code == 0, res.output
     assert "captured 2 camera(s) (0 with depth)" in res.stdout and str(tmp_path / "c") in res.stdout
+
+
+def test_capture_with_objects_estimates_the_marked_objects_poses(tmp_path):
+    import numpy as np
+
+    from zerodex.known_objects import load_known_objects
+    from tests.rig import guide_scene as scene
+
+    rig = scene.true_rig()
+    save_rig(rig, tmp_path / "rig.json")
+    (tmp_path / "sources.toml").write_text(scene.sources_toml(scene.write_videos(tmp_path / "videos", rig, frames=1)))
+    scene.write_objects(tmp_path / "scene")
+    out = tmp_path / "cap"
+    res = runner.invoke(app, ["capture", "--rig", str(tmp_path / "rig.json"), "--sources", str(tmp_path / "sources.toml"),
+                              "--objects", str(tmp_path / "scene"), "--out", str(out), "--max-spread-ms", "5000", "--json"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout)
+    assert summary["objects"]["found"] == ["box_0", "table"] and summary["objects"]["missing"] == []
+    box = next(o for o in load_known_objects(out) if o.name == "box_0")
+    assert np.linalg.norm(box.T_world_obj[:3, 3] - scene.BOX_CENTRE_WORLD) < 0.005
+    # an objects folder without objects.json is one line
+    res = runner.invoke(app, ["capture", "--rig", str(tmp_path / "rig.json"), "--sources", str(tmp_path / "sources.toml"),
+                              "--objects", str(tmp_path / "videos"), "--out", str(tmp_path / "c2")])
+    assert res.exit_code == 2 and "no objects/objects.json" in res.stderr
