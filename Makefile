@@ -1,4 +1,4 @@
-# ZeroDex: `make demo` runs the main job on the embedded default scene, `make test` runs the tests.
+# ZeroDex: `make demo` runs one whole task on the embedded default scene (simulated VLM), `make test` runs the tests.
 # Both create or reuse .venv and install whatever is missing (system packages too, as root).
 
 PYTHON ?= python3
@@ -30,7 +30,7 @@ lock: $(STAMP)
 		--custom-compile-command "make lock" -o requirements.lock
 
 demo: $(STAMP)
-	$(VENV)/bin/zerodex demo
+	$(VENV)/bin/zerodex run --seed 0 --out runs/demo-task
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -39,9 +39,11 @@ def test_the_prior_prefers_top_down_and_fingers_pointing_away_from_the_base():
     prior = _prior()
     top_away = prior.score(_palm([0, 0, -1], [1, 0, 0]))
     top_towards = prior.score(_palm([0, 0, -1], [-1, 0, 0]))
-    side = prior.score(_palm([1, 0, 0], [0, 0, -1]))
+    side_from_robot = prior.score(_palm([1, 0, 0], [0, 0, -1]))   # palm facing away from the base
+    side_from_far = prior.score(_palm([-1, 0, 0], [0, 0, -1]))    # reached round the object
     assert top_away == pytest.approx(1.5) and top_towards == pytest.approx(0.5)
-    assert top_away > top_towards > side
+    assert side_from_robot == pytest.approx(0.5) and side_from_far == pytest.approx(-0.5)
+    assert top_away > top_towards >= side_from_robot > side_from_far
 
 
 def _grasp(score, passed=None, z=(0, 0, -1), x=(1, 0, 0)):

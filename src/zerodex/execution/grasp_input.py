@@ -114,13 +114,16 @@ class ArmPrior:
                     and T[2, 3] >= self.table_top_z_m + self.palm_table_clearance_m)
 
     def score(self, T_obj_palm: np.ndarray) -> float:
-        """In [-1.5, 1.5]: approaching downwards (+1 straight down) plus half the alignment of the
-        fingers' heading with the direction from the base to the object."""
+        """In [-2, 2]: approaching downwards (+1 straight down), plus half the alignment of the
+        fingers' horizontal heading with the direction from the base to the object, plus half that
+        of the approach axis' horizontal part (a palm facing away from the base: reached from the
+        robot's side)."""
         T = self.palm_world(T_obj_palm)
         away = T[:2, 3] - self.T_world_base[:2, 3]
         away = away / max(float(np.linalg.norm(away)), 1e-9)
         fingers = T[:2, 0] / max(float(np.linalg.norm(T[:2, 0])), 1e-9)
-        return float(-T[2, 2] + 0.5 * fingers @ away)
+        approach = T[:2, 2]  # not normalised: a steep approach's horizontal part counts little
+        return float(-T[2, 2] + 0.5 * fingers @ away + 0.5 * approach @ away)
 
 
 def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None) -> list[tuple[Any, Any]]:

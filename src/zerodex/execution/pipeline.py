@@ -46,7 +46,7 @@ class PipelineSettings:
     grasp_method: str = "auto"
     grounding_method: str = "ours"
     num_validate: int = 4
-    max_candidates: int = 24
+    max_candidates: int = 48
     seed: int = 0
 
     def __post_init__(self) -> None:
