@@ -1,0 +1,70 @@
+"""`zerodex run` end to end on the default scenario: every stage it reaches is recorded, the episode is
+judged by the simulator and labelled as the simulated VLM's, and --resume takes the recorded stages."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from zerodex.cli.app import app
+from zerodex.execution.stages import STAGES
+
+runner = CliRunner()
+FAILURE_PREFIXES = ("grounding", "no_trajectory", "no_grasp", "motion_infeasible:", "execution:", "condition_not_met")
+
+
+@pytest.fixture(scope="module")
+def episode(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "trash"
+    result = runner.invoke(app, ["run", "--scenario", "throw_away_trash", "--seed", "0", "--no-video", "--json", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    return out, json.loads(result.stdout)
+
+
+@pytest.mark.slow
+def test_run_records_every_stage_it_reaches_and_the_simulators_verdict(episode):
+    out, doc = episode
+    assert doc["run_dir"] == str(out) and doc["vlm"].startswith("simulated VLM")
+    assert json.loads((out / "episode.json").read_text())["success"] == doc["success"]
+    done = doc["stages_done"]
+    assert done == list(STAGES[: len(done)]) and "capture" in done and "grounding" in done
+    for i, stage in enumerate(done):
+        assert (out / "stages" / f"{i:02d}_{stage}.json").is_file()
+    assert (out / "capture" / "rig.json").is_file() and (out / "grounding" / "grounding.json").is_file()
+    assert isinstance(doc["success"], bool) and doc["evaluation"]["conditions"]
+    if doc["success"]:
+        assert doc["failure_key"] is None and done == list(STAGES)
+    else:
+        assert doc["failure_key"].startswith(FAILURE_PREFIXES)
+        if doc["failure"] is not None:
+            assert (out / "stages" / f"{STAGES.index(doc['failure']['stage']):02d}_{doc['failure']['stage']}.failed.json").is_file()
+
+
+@pytest.mark.slow
+def test_resume_takes_the_recorded_stages(episode):
+    out, first = episode
+    if first["success"]:
+        pytest.skip("the episode completed: nothing to resume")
+    result = runner.invoke(app, ["run", "--resume", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert doc["resumed"] == first["stages_done"]
+    assert doc["wall_s"]["capture"] == 0.0
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--scenario", "nope"], "unknown scenario"),
+    (["--grounding", "lidar"], "--grounding"),
+    (["--grasp-method", "magic"], "--grasp-method"),
+    (["--instruction", "  "], "--instruction"),
+])
+def test_bad_options_are_one_red_line_before_anything_runs(args, message, tmp_path):
+    result = runner.invoke(app, ["run", *args, "--out", str(tmp_path / "r")])
+    assert result.exit_code == 2 and message in result.output
+    assert not (tmp_path / "r").exists()
+
+
+def test_resume_of_a_folder_run_did_not_write_is_refused(tmp_path):
+    (tmp_path / "x").mkdir()
+    result = runner.invoke(app, ["run", "--resume", str(tmp_path / "x")])
+    assert result.exit_code == 2 and "run_settings.json" in result.output
