@@ -36,7 +36,7 @@ def test_rows_aggregate_each_method_and_region_over_categories():
     failed = next(r for r in rows if r["method"] == "optimize" and r["category"] == "all")
     assert failed["success_frac"] is None and failed["objects"] == 1
     doc = report_to_json(GraspBenchReport(outs, [], 2, 2, 1.0), {"cores": 2})
-    assert set(doc) == {"machine", "vlm", "results"} and "simulated VLM" in doc["vlm"]
+    assert set(doc) == {"machine", "vlm", "mass", "results"} and "simulated VLM" in doc["vlm"]
 
 
 def test_graspable_categories_are_movable_with_a_grasp_part():

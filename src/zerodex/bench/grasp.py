@@ -19,6 +19,7 @@ then validated with the fixed protocol by a `grasp.parallel.ValidationPool` (2 w
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
@@ -77,6 +78,7 @@ class GraspBenchReport:
     workers: int
     top_k: int
     wall_s: float
+    true_mass: bool = False
 
 
 def grounded_region(problem: LibraryGraspProblem, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -125,9 +127,13 @@ def grounded_region(problem: LibraryGraspProblem, seed: int) -> tuple[np.ndarray
 
 def run_grasp_bench(categories: Sequence[str] | None = None, seeds: Sequence[int] = DEFAULT_SEEDS,
                     methods: Sequence[str] = METHODS, regions: Sequence[str] = REGIONS, top_k: int = TOP_K,
-                    workers: int = 2, progress: Callable[[int, int, str], None] | None = None) -> GraspBenchReport:
-    """Run every method x region on every category x seed; `progress(done, total, what)` after each object."""
-    from zerodex.grasp import GraspScene
+                    workers: int = 2, progress: Callable[[int, int, str], None] | None = None,
+                    true_mass: bool = False) -> GraspBenchReport:
+    """Run every method x region on every category x seed; `progress(done, total, what)` after each object.
+
+    true_mass: the object's density set so that its mass is the library's true mass (the pipeline's
+    estimate, from the volume at 500 kg/m^3, otherwise)."""
+    from zerodex.grasp import GraspObject, GraspScene
     from zerodex.grasp.generate import generate_grasps
     from zerodex.grasp.parallel import ValidationPool
 
@@ -143,6 +149,9 @@ def run_grasp_bench(categories: Sequence[str] | None = None, seeds: Sequence[int
     try:
         for done, (category, seed, region) in enumerate(jobs):
             problem = library_grasp_problem(category, seed)
+            if true_mass:
+                density = problem.true_mass_kg / problem.object.volume_m3
+                problem = dataclasses.replace(problem, object=GraspObject(problem.object.name, problem.object.pieces_obj, density))
             scene = GraspScene(problem.object)
             if region == "truth":
                 p, n = problem.region_points_obj, problem.region_normals_obj
@@ -196,7 +205,7 @@ def run_grasp_bench(categories: Sequence[str] | None = None, seeds: Sequence[int
     errors = sorted({(o.method, o.error) for o in outcomes if o.error and not o.error.startswith("grounding")})
     for m, e in errors:
         notes.append(f"{m}: {e}")
-    return GraspBenchReport(outcomes, notes, pool.workers, top_k, time.perf_counter() - t0)
+    return GraspBenchReport(outcomes, notes, pool.workers, top_k, time.perf_counter() - t0, true_mass)
 
 
 def report_rows(report: GraspBenchReport) -> list[dict]:
@@ -213,7 +222,9 @@ def report_rows(report: GraspBenchReport) -> list[dict]:
 
 
 def report_to_json(report: GraspBenchReport, machine: dict) -> dict:
-    return {"machine": machine, "vlm": VLM_LABEL, "results": report_rows(report)}
+    """The issue's object; "mass" says which object masses the validation used."""
+    mass = "library true mass" if report.true_mass else "estimated from the volume at 500 kg/m^3"
+    return {"machine": machine, "vlm": VLM_LABEL, "mass": mass, "results": report_rows(report)}
 
 
 def _row(method: str, region: str, category: str, outs: list[ObjectOutcome]) -> dict:

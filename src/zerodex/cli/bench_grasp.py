@@ -17,6 +17,7 @@ def grasp(
     regions: str = typer.Option("truth,grounded", "--regions", help="Comma list of truth, grounded."),
     top_k: int = typer.Option(8, "--top-k", min=1, help="Candidates validated per object and method, best first."),
     workers: int = typer.Option(2, "--workers", min=1, help="Validation worker processes."),
+    true_mass: bool = typer.Option(False, "--true-mass", help="Validate with the library's true masses (default: estimated from the volume)."),
 ) -> None:
     """Grasp success, validation rate, contacts in the region, penetration and throughput per method x region."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -56,7 +57,7 @@ def grasp(
     try:
         with Progress(*columns, console=err_console, transient=True) as bar:
             task = bar.add_task("grasp bench", total=len(cats) * len(seed_list) * len(regs))
-            report = run_grasp_bench(cats, seed_list, meths, regs, top_k=top_k, workers=workers,
+            report = run_grasp_bench(cats, seed_list, meths, regs, top_k=top_k, workers=workers, true_mass=true_mass,
                                      progress=lambda done, total, what: bar.update(task, completed=done, description=what))
     except ZeroDexError as exc:
         fail(str(exc))
@@ -68,8 +69,9 @@ def grasp(
     for note in report.notes:
         console.print(f"note: {note}", highlight=False, markup=False)
     console.print(machine_line(machine), highlight=False)
+    masses = "the library's true masses" if true_mass else "masses estimated from the volume at 500 kg/m^3"
     console.print(f"{len(cats)} categories x {len(seed_list)} seed(s), top {report.top_k} validated by {report.workers} "
-                  f"worker(s), {report.wall_s:.0f} s; grounded regions from the simulated VLM", highlight=False)
+                  f"worker(s), {report.wall_s:.0f} s; {masses}; grounded regions from the simulated VLM", highlight=False)
 
 
 def _table(report):
