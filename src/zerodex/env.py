@@ -31,7 +31,7 @@ class EnvError(ZeroDexError):
 @dataclass(frozen=True)
 class TrajectorySpan:
     """A named piece of a `RobotTrajectory`: samples [start, stop) of kind `kind` (a motion
-    segment kind: transit, approach, close, carry, release, retreat, return), `holding` the name of
+    segment kind: transit, approach, close, carry, skill, put_down, release, retreat, return), `holding` the name of
     the object the hand should hold during it (None when empty), `binding` when its timing is the
     skill's."""
 

@@ -103,3 +103,14 @@ def test_the_prior_takes_the_table_top_from_the_known_table():
     table = KnownObject("table", "table", trimesh.creation.box((1.0, 1.0, 0.04)), T, fixed=True)
     assert arm_prior(obj, [obj, table], np.eye(4)).table_top_z_m == pytest.approx(0.75)
     assert arm_prior(obj, [obj], np.eye(4)).table_top_z_m == pytest.approx(0.75)
+
+
+def test_the_dense_votes_samples_and_normals_are_taken_as_they_are():
+    obj = _box_object()
+    samples = np.array([[0.43, 0.0, 0.8], [0.43, 0.01, 0.81], [0.43, -0.01, 0.79], [0.42, 0.0, 0.85]])
+    normals = np.array([[1.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0]])
+    region = SimpleNamespace(points_world=np.zeros((0, 3)), samples_world=samples, sample_normals_world=normals)
+    grounding = SimpleNamespace(affordance=SimpleNamespace(region=region, object_name="box"), keypoint=lambda label: None)
+    problem = grasp_problem(grounding, obj)
+    assert problem.region_source == "affordance_region" and len(problem.region_points_obj) == 4
+    assert np.allclose(problem.region_points_obj[3], [0.02, 0.0, 0.05]) and np.allclose(problem.region_normals_obj[3], [0, 0, 1])

@@ -167,15 +167,9 @@ def run_grasp_bench(categories: Sequence[str] | None = None, seeds: Sequence[int
                     continue
             kd = _KDTree(p)
             runs: dict[tuple[str, bool], ObjectOutcome] = {}
-            order = sorted(methods, key=lambda m: m == "auto")  # auto last: it reuses the method it picks
+            order = sorted(methods, key=lambda m: m == "auto")  # auto last (it runs generate_grasps(method="auto") itself)
             for m in order:
                 gen_method, use_aff = METHOD_ARGS[m]
-                if m == "auto":
-                    picked = _auto_pick(p, n)
-                    if (picked, True) in runs:
-                        runs_auto = runs[(picked, True)]
-                        outcomes.append(_copy(runs_auto, "auto"))
-                        continue
                 out = ObjectOutcome(m, region, category, seed)
                 try:
                     result = generate_grasps(scene, p, n, method=gen_method, num_validate=0, seed=seed, use_affordance=use_aff)
@@ -253,17 +247,6 @@ def _row(method: str, region: str, category: str, outs: list[ObjectOutcome]) -> 
         "passes_per_s": ratio(passed, val_s),
         "wall_s_per_object": ratio(gen_s + val_s, len(ok)),
     }
-
-
-def _auto_pick(p: np.ndarray, n: np.ndarray) -> str:
-    from zerodex.grasp.template import fit_cylinder
-
-    return "template" if fit_cylinder(p, n).handle_like else "optimize"
-
-
-def _copy(o: ObjectOutcome, method: str) -> ObjectOutcome:
-    return ObjectOutcome(method, o.region, o.category, o.seed, o.method_used or o.method, o.candidates, o.generate_s,
-                         o.validated, o.passed, o.validate_s, o.contacts, o.contacts_in_region, list(o.penetrations_m), o.error)
 
 
 class _KDTree:

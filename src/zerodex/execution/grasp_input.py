@@ -58,13 +58,13 @@ def grasp_problem(grounding: Any, obj: KnownObject, seed: int = 0) -> GraspProbl
     if grounding.affordance is not None and grounding.affordance.region is not None \
             and grounding.affordance.object_name == obj.name:
         region = grounding.affordance.region
-    if region is not None and len(region.points_world) >= 3:
-        pts_obj = _to_obj(T_obj_world, np.asarray(region.points_world, dtype=np.float64))
-        normals_world = getattr(region, "normals_world", None)
-        if normals_world is not None and len(normals_world) == len(pts_obj):
-            normals_obj = np.asarray(normals_world, dtype=np.float64) @ T_obj_world[:3, :3].T
-        else:
-            pts_obj, normals_obj = _surface_near(mesh, pts_obj)
+    samples = None if region is None else getattr(region, "samples_world", None)
+    if samples is not None and len(samples) >= 3:  # the dense vote's surface samples, with normals
+        pts_obj = _to_obj(T_obj_world, np.asarray(samples, dtype=np.float64))
+        normals_obj = np.asarray(region.sample_normals_world, dtype=np.float64) @ T_obj_world[:3, :3].T
+        source = "affordance_region"
+    elif region is not None and len(region.points_world) >= 3:  # a vertex-only vote
+        pts_obj, normals_obj = _surface_near(mesh, _to_obj(T_obj_world, np.asarray(region.points_world, dtype=np.float64)))
         source = "affordance_region"
     else:
         kp = grounding.keypoint("GRASP")

@@ -60,7 +60,7 @@ HAND_FORCE_LEVER_M = 0.10
 FLEXION_DOFS = tuple(i for i, n in enumerate(HAND_DOF_NAMES) if n != "thumb_rotation")
 #: Spans in which the robot may touch the object the trajectory holds (the planner ignores or
 #: attaches it there); in the others (transit, return) touching it is a collision.
-CONTACT_SPANS = ("approach", "close", "carry", "release", "retreat")
+CONTACT_SPANS = ("approach", "close", "carry", "skill", "put_down", "release", "retreat")
 
 
 @dataclass(frozen=True)
