@@ -171,12 +171,15 @@ def run_episode(settings: dict[str, Any], run_dir: Path, resume: bool = False, s
             status["s"].stop()
 
 
-def _print_human(doc: dict[str, Any]) -> None:
-    table = Table(title=escape(f"zerodex run: {doc['scenario']} seed {doc['seed']} ({doc['vlm']})"))
+def stage_table(doc: dict[str, Any], title: str) -> Table:
+    """The stages of an episode document (`EpisodeReport.to_json()`): done, resumed, failed or not reached."""
+    from zerodex.execution.stages import STAGES
+
+    table = Table(title=escape(title))
     for col in ("stage", "status", "wall (s)"):
         table.add_column(col)
     failure = doc.get("failure")
-    for stage in ("capture", "grounding", "trajectory", "grasps", "motion", "execution", "observation"):
+    for stage in STAGES:
         if stage in doc["stages_done"]:
             state = "resumed" if stage in doc["resumed"] else "done"
         elif failure and failure["stage"] == stage:
@@ -185,7 +188,12 @@ def _print_human(doc: dict[str, Any]) -> None:
             state = "-"
         wall = doc["wall_s"].get(stage)
         table.add_row(stage, escape(state), "-" if wall is None else f"{wall:.1f}")
-    console.print(table)
+    return table
+
+
+def _print_human(doc: dict[str, Any]) -> None:
+    console.print(stage_table(doc, f"zerodex run: {doc['scenario']} seed {doc['seed']} ({doc['vlm']})"))
+    failure = doc.get("failure")
     if failure:
         console.print(f"failure at {failure['stage']}: {failure['code']}: {failure['detail']}", markup=False)
     verdict = "SUCCESS" if doc["success"] else "not achieved"

@@ -14,8 +14,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-from rich.markup import escape
-from rich.table import Table
 
 from zerodex.cli.common import console, err_console, json_safe
 from zerodex.errors import ZeroDexError
@@ -166,23 +164,11 @@ def live_progress(show: bool, spinner_in_execution: bool = True):
 
 def print_real(doc: dict[str, Any]) -> None:
     """The stages, the failure if any, and the execution report, for a person."""
-    from zerodex.execution import STAGES
-
     title = f"zerodex run --robot real{' --dry-run' if doc['dry_run'] else ''}: {doc['instruction']!r} ({doc['vlm']})"
-    table = Table(title=escape(title))
-    for col in ("stage", "status", "wall (s)"):
-        table.add_column(col)
+    from zerodex.cli.run import stage_table
+
+    console.print(stage_table(doc, title))
     failure = doc.get("failure")
-    for stage in STAGES:
-        if stage in doc["stages_done"]:
-            state = "resumed" if stage in doc["resumed"] else "done"
-        elif failure and failure["stage"] == stage:
-            state = f"failed: {failure['reason']}"
-        else:
-            state = "-"
-        wall = doc["wall_s"].get(stage)
-        table.add_row(stage, escape(state), "-" if wall is None else f"{wall:.1f}")
-    console.print(table)
     if failure:
         console.print(f"failure at {failure['stage']}: {failure['reason']}: {failure['detail']}", markup=False)
     ex = doc.get("execution")
