@@ -175,10 +175,15 @@ def _capture(env: Env, root: Path, folder: str = "capture") -> tuple[Capture, di
         cap = env.capture()
     except Exception as exc:  # a camera that does not answer is a failed stage, not a crash
         return StageFailure("capture" if folder == "capture" else "observation", "capture_failed", f"{type(exc).__name__}: {exc}")
+    from zerodex.execution.support import settle_on_supports
+
     known = env.known_objects()
     save_capture(cap, root / folder, remove_stale=False)
-    save_known_objects(known, root / folder)
-    return (cap, tuple(known)), {"folder": folder, "views": list(cap.rig.names), "known_objects": [o.name for o in known]}
+    save_known_objects(known, root / folder)  # as estimated
+    known, settled = settle_on_supports(known)
+    summary = {"folder": folder, "views": list(cap.rig.names), "known_objects": [o.name for o in known],
+               "settled_on_supports": [{"object": m.name, "support": m.support, "shift_m": m.shift_m} for m in settled]}
+    return (cap, tuple(known)), summary
 
 
 def _ground(backend: Any, captured: tuple[Capture, Sequence[KnownObject]], instruction: str | None,

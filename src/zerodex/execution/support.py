@@ -1,0 +1,67 @@
+"""Estimated object poses settled on what they rest on.
+
+A pose estimator's error (3 mm and 2 degrees in simulation) puts an object resting on the table a
+few millimetres into it or above it; the planner then sees the carried object start inside its
+support and refuses the lift. Every movable known object whose lowest point lies within
+`SNAP_M` of the top of a support under it (the table, or a fixed object such as a stove) is moved
+vertically so that its lowest point touches that top. Only the height changes: the estimate's
+tilt stays, so the object touches at its lowest point and nowhere penetrates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from zerodex.known_objects import KnownObject
+
+#: Largest vertical correction (m): a gap or overlap bigger than this is not resting contact.
+SNAP_M = 0.01
+
+
+@dataclass(frozen=True)
+class Settled:
+    """One object moved: its name, the support it rests on and the vertical shift (m, up positive)."""
+
+    name: str
+    support: str
+    shift_m: float
+
+
+def settle_on_supports(known: Sequence[KnownObject], snap_m: float = SNAP_M) -> tuple[tuple[KnownObject, ...], tuple[Settled, ...]]:
+    """The known objects with each movable one resting on its support, and what moved."""
+    bounds = {o.name: _bounds(o) for o in known}
+    supports = [o for o in known if o.fixed]
+    out: list[KnownObject] = []
+    moved: list[Settled] = []
+    for obj in known:
+        if obj.fixed:
+            out.append(obj)
+            continue
+        lo, hi = bounds[obj.name]
+        centre = 0.5 * (lo[:2] + hi[:2])
+        best: tuple[float, str] | None = None
+        for sup in supports:
+            slo, shi = bounds[sup.name]
+            if not (slo[0] <= centre[0] <= shi[0] and slo[1] <= centre[1] <= shi[1]):
+                continue
+            gap = float(lo[2] - shi[2])
+            if abs(gap) <= snap_m and (best is None or shi[2] > best[0]):
+                best = (float(shi[2]), sup.name)
+        if best is None:
+            out.append(obj)
+            continue
+        shift = best[0] - float(lo[2])
+        T = obj.T_world_obj.copy()
+        T[2, 3] += shift
+        out.append(KnownObject(obj.name, obj.category, obj.mesh_obj, T, fixed=obj.fixed))
+        if shift != 0.0:
+            moved.append(Settled(obj.name, best[1], shift))
+    return tuple(out), tuple(moved)
+
+
+def _bounds(obj: KnownObject) -> tuple[np.ndarray, np.ndarray]:
+    v = obj.mesh_world().vertices
+    return v.min(axis=0), v.max(axis=0)

@@ -1,0 +1,43 @@
+"""Estimated poses settle on their supports: only the height changes, and only for resting contact."""
+
+import numpy as np
+import trimesh
+
+from zerodex.execution.support import settle_on_supports
+from zerodex.known_objects import KnownObject
+
+
+def _at(name, mesh, xyz, fixed=False, tilt_deg=0.0):
+    T = np.eye(4)
+    a = np.radians(tilt_deg)
+    T[:3, :3] = [[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]]
+    T[:3, 3] = xyz
+    return KnownObject(name, name, mesh, T, fixed=fixed)
+
+
+def _scene(can_z, tilt_deg=0.0):
+    table = _at("table", trimesh.creation.box((1.0, 1.0, 0.04)), (0, 0, 0.73), fixed=True)   # top at 0.75
+    stove = _at("stove", trimesh.creation.box((0.3, 0.3, 0.05)), (0.3, 0.3, 0.775), fixed=True)  # top at 0.80
+    can = _at("can", trimesh.creation.cylinder(radius=0.03, height=0.1), (0.0, 0.0, can_z), tilt_deg=tilt_deg)
+    pan = _at("pan", trimesh.creation.box((0.1, 0.1, 0.02)), (0.3, 0.3, 0.80 + 0.01 - 0.004))   # 4 mm into the stove
+    far = _at("far", trimesh.creation.box((0.05, 0.05, 0.05)), (-0.3, -0.3, 0.75 + 0.025 + 0.03))  # 3 cm above: held, not resting
+    return [table, stove, can, pan, far]
+
+
+def _lowest(obj):
+    return obj.mesh_world().vertices[:, 2].min()
+
+
+def test_resting_objects_touch_their_support_and_others_stay():
+    known, moved = settle_on_supports(_scene(can_z=0.75 + 0.05 - 0.003, tilt_deg=2.0))
+    by = {o.name: o for o in known}
+    assert abs(_lowest(by["can"]) - 0.75) < 1e-9 and abs(_lowest(by["pan"]) - 0.80) < 1e-9
+    assert {m.name: m.support for m in moved} == {"can": "table", "pan": "stove"}
+    assert np.allclose(by["far"].T_world_obj, _scene(0.797)[4].T_world_obj)  # 3 cm gap: not resting
+    assert np.allclose(by["can"].T_world_obj[:3, :3], _scene(0.797, 2.0)[2].T_world_obj[:3, :3])  # tilt kept
+    assert by["table"] is known[0] and by["stove"].fixed
+
+
+def test_nothing_moves_when_everything_already_rests():
+    known, moved = settle_on_supports(_scene(can_z=0.80)[:3])
+    assert [m.name for m in moved] == [] and abs(_lowest(known[2]) - 0.75) < 1e-9
