@@ -41,3 +41,13 @@ def test_resting_objects_touch_their_support_and_others_stay():
 def test_nothing_moves_when_everything_already_rests():
     known, moved = settle_on_supports(_scene(can_z=0.80)[:3])
     assert [m.name for m in moved] == [] and abs(_lowest(known[2]) - 0.75) < 1e-9
+
+
+def test_objects_resting_in_a_movable_container_are_left_as_estimated():
+    table = _at("table", trimesh.creation.box((1.0, 1.0, 0.04)), (0, 0, 0.73), fixed=True)
+    stove = _at("stove", trimesh.creation.box((0.4, 0.4, 0.05)), (0.3, 0.3, 0.775), fixed=True)   # top at 0.80
+    wok = _at("wok", trimesh.creation.box((0.25, 0.25, 0.06)), (0.3, 0.3, 0.80 + 0.03 + 0.004))    # 4 mm gap
+    food = _at("food", trimesh.creation.box((0.02, 0.02, 0.02)), (0.3, 0.3, 0.80 + 0.01 + 0.01))  # on the wok floor, 1 cm over the stove
+    known, moved = settle_on_supports([table, stove, wok, food])
+    assert [m.name for m in moved] == ["wok"]
+    assert np.allclose(known[3].T_world_obj, food.T_world_obj)

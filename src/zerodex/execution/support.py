@@ -5,7 +5,8 @@ few millimetres into it or above it; the planner then sees the carried object st
 support and refuses the lift. Every movable known object whose lowest point lies within
 `SNAP_M` of the top of a support under it (the table, or a fixed object such as a stove) is moved
 vertically so that its lowest point touches that top. Only the height changes: the estimate's
-tilt stays, so the object touches at its lowest point and nowhere penetrates.
+tilt stays, so the object touches at its lowest point and nowhere penetrates. An object over a
+movable one that starts below it (food in a wok, a mug on a plate) is left as estimated.
 """
 
 from __future__ import annotations
@@ -42,6 +43,9 @@ def settle_on_supports(known: Sequence[KnownObject], snap_m: float = SNAP_M) -> 
             continue
         lo, hi = bounds[obj.name]
         centre = 0.5 * (lo[:2] + hi[:2])
+        if _inside_another(obj, centre, lo, known, bounds):
+            out.append(obj)  # it rests in or on a movable object (food in a wok), not on a support
+            continue
         best: tuple[float, str] | None = None
         for sup in supports:
             slo, shi = bounds[sup.name]
@@ -60,6 +64,18 @@ def settle_on_supports(known: Sequence[KnownObject], snap_m: float = SNAP_M) -> 
         if shift != 0.0:
             moved.append(Settled(obj.name, best[1], shift))
     return tuple(out), tuple(moved)
+
+
+def _inside_another(obj: KnownObject, centre_xy: np.ndarray, lo: np.ndarray, known: Sequence[KnownObject],
+                    bounds: dict[str, tuple[np.ndarray, np.ndarray]]) -> bool:
+    """Whether `obj` lies over another movable object that starts below it (in a bowl, on a plate)."""
+    for other in known:
+        if other.fixed or other.name == obj.name:
+            continue
+        olo, ohi = bounds[other.name]
+        if olo[0] <= centre_xy[0] <= ohi[0] and olo[1] <= centre_xy[1] <= ohi[1] and olo[2] < lo[2] - 1e-3:
+            return True
+    return False
 
 
 def _bounds(obj: KnownObject) -> tuple[np.ndarray, np.ndarray]:
