@@ -37,6 +37,7 @@ class TaskBenchSettings:
     runs_dir: str | None = None
     video: bool = False
     grasp_method: str = "auto"
+    region_points: str = "dense"
 
 
 @dataclass
@@ -72,6 +73,7 @@ def episode_jobs(settings: TaskBenchSettings) -> list[dict[str, Any]]:
             for seed in settings.seeds:
                 jobs.append({"scenario": scenario, "seed": int(seed), "grounding": method, "views": int(views),
                              "vlm": "sim", "profile": "default", "grasp_method": settings.grasp_method,
+                             "region_points": settings.region_points,
                              "video": settings.video})
     return jobs
 

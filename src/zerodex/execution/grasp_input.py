@@ -50,15 +50,16 @@ def grasp_object_from_known(obj: KnownObject, density_kg_m3: float | None = None
     return GraspObject(obj.name, tuple(parts), **kwargs)
 
 
-def grasp_problem(grounding: Any, obj: KnownObject, seed: int = 0) -> GraspProblem:
-    """The grasp input for `obj` from a `GroundingResult` (its affordance region, else its grasp point)."""
+def grasp_problem(grounding: Any, obj: KnownObject, seed: int = 0, dense: bool = True) -> GraspProblem:
+    """The grasp input for `obj` from a `GroundingResult` (its affordance region, else its grasp point).
+    dense: take the vote's surface samples when it has them, else its joined vertices."""
     T_obj_world = np.linalg.inv(obj.T_world_obj)
     mesh = obj.mesh_obj
     region = None
     if grounding.affordance is not None and grounding.affordance.region is not None \
             and grounding.affordance.object_name == obj.name:
         region = grounding.affordance.region
-    samples = None if region is None else getattr(region, "samples_world", None)
+    samples = None if region is None or not dense else getattr(region, "samples_world", None)
     if samples is not None and len(samples) >= 3:  # the dense vote's surface samples, with normals
         pts_obj = _to_obj(T_obj_world, np.asarray(samples, dtype=np.float64))
         normals_obj = np.asarray(region.sample_normals_world, dtype=np.float64) @ T_obj_world[:3, :3].T

@@ -36,6 +36,9 @@ class PipelineSettings:
                       baseline: the Grounder on the stereo pair's left camera alone, its points
                       lifted with StereoSGBM depth from the pair, free points, not mesh-aware)
     grasp_method      template, optimize or auto
+    region_points     the grasp region from the affordance vote: "dense" (its surface samples
+                      with their normals) or "vertices" (the joined mesh vertices, each moved to
+                      the nearest surface point)
     num_validate      most grasps validated in physics per episode: each one motion found
                       feasible, in rank order, until one passes (0: none, the first feasible runs)
     max_candidates    grasps handed to motion selection, best first
@@ -45,6 +48,7 @@ class PipelineSettings:
     grounder_config: Any = None
     grasp_method: str = "auto"
     grounding_method: str = "ours"
+    region_points: str = "dense"
     num_validate: int = 4
     max_candidates: int = 48
     seed: int = 0
@@ -54,6 +58,8 @@ class PipelineSettings:
             raise ExecutionError(f"pipeline: grasp_method must be template, optimize or auto, got {self.grasp_method!r}")
         if self.grounding_method not in ("ours", "rgbd_stereo"):
             raise ExecutionError(f"pipeline: grounding_method must be ours or rgbd_stereo, got {self.grounding_method!r}")
+        if self.region_points not in ("dense", "vertices"):
+            raise ExecutionError(f"pipeline: region_points must be dense or vertices, got {self.region_points!r}")
         if self.num_validate < 0 or self.max_candidates < 1:
             raise ExecutionError("pipeline: num_validate must be >= 0 and max_candidates >= 1")
 
@@ -258,7 +264,7 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
 
     _, known = captured
     obj = _known(known, grounding.manipulated_object)
-    problem = grasp_problem(grounding, obj, settings.seed)
+    problem = grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense")
     prior = arm_prior(obj, known, env.T_world_base())
     result = generate_grasps(grasp_scene(problem), problem.region_points_obj, problem.region_normals_obj,
                              method=settings.grasp_method, num_validate=0, seed=settings.seed, pose_filter=prior.allows)
@@ -318,7 +324,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             chosen = grasp
             break
         if scene is None:
-            scene = grasp_scene(grasp_problem(grounding, obj, settings.seed))
+            scene = grasp_scene(grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense"))
         outcome = validate_grasp(scene, grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad)
         validations.append((selection.grasp.label, outcome))
         if outcome.passed:
