@@ -30,7 +30,7 @@ lock: $(STAMP)
 		--custom-compile-command "make lock" -o requirements.lock
 
 demo: $(STAMP)
-	$(VENV)/bin/zerodex run --seed 3 --out runs/demo-task
+	$(VENV)/bin/zerodex run --seed 5 --out runs/demo-task
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -45,7 +45,7 @@ def run_sim_episode(
     label = f"{SIM_LABEL} ({backend.model})" if simulated else f"{backend.name} {backend.model}"
     pipeline = PipelineSettings(grasp_method=settings.get("grasp_method", "auto"), seed=int(settings["seed"]),
                                 grounding_method=settings.get("grounding", "ours"),
-                                region_points=settings.get("region_points", "dense"))
+                                region_points=settings.get("region_points", "vertices"))
     try:
         report = run_single_step(env, backend, run_dir, settings.get("instruction"), pipeline, resume=resume, progress=progress)
         evaluation = env.evaluate()

@@ -37,7 +37,7 @@ class TaskBenchSettings:
     runs_dir: str | None = None
     video: bool = False
     grasp_method: str = "auto"
-    region_points: str = "dense"
+    region_points: str = "vertices"
 
 
 @dataclass

@@ -36,9 +36,12 @@ class PipelineSettings:
                       baseline: the Grounder on the stereo pair's left camera alone, its points
                       lifted with StereoSGBM depth from the pair, free points, not mesh-aware)
     grasp_method      template, optimize or auto
-    region_points     the grasp region from the affordance vote: "dense" (its surface samples
-                      with their normals) or "vertices" (the joined mesh vertices, each moved to
-                      the nearest surface point)
+    region_points     the grasp region from the affordance vote: "vertices" (the joined mesh
+                      vertices, each with the normal of the nearest surface point; the default)
+                      or "dense" (its surface samples with their normals). Measured on
+                      throw_away_trash and place_pot_on_stove seeds 5-16 (not the benchmark's
+                      seeds 0-4): vertices 5 of 24 tasks done, dense 0 of 24, whose rejected
+                      grasps mostly put the closed fingers into the table
     num_validate      most grasps validated in physics per episode: each one motion found
                       feasible, in rank order, until one passes (0: none, the first feasible runs)
     max_candidates    grasps handed to motion selection, best first
@@ -48,7 +51,7 @@ class PipelineSettings:
     grounder_config: Any = None
     grasp_method: str = "auto"
     grounding_method: str = "ours"
-    region_points: str = "dense"
+    region_points: str = "vertices"
     num_validate: int = 4
     max_candidates: int = 48
     seed: int = 0
