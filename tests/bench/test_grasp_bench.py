@@ -61,7 +61,8 @@ def test_a_small_run_validates_the_best_candidates_in_two_workers(monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "egl")
     report = run_grasp_bench(["can"], [0], ["optimize", "auto"], ["truth"], top_k=2, workers=2)
     opt, auto = report.outcomes
-    assert (opt.method, auto.method) == ("optimize", "auto") and auto.method_used == "optimize"  # not handle-like
+    assert (opt.method, auto.method) == ("optimize", "auto")
+    assert auto.method_used in ("template", "template+optimize")  # auto: the template first, on any region
     assert opt.validated == 2 and opt.candidates > 10 and opt.error is None
-    assert (auto.passed, auto.candidates) == (opt.passed, opt.candidates)  # auto is the optimizer's run, not redone
+    assert auto.validated == 2 and auto.error is None
     assert np.all(np.array(opt.penetrations_m) < 0.01)
