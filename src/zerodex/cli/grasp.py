@@ -204,7 +204,8 @@ def grounded_input(capture_dir: Path, grounding_json: Path) -> GraspInput:
 def run_generate(inp: GraspInput, folder: Path, method: str, num: int, seed: int, use_affordance: bool,
                  force: bool = False) -> dict[str, Any]:
     """Generate, validate, and write the run folder; returns the summary (the --json object)."""
-    from zerodex.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
+    from zerodex.atomic import write_json_atomic, write_text_atomic
+    from zerodex.capture import save_png
     from zerodex.grasp import GraspScene
     from zerodex.grasp.export import PIECES_DIR, write_object_pieces
     from zerodex.grasp.generate import generate_grasps
@@ -270,7 +271,7 @@ def run_generate(inp: GraspInput, folder: Path, method: str, num: int, seed: int
         shown = sorted(validated, key=lambda g: not g.validated)[:4]
         if shown:
             sheet = _contact_sheet(inp, shown, f"{inp.title}: {result.method_used} grasps (region in green: {inp.region_label})")
-            write_bytes_atomic(folder / CONTACT_SHEET_FILE, _png(sheet))
+            save_png(folder / CONTACT_SHEET_FILE, sheet)
         write_text_atomic(folder / LOG_FILE, "\n".join(log) + "\n")
     summary["run_dir"] = str(folder)
     summary["best"] = [{"label": g.label, "score": g.score, "passed": g.validated, "reason": g.validation.reason,
@@ -332,13 +333,3 @@ def _contact_sheet(inp: GraspInput, grasps, title: str):
             images[f"#{i} {g.label} {verdict} (az {az:.0f})"] = render_grasp(
                 scene, g, az, el, width=400, height=300, region_points_obj=inp.region_points_obj)
     return contact_sheet(images, columns=2, title=title)
-
-
-def _png(image) -> bytes:
-    import io
-
-    from PIL import Image
-
-    buf = io.BytesIO()
-    Image.fromarray(image).save(buf, format="PNG")
-    return buf.getvalue()

@@ -41,7 +41,8 @@ def plan_cmd(
     """Plan picking the scenario's target (or tool) and placing it above its destination, with the
     grasps of a grasps.json or stand-in grasps from above; write plan.json and a contact sheet of
     key frames (and a replay)."""
-    from zerodex.atomic import write_bytes_atomic, write_json_atomic
+    from zerodex.atomic import write_json_atomic
+    from zerodex.capture import save_png
     from zerodex.bench.motion_problems import scenario_problem
     from zerodex.errors import ZeroDexError
     from zerodex.motion import build_planning_model, select_grasp
@@ -84,7 +85,7 @@ def plan_cmd(
             summary["checks"] = plan.checks
             write_json_atomic(folder / PLAN_FILE, {"summary": summary, "plan": plan.to_json()})
             sheet = _contact_sheet(scene, plan, f"{scenario} seed {seed}: {problem.object_name} with {plan.grasp.label}")
-            write_bytes_atomic(folder / CONTACT_SHEET_FILE, _png(sheet))
+            save_png(folder / CONTACT_SHEET_FILE, sheet)
             if video or gif:
                 _write_replay(scene, plan, problem.T_world_obj_traj[0], folder / REPLAY_FILE if video else None,
                               folder / REPLAY_GIF_FILE if gif else None)
@@ -234,13 +235,3 @@ def _write_replay(scene, plan, T_obj_start: np.ndarray, path: Path | None, gif_p
         buf = io.BytesIO()
         images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / REPLAY_FPS), loop=0)
         write_bytes_atomic(gif_path, buf.getvalue())
-
-
-def _png(image: np.ndarray) -> bytes:
-    import io
-
-    from PIL import Image
-
-    buf = io.BytesIO()
-    Image.fromarray(image).save(buf, format="PNG")
-    return buf.getvalue()

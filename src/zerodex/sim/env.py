@@ -40,7 +40,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from zerodex.capture import Capture
+from zerodex.capture import Capture, save_png
 from zerodex.env import EnvError, ExecutionReport, RobotState, RobotTrajectory
 from zerodex.known_objects import KnownObject
 from zerodex.robot.hand import HAND_DOF_NAMES
@@ -570,7 +570,6 @@ class _Execution:
 def _write_video(folder: Path, index: int, frames: list[np.ndarray], key_frames: dict[str, np.ndarray],
                  title: str) -> dict[str, str]:
     import imageio.v2 as imageio
-    from PIL import Image
 
     from zerodex.contact_sheet import contact_sheet
 
@@ -584,7 +583,7 @@ def _write_video(folder: Path, index: int, frames: list[np.ndarray], key_frames:
     finally:
         writer.close()
     if key_frames:
-        Image.fromarray(contact_sheet(key_frames, columns=3, title=title)).save(sheet)
+        save_png(sheet, contact_sheet(key_frames, columns=3, title=title))
     return {"video": str(video), "key_frames": str(sheet)} if key_frames else {"video": str(video)}
 
 
