@@ -22,6 +22,7 @@ from zerodex.grasp.optimize import OptimizeResult, OptimizeSettings, optimize_gr
 from zerodex.grasp.quality import contact_wrenches, epsilon_metric
 from zerodex.grasp.region import dense_region_samples, faces_of_vertices, sample_faces
 from zerodex.grasp.scene import GraspObject, GraspScene, HandDrive, PhysicsSettings
+from zerodex.grasp.support import DEFAULT_SUPPORT_CLEARANCE_M, SupportPlane
 from zerodex.grasp.template import CylinderFit, TemplateResult, TemplateSettings, fit_cylinder, sample_template_grasps
 from zerodex.grasp.validation import (
     AXES,
@@ -42,5 +43,5 @@ __all__ = [
     "faces_of_vertices", "fit_cylinder", "joint_angles_12", "sample_faces", "sample_template_grasps", "slip_trace",
     "validate_grasp",
     "BatchedHand", "EnergyWeights", "GenerationResult", "GraspEnergy", "METHODS", "ObjectSDF", "OptimizeResult",
-    "OptimizeSettings", "generate_grasps", "optimize_grasps",
+    "OptimizeSettings", "generate_grasps", "optimize_grasps", "DEFAULT_SUPPORT_CLEARANCE_M", "SupportPlane",
 ]

@@ -26,6 +26,7 @@ import numpy as np
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.grasp import Grasp
 from zerodex.grasp.scene import GraspScene
+from zerodex.grasp.support import SupportPlane
 from zerodex.grasp.template import CylinderFit, TemplateSettings, fit_cylinder, sample_template_grasps
 from zerodex.grasp.validation import validate_grasp
 
@@ -65,14 +66,16 @@ class GenerationResult:
 def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_normals_obj: np.ndarray,
                     method: str = "auto", num_validate: int = 8, seed: int = 0,
                     use_affordance: bool = True, pose_filter: Callable[[np.ndarray], bool] | None = None,
-                    template_settings: TemplateSettings | None = None) -> GenerationResult:
+                    template_settings: TemplateSettings | None = None,
+                    support: SupportPlane | None = None) -> GenerationResult:
     """Grasps of `scene`'s object on the region ((N, 3) points and outward normals, object frame).
 
     use_affordance: the optimizer's L_aff on (False: the ablation); the template sampler places
     the palm on the region by construction and ignores it. pose_filter: a palm pose `T_obj_palm`
     it answers False for is dropped (before closing the fingers in the template; from the
     optimizer's output). template_settings: the template's grid (its max_validations and seed are
-    set from `num_validate` and `seed`).
+    set from `num_validate` and `seed`). support: the surface under the object (the table); both
+    generators drop candidates whose open or closed hand comes closer to it than its clearance.
     """
     if method not in METHODS:
         raise GraspError(f"grasp generation: method must be one of {', '.join(METHODS)}, got {method!r}")
@@ -82,17 +85,18 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     fit = fit_cylinder(p, n)
     if method == "template":
         base = template_settings or TemplateSettings()
-        r = sample_template_grasps(scene, p, n, replace(base, max_validations=num_validate, seed=seed), pose_filter)
+        r = sample_template_grasps(scene, p, n, replace(base, max_validations=num_validate, seed=seed), pose_filter,
+                                   support)
         return GenerationResult(r.grasps, "template", len(r.grasps), r.generate_s, r.validate_s, r.fit)
     if method == "optimize":
-        o = _optimize(scene, p, n, num_validate, seed, use_affordance, pose_filter)
+        o = _optimize(scene, p, n, num_validate, seed, use_affordance, pose_filter, support)
         return GenerationResult(o.grasps, "optimize", o.candidates, o.generate_s, o.validate_s, fit)
     # auto: the template; the optimizer too when too few template candidates touch as the protocol asks
     base = template_settings or TemplateSettings()
-    r = sample_template_grasps(scene, p, n, replace(base, max_validations=0, seed=seed), pose_filter)
+    r = sample_template_grasps(scene, p, n, replace(base, max_validations=0, seed=seed), pose_filter, support)
     grasps, used, count, generate_s = r.grasps, "template", len(r.grasps), r.generate_s
     if sum(g.energies.get("gate", 0.0) > 0 for g in r.grasps) < AUTO_ENOUGH:
-        o = _optimize(scene, p, n, 0, seed, use_affordance, pose_filter)
+        o = _optimize(scene, p, n, 0, seed, use_affordance, pose_filter, support)
         grasps = tuple(sorted(r.grasps + o.grasps, key=lambda g: -g.score))
         used, count, generate_s = "template+optimize", count + o.candidates, generate_s + o.generate_s
     t0 = time.perf_counter()
@@ -103,11 +107,11 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
 
 
 def _optimize(scene: GraspScene, p: np.ndarray, n: np.ndarray, num_validate: int, seed: int, use_affordance: bool,
-              pose_filter: Callable[[np.ndarray], bool] | None):
+              pose_filter: Callable[[np.ndarray], bool] | None, support: SupportPlane | None = None):
     from zerodex.grasp.optimize import OptimizeSettings, optimize_grasps
 
     return optimize_grasps(scene, p, n, OptimizeSettings(seed=seed, use_affordance=use_affordance,
-                                                         max_validations=num_validate), pose_filter)
+                                                         max_validations=num_validate), pose_filter, support)
 
 
 def _region(points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

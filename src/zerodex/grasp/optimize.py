@@ -40,7 +40,8 @@ from zerodex.grasp.grasp import Grasp
 from zerodex.grasp.hand_model import FINGER_NAMES, HandModel, command_from_normalized, command_limits_rad, \
     farthest_point_indices
 from zerodex.grasp.scene import GraspScene
-from zerodex.grasp.template import _contacts, _score_terms
+from zerodex.grasp.support import SupportPlane
+from zerodex.grasp.template import _contacts, _score_terms, _squeeze_clears
 from zerodex.grasp.validation import ValidationProtocol, validate_grasp
 
 #: A contact is "in the region" when it lies this close to a region point (the issue's 1 cm).
@@ -239,10 +240,14 @@ def _merge(a, b, take_b: np.ndarray):
 
 def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_normals_obj: np.ndarray,
                     settings: OptimizeSettings = OptimizeSettings(),
-                    pose_filter: Callable[[np.ndarray], bool] | None = None) -> OptimizeResult:
+                    pose_filter: Callable[[np.ndarray], bool] | None = None,
+                    support: SupportPlane | None = None) -> OptimizeResult:
     """Affordance-aware grasps of `scene`'s object on the region ((N, 3) points, outward normals,
     object frame), best first. pose_filter: a palm pose `T_obj_palm` it answers False for is not
-    started from (initialisation) and not closed after the descent (counted in `pregrasp_rejected`)."""
+    started from (initialisation) and not closed after the descent (counted in `pregrasp_rejected`).
+    support: the surface under the object; when given (and horizontal in the object frame within
+    8 degrees) the table term's plane is its plane raised by its clearance, and a candidate whose
+    open or squeezed hand comes closer to it than the clearance is dropped (`pregrasp_rejected`)."""
     t0 = time.perf_counter()
     p = np.asarray(region_points_obj, dtype=np.float64)
     n = np.asarray(region_normals_obj, dtype=np.float64)
@@ -254,6 +259,8 @@ def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     table = settings.table_z_obj
     if table == "lowest":
         table = float(min(h.vertices[:, 2].min() for h in obj.hulls_obj))
+    if support is not None and support.normal_obj[2] >= np.cos(np.radians(8.0)):
+        table = support.offset_m / support.normal_obj[2] + support.clearance_m
     hand = _batched_hand(scene.hand)
     sdf = ObjectSDF.build(obj, cell_m=settings.sdf_cell_m)
     energy = GraspEnergy(hand, obj, p, n, settings.weights, settings.use_affordance, table, sdf)
@@ -278,9 +285,15 @@ def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
         if min(scene.distances(distmax=0.01).values()) < -settings.max_pregrasp_penetration_m:
             rejected += 1
             continue
+        if support is not None and not support.clears(scene.lowest_hand_height_m(support)):
+            rejected += 1
+            continue
         closed = close_fingers(scene, T[i], q_pre, settings.closing)
         dist = scene.distances(distmax=0.01)
         contacts = tuple(_contacts(scene, dist))
+        if support is not None and not _squeeze_clears(scene, closed.q_squeeze_rad, support):
+            rejected += 1
+            continue
         touching = [f for f in FINGER_NAMES if dist[f] <= settings.protocol.touch_tolerance_m]
         penetration = max(0.0, -min(dist.values()))
         terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size, settings.protocol)

@@ -22,6 +22,7 @@ import trimesh
 
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.hand_model import FINGER_NAMES, HandModel, joint_angles_12
+from zerodex.grasp.support import SupportPlane
 from zerodex.robot import HAND_DOF_NAMES, HAND_JOINTS, driver_joint, hand_description
 from zerodex.robot.hand_drive import COUPLING_SOLREF, HAND_GAINS, HAND_JOINT_ARMATURE, HAND_JOINT_DAMPING
 from zerodex.robot.mjcf import COUPLING_PREFIX, HAND_ROOT_BODY
@@ -181,6 +182,11 @@ class GraspScene:
         }
         self._fromto = np.zeros(6)
         self._quat = np.zeros(4)
+        self._hand_hull_geoms = np.array([g for g in hand_geoms if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH])
+        self._hand_hull_vertices = [
+            m.mesh_vert[m.mesh_vertadr[m.geom_dataid[g]]:m.mesh_vertadr[m.geom_dataid[g]] + m.mesh_vertnum[m.geom_dataid[g]]].copy()
+            for g in self._hand_hull_geoms
+        ]
 
     @property
     def mass_kg(self) -> float:
@@ -226,6 +232,18 @@ class GraspScene:
                - rb[hand_geoms][:, None] - rb[self.object_geoms][None])
         gi, oi = np.nonzero(gap < distmax)
         return [(int(hand_geoms[i]), int(self.object_geoms[j])) for i, j in zip(gi, oi)]
+
+    def hand_points_obj(self) -> np.ndarray:
+        """(N, 3) the vertices of every hand collision hull at the current kinematics, in the object
+        frame at the reset (the scene's world)."""
+        d = self.data
+        return np.concatenate([v @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g]
+                               for g, v in zip(self._hand_hull_geoms, self._hand_hull_vertices)])
+
+    def lowest_hand_height_m(self, support: SupportPlane) -> float:
+        """The least signed height (m) of the hand's collision hulls above `support` now (negative:
+        under it)."""
+        return float(support.height_m(self.hand_points_obj()).min())
 
     def distances(self, distmax: float = 0.05) -> dict[str, float]:
         """`finger_distance` for the palm and every finger."""

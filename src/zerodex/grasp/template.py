@@ -24,6 +24,7 @@ from zerodex.grasp.grasp import Grasp, GraspContact
 from zerodex.grasp.hand_model import FINGER_NAMES, command_from_normalized, farthest_point_indices
 from zerodex.grasp.quality import epsilon_metric
 from zerodex.grasp.scene import GraspScene
+from zerodex.grasp.support import SupportPlane
 from zerodex.grasp.validation import ValidationProtocol, validate_grasp
 
 #: Radii (m) the RH56 can wrap: below, the fingers meet before touching; above, they cannot reach round.
@@ -140,7 +141,9 @@ class TemplateSettings:
 @dataclass(frozen=True)
 class TemplateResult:
     """The sampler's output: the fit, the grasps (closed candidates, best first; the first
-    `max_validations` carry their validation), and counts and times (s) of each stage."""
+    `max_validations` carry their validation), and counts and times (s) of each stage
+    (support_rejected: candidates whose open or closed hand came closer to the support than its
+    clearance; they count in `pregrasp_rejected` too)."""
 
     fit: CylinderFit
     grasps: tuple[Grasp, ...]
@@ -148,6 +151,7 @@ class TemplateResult:
     pregrasp_rejected: int
     generate_s: float
     validate_s: float
+    support_rejected: int = 0
 
     @property
     def validated(self) -> tuple[Grasp, ...]:
@@ -201,7 +205,8 @@ def template_poses(fit: CylinderFit, points_obj: np.ndarray, normals_obj: np.nda
 
 def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_obj: np.ndarray | None = None,
                            settings: TemplateSettings = TemplateSettings(),
-                           pose_filter: Callable[[np.ndarray], bool] | None = None) -> TemplateResult:
+                           pose_filter: Callable[[np.ndarray], bool] | None = None,
+                           support: SupportPlane | None = None) -> TemplateResult:
     """Template grasps of `scene`'s object on the region (object frame), best first.
 
     Score of a closed candidate (`_score`): 2 when the thumb touches, plus the number of other fingers
@@ -216,6 +221,10 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
     pose_filter: called with each palm pose `T_obj_palm` before its fingers are closed; a pose it
     answers False for is skipped (the task pipeline drops poses the arm cannot take, such as a palm
     facing up from under the table). Skipped poses count in `pregrasp_rejected`.
+
+    support: the surface under the object (the table); a candidate whose open hand at the
+    pregrasp, or whose hand closed to the squeeze, comes closer to it than its clearance is dropped
+    (counted in `support_rejected` and `pregrasp_rejected`).
     """
     t0 = time.perf_counter()
     fit = fit_cylinder(points_obj, normals_obj)
@@ -223,6 +232,7 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
     centre, size = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0)), scene.object.size_m
     candidates: list[Grasp] = []
     rejected = 0
+    support_rejected = 0
     tried = 0
     for T, label in template_poses(fit, points_obj, normals_obj, settings):
         if "dseat" in label:
@@ -241,9 +251,17 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
             if min(scene.distances(distmax=0.01).values()) < -settings.max_pregrasp_penetration_m:
                 rejected += 1
                 continue
+            if support is not None and not support.clears(scene.lowest_hand_height_m(support)):
+                rejected += 1
+                support_rejected += 1
+                continue
             closed = close_fingers(scene, T, q_pre, settings.closing)
             dist = scene.distances(distmax=0.01)
             contacts = tuple(_contacts(scene, dist))
+            if support is not None and not _squeeze_clears(scene, closed.q_squeeze_rad, support):
+                rejected += 1
+                support_rejected += 1
+                continue
             touching = [f for f in FINGER_NAMES if dist[f] <= settings.protocol.touch_tolerance_m]
             penetration = max(0.0, -min(dist.values()))
             terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size, settings.protocol)
@@ -260,7 +278,14 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
             g = g.with_validation(validate_grasp(scene, g.T_obj_palm, g.q_grasp_rad, g.q_squeeze_rad, settings.protocol))
         out.append(g)
     t2 = time.perf_counter()
-    return TemplateResult(fit, tuple(out), tried, rejected, t1 - t0, t2 - t1)
+    return TemplateResult(fit, tuple(out), tried, rejected, t1 - t0, t2 - t1, support_rejected)
+
+
+def _squeeze_clears(scene: GraspScene, q_squeeze_rad: np.ndarray, support: SupportPlane) -> bool:
+    """Whether the hand closed to its squeeze command (kinematically, from the scene's current
+    palm pose) keeps the support's clearance. Leaves the scene's fingers at the squeeze."""
+    scene.set_fingers(q_squeeze_rad)
+    return support.clears(scene.lowest_hand_height_m(support))
 
 
 PALM_SEAT_RANGE_M = 0.01

@@ -1,0 +1,64 @@
+"""The surface under the object (a table top) as a half-space the hand must stay above.
+
+A grasp whose fingers reach under the table cannot be executed, and a grasp whose fingers end a
+few millimetres above it makes motion planning reject it for clearance: the grasp stage should
+never hand such candidates on. `SupportPlane` holds the plane in the object frame (the grasp
+scene's world) with the clearance the hand keeps from it; `GraspScene.lowest_hand_height_m` measures
+the hand's collision hulls against it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from zerodex.grasp.errors import GraspError
+
+#: Default least height (m) of every hand hull vertex above the support: motion's table clearance
+#: (`motion.robot_model.SUPPORT_CLEARANCE_M`, 5 mm) and 1 mm more for the fingers' closing play.
+DEFAULT_SUPPORT_CLEARANCE_M = 0.006
+
+
+@dataclass(frozen=True, eq=False)
+class SupportPlane:
+    """Points p (object frame) with `normal_obj . p - offset_m` >= `clearance_m` are clear of the support.
+
+    normal_obj (3,): the plane's upward unit normal in the object frame; offset_m: the plane's
+    offset along it (m); clearance_m: the least height a hand point keeps above the plane (m).
+    """
+
+    normal_obj: np.ndarray
+    offset_m: float
+    clearance_m: float = DEFAULT_SUPPORT_CLEARANCE_M
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.normal_obj, dtype=np.float64).reshape(-1)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
+            raise GraspError(f"support plane: normal_obj must be a finite non-zero 3-vector, got {self.normal_obj!r}")
+        if not (np.isfinite(self.offset_m) and np.isfinite(self.clearance_m) and self.clearance_m >= 0):
+            raise GraspError(f"support plane: offset {self.offset_m} and clearance {self.clearance_m} must be finite, "
+                             "the clearance >= 0")
+        object.__setattr__(self, "normal_obj", n / np.linalg.norm(n))
+        object.__setattr__(self, "offset_m", float(self.offset_m))
+        object.__setattr__(self, "clearance_m", float(self.clearance_m))
+
+    @classmethod
+    def from_world(cls, T_world_obj: np.ndarray, top_z_m: float,
+                   clearance_m: float = DEFAULT_SUPPORT_CLEARANCE_M) -> "SupportPlane":
+        """The horizontal plane z = `top_z_m` of the world, in the frame of an object at `T_world_obj`."""
+        T = np.asarray(T_world_obj, dtype=np.float64)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise GraspError(f"support plane: T_world_obj must be a finite 4x4 matrix, got shape {T.shape}")
+        normal_obj = T[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+        # a world point p_w = R p_o + t lies on z = top when e_z . (R p_o) = top - t_z
+        return cls(normal_obj, float(top_z_m) - float(T[2, 3]), clearance_m)
+
+    def height_m(self, points_obj: np.ndarray) -> np.ndarray:
+        """(N,) signed heights (m) of (N, 3) object-frame points above the plane."""
+        p = np.asarray(points_obj, dtype=np.float64).reshape(-1, 3)
+        return p @ self.normal_obj - self.offset_m
+
+    def clears(self, lowest_height_m: float) -> bool:
+        """Whether a hand whose lowest point is `lowest_height_m` above the plane keeps the clearance."""
+        return bool(lowest_height_m >= self.clearance_m)
