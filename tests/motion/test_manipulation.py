@@ -121,3 +121,16 @@ def test_a_skill_too_fast_for_the_arm_is_too_fast_in_the_skill_segment(pm):
 def test_a_binding_range_outside_the_trajectory_raises(pm):
     with pytest.raises(MotionError, match="binding_range"):
         plan_manipulation(pm, "cup", top_grasp(), transfer(), 0.05, binding_range=(10, 40))
+
+
+def test_contents_riding_in_the_carried_object_are_not_obstacles_to_it():
+    # a crumb inside the cup (the model keeps it where it stood): the cup cannot lift without
+    # sweeping through it, unless the crumb rides along
+    crumb = box_object("crumb", (0.10, 0.10, 0.77), (0.02, 0.02, 0.02))
+    pm_crumb = planning_model([table(), CUP, crumb])
+    blocked = plan_manipulation(pm_crumb, "cup", top_grasp(), transfer(), 0.05)
+    assert isinstance(blocked, Infeasible) and blocked.segment == "carry" and "crumb" in blocked.reason, blocked
+    riding = plan_manipulation(pm_crumb, "cup", top_grasp(), transfer(), 0.05, riders=frozenset({"crumb"}))
+    assert isinstance(riding, MotionPlan), riding
+    with pytest.raises(MotionError, match="ride on itself"):
+        plan_manipulation(pm_crumb, "cup", top_grasp(), transfer(), 0.05, riders=frozenset({"cup"}))

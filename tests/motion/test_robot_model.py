@@ -5,6 +5,7 @@ import pytest
 
 from zerodex.motion.errors import MotionError
 from zerodex.motion.robot_model import (
+    SUPPORT_CLEARANCE_M,
     XARM7_VELOCITY_LIMIT_RAD_S,
     ArmLimits,
     BoxObstacle,
@@ -61,6 +62,41 @@ def test_clearance_margin_counts_a_near_miss_as_a_hit():
     strict = planning_model([table(), near], clearance_m=gap + 0.005)
     hit = strict.first_collision(q)
     assert hit is not None and "near" in hit.reason and hit.distance_m > 0
+
+
+def test_a_support_keeps_its_own_smaller_clearance():
+    # a table top 7 mm under the home hand is no hit; the same gap to an ordinary obstacle is
+    probe = planning_model([table()], clearance_m=0.0)
+    q = probe.home_q_arm_rad
+    xy, lowest = _under_the_hand(probe, q)
+    top = table_box(lowest - 0.007, (0.05, 0.05), 0.02, center_xy_m=xy)
+    as_support = planning_model([table(), _renamed(top, "top")], supports=("top",))
+    assert as_support.support_clearance_m == {"top": SUPPORT_CLEARANCE_M}
+    assert as_support.first_collision(q) is None
+    as_obstacle = planning_model([table(), _renamed(top, "top")])
+    hit = as_obstacle.first_collision(q)
+    assert hit is not None and "top" in hit.reason and hit.distance_m == pytest.approx(0.007, abs=5e-4)
+
+
+def _renamed(box, name):
+    return BoxObstacle(name, box.T_world_box, box.half_extents_m)
+
+
+def _under_the_hand(pm, q):
+    """(x, y) of the hand's lowest hull vertex at q, and its height (m)."""
+    pm.set_configuration(q, CollisionMode(pm.open_hand_rad))
+    m, d = pm.model, pm.data
+    best = None
+    for g in pm.robot_geom_ids:
+        if int(m.geom_bodyid[g]) not in pm.hand_body_ids or m.geom_type[g] != 7:  # 7: mjGEOM_MESH
+            continue
+        k = m.geom_dataid[g]
+        v = m.mesh_vert[m.mesh_vertadr[k]:m.mesh_vertadr[k] + m.mesh_vertnum[k]]
+        w = v @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g]
+        i = int(np.argmin(w[:, 2]))
+        if best is None or w[i, 2] < best[2]:
+            best = w[i]
+    return (float(best[0]), float(best[1])), float(best[2])
 
 
 def test_carried_object_collides_with_the_table_but_not_with_the_hand(scene):

@@ -15,6 +15,8 @@ from zerodex.motion.plan import (
     candidate_from_grasp,
 )
 from zerodex.motion.robot_model import (
+    SUPPORT_CLEARANCE_M,
+    SUPPORT_NAMES,
     XARM7_ACCELERATION_LIMIT_RAD_S2,
     XARM7_VELOCITY_LIMIT_RAD_S,
     ArmLimits,
@@ -36,6 +38,8 @@ __all__ = [
     "CONTROL_RATE_HZ",
     "HOLDING_KINDS",
     "SEGMENT_KINDS",
+    "SUPPORT_CLEARANCE_M",
+    "SUPPORT_NAMES",
     "XARM7_ACCELERATION_LIMIT_RAD_S2",
     "XARM7_VELOCITY_LIMIT_RAD_S",
     "ArmLimits",

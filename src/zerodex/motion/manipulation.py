@@ -61,6 +61,7 @@ def plan_manipulation(
     settings: ManipulationSettings = ManipulationSettings(),
     seed: int = 0,
     binding_range: tuple[int, int] | None = None,
+    riders: frozenset[str] = frozenset(),
 ) -> MotionPlan | Infeasible:
     """Plan picking `object_name` with `grasp` and moving it along `T_world_obj_traj` (T, 4, 4),
     sampled every `dt_s` s, from `q_start_rad` (7,; default home) and back. Infeasible names the
@@ -70,7 +71,11 @@ def plan_manipulation(
     pour, a toss). The plan then carries the object freely (re-timed) to sample `start`, runs the
     skill at its own timing (segment `skill`, binding: `too_fast` when it exceeds the limits), and
     puts the object down freely from sample `stop - 1` (segment `put_down`, re-timed). A free
-    segment starts and ends at rest, so a skill should start and end slow."""
+    segment starts and ends at rest, so a skill should start and end slow.
+
+    `riders`: movable objects that travel in or on the carried one (food in a wok). The model
+    holds them where they stood, so they are ignored from the grasp on: in the carry (the
+    container would collide with its own contents), near the hand and on the way back."""
     t0 = time.perf_counter()
     if object_name not in model.movable_names:
         raise MotionError(f"plan_manipulation: '{object_name}' is not a movable known object of the model "
@@ -94,11 +99,15 @@ def plan_manipulation(
     tol = settings.tolerances
     timings: dict[str, float] = {}
 
-    carry_mode = CollisionMode(hand_closed, attached=object_name, T_palm_obj=np.linalg.inv(grasp.T_obj_palm))
-    near_mode = CollisionMode(hand_open, ignored=frozenset({object_name}))
-    closing_mode = CollisionMode(hand_closed, ignored=frozenset({object_name}))
+    riders = frozenset(riders)
+    if object_name in riders:
+        raise MotionError(f"plan_manipulation: '{object_name}' cannot ride on itself")
+    carry_mode = CollisionMode(hand_closed, attached=object_name, T_palm_obj=np.linalg.inv(grasp.T_obj_palm),
+                               ignored=riders)
+    near_mode = CollisionMode(hand_open, ignored=frozenset({object_name}) | riders)
+    closing_mode = CollisionMode(hand_closed, ignored=frozenset({object_name}) | riders)
     start_mode = CollisionMode(hand_open)
-    end_mode = CollisionMode(hand_open, placed=((object_name, T_obj[-1]),))
+    end_mode = CollisionMode(hand_open, placed=((object_name, T_obj[-1]),), ignored=riders)
 
     stage = time.perf_counter()
     T_palm = T_obj @ grasp.T_obj_palm

@@ -7,7 +7,10 @@ forward kinematics and collision queries for an arm configuration under a `Colli
 hand's closure, the object carried in the palm, the object being grasped, which is not checked).
 
 Collision rules (what counts as a hit):
-    robot vs obstacle        closer than `clearance_m` (the clearance margin)
+    robot vs obstacle        closer than `clearance_m` (the clearance margin); closer than
+                             `support_clearance_m` for a support (the table), whose pose is
+                             calibrated rather than estimated, and which a grasp of an object
+                             resting on it must come near
     robot vs robot           penetrating, except adjacent links (MuJoCo's parent filter), pairs
                              already touching at the home pose, and pairs inside the hand
                              (closing the fingers is the grasp's business)
@@ -51,6 +54,12 @@ XARM7_ACCELERATION_LIMIT_RAD_S2: tuple[float, ...] = (10.0,) * 7
 """Planning joint acceleration limit. The data sheet gives none; UFactory's SDK is said to cap
 joint acceleration near 20 rad/s^2 (1145 deg/s^2), which we could not confirm: half of it is used."""
 
+SUPPORT_NAMES: tuple[str, ...] = ("table",)
+"""Obstacles that are supports by default: the table, whose top is known from calibration."""
+SUPPORT_CLEARANCE_M = 0.005
+"""Clearance (m) of the robot from a support: half the general one, since a grasp of an object
+resting on the table brings the fingers near its top, and the table's pose is calibrated, not
+estimated (the known objects carry a pose estimator's error, 3 mm and 2 degrees in simulation)."""
 ROBOT_PREFIX = "robot/"
 FIRST_LINK_BODY = "link1"
 FLANGE_BODY = "link7"
@@ -175,7 +184,8 @@ class PlanningModel:
     """A compiled planning model with its own MjData; not thread-safe (one per thread).
 
     Attributes: `model`, `data`, `limits` (ArmLimits), `home_q_arm_rad` (7,), `open_hand_rad`
-    (6,), `T_world_base` (4, 4), `clearance_m`, `attached_tolerance_m`, `obstacle_names`.
+    (6,), `T_world_base` (4, 4), `clearance_m`, `attached_tolerance_m`, `obstacle_names`,
+    `support_clearance_m` (obstacle name -> its own clearance, for supports).
     """
 
     def __init__(
@@ -187,6 +197,7 @@ class PlanningModel:
         limits: ArmLimits,
         clearance_m: float,
         attached_tolerance_m: float,
+        support_clearance_m: dict[str, float] | None = None,
     ):
         self.model = model
         self.data = mujoco.MjData(model)
@@ -196,6 +207,7 @@ class PlanningModel:
         self.limits = limits
         self.clearance_m = float(clearance_m)
         self.attached_tolerance_m = float(attached_tolerance_m)
+        self.support_clearance_m = dict(support_clearance_m or {})
         self.home_q_arm_rad = np.array(HOME_QPOS_ARM, dtype=np.float64)
         ranges = driver_ranges_rad()
         self.open_hand_rad = ranges[:, 0].copy()
@@ -428,7 +440,7 @@ class PlanningModel:
             robot_body, obj = (b1, o2) if r1 else (b2, o1)
             if obj == carried:
                 return None if robot_body in self.hand_body_ids else 0.0
-            return self.clearance_m
+            return self.support_clearance_m.get(obj, self.clearance_m)
         if carried is not None and carried in (o1, o2):
             return -self.attached_tolerance_m
         return None
@@ -469,16 +481,20 @@ def build_planning_model(
     clearance_m: float = 0.01,
     attached_tolerance_m: float = 0.003,
     limits: ArmLimits | None = None,
+    supports: Sequence[str] = SUPPORT_NAMES,
+    support_clearance_m: float = SUPPORT_CLEARANCE_M,
 ) -> PlanningModel:
     """Compile the robot (collision geometry only) with `obstacles` into a `PlanningModel`.
 
     `T_world_base` (4, 4): the arm's base in the world. Fixed known objects and boxes are static;
     the other known objects are mocap bodies so that one of them can be carried. Visual-only
-    geoms are dropped (they cost compile time and never collide).
+    geoms are dropped (they cost compile time and never collide). `supports`: names of fixed
+    obstacles checked with `support_clearance_m` instead of `clearance_m` (a name not among the
+    obstacles is ignored).
     """
     T_base = _check_transform(T_world_base, "T_world_base")
-    if clearance_m < 0 or attached_tolerance_m < 0:
-        raise MotionError("clearance_m and attached_tolerance_m must be non-negative")
+    if clearance_m < 0 or attached_tolerance_m < 0 or support_clearance_m < 0:
+        raise MotionError("clearance_m, attached_tolerance_m and support_clearance_m must be non-negative")
     names = [o.name for o in obstacles]
     if len(set(names)) != len(names):
         raise MotionError(f"obstacles: duplicate names {names}")
@@ -506,6 +522,8 @@ def build_planning_model(
     frame = spec.worldbody.add_frame(pos=T_base[:3, 3], quat=_mat_to_quat(T_base[:3, :3]))
     frame.attach_body(robot.body(BASE_BODY), ROBOT_PREFIX, "")
 
+    fixed_names = {o.name for o in obstacles if isinstance(o, BoxObstacle) or getattr(o, "fixed", False)}
+    support_of = {name: float(support_clearance_m) for name in supports if name in fixed_names}
     movable = []
     for obs in obstacles:
         if isinstance(obs, BoxObstacle):
@@ -529,7 +547,7 @@ def build_planning_model(
             geom.type = mujoco.mjtGeom.mjGEOM_MESH
             geom.meshname = mesh.name
         geom.contype, geom.conaffinity = OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY
-        geom.margin = clearance_m
+        geom.margin = support_clearance_m if obs.name in support_of else clearance_m
         if fixed and _supports_base(_world_bounds(obs), T_base):
             # The surface the arm stands on always touches link1 (which spins on the base).
             spec.add_exclude(bodyname1=ROBOT_PREFIX + FIRST_LINK_BODY, bodyname2=body.name)
@@ -551,7 +569,7 @@ def build_planning_model(
         jids = [_id(model, mujoco.mjtObj.mjOBJ_JOINT, ROBOT_PREFIX + n) for n in ARM_JOINT_NAMES]
         model.jnt_range[jids, 0] = limits.lower_rad
         model.jnt_range[jids, 1] = limits.upper_rad
-    return PlanningModel(model, T_base, names, movable, limits, clearance_m, attached_tolerance_m)
+    return PlanningModel(model, T_base, names, movable, limits, clearance_m, attached_tolerance_m, support_of)
 
 
 def _world_bounds(obs: Obstacle) -> np.ndarray:
