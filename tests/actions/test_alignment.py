@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from zerodex.actions import ActionError, align_action, levelling_rotation
+from zerodex.actions import ActionError, Reach, align_action, levelling_rotation
 
 from .conftest import straight_action, yaw
 
@@ -60,6 +60,26 @@ def test_single_anchor_keeps_the_tools_present_heading():
     assert aligned.mode == "single_anchor_end" and aligned.length_mismatch_m is None
     assert np.allclose(aligned.anchors_world[1], X)
     assert np.allclose(aligned.T_world_obj[0][:3, :3], yaw(1.0))
+
+
+def test_a_free_heading_turns_the_held_point_towards_the_arm():
+    # a tool held 0.15 m behind its origin (along its -x), pushed along its x; one scene point
+    action = straight_action(single_anchor="start", length_m=0.1)
+    T_now = np.eye(4)  # heading +x: the handle on the arm's side at -x
+    X = np.array([0.4, 0.0, 0.05])
+    held_now = np.array([-0.15, 0.0, 0.0])
+    base = np.array([-0.4, 0.0, 0.0])
+    kept = align_action(action, X, None, T_now, Reach(held_now, base))
+    assert np.allclose(kept.T_world_obj[0][:3, :3], np.eye(3)) and "kept" in kept.notes[0]
+    # the arm on the other side: the tool is turned round (180 deg) so the handle faces it
+    far = align_action(action, X, None, T_now, Reach(held_now, np.array([1.2, 0.0, 0.0])))
+    assert np.allclose(far.T_world_obj[0][:3, :3], yaw(np.pi), atol=1e-9) and "turned by 180" in far.notes[0]
+    assert np.allclose(far.anchors_world[0], X)  # the anchor still lands on the scene point
+    held_world = far.T_world_obj[:, :3, :3] @ held_now + far.T_world_obj[:, :3, 3]
+    assert np.all(held_world[:, 0] > X[0])  # the handle on the arm's (+x) side all along
+    # an arm at +y: a quarter turn
+    side = align_action(action, X, None, T_now, Reach(held_now, np.array([0.4, 1.0, 0.0])))
+    assert np.allclose(side.T_world_obj[0][:3, :3], yaw(-np.pi / 2), atol=1e-9)
 
 
 def test_single_point_is_refused_when_the_action_needs_two():

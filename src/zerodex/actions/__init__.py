@@ -2,7 +2,7 @@
 object trajectory the motion stage tracks (a pick-and-place transfer or an aligned skill)."""
 
 from zerodex.actions.action import BUILTIN_CATEGORIES, AtomicAction, relative_to_start, validated_poses
-from zerodex.actions.alignment import AlignedAction, align_action, levelling_rotation
+from zerodex.actions.alignment import AlignedAction, Reach, align_action, levelling_rotation
 from zerodex.actions.demonstrations import DEMO_RATE_HZ, hammer_demo, pour_demo, sweep_demo, wok_toss_demo
 from zerodex.actions.errors import ActionError, ActionFileError, ActionNotFoundError
 from zerodex.actions.from_grounding import object_trajectory
@@ -22,6 +22,7 @@ __all__ = [
     "ActionNotFoundError",
     "ActionStore",
     "AlignedAction",
+    "Reach",
     "AtomicAction",
     "Keyframe",
     "NoTrajectory",

@@ -9,6 +9,7 @@ from typing import Sequence
 import numpy as np
 
 from zerodex.actions.action import AtomicAction
+from zerodex.actions.alignment import Reach
 from zerodex.actions.errors import ActionNotFoundError
 from zerodex.actions.store import ActionStore
 from zerodex.actions.tool_use import tool_use_trajectory
@@ -33,6 +34,7 @@ def object_trajectory(
     *,
     speed_m_s: float = TRANSFER_SPEED_M_S,
     dt_s: float = TRANSFER_DT_S,
+    base_world: np.ndarray | None = None,
 ) -> ObjectTrajectory | NoTrajectory:
     """The object trajectory for `grounding` (points: refined where refinement ran, else lifted).
 
@@ -42,7 +44,9 @@ def object_trajectory(
     the store's action for the tool's category; aligned with the first APPLY_ACTION point as the
     apply point and the next WAYPOINT / APPLY_ACTION point after it, if any, as the terminal
     point (one point: the action's single-anchor rule); put down and released when the plan's
-    last step is RELEASE, held at the skill's end when it is HOLD.
+    last step is RELEASE, held at the skill's end when it is HOLD. `base_world` (3,): the arm's
+    base; with it, a skill whose heading the points leave free is turned so that the grounded
+    grasp point stays nearest the arm (`alignment.Reach`).
     Reasons of a NoTrajectory: "no_manipulated_object", "missing_point:WAYPOINT",
     "missing_point:APPLY_ACTION", "missing_point:terminal" (the action needs two points),
     "no_action:<recipe or tool category>", "unknown_mode:<mode>".
@@ -79,7 +83,12 @@ def object_trajectory(
         X_app = _above_objects(X_app, others, clearance)
         X_term = None if X_term is None else _above_objects(X_term, others, clearance)
     last_label = grounding.plan.plan[-1].label if grounding.plan.plan else "RELEASE"
-    return tool_use_trajectory(action, X_app, X_term, obj, others, put_down=last_label == "RELEASE", speed_m_s=speed_m_s)
+    grasp = grounding.keypoint("GRASP")
+    reach = None
+    if base_world is not None and grasp is not None and grasp.point_world is not None:
+        reach = Reach(np.asarray(grasp.point_world, dtype=np.float64), np.asarray(base_world, dtype=np.float64))
+    return tool_use_trajectory(action, X_app, X_term, obj, others, put_down=last_label == "RELEASE", speed_m_s=speed_m_s,
+                               reach=reach)
 
 
 def release_floor_z(place_world: np.ndarray, others: Sequence[KnownObject]) -> float:

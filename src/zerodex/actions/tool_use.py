@@ -11,7 +11,7 @@ from typing import Sequence
 import numpy as np
 
 from zerodex.actions.action import AtomicAction
-from zerodex.actions.alignment import AlignedAction, align_action
+from zerodex.actions.alignment import AlignedAction, Reach, align_action
 from zerodex.actions.errors import ActionError
 from zerodex.actions.trajectory import ObjectTrajectory
 from zerodex.actions.transfer import LIFT_CLEARANCE_M, TRANSFER_SPEED_M_S
@@ -37,6 +37,7 @@ def tool_use_trajectory(
     speed_m_s: float = TRANSFER_SPEED_M_S,
     turn_rad_s: float = CARRY_TURN_RAD_S,
     aligned: AlignedAction | None = None,
+    reach: Reach | None = None,
 ) -> ObjectTrajectory:
     """The tool's poses (at the action's rate) for one tool-use step.
 
@@ -45,12 +46,13 @@ def tool_use_trajectory(
     (straight down to the skill's first pose), skill (the aligned action: `binding_range`), and with
     `put_down`: put_down (up, across and down to the tool's original pose, PUT_DOWN_HEIGHT_M above
     it, released). Without `put_down` the trajectory ends at the skill's last pose, still held.
-    `aligned`: an alignment already made (else `align_action` on the points and the tool's pose).
+    `aligned`: an alignment already made (else `align_action` on the points and the tool's pose,
+    with `reach` choosing a free heading).
     """
     if not (speed_m_s > 0 and turn_rad_s > 0):
         raise ActionError(f"tool use: speed_m_s and turn_rad_s must be positive, got {speed_m_s}, {turn_rad_s}")
     if aligned is None:
-        aligned = align_action(action, X_app_world, X_term_world, tool.T_world_obj)
+        aligned = align_action(action, X_app_world, X_term_world, tool.T_world_obj, reach)
     dt = aligned.dt_s
     skill = aligned.T_world_obj
     T_now = tool.T_world_obj
