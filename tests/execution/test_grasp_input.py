@@ -114,3 +114,45 @@ def test_the_dense_votes_samples_and_normals_are_taken_as_they_are():
     problem = grasp_problem(grounding, obj)
     assert problem.region_source == "affordance_region" and len(problem.region_points_obj) == 4
     assert np.allclose(problem.region_points_obj[3], [0.02, 0.0, 0.05]) and np.allclose(problem.region_normals_obj[3], [0, 0, 1])
+
+
+def test_the_prior_refuses_a_low_side_grasp_whose_wrist_is_in_the_table():
+    prior = _prior()  # table top 0.75, object at 0.80
+    side_low = _palm([1, 0, 0], [0, 1, 0], origin=(0.0, 0.0, -0.03))   # palm 2 cm above the table, wrist level
+    side_high = _palm([1, 0, 0], [0, 1, 0], origin=(0.0, 0.0, 0.03))   # 8 cm above: the wrist clears
+    assert not prior.allows(side_low) and prior.allows(side_high)
+    assert prior.wrist_lowest_z_m(side_high) == pytest.approx(0.83 + 0.003 - 0.052)  # the anchor's 3 mm along palm +y (up)
+    # straight down from above, fingers level: the wrist lies 2 cm above the palm (behind its face)
+    assert prior.wrist_lowest_z_m(_palm([0, 0, -1], [1, 0, 0])) == pytest.approx(0.90 + 0.02 - 0.052)
+
+
+def test_the_wrist_capsule_covers_link7_and_link6s_bearing_on_the_planning_model():
+    import mujoco
+
+    from zerodex.execution.grasp_input import WRIST_ANCHOR_PALM_M, WRIST_LENGTH_M, WRIST_RADIUS_M
+    from zerodex.motion.robot_model import CollisionMode, build_planning_model
+
+    pm = build_planning_model([], np.eye(4))
+    m, d = pm.model, pm.data
+    pm.set_configuration(pm.home_q_arm_rad, CollisionMode(pm.open_hand_rad))
+    T_palm_world = np.linalg.inv(pm.T_world_palm(pm.home_q_arm_rad))
+    j7 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "robot/joint7")
+    anchor = T_palm_world[:3, :3] @ d.xanchor[j7] + T_palm_world[:3, 3]
+    axis = T_palm_world[:3, :3] @ d.xaxis[j7]
+    assert np.allclose(anchor, WRIST_ANCHOR_PALM_M, atol=1e-3) and abs(axis[0]) > 1 - 1e-9
+
+    def axial_radial(body):
+        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot/" + body)
+        g = int(np.flatnonzero((m.geom_bodyid == b) & (m.geom_type == mujoco.mjtGeom.mjGEOM_MESH))[0])
+        k = m.geom_dataid[g]
+        v = m.mesh_vert[m.mesh_vertadr[k]:m.mesh_vertadr[k] + m.mesh_vertnum[k]]
+        w = v @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g]
+        rel = w - d.xanchor[j7]
+        s = rel @ d.xaxis[j7]
+        return -s * np.sign(axis[0]), np.linalg.norm(rel - np.outer(s, d.xaxis[j7]), axis=1)
+
+    back7, r7 = axial_radial("link7")
+    assert back7.max() <= WRIST_LENGTH_M and r7.max() == pytest.approx(WRIST_RADIUS_M, abs=1e-3)
+    back6, r6 = axial_radial("link6")
+    bearing = back6 < 0.045  # link 6 next to joint 7, before its elbow turns off the axis
+    assert bearing.any() and r6[bearing].max() <= WRIST_RADIUS_M

@@ -25,6 +25,15 @@ from zerodex.known_objects import KnownObject
 FALLBACK_REGION_RADIUS_M = 0.04
 #: Surface samples of the fallback region and of a region given as a few mesh vertices.
 REGION_SAMPLES = 2000
+#: The wrist as a capsule fixed to the palm (palm frame, metres), for the arm prior's table check:
+#: it starts at joint 7's anchor, runs back along joint 7's axis (the palm's -x) past link 6's
+#: bearing, with link 7's largest radius about that axis. Measured on the planning model's
+#: collision hulls (tests/execution/test_grasp_input.py re-measures them): link 7 spans 0.028 m
+#: behind the anchor with radius 0.052 m; link 6's bearing reaches 0.10 m behind it with radius
+#: 0.038 m (link 6's elbow, up to 0.12 m off the axis, turns with joint 7 and is left to motion).
+WRIST_ANCHOR_PALM_M = (-0.065, 0.003, -0.02)
+WRIST_LENGTH_M = 0.10
+WRIST_RADIUS_M = 0.052
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,8 +101,9 @@ class ArmPrior:
     table_top_z_m the table's height; max_approach_up: the largest upward component of the
     approach axis (palm +z) allowed (0.34: 20 degrees above horizontal); max_fingers_up: the
     same for the finger axis (palm +x; the wrist above the fingers is the arm's easy side);
-    palm_table_clearance_m: the palm origin's least height above the table; weight: the
-    prior's weight against the grasp's own score in `ranked_candidates`.
+    palm_table_clearance_m: the palm origin's least height above the table; wrist_clearance_m:
+    the wrist capsule's (`WRIST_*`) least height above the table (motion's support clearance);
+    weight: the prior's weight against the grasp's own score in `ranked_candidates`.
     """
 
     T_world_obj: np.ndarray
@@ -102,17 +112,34 @@ class ArmPrior:
     max_approach_up: float = 0.34
     max_fingers_up: float = 0.5
     palm_table_clearance_m: float = 0.01
+    wrist_clearance_m: float = 0.005
     weight: float = 2.0
+
+    def support_plane(self) -> Any:
+        """The table top as the grasp generator's `SupportPlane`, in the object's frame (the hand keeps
+        `grasp.DEFAULT_SUPPORT_CLEARANCE_M` from it)."""
+        from zerodex.grasp.support import SupportPlane
+
+        return SupportPlane.from_world(self.T_world_obj, self.table_top_z_m)
 
     def palm_world(self, T_obj_palm: np.ndarray) -> np.ndarray:
         return self.T_world_obj @ np.asarray(T_obj_palm, dtype=np.float64)
 
     def allows(self, T_obj_palm: np.ndarray) -> bool:
         """False for a palm pose the arm cannot take at this object: approaching from below,
-        fingers pointing up, or the palm under the table top."""
+        fingers pointing up, the palm under the table top, or the wrist in the table."""
         T = self.palm_world(T_obj_palm)
         return bool(T[2, 2] <= self.max_approach_up and T[2, 0] <= self.max_fingers_up
-                    and T[2, 3] >= self.table_top_z_m + self.palm_table_clearance_m)
+                    and T[2, 3] >= self.table_top_z_m + self.palm_table_clearance_m
+                    and self.wrist_lowest_z_m(T_obj_palm) >= self.table_top_z_m + self.wrist_clearance_m)
+
+    def wrist_lowest_z_m(self, T_obj_palm: np.ndarray) -> float:
+        """The lowest world height (m) of the wrist capsule for a palm at `T_obj_palm`."""
+        T = self.palm_world(T_obj_palm)
+        start = T[:3, :3] @ np.asarray(WRIST_ANCHOR_PALM_M) + T[:3, 3]
+        back = -T[:3, 0]  # along joint 7's axis, from the hand towards the arm
+        end = start + WRIST_LENGTH_M * back
+        return float(min(start[2], end[2]) - WRIST_RADIUS_M * np.sqrt(max(0.0, 1.0 - back[2] ** 2)))
 
     def score(self, T_obj_palm: np.ndarray) -> float:
         """In [-2, 2]: approaching downwards (+1 straight down), plus half the alignment of the

@@ -52,7 +52,7 @@ class PipelineSettings:
     grasp_method: str = "auto"
     grounding_method: str = "ours"
     region_points: str = "vertices"
-    num_validate: int = 4
+    num_validate: int = 8
     max_candidates: int = 48
     seed: int = 0
 
@@ -141,7 +141,7 @@ def run_single_step(
     runners: dict[str, Callable[[], Any]] = {
         "capture": lambda: _capture(env, root),
         "grounding": lambda: _ground(backend, values["capture"], instruction, settings, root),
-        "trajectory": lambda: _trajectory(values["grounding"], values["capture"], action_store),
+        "trajectory": lambda: _trajectory(values["grounding"], values["capture"], action_store, env.T_world_base()[:3, 3]),
         "grasps": lambda: _grasps(env, values["grounding"], values["capture"], settings),
         "motion": lambda: _motion(env, values, settings),
         "execution": lambda: _execute(env, values["motion"], root),
@@ -246,11 +246,12 @@ def stereo_baseline_capture(cap: Capture) -> Capture:
     return replace(one, depth={pair.left: stereo.depth_m.astype("float32")})
 
 
-def _trajectory(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], store: Any) -> tuple[Any, dict] | StageFailure:
+def _trajectory(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], store: Any,
+                base_world: Any = None) -> tuple[Any, dict] | StageFailure:
     from zerodex.actions import NoTrajectory, object_trajectory
 
     _, known = captured
-    traj = object_trajectory(grounding, known, store)
+    traj = object_trajectory(grounding, known, store, base_world=base_world)
     if isinstance(traj, NoTrajectory):
         return StageFailure("trajectory", traj.reason, traj.detail)
     summary = {"kind": traj.kind, "action": traj.action, "waypoints": int(len(traj.T_world_obj)), "dt_s": traj.dt_s,
@@ -269,12 +270,15 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
     obj = _known(known, grounding.manipulated_object)
     problem = grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense")
     prior = arm_prior(obj, known, env.T_world_base())
+    support = prior.support_plane()
     result = generate_grasps(grasp_scene(problem), problem.region_points_obj, problem.region_normals_obj,
-                             method=settings.grasp_method, num_validate=0, seed=settings.seed, pose_filter=prior.allows)
+                             method=settings.grasp_method, num_validate=0, seed=settings.seed, pose_filter=prior.allows,
+                             support=support)
     summary = {"object": obj.name, "region": problem.region_source, "region_points": int(len(problem.region_points_obj)),
                "method_used": result.method_used, "candidates": len(result.grasps), "generate_s": result.generate_s,
                "arm_prior": {"max_approach_up": prior.max_approach_up, "max_fingers_up": prior.max_fingers_up,
-                             "table_top_z_m": prior.table_top_z_m}}
+                             "table_top_z_m": prior.table_top_z_m},
+               "support_clearance_m": support.clearance_m}
     if not result.grasps:
         return _Outcome(result, summary, StageFailure("grasps", "no_grasp", "no grasp candidate the arm can take"))
     return result, summary
@@ -299,6 +303,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     validated in physics (six axes); a failed validation drops it and selection goes on with the
     ones after it, up to `settings.num_validate` validations."""
     from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene, ranked_candidates
+    from zerodex.execution.support import riders_of
     from zerodex.grasp import validate_grasp
     from zerodex.motion import ManipulationSettings, build_planning_model, select_grasp
 
@@ -306,6 +311,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     grounding, traj, generation = values["grounding"], values["trajectory"], values["grasps"]
     obj = _known(known, grounding.manipulated_object)
     model = build_planning_model(list(known), env.T_world_base())
+    riders = riders_of(obj.name, known)
     pairs = ranked_candidates(generation, settings.max_candidates, arm_prior(obj, known, env.T_world_base()))
     q_start = env.robot_state().q_arm_rad
     remaining = list(pairs)
@@ -317,7 +323,8 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     t0 = time.perf_counter()
     while remaining:
         selection = select_grasp([c for c, _ in remaining], model, grounding.manipulated_object, traj.T_world_obj,
-                                 traj.dt_s, q_start, ManipulationSettings(), settings.seed, binding_range=traj.binding_range)
+                                 traj.dt_s, q_start, ManipulationSettings(), settings.seed, binding_range=traj.binding_range,
+                                 riders=riders)
         rejected += [{"grasp": g.label, **why.to_json()} for g, why in selection.rejected]
         if not selection.feasible:
             break
@@ -338,7 +345,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         remaining = remaining[at + 1:]
         if len(validations) >= settings.num_validate:
             break
-    summary = {"feasible": chosen is not None, "candidates": len(pairs),
+    summary = {"feasible": chosen is not None, "candidates": len(pairs), "riders": sorted(riders),
                "grasp": None if chosen is None else selection.grasp.label, "rejected": rejected,
                "validations": [{"grasp": label, "passed": v.passed, "reason": v.reason, "failed_axis": v.failed_axis,
                                 "wall_s": v.wall_s} for label, v in validations],

@@ -66,6 +66,25 @@ def settle_on_supports(known: Sequence[KnownObject], snap_m: float = SNAP_M) -> 
     return tuple(out), tuple(moved)
 
 
+def riders_of(name: str, known: Sequence[KnownObject]) -> frozenset[str]:
+    """Movable objects that rest in or on the movable object `name` (food in a wok, a mug on a
+    tray): their centre lies over its footprint and their lowest point above its lowest point. They
+    travel with it when it is carried (`motion.plan_manipulation`'s riders)."""
+    bounds = {o.name: _bounds(o) for o in known}
+    if name not in bounds:
+        return frozenset()
+    clo, chi = bounds[name]
+    out = set()
+    for other in known:
+        if other.fixed or other.name == name:
+            continue
+        lo, hi = bounds[other.name]
+        centre = 0.5 * (lo[:2] + hi[:2])
+        if clo[0] <= centre[0] <= chi[0] and clo[1] <= centre[1] <= chi[1] and clo[2] < lo[2] - 1e-3 and lo[2] < chi[2]:
+            out.add(other.name)
+    return frozenset(out)
+
+
 def _inside_another(obj: KnownObject, centre_xy: np.ndarray, lo: np.ndarray, known: Sequence[KnownObject],
                     bounds: dict[str, tuple[np.ndarray, np.ndarray]]) -> bool:
     """Whether `obj` lies over another movable object that starts below it (in a bowl, on a plate)."""
