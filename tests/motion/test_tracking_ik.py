@@ -90,3 +90,27 @@ def test_pose_errors_measure_translation_and_angle():
     U[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
     dp, dr = pose_errors(T, U)
     assert dp == pytest.approx(0.005) and dr == pytest.approx(0.1)
+
+
+def test_a_cold_solve_reaches_every_pose_the_arm_can_take():
+    # palm poses of random collision-free configurations are reachable by construction; from the
+    # home pose alone the damped steps miss some (38 of these 40 when measured), the restarts none
+    from tests.motion.helpers import table
+    from zerodex.motion.tracking_ik import TrackingTolerances, _solver_for
+
+    pm = planning_model([table()])
+    solver, tol = _solver_for(pm), TrackingTolerances()
+    rng = np.random.default_rng(5)
+    lo, hi = pm.limits.lower_rad, pm.limits.upper_rad
+    targets = []
+    while len(targets) < 40:
+        q = rng.uniform(np.maximum(lo, -math.pi), np.minimum(hi, math.pi))
+        if pm.is_free(q):
+            targets.append(pm.T_world_palm(q).copy())
+    missed_once = reached = 0
+    for T in targets:
+        _, p1, r1 = solver._cold_once(T, pm.home_q_arm_rad, tol)
+        missed_once += not (p1 <= tol.position_m and r1 <= tol.orientation_rad)
+        _, p, r = solver.cold_solve(T, pm.home_q_arm_rad, tol)
+        reached += p <= tol.position_m and r <= tol.orientation_rad
+    assert missed_once >= 1 and reached == len(targets)

@@ -189,6 +189,8 @@ FAST_SHARE = 0.05
 path that zigzags inside the tolerances makes the re-timed trajectory jerky)."""
 COLD_FAST_STEPS = 40
 """Damped least-squares steps a cold solve (first, middle, last waypoint) gets before mink's QP."""
+COLD_RANDOM_RESTARTS = 2
+"""Fixed random starts a cold solve tries after its informed restarts (`_Solver._restarts`)."""
 SINGULAR_NEAR_MISS_M = 0.05
 """A waypoint missed by more than this is `unreachable` whatever the Jacobian (a fully stretched
 arm, reaching for a point beyond its reach, is singular as well)."""
@@ -217,14 +219,47 @@ class _Solver:
         self._weights = np.array([1.0, 1.0, 1.0, 0.5, 0.5, 0.5])
         self._quat_cur, self._quat_tgt, self._rot_err = np.zeros(4), np.zeros(4), np.zeros(3)
         self.fast_steps = self.qp_steps = 0
+        self.restarts_used = 0
+        rng = np.random.default_rng(0)
+        lo, hi = model.limits.lower_rad, model.limits.upper_rad
+        self._random_starts = [rng.uniform(np.maximum(lo, -math.pi), np.minimum(hi, math.pi))
+                               for _ in range(COLD_RANDOM_RESTARTS)]
 
     def cold_solve(
         self, T_target: np.ndarray, q_start: np.ndarray, tol: TrackingTolerances,
     ) -> tuple[np.ndarray, float, float]:
         """A solve from far away: damped least squares first (COLD_FAST_STEPS), mink's QP with
-        `tol.seed_iterations` when that does not converge."""
+        `tol.seed_iterations` when that does not converge; when the pose is still missed, the same
+        from each of `_restarts` until one reaches it (else the closest miss)."""
+        best = self._cold_once(T_target, q_start, tol)
+        if best[1] <= tol.position_m and best[2] <= tol.orientation_rad:
+            return best
+        for q_restart in self._restarts(T_target, q_start):
+            q, pos_err, rot_err = self._cold_once(T_target, q_restart, tol)
+            if pos_err <= tol.position_m and rot_err <= tol.orientation_rad:
+                self.restarts_used += 1
+                return q, pos_err, rot_err
+            if pos_err + STALL_METRES_PER_RAD * rot_err < best[1] + STALL_METRES_PER_RAD * best[2]:
+                best = (q, pos_err, rot_err)
+        return best
+
+    def _cold_once(self, T_target: np.ndarray, q_start: np.ndarray, tol: TrackingTolerances) -> tuple[np.ndarray, float, float]:
         fast = self.fast_solve(T_target, q_start, COLD_FAST_STEPS, tol)
         return fast if fast is not None else self.solve(T_target, q_start, tol.seed_iterations, tol)
+
+    def _restarts(self, T_target: np.ndarray, q_start: np.ndarray) -> list[np.ndarray]:
+        """Other starts for a cold solve that missed (a local minimum of the damped steps): the start
+        with joint 1 turned to face the target, the same with the wrist (joint 7) turned half a
+        revolution, and `COLD_RANDOM_RESTARTS` fixed draws inside the joint limits."""
+        lo, hi = self.pm.limits.lower_rad, self.pm.limits.upper_rad
+        base = self.pm.T_world_base
+        rel = base[:3, :3].T @ (T_target[:3, 3] - base[:3, 3])
+        facing = np.array(q_start, dtype=np.float64)
+        facing[0] = np.clip(math.atan2(rel[1], rel[0]), lo[0], hi[0])
+        flipped = facing.copy()
+        flipped[6] = flipped[6] - math.pi if flipped[6] - math.pi >= lo[6] else flipped[6] + math.pi
+        flipped[6] = np.clip(flipped[6], lo[6], hi[6])
+        return [facing, flipped, *self._random_starts]
 
     def fast_solve(
         self, T_target: np.ndarray, q_start: np.ndarray, iterations: int, tol: TrackingTolerances,
