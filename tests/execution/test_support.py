@@ -59,8 +59,9 @@ def test_objects_in_a_container_ride_with_it_and_nothing_else_does():
     table = _at("table", trimesh.creation.box((1.0, 1.0, 0.04)), (0, 0, 0.73), fixed=True)
     wok = _at("wok", trimesh.creation.cylinder(radius=0.12, height=0.06), (0.2, 0.0, 0.78))
     food = _at("food", trimesh.creation.box((0.03, 0.03, 0.02)), (0.22, 0.01, 0.765))
+    low = _at("low", trimesh.creation.box((0.03, 0.03, 0.02)), (0.18, -0.03, 0.758))  # estimated 2 mm under the bottom
     beside = _at("can", trimesh.creation.cylinder(radius=0.03, height=0.1), (-0.2, 0.0, 0.80))
-    known = [table, wok, food, beside]
-    assert riders_of("wok", known) == frozenset({"food"})
+    known = [table, wok, food, low, beside]
+    assert riders_of("wok", known) == frozenset({"food", "low"})
     assert riders_of("can", known) == frozenset() and riders_of("food", known) == frozenset()
     assert riders_of("missing", known) == frozenset()

@@ -20,6 +20,9 @@ from zerodex.known_objects import KnownObject
 
 #: Largest vertical correction (m): a gap or overlap bigger than this is not resting contact.
 SNAP_M = 0.01
+#: How far (m) a rider's estimated lowest point may lie under its container's (food estimated
+#: 1 mm under a wok's bottom; the pose error is 3 mm).
+RIDER_TOLERANCE_M = 0.005
 
 
 @dataclass(frozen=True)
@@ -68,8 +71,9 @@ def settle_on_supports(known: Sequence[KnownObject], snap_m: float = SNAP_M) -> 
 
 def riders_of(name: str, known: Sequence[KnownObject]) -> frozenset[str]:
     """Movable objects that rest in or on the movable object `name` (food in a wok, a mug on a
-    tray): their centre lies over its footprint and their lowest point above its lowest point. They
-    travel with it when it is carried (`motion.plan_manipulation`'s riders)."""
+    tray): smaller than it across, their centre over its footprint, their lowest point between its
+    lowest point (less `RIDER_TOLERANCE_M`, the pose estimates' error) and its top. They travel
+    with it when it is carried (`motion.plan_manipulation`'s riders)."""
     bounds = {o.name: _bounds(o) for o in known}
     if name not in bounds:
         return frozenset()
@@ -80,7 +84,9 @@ def riders_of(name: str, known: Sequence[KnownObject]) -> frozenset[str]:
             continue
         lo, hi = bounds[other.name]
         centre = 0.5 * (lo[:2] + hi[:2])
-        if clo[0] <= centre[0] <= chi[0] and clo[1] <= centre[1] <= chi[1] and clo[2] < lo[2] - 1e-3 and lo[2] < chi[2]:
+        smaller = np.all(hi[:2] - lo[:2] < chi[:2] - clo[:2])
+        if (smaller and clo[0] <= centre[0] <= chi[0] and clo[1] <= centre[1] <= chi[1]
+                and clo[2] - RIDER_TOLERANCE_M < lo[2] < chi[2]):
             out.add(other.name)
     return frozenset(out)
 
