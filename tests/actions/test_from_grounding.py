@@ -81,3 +81,18 @@ def test_release_and_pour_points_rise_above_the_object_under_them():
     assert release_floor_z(beside, [bin_]) == pytest.approx(0.78)
     assert _above_objects(inside, [bin_], 0.03)[2] == pytest.approx(0.88)
     assert _above_objects(beside, [bin_], 0.03)[2] == pytest.approx(0.78)
+
+
+def test_contact_skills_name_what_the_tool_may_touch():
+    # a hammer at the bin (its target): the bin, not the table; a broom over the table: the table too
+    scene = _scene("hammer")
+    g = _grounding("tool", ["GRASP", "APPLY_ACTION", "HOLD"], {0: (0, -0.2, 0.1), 1: (0.2, 0.2, 0.13)})
+    traj = object_trajectory(g, scene)
+    assert traj.kind == "hammer" and traj.tool_contacts == ("bin",)
+    g = _grounding("tool", ["GRASP", "APPLY_ACTION", "WAYPOINT", "RELEASE"],
+                   {0: (0, -0.2, 0.1), 1: (-0.2, 0.2, 0.0), 2: (0.2, 0.2, 0.0)})
+    sweep = object_trajectory(g, _scene("broom"))
+    assert sweep.kind == "sweep" and set(sweep.tool_contacts) == {"bin", "table"}
+    kettle = object_trajectory(_grounding("tool", ["GRASP", "APPLY_ACTION", "HOLD"], {0: (0, -0.2, 0.1), 1: (0.2, 0.2, 0.12)}),
+                               _scene("kettle"))
+    assert kettle.tool_contacts == ()  # a pour stays clear of the cup

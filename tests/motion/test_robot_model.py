@@ -111,6 +111,13 @@ def test_carried_object_collides_with_the_table_but_not_with_the_hand(scene):
     T_palm_deep = np.linalg.inv(T_world_palm) @ T_world_deep
     hit = scene.first_collision(q, CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=T_palm_deep))
     assert hit is not None and hit.reason == "collision:cup/table"
+    # a skill's target: the carried cup may touch the table, the arm still may not
+    touching = CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=T_palm_deep, carried_may_touch={"table"})
+    assert scene.first_collision(q, touching) is None
+    q_low = scene.home_q_arm_rad.copy()
+    q_low[1] = 1.2
+    arm_hit = scene.first_collision(q_low, touching)
+    assert arm_hit is not None and "table" in arm_hit.reason and "cup" not in arm_hit.reason
     # Back to nothing carried: the cup is at its place on the table again, away from the arm.
     assert scene.first_collision(q) is None
 

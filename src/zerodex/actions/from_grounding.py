@@ -4,6 +4,7 @@ mode or the retrieved, aligned atomic action in tool mode, or a `NoTrajectory` s
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Sequence
 
 import numpy as np
@@ -25,6 +26,13 @@ TERMINAL_LABELS = ("WAYPOINT", "APPLY_ACTION")
 #: is raised to that object's top plus this clearance. Skills that touch their target (sweep,
 #: hammer) are not listed.
 CLEAR_ABOVE_TARGET_M = {"pour": 0.03}
+#: Skills whose tool touches what it works on, and whether it also runs along the support (a broom
+#: over the table): the tool may touch the known objects within `TARGET_REACH_M` of the apply or
+#: terminal point (the peg, the debris, the pan), and with True the table too
+#: (`ObjectTrajectory.tool_contacts`).
+CONTACT_SKILLS = {"sweep": True, "hammer": False}
+#: How near (m) the apply or terminal point a known object's bounds must come to be a skill's target.
+TARGET_REACH_M = 0.03
 
 
 def object_trajectory(
@@ -87,8 +95,24 @@ def object_trajectory(
     reach = None
     if base_world is not None and grasp is not None and grasp.point_world is not None:
         reach = Reach(np.asarray(grasp.point_world, dtype=np.float64), np.asarray(base_world, dtype=np.float64))
-    return tool_use_trajectory(action, X_app, X_term, obj, others, put_down=last_label == "RELEASE", speed_m_s=speed_m_s,
+    traj = tool_use_trajectory(action, X_app, X_term, obj, others, put_down=last_label == "RELEASE", speed_m_s=speed_m_s,
                                reach=reach)
+    if action.category not in CONTACT_SKILLS:
+        return traj
+    contacts = skill_targets([X_app] + ([] if X_term is None else [X_term]), others)
+    if CONTACT_SKILLS[action.category]:
+        contacts += tuple(o.name for o in known_objects if _is_table(o) and o.name != obj.name)
+    return replace(traj, tool_contacts=contacts)
+
+
+def skill_targets(points_world: Sequence[np.ndarray], others: Sequence[KnownObject]) -> tuple[str, ...]:
+    """Names of the known objects whose bounds come within `TARGET_REACH_M` of any of the points."""
+    out = []
+    for o in others:
+        lo, hi = object_bounds_world(o)
+        if any(np.all(p >= lo - TARGET_REACH_M) and np.all(p <= hi + TARGET_REACH_M) for p in points_world):
+            out.append(o.name)
+    return tuple(out)
 
 
 def release_floor_z(place_world: np.ndarray, others: Sequence[KnownObject]) -> float:

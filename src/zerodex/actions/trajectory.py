@@ -40,6 +40,9 @@ class ObjectTrajectory:
     length_mismatch_m: scene anchor length minus stored anchor length (None: not aligned on two
         anchors); end_error_m: how far the aligned end anchor lands from the terminal point.
     notes: diagnostics in words (a degenerate alignment, a single-anchor fallback).
+    tool_contacts: known objects the held tool is meant to touch while it is held (the peg a
+        hammer strikes, the table and the pan a broom sweeps over): motion lets the carried tool
+        touch them, and still keeps the robot itself clear of them.
     """
 
     T_world_obj: np.ndarray
@@ -52,6 +55,7 @@ class ObjectTrajectory:
     length_mismatch_m: float | None = None
     end_error_m: float | None = None
     notes: tuple[str, ...] = field(default_factory=tuple)
+    tool_contacts: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         poses = np.array(self.T_world_obj, dtype=np.float64)
@@ -84,6 +88,7 @@ class ObjectTrajectory:
             raise ActionError(f"object trajectory: phases end at {at}, the trajectory has {n} samples")
         object.__setattr__(self, "phases", phases)
         object.__setattr__(self, "notes", tuple(self.notes))
+        object.__setattr__(self, "tool_contacts", tuple(str(n) for n in self.tool_contacts))
 
     @property
     def n_samples(self) -> int:
@@ -111,6 +116,7 @@ class ObjectTrajectory:
             "length_mismatch_m": self.length_mismatch_m,
             "end_error_m": self.end_error_m,
             "notes": list(self.notes),
+            "tool_contacts": list(self.tool_contacts),
         }
 
     def save(self, folder: str | os.PathLike[str], stem: str = "object_trajectory") -> Path:
@@ -148,6 +154,7 @@ class ObjectTrajectory:
                 length_mismatch_m=meta.get("length_mismatch_m"),
                 end_error_m=meta.get("end_error_m"),
                 notes=tuple(meta.get("notes", [])),
+                tool_contacts=tuple(meta.get("tool_contacts", [])),
             )
         except KeyError as exc:
             raise ActionFileError(f"{meta_path}: missing field {exc}") from None

@@ -324,7 +324,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     while remaining:
         selection = select_grasp([c for c, _ in remaining], model, grounding.manipulated_object, traj.T_world_obj,
                                  traj.dt_s, q_start, ManipulationSettings(), settings.seed, binding_range=traj.binding_range,
-                                 riders=riders)
+                                 riders=riders, tool_contacts=frozenset(getattr(traj, "tool_contacts", ())))
         rejected += [{"grasp": g.label, **why.to_json()} for g, why in selection.rejected]
         if not selection.feasible:
             break

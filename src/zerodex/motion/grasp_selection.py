@@ -52,17 +52,19 @@ def select_grasp(
     seed: int = 0,
     binding_range: tuple[int, int] | None = None,
     riders: frozenset[str] = frozenset(),
+    tool_contacts: frozenset[str] = frozenset(),
 ) -> GraspSelection:
     """Try `candidates` in decreasing score (ties keep their order); return the first feasible pair.
-    `binding_range`: the skill's samples; `riders`: objects carried in or on the object (see
-    `plan_manipulation`)."""
+    `binding_range`: the skill's samples; `riders`: objects carried in or on the object;
+    `tool_contacts`: objects the held object may touch (see `plan_manipulation`)."""
     t0 = time.perf_counter()
     order = sorted(range(len(candidates)), key=lambda i: -candidates[i].score)
     rejected: list[tuple[GraspCandidate, Infeasible]] = []
     for i in order:
         grasp = candidates[i]
         result = plan_manipulation(model, object_name, grasp, T_world_obj_traj, dt_s, q_start_rad, settings, seed,
-                                   binding_range=binding_range, riders=riders)
+                                   binding_range=binding_range, riders=riders,
+                                   tool_contacts=tool_contacts)
         if isinstance(result, MotionPlan):
             return GraspSelection(grasp, result, tuple(rejected), (time.perf_counter() - t0) * 1000.0)
         rejected.append((grasp, result))

@@ -62,6 +62,7 @@ def plan_manipulation(
     seed: int = 0,
     binding_range: tuple[int, int] | None = None,
     riders: frozenset[str] = frozenset(),
+    tool_contacts: frozenset[str] = frozenset(),
 ) -> MotionPlan | Infeasible:
     """Plan picking `object_name` with `grasp` and moving it along `T_world_obj_traj` (T, 4, 4),
     sampled every `dt_s` s, from `q_start_rad` (7,; default home) and back. Infeasible names the
@@ -75,7 +76,9 @@ def plan_manipulation(
 
     `riders`: movable objects that travel in or on the carried one (food in a wok). The model
     holds them where they stood, so they are ignored from the grasp on: in the carry (the
-    container would collide with its own contents), near the hand and on the way back."""
+    container would collide with its own contents), near the hand and on the way back.
+    `tool_contacts`: objects the held object may touch while it is held (a skill's targets:
+    the peg under the hammer, the table under the broom); the robot is still kept clear of them."""
     t0 = time.perf_counter()
     if object_name not in model.movable_names:
         raise MotionError(f"plan_manipulation: '{object_name}' is not a movable known object of the model "
@@ -103,7 +106,7 @@ def plan_manipulation(
     if object_name in riders:
         raise MotionError(f"plan_manipulation: '{object_name}' cannot ride on itself")
     carry_mode = CollisionMode(hand_closed, attached=object_name, T_palm_obj=np.linalg.inv(grasp.T_obj_palm),
-                               ignored=riders)
+                               ignored=riders, carried_may_touch=frozenset(tool_contacts))
     near_mode = CollisionMode(hand_open, ignored=frozenset({object_name}) | riders)
     closing_mode = CollisionMode(hand_closed, ignored=frozenset({object_name}) | riders)
     start_mode = CollisionMode(hand_open)

@@ -143,6 +143,8 @@ class CollisionMode:
     ignored      objects not checked at all (the one the hand is closing on)
     placed       (name, T_world_obj) of movable objects that are no longer where the model has
                  them (an object after it was carried and released)
+    carried_may_touch  objects the carried object may touch (a skill's targets: the peg a hammer
+                 strikes); the robot itself is still checked against them
     """
 
     hand_rad: np.ndarray
@@ -150,6 +152,7 @@ class CollisionMode:
     T_palm_obj: np.ndarray | None = None
     ignored: frozenset[str] = field(default_factory=frozenset)
     placed: tuple[tuple[str, np.ndarray], ...] = ()
+    carried_may_touch: frozenset[str] = field(default_factory=frozenset)
 
     def __post_init__(self) -> None:
         hand = np.array(self.hand_rad, dtype=np.float64)
@@ -162,6 +165,7 @@ class CollisionMode:
                 raise MotionError(f"collision mode: carrying '{self.attached}' needs T_palm_obj")
             object.__setattr__(self, "T_palm_obj", _check_transform(self.T_palm_obj, "T_palm_obj"))
         object.__setattr__(self, "ignored", frozenset(self.ignored))
+        object.__setattr__(self, "carried_may_touch", frozenset(self.carried_may_touch))
         object.__setattr__(
             self, "placed", tuple((str(n), _check_transform(T, f"placed '{n}'")) for n, T in self.placed)
         )
@@ -407,13 +411,13 @@ class PlanningModel:
 
     def _carried_pairs(self, mode: CollisionMode) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
         """(carried geoms, geoms it is checked against, their labels, their distance limits), cached per mode."""
-        key = (mode.attached, mode.ignored)
+        key = (mode.attached, mode.ignored, mode.carried_may_touch)
         cached = self._carried_cache.get(key)
         if cached is None:
             arm = list(self._arm_geom_ids)
             others, labels, limits = arm[:], [self._labels[g] for g in arm], [0.0] * len(arm)
             for name in self.obstacle_names:
-                if name != mode.attached and name not in mode.ignored:
+                if name != mode.attached and name not in mode.ignored and name not in mode.carried_may_touch:
                     for g in self._obstacle_geoms[name]:
                         others.append(int(g))
                         labels.append(name)
