@@ -10,6 +10,11 @@ for a binding segment, the joint steps stay within the velocity limits at the gi
 Early rejection: the first, middle and last waypoints are solved alone (from the seed) before the
 rest, so an unreachable end is found in three solves instead of a hundred.
 
+Branches: a cold solve that misses restarts from other configurations (`_Solver._restarts`); a
+chain that fails past its first waypoint is tracked again from the first waypoint's other
+solutions (the same restarts), since the branch the first waypoint lands on decides whether an
+elbow or a wrist meets its limit later.
+
 A waypoint that is not reached is classified by solving it again: reached without the joint
 limits -> `joint_limit`; missed by under 5 cm with the palm Jacobian nearly rank deficient ->
 `singular`; else `unreachable`. A solve stops early once it stalls (under 1 % progress in 10
@@ -122,6 +127,39 @@ def track_palm_poses(
             if failure is not None:
                 return failure
 
+    first = _chain(model, solver, targets, dt_s, q_seed, None, mode, tolerances, bind_lo, bind_hi)
+    if not isinstance(first, Infeasible) or first.waypoint in (None, 0) or first.kind not in BRANCH_RETRY_REASONS:
+        return first
+    # The chain got stuck on the way from the branch its first waypoint chose: track again from the
+    # first waypoint's other solutions (the cold solve's restarts), first success wins.
+    tried: list[np.ndarray] = []
+    for start in solver._restarts(targets[0], q_seed):
+        q0, pos_err, rot_err = solver._cold_once(targets[0], start, tolerances)
+        if not (pos_err <= tolerances.position_m and rot_err <= tolerances.orientation_rad):
+            continue
+        if any(float(np.max(np.abs(q0 - t))) < BRANCH_DISTINCT_RAD for t in tried):
+            continue
+        tried.append(q0)
+        again = _chain(model, solver, targets, dt_s, q_seed, (q0, pos_err, rot_err), mode, tolerances, bind_lo, bind_hi)
+        if not isinstance(again, Infeasible):
+            solver.branch_retries_used += 1
+            return again
+    return first
+
+
+BRANCH_RETRY_REASONS = ("unreachable", "singular", "joint_limit", "too_fast", "collision")
+"""Failures past the first waypoint that another branch of the first waypoint may avoid (an elbow
+that ends on a joint limit, a wrist that must spin too fast, a forearm that sweeps the table)."""
+BRANCH_DISTINCT_RAD = 0.1
+"""First-waypoint solutions closer than this (largest joint difference) are the same branch."""
+
+
+def _chain(model: PlanningModel, solver: "_Solver", targets: np.ndarray, dt_s: float, q_seed: np.ndarray,
+           first: tuple[np.ndarray, float, float] | None, mode: CollisionMode, tolerances: TrackingTolerances,
+           bind_lo: int, bind_hi: int) -> JointTrajectory | Infeasible:
+    """Warm-started tracking of every waypoint; the first from a cold solve at `q_seed`, or `first`
+    (q, position error, orientation error) when given."""
+    n = len(targets)
     qs = np.zeros((n, 7))
     pos_errs = np.zeros(n)
     rot_errs = np.zeros(n)
@@ -133,7 +171,7 @@ def track_palm_poses(
         # Warm start at the constant-velocity prediction: one QP step then usually suffices.
         start = q_prev if q_before is None else np.minimum(np.maximum(2 * q_prev - q_before, lo), hi)
         if k == 0:
-            q, pos_err, rot_err = solver.cold_solve(targets[k], start, tolerances)
+            q, pos_err, rot_err = first if first is not None else solver.cold_solve(targets[k], start, tolerances)
         else:
             fast = solver.fast_solve(targets[k], start, FAST_STEPS, tolerances)
             q, pos_err, rot_err = fast if fast is not None else solver.solve(targets[k], start, iters, tolerances)
@@ -220,6 +258,7 @@ class _Solver:
         self._quat_cur, self._quat_tgt, self._rot_err = np.zeros(4), np.zeros(4), np.zeros(3)
         self.fast_steps = self.qp_steps = 0
         self.restarts_used = 0
+        self.branch_retries_used = 0
         rng = np.random.default_rng(0)
         lo, hi = model.limits.lower_rad, model.limits.upper_rad
         self._random_starts = [rng.uniform(np.maximum(lo, -math.pi), np.minimum(hi, math.pi))
