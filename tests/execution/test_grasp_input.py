@@ -64,6 +64,11 @@ def test_ranking_drops_failed_grasps_and_puts_validated_passes_first():
     side, top = _grasp(1.0, z=(1, 0, 0), x=(0, 0, -1)), _grasp(1.0)
     pairs = ranked_candidates(SimpleNamespace(grasps=(side, top)), 2, _prior())
     assert pairs[0][1] is top
+    # a candidate that misses the touch rule (gate 0) would fail validation: it is not planned
+    touching, off = _grasp(1.0), _grasp(9.0)
+    object.__setattr__(touching, "energies", {"gate": 20.0})
+    object.__setattr__(off, "energies", {"gate": 0.0})
+    assert [g for _, g in ranked_candidates(SimpleNamespace(grasps=(off, touching)), 5)] == [touching]
 
 
 def _box_object():

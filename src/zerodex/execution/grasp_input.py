@@ -156,8 +156,11 @@ class ArmPrior:
 
 def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None) -> list[tuple[Any, Any]]:
     """(motion candidate, grasp) pairs from a grasp `GenerationResult`, best first, at most `limit`:
-    grasps that failed validation are left out; the rest rank by their score plus the prior's
-    weighted score (validated passes keep a lead of 1000). Labels are "<object>/<method>/<rank>"."""
+    grasps that failed validation are left out, and so are unvalidated ones whose `gate` term says
+    they miss the protocol's touch rule (the thumb and two fingers on the object), which validation
+    would fail at once (the optimizer's descents that drift off the object end so); the rest rank
+    by their score plus the prior's weighted score (validated passes keep a lead of 1000). Labels
+    are "<object>/<method>/<rank>"."""
     from zerodex.motion import GraspCandidate, candidate_from_grasp
 
     if limit < 1:
@@ -167,13 +170,19 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
         lead = 1000.0 if g.validation is not None and g.validation.passed else 0.0
         return lead + g.score + (prior.weight * prior.score(g.T_obj_palm) if prior is not None else 0.0)
 
-    usable = [g for g in generation.grasps if g.validation is None or g.validation.passed]
+    usable = [g for g in generation.grasps if (g.validation.passed if g.validation is not None else _may_pass(g))]
     ordered = sorted(usable, key=lambda g: -rank(g))[:limit]
     out = []
     for i, g in enumerate(ordered):
         c = candidate_from_grasp(g, label=f"{g.object_name}/{g.method}/{i}")
         out.append((GraspCandidate(c.T_obj_palm, rank(g), c.hand_closed_rad, c.hand_open_rad, c.label), g))
     return out
+
+
+def _may_pass(grasp: Any) -> bool:
+    """False for an unvalidated grasp whose score's `gate` term is present and 0 (touch rule missed)."""
+    energies = getattr(grasp, "energies", None) or {}
+    return "gate" not in energies or energies["gate"] > 0
 
 
 def arm_prior(obj: KnownObject, known: Any, T_world_base: np.ndarray) -> ArmPrior:
