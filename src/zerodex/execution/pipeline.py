@@ -141,7 +141,7 @@ def run_single_step(
     runners: dict[str, Callable[[], Any]] = {
         "capture": lambda: _capture(env, root),
         "grounding": lambda: _ground(backend, values["capture"], instruction, settings, root),
-        "trajectory": lambda: _trajectory(values["grounding"], values["capture"], action_store, env.T_world_base()[:3, 3]),
+        "trajectory": lambda: _trajectory(values["grounding"], values["capture"], action_store, env),
         "grasps": lambda: _grasps(env, values["grounding"], values["capture"], settings),
         "motion": lambda: _motion(env, values, settings),
         "execution": lambda: _execute(env, values["motion"], root),
@@ -247,11 +247,11 @@ def stereo_baseline_capture(cap: Capture) -> Capture:
 
 
 def _trajectory(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], store: Any,
-                base_world: Any = None) -> tuple[Any, dict] | StageFailure:
+                env: Env) -> tuple[Any, dict] | StageFailure:
     from zerodex.actions import NoTrajectory, object_trajectory
 
     _, known = captured
-    traj = object_trajectory(grounding, known, store, base_world=base_world)
+    traj = object_trajectory(grounding, known, store, base_world=env.T_world_base()[:3, 3])
     if isinstance(traj, NoTrajectory):
         return StageFailure("trajectory", traj.reason, traj.detail)
     summary = {"kind": traj.kind, "action": traj.action, "waypoints": int(len(traj.T_world_obj)), "dt_s": traj.dt_s,
