@@ -180,3 +180,24 @@ def test_link_origins_keep_the_published_offsets_at_random_configurations():
         # Joints 1 and 2 share their origin; so do 5 and 6 (spherical-ish shoulder and wrist offsets).
         assert np.linalg.norm(origin("link2") - origin("link1")) == pytest.approx(0.0, abs=1e-9)
         assert np.linalg.norm(origin("link6") - origin("link5")) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_carried_object_may_sink_into_what_it_rests_on_and_touch_nothing_else(scene):
+    # the cup on the table where it stands: it touches the table (and nothing else) there
+    cup_T = box_object("cup", (0.10, 0.25, 0.80), (0.06, 0.06, 0.10)).T_world_obj
+    assert scene.touching_obstacles("cup", cup_T, 0.003) == frozenset({"table"})
+    lifted = cup_T.copy()
+    lifted[2, 3] += 0.05
+    assert scene.touching_obstacles("cup", lifted, 0.003) == frozenset()
+    # carried 2 mm into the block: a hit unless the block is where it rests
+    q = scene.home_q_arm_rad
+    T_world_palm = scene.T_world_palm(q)
+    T_world_cup = np.eye(4)
+    T_world_cup[:3, 3] = (0.10 - 0.02 - 0.03 + 0.002, 0.0, 1.10)  # the cup's +x face 2 mm into the block's -x face
+    T_palm_cup = np.linalg.inv(T_world_palm) @ T_world_cup
+    strict = CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=T_palm_cup, carried_rests_on={"table"})
+    hit = scene.first_collision(q, strict)
+    assert hit is not None and hit.reason == "collision:block/cup" and hit.distance_m < 0
+    resting = CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=T_palm_cup, carried_rests_on={"block"})
+    assert scene.first_collision(q, resting) is None
+    assert scene.first_collision(q, CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=T_palm_cup)) is None

@@ -16,9 +16,10 @@ Collision rules (what counts as a hit):
                              (closing the fingers is the grasp's business)
     carried object vs robot  penetrating, except against the hand and the flange (link7), which
                              hold it
-    carried object vs scene  penetrating deeper than `attached_tolerance_m` (it starts and ends
-                             resting on a surface); asked as geom distances, since MuJoCo never
-                             collides a mocap body with a static one
+    carried object vs scene  penetrating deeper than `attached_tolerance_m` against what it rests
+                             on where it is picked up or put down (`carried_rests_on`), touching
+                             anything else; asked as geom distances, since MuJoCo never collides
+                             a mocap body with a static one
 Meshes collide as their convex hulls (MuJoCo's rule): a bowl or a bin is a solid hull here.
 """
 
@@ -145,6 +146,9 @@ class CollisionMode:
                  them (an object after it was carried and released)
     carried_may_touch  objects the carried object may touch (a skill's targets: the peg a hammer
                  strikes); the robot itself is still checked against them
+    carried_rests_on  objects the carried object rests on where it is picked up or put down (None:
+                 every obstacle): only against these may it penetrate `attached_tolerance_m`; any
+                 other obstacle it must not touch at all
     """
 
     hand_rad: np.ndarray
@@ -153,6 +157,7 @@ class CollisionMode:
     ignored: frozenset[str] = field(default_factory=frozenset)
     placed: tuple[tuple[str, np.ndarray], ...] = ()
     carried_may_touch: frozenset[str] = field(default_factory=frozenset)
+    carried_rests_on: frozenset[str] | None = None
 
     def __post_init__(self) -> None:
         hand = np.array(self.hand_rad, dtype=np.float64)
@@ -166,6 +171,8 @@ class CollisionMode:
             object.__setattr__(self, "T_palm_obj", _check_transform(self.T_palm_obj, "T_palm_obj"))
         object.__setattr__(self, "ignored", frozenset(self.ignored))
         object.__setattr__(self, "carried_may_touch", frozenset(self.carried_may_touch))
+        if self.carried_rests_on is not None:
+            object.__setattr__(self, "carried_rests_on", frozenset(self.carried_rests_on))
         object.__setattr__(
             self, "placed", tuple((str(n), _check_transform(T, f"placed '{n}'")) for n, T in self.placed)
         )
@@ -329,6 +336,30 @@ class PlanningModel:
                     best = min(best, float(d))
         return best
 
+    def touching_obstacles(self, name: str, T_world_obj: np.ndarray, within_m: float) -> frozenset[str]:
+        """The obstacles (by name) that the movable object `name`, put at `T_world_obj`, comes within
+        `within_m` of (penetrating counts): what it rests on there. The robot is not asked."""
+        if name not in self._mocap_id:
+            raise MotionError(f"touching_obstacles: '{name}' is not a movable known object (movable: {list(self.movable_names)})")
+        T = _check_transform(T_world_obj, "T_world_obj")
+        m, d = self.model, self.data
+        mocap = self._mocap_id[name]
+        saved = d.mocap_pos[mocap].copy(), d.mocap_quat[mocap].copy()
+        d.mocap_pos[mocap] = T[:3, 3]
+        d.mocap_quat[mocap] = _mat_to_quat(T[:3, :3])
+        mujoco.mj_kinematics(m, d)
+        out = set()
+        for other in self.obstacle_names:
+            if other == name:
+                continue
+            if any(mujoco.mj_geomDistance(m, d, int(g), int(o), within_m + 1e-6, None) <= within_m
+                   for g in self._obstacle_geoms[name] for o in self._obstacle_geoms[other]):
+                out.add(other)
+        d.mocap_pos[mocap], d.mocap_quat[mocap] = saved
+        mujoco.mj_kinematics(m, d)
+        self._mode, self._mode_key = None, None  # the next query re-applies its mode
+        return frozenset(out)
+
     # --- helpers ------------------------------------------------------------------------
 
     def _apply_mode(self, mode: CollisionMode) -> None:
@@ -411,17 +442,18 @@ class PlanningModel:
 
     def _carried_pairs(self, mode: CollisionMode) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
         """(carried geoms, geoms it is checked against, their labels, their distance limits), cached per mode."""
-        key = (mode.attached, mode.ignored, mode.carried_may_touch)
+        key = (mode.attached, mode.ignored, mode.carried_may_touch, mode.carried_rests_on)
         cached = self._carried_cache.get(key)
         if cached is None:
             arm = list(self._arm_geom_ids)
             others, labels, limits = arm[:], [self._labels[g] for g in arm], [0.0] * len(arm)
             for name in self.obstacle_names:
                 if name != mode.attached and name not in mode.ignored and name not in mode.carried_may_touch:
+                    rests = mode.carried_rests_on is None or name in mode.carried_rests_on
                     for g in self._obstacle_geoms[name]:
                         others.append(int(g))
                         labels.append(name)
-                        limits.append(-self.attached_tolerance_m)
+                        limits.append(-self.attached_tolerance_m if rests else 0.0)
             cached = (np.asarray(self._obstacle_geoms[mode.attached], dtype=int), np.asarray(others, dtype=int), labels,
                       np.asarray(limits))
             self._carried_cache[key] = cached
