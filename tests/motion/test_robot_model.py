@@ -5,6 +5,7 @@ import pytest
 
 from zerodex.motion.errors import MotionError
 from zerodex.motion.robot_model import (
+    CARRIED_CLEARANCE_M,
     SUPPORT_CLEARANCE_M,
     XARM7_VELOCITY_LIMIT_RAD_S,
     ArmLimits,
@@ -15,12 +16,16 @@ from zerodex.motion.robot_model import (
 from tests.motion.helpers import box_object, planning_model, table
 
 
-@pytest.fixture(scope="module")
-def scene():
+def scene_obstacles():
     """Table, a block in front of the home palm and a movable cup-sized box on the table."""
     block = box_object("block", (0.10, 0.0, 1.10), (0.04, 0.04, 0.10), fixed=True)
     cup = box_object("cup", (0.10, 0.25, 0.80), (0.06, 0.06, 0.10))
-    return planning_model([table(), block, cup])
+    return [table(), block, cup]
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return planning_model(scene_obstacles())
 
 
 def test_home_pose_is_free_and_no_arm_pair_is_excluded(scene):
@@ -201,3 +206,11 @@ def test_a_carried_object_may_sink_into_what_it_rests_on_and_touch_nothing_else(
     resting = CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=T_palm_cup, carried_rests_on={"block"})
     assert scene.first_collision(q, resting) is None
     assert scene.first_collision(q, CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=T_palm_cup)) is None
+    # 2 mm short of the block: inside the carried object's 5 mm clearance, unless the model has none
+    T_world_cup[0, 3] -= 0.004
+    T_palm_near = np.linalg.inv(T_world_palm) @ T_world_cup
+    near = CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=T_palm_near, carried_rests_on={"table"})
+    hit = scene.first_collision(q, near)
+    assert scene.carried_clearance_m == CARRIED_CLEARANCE_M and hit is not None and hit.distance_m == pytest.approx(0.002, abs=1e-4)
+    loose = planning_model(scene_obstacles(), carried_clearance_m=0.0)
+    assert loose.first_collision(q, near) is None

@@ -113,7 +113,8 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
     model = build_planning_model(problem.known, problem.T_world_base)
     # The judge of false feasibility: the same scene without the clearance margin, so that only
     # a real contact (or the carried object deeper than its tolerance) counts.
-    judge = build_planning_model(problem.known, problem.T_world_base, clearance_m=0.0)
+    judge = build_planning_model(problem.known, problem.T_world_base, clearance_m=0.0, support_clearance_m=0.0,
+                                 carried_clearance_m=0.0)
     home = model.home_q_arm_rad
     settings = TransitSettings(time_limit_s=TIME_LIMIT_S)
     sel = select_grasp(problem.candidates, model, problem.object_name, problem.T_world_obj_traj, problem.dt_s)
@@ -122,7 +123,7 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
     else:
         plan: MotionPlan = sel.plan
         grasp = sel.grasp
-        carry_mode = CollisionMode(grasp.hand_closed_rad, attached=problem.object_name, T_palm_obj=np.linalg.inv(grasp.T_obj_palm))
+        carry_mode = _carry_mode(model, problem.object_name, grasp, problem.T_world_obj_traj)
         T_palm = problem.T_world_obj_traj @ grasp.T_obj_palm
         t0, c0 = time.perf_counter(), time.process_time()
         tracked = track_palm_poses(model, T_palm, problem.dt_s, home, carry_mode)
@@ -234,9 +235,22 @@ def _resample(T_traj: np.ndarray, n: int) -> np.ndarray:
 def _plan_fails_independent_check(judge, plan: MotionPlan, object_name: str) -> bool:
     """The held segments (carry, skill, put_down) of a plan re-checked at INDEPENDENT_STEP_RAD
     on the judge model, the object in the palm."""
-    mode = CollisionMode(plan.grasp.hand_closed_rad, attached=object_name, T_palm_obj=np.linalg.inv(plan.grasp.T_obj_palm))
+    mode = _carry_mode(judge, object_name, plan.grasp, None)
     return any(_fails_independent_check(judge, seg.q_rad, mode) for seg in plan.segments
                if seg.kind in ("carry", "skill", "put_down"))
+
+
+def _carry_mode(model, object_name: str, grasp, T_world_obj_traj: np.ndarray | None) -> CollisionMode:
+    """The carrying mode `plan_manipulation` uses: the object in the palm, allowed its 3 mm only into
+    what it rests on at the trajectory's ends (every obstacle when no trajectory is given: the judge
+    of a whole plan, whose ends it does not know)."""
+    rests = None
+    if T_world_obj_traj is not None:
+        tol = model.attached_tolerance_m
+        rests = (model.touching_obstacles(object_name, T_world_obj_traj[0], tol)
+                 | model.touching_obstacles(object_name, T_world_obj_traj[-1], tol))
+    return CollisionMode(grasp.hand_closed_rad, attached=object_name, T_palm_obj=np.linalg.inv(grasp.T_obj_palm),
+                         carried_rests_on=rests)
 
 
 def _fails_independent_check(model, q_path: np.ndarray, mode) -> bool:

@@ -61,6 +61,10 @@ SUPPORT_CLEARANCE_M = 0.005
 """Clearance (m) of the robot from a support: half the general one, since a grasp of an object
 resting on the table brings the fingers near its top, and the table's pose is calibrated, not
 estimated (the known objects carry a pose estimator's error, 3 mm and 2 degrees in simulation)."""
+CARRIED_CLEARANCE_M = 0.005
+"""Clearance (m) of a carried object from the obstacles it does not rest on: a margin, so that a
+contact thinner than the dense re-check's step cannot slip between two checks (a carried mug was
+once found 3 mm into a neighbour between checks 0.005 rad apart)."""
 ROBOT_PREFIX = "robot/"
 FIRST_LINK_BODY = "link1"
 FLANGE_BODY = "link7"
@@ -147,8 +151,8 @@ class CollisionMode:
     carried_may_touch  objects the carried object may touch (a skill's targets: the peg a hammer
                  strikes); the robot itself is still checked against them
     carried_rests_on  objects the carried object rests on where it is picked up or put down (None:
-                 every obstacle): only against these may it penetrate `attached_tolerance_m`; any
-                 other obstacle it must not touch at all
+                 every obstacle): only against these may it penetrate `attached_tolerance_m`; it
+                 keeps the model's `carried_clearance_m` from every other obstacle
     """
 
     hand_rad: np.ndarray
@@ -196,7 +200,7 @@ class PlanningModel:
 
     Attributes: `model`, `data`, `limits` (ArmLimits), `home_q_arm_rad` (7,), `open_hand_rad`
     (6,), `T_world_base` (4, 4), `clearance_m`, `attached_tolerance_m`, `obstacle_names`,
-    `support_clearance_m` (obstacle name -> its own clearance, for supports).
+    `support_clearance_m` (obstacle name -> its own clearance, for supports), `carried_clearance_m`.
     """
 
     def __init__(
@@ -209,6 +213,7 @@ class PlanningModel:
         clearance_m: float,
         attached_tolerance_m: float,
         support_clearance_m: dict[str, float] | None = None,
+        carried_clearance_m: float = 0.0,
     ):
         self.model = model
         self.data = mujoco.MjData(model)
@@ -219,6 +224,7 @@ class PlanningModel:
         self.clearance_m = float(clearance_m)
         self.attached_tolerance_m = float(attached_tolerance_m)
         self.support_clearance_m = dict(support_clearance_m or {})
+        self.carried_clearance_m = float(carried_clearance_m)
         self.home_q_arm_rad = np.array(HOME_QPOS_ARM, dtype=np.float64)
         ranges = driver_ranges_rad()
         self.open_hand_rad = ranges[:, 0].copy()
@@ -256,7 +262,7 @@ class PlanningModel:
         self._mocap_home = (self.data.mocap_pos.copy(), self.data.mocap_quat.copy())
         self._aabb_centre = m.geom_aabb[:, :3].copy()
         self._aabb_half = m.geom_aabb[:, 3:].copy()
-        self._rbound_sq = m.geom_rbound.astype(np.float64) ** 2
+        self._rbound = m.geom_rbound.astype(np.float64)
         self._carried_cache: dict = {}
         self._default_contype = m.geom_contype.copy()
         self._default_conaffinity = m.geom_conaffinity.copy()
@@ -428,11 +434,12 @@ class PlanningModel:
             return None
         xmat = d.geom_xmat[others].reshape(-1, 3, 3)
         centre, half = self._aabb_centre[others], self._aabb_half[others]
+        reach = max(float(limits.max()), 0.0)  # a positive limit is a clearance: look that much farther
         for g in carried:
             offset = d.geom_xpos[g][None, :] - d.geom_xpos[others]
             local = np.einsum("nji,nj->ni", xmat, offset) - centre
             outside = np.maximum(np.abs(local) - half, 0.0)
-            near = np.flatnonzero(np.einsum("ni,ni->n", outside, outside) <= self._rbound_sq[g])
+            near = np.flatnonzero(np.einsum("ni,ni->n", outside, outside) <= (self._rbound[g] + reach) ** 2)
             for k in near.tolist():
                 dist = mujoco.mj_geomDistance(m, d, int(g), int(others[k]), 0.01, None)
                 if dist < limits[k]:
@@ -453,7 +460,7 @@ class PlanningModel:
                     for g in self._obstacle_geoms[name]:
                         others.append(int(g))
                         labels.append(name)
-                        limits.append(-self.attached_tolerance_m if rests else 0.0)
+                        limits.append(-self.attached_tolerance_m if rests else self.carried_clearance_m)
             cached = (np.asarray(self._obstacle_geoms[mode.attached], dtype=int), np.asarray(others, dtype=int), labels,
                       np.asarray(limits))
             self._carried_cache[key] = cached
@@ -519,6 +526,7 @@ def build_planning_model(
     limits: ArmLimits | None = None,
     supports: Sequence[str] = SUPPORT_NAMES,
     support_clearance_m: float = SUPPORT_CLEARANCE_M,
+    carried_clearance_m: float = CARRIED_CLEARANCE_M,
 ) -> PlanningModel:
     """Compile the robot (collision geometry only) with `obstacles` into a `PlanningModel`.
 
@@ -526,11 +534,12 @@ def build_planning_model(
     the other known objects are mocap bodies so that one of them can be carried. Visual-only
     geoms are dropped (they cost compile time and never collide). `supports`: names of fixed
     obstacles checked with `support_clearance_m` instead of `clearance_m` (a name not among the
-    obstacles is ignored).
+    obstacles is ignored). `carried_clearance_m`: what a carried object keeps from the obstacles it
+    does not rest on (under a mode that names them, `CollisionMode.carried_rests_on`).
     """
     T_base = _check_transform(T_world_base, "T_world_base")
-    if clearance_m < 0 or attached_tolerance_m < 0 or support_clearance_m < 0:
-        raise MotionError("clearance_m, attached_tolerance_m and support_clearance_m must be non-negative")
+    if min(clearance_m, attached_tolerance_m, support_clearance_m, carried_clearance_m) < 0:
+        raise MotionError("clearance_m, attached_tolerance_m, support_clearance_m and carried_clearance_m must be non-negative")
     names = [o.name for o in obstacles]
     if len(set(names)) != len(names):
         raise MotionError(f"obstacles: duplicate names {names}")
@@ -605,7 +614,8 @@ def build_planning_model(
         jids = [_id(model, mujoco.mjtObj.mjOBJ_JOINT, ROBOT_PREFIX + n) for n in ARM_JOINT_NAMES]
         model.jnt_range[jids, 0] = limits.lower_rad
         model.jnt_range[jids, 1] = limits.upper_rad
-    return PlanningModel(model, T_base, names, movable, limits, clearance_m, attached_tolerance_m, support_of)
+    return PlanningModel(model, T_base, names, movable, limits, clearance_m, attached_tolerance_m, support_of,
+                         carried_clearance_m)
 
 
 def _world_bounds(obs: Obstacle) -> np.ndarray:
