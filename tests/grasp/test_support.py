@@ -62,7 +62,30 @@ def test_the_template_keeps_no_candidate_that_reaches_into_the_table():
     on_table = sample_template_grasps(GraspScene(obj), p[keep], n[keep], settings, support=table)
     assert on_table.support_rejected > 0 and len(on_table.grasps) < len(free.grasps)
     scene = GraspScene(obj)
-    for g in on_table.grasps:
-        for q in (g.q_pregrasp_rad, g.q_squeeze_rad):
+    for g in on_table.grasps:  # open, and closed to first contact (or to the table top)
+        for q in (g.q_pregrasp_rad, g.q_grasp_rad):
             scene.set_grasp(g.T_obj_palm, q)
             assert scene.lowest_hand_height_m(table) >= table.clearance_m - 1e-9
+
+
+def test_a_finger_that_reaches_the_support_first_stops_on_it():
+    from zerodex.grasp.closing import close_fingers
+
+    scene = GraspScene(can_object())
+    T = wrap_pose(angle_deg=60.0)
+    q_open = command_from_normalized(np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.6]))
+    # "up" along the palm's -y and -z (its back, the thumb's side): the closing fingers come down
+    # towards a plane across it, 2 cm past where the open hand reaches
+    up = -(T[:3, 1] + T[:3, 2]) / np.sqrt(2.0)
+    free = close_fingers(scene, T, q_open)
+    scene.set_fingers(free.q_grasp_rad)
+    closed_low = (scene.hand_points_obj() @ up).min()
+    scene.set_grasp(T, q_open)
+    open_low = (scene.hand_points_obj() @ up).min()
+    assert closed_low < open_low - 0.01
+    plane = SupportPlane(up, 0.5 * (open_low + closed_low) - 0.006, clearance_m=0.006)
+    blocked = close_fingers(scene, T, q_open, support=plane)
+    scene.set_fingers(blocked.q_grasp_rad)
+    assert scene.lowest_hand_height_m(plane) >= plane.clearance_m - 1e-9  # stopped on it
+    assert scene.lowest_hand_height_m(plane) <= plane.clearance_m + 0.01  # and not far above it
+    assert len(blocked.touched) < len(free.touched)

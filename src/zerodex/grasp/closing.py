@@ -15,6 +15,7 @@ import numpy as np
 
 from zerodex.grasp.hand_model import command_limits_rad
 from zerodex.grasp.scene import GraspScene
+from zerodex.grasp.support import SupportPlane
 from zerodex.robot import HAND_DOF_NAMES
 
 CLOSING_ORDER: tuple[tuple[str, str], ...] = (
@@ -54,8 +55,10 @@ class ClosingResult:
 
 
 def close_fingers(scene: GraspScene, T_obj_palm: np.ndarray, q_pregrasp_rad: np.ndarray,
-                  settings: ClosingSettings = ClosingSettings()) -> ClosingResult:
-    """Close the fingers of the hand at `T_obj_palm` from `q_pregrasp_rad` until contact."""
+                  settings: ClosingSettings = ClosingSettings(), support: SupportPlane | None = None) -> ClosingResult:
+    """Close the fingers of the hand at `T_obj_palm` from `q_pregrasp_rad` until contact. With a
+    `support` (the table), a finger also stops where the hand would come closer to the support than
+    its clearance, as it stops on a table top: it is blocked there, not touching."""
     lim = command_limits_rad()
     q = np.array(q_pregrasp_rad, dtype=np.float64)
     scene.set_grasp(T_obj_palm, q)
@@ -66,14 +69,30 @@ def close_fingers(scene: GraspScene, T_obj_palm: np.ndarray, q_pregrasp_rad: np.
         grid = np.linspace(q[k], lim[k, 1], settings.coarse_steps + 1)[1:]
         free = q[k]
         hit = None
+        blocked = None
         for value in grid:
             q[k] = value
             scene.set_fingers(q)
             evals += 1
+            if support is not None and not support.clears(scene.lowest_hand_height_m(support)):
+                blocked = value
+                break
             if scene.finger_distance(finger, distmax=0.01) <= 0.0:
                 hit = value
                 break
             free = value
+        if blocked is not None:  # on the table top: the finger stays where it is last clear of it
+            for _ in range(settings.bisections):
+                mid = 0.5 * (free + blocked)
+                q[k] = mid
+                scene.set_fingers(q)
+                evals += 1
+                if support.clears(scene.lowest_hand_height_m(support)) and scene.finger_distance(finger, distmax=0.01) > 0.0:
+                    free = mid
+                else:
+                    blocked = mid
+            q[k] = free
+            continue
         if hit is None:
             q[k] = lim[k, 1]
             continue

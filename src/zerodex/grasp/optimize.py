@@ -41,7 +41,7 @@ from zerodex.grasp.hand_model import FINGER_NAMES, HandModel, command_from_norma
     farthest_point_indices
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.support import SupportPlane
-from zerodex.grasp.template import _contacts, _score_terms, _squeeze_clears
+from zerodex.grasp.template import _contacts, _score_terms
 from zerodex.grasp.validation import ValidationProtocol, validate_grasp
 
 #: A contact is "in the region" when it lies this close to a region point (the issue's 1 cm).
@@ -246,8 +246,9 @@ def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     object frame), best first. pose_filter: a palm pose `T_obj_palm` it answers False for is not
     started from (initialisation) and not closed after the descent (counted in `pregrasp_rejected`).
     support: the surface under the object; when given (and horizontal in the object frame within
-    8 degrees) the table term's plane is its plane raised by its clearance, and a candidate whose
-    open or squeezed hand comes closer to it than the clearance is dropped (`pregrasp_rejected`)."""
+    8 degrees) the table term's plane is its plane raised by its clearance, a candidate whose open
+    hand comes closer to it than the clearance is dropped (`pregrasp_rejected`), and the fingers
+    close onto it as onto a table top (`close_fingers`)."""
     t0 = time.perf_counter()
     p = np.asarray(region_points_obj, dtype=np.float64)
     n = np.asarray(region_normals_obj, dtype=np.float64)
@@ -288,12 +289,9 @@ def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
         if support is not None and not support.clears(scene.lowest_hand_height_m(support)):
             rejected += 1
             continue
-        closed = close_fingers(scene, T[i], q_pre, settings.closing)
+        closed = close_fingers(scene, T[i], q_pre, settings.closing, support)
         dist = scene.distances(distmax=0.01)
         contacts = tuple(_contacts(scene, dist))
-        if support is not None and not _squeeze_clears(scene, closed.q_squeeze_rad, support):
-            rejected += 1
-            continue
         touching = [f for f in FINGER_NAMES if dist[f] <= settings.protocol.touch_tolerance_m]
         penetration = max(0.0, -min(dist.values()))
         terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size, settings.protocol)

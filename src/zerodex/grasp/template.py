@@ -142,8 +142,8 @@ class TemplateSettings:
 class TemplateResult:
     """The sampler's output: the fit, the grasps (closed candidates, best first; the first
     `max_validations` carry their validation), and counts and times (s) of each stage
-    (support_rejected: candidates whose open or closed hand came closer to the support than its
-    clearance; they count in `pregrasp_rejected` too)."""
+    (support_rejected: candidates whose open hand came closer to the support than its clearance;
+    they count in `pregrasp_rejected` too)."""
 
     fit: CylinderFit
     grasps: tuple[Grasp, ...]
@@ -223,8 +223,9 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
     facing up from under the table). Skipped poses count in `pregrasp_rejected`.
 
     support: the surface under the object (the table); a candidate whose open hand at the
-    pregrasp, or whose hand closed to the squeeze, comes closer to it than its clearance is dropped
-    (counted in `support_rejected` and `pregrasp_rejected`).
+    pregrasp comes closer to it than its clearance is dropped (counted in `support_rejected` and
+    `pregrasp_rejected`), and the fingers close onto it as onto a table top (`close_fingers`): one
+    that reaches it before the object stops there, not touching.
     """
     t0 = time.perf_counter()
     fit = fit_cylinder(points_obj, normals_obj)
@@ -255,13 +256,9 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
                 rejected += 1
                 support_rejected += 1
                 continue
-            closed = close_fingers(scene, T, q_pre, settings.closing)
+            closed = close_fingers(scene, T, q_pre, settings.closing, support)
             dist = scene.distances(distmax=0.01)
             contacts = tuple(_contacts(scene, dist))
-            if support is not None and not _squeeze_clears(scene, closed.q_squeeze_rad, support):
-                rejected += 1
-                support_rejected += 1
-                continue
             touching = [f for f in FINGER_NAMES if dist[f] <= settings.protocol.touch_tolerance_m]
             penetration = max(0.0, -min(dist.values()))
             terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size, settings.protocol)
@@ -279,13 +276,6 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
         out.append(g)
     t2 = time.perf_counter()
     return TemplateResult(fit, tuple(out), tried, rejected, t1 - t0, t2 - t1, support_rejected)
-
-
-def _squeeze_clears(scene: GraspScene, q_squeeze_rad: np.ndarray, support: SupportPlane) -> bool:
-    """Whether the hand closed to its squeeze command (kinematically, from the scene's current
-    palm pose) keeps the support's clearance. Leaves the scene's fingers at the squeeze."""
-    scene.set_fingers(q_squeeze_rad)
-    return support.clears(scene.lowest_hand_height_m(support))
 
 
 PALM_SEAT_RANGE_M = 0.01
