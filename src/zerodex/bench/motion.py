@@ -244,11 +244,7 @@ def _carry_mode(model, object_name: str, grasp, T_world_obj_traj: np.ndarray | N
     """The carrying mode `plan_manipulation` uses: the object in the palm, allowed its 3 mm only into
     what it rests on at the trajectory's ends (every obstacle when no trajectory is given: the judge
     of a whole plan, whose ends it does not know)."""
-    rests = None
-    if T_world_obj_traj is not None:
-        tol = model.attached_tolerance_m
-        rests = (model.touching_obstacles(object_name, T_world_obj_traj[0], tol)
-                 | model.touching_obstacles(object_name, T_world_obj_traj[-1], tol))
+    rests = None if T_world_obj_traj is None else model.resting_on(object_name, T_world_obj_traj)
     return CollisionMode(grasp.hand_closed_rad, attached=object_name, T_palm_obj=np.linalg.inv(grasp.T_obj_palm),
                          carried_rests_on=rests)
 

@@ -106,11 +106,10 @@ def plan_manipulation(
     if object_name in riders:
         raise MotionError(f"plan_manipulation: '{object_name}' cannot ride on itself")
     # The carried object may sink `attached_tolerance_m` into what it rests on where it is picked up
-    # and put down (pose estimates are millimetres off); anything else it must not touch.
-    rests_on = (model.touching_obstacles(object_name, T_obj[0], model.attached_tolerance_m)
-                | model.touching_obstacles(object_name, T_obj[-1], model.attached_tolerance_m))
+    # and put down (pose estimates are millimetres off); from anything else it keeps carried_clearance_m.
     carry_mode = CollisionMode(hand_closed, attached=object_name, T_palm_obj=np.linalg.inv(grasp.T_obj_palm),
-                               ignored=riders, carried_may_touch=frozenset(tool_contacts), carried_rests_on=rests_on)
+                               ignored=riders, carried_may_touch=frozenset(tool_contacts),
+                               carried_rests_on=model.resting_on(object_name, T_obj))
     near_mode = CollisionMode(hand_open, ignored=frozenset({object_name}) | riders)
     closing_mode = CollisionMode(hand_closed, ignored=frozenset({object_name}) | riders)
     start_mode = CollisionMode(hand_open)

@@ -366,6 +366,13 @@ class PlanningModel:
         self._mode, self._mode_key = None, None  # the next query re-applies its mode
         return frozenset(out)
 
+    def resting_on(self, name: str, T_world_obj_traj: np.ndarray) -> frozenset[str]:
+        """What the movable object `name` rests on where a trajectory (T, 4, 4) picks it up and puts
+        it down: the obstacles within `attached_tolerance_m` of it at the first and the last pose
+        (`CollisionMode.carried_rests_on` of its carry)."""
+        tol = self.attached_tolerance_m
+        return self.touching_obstacles(name, T_world_obj_traj[0], tol) | self.touching_obstacles(name, T_world_obj_traj[-1], tol)
+
     # --- helpers ------------------------------------------------------------------------
 
     def _apply_mode(self, mode: CollisionMode) -> None:
