@@ -23,7 +23,9 @@ def _palm(z_axis, x_axis, origin=(0.0, 0.0, 0.1)):
 def _prior():
     T_world_obj = np.eye(4)
     T_world_obj[:3, 3] = [0.4, 0.0, 0.8]
-    return ArmPrior(T_world_obj, np.eye(4), table_top_z_m=0.75)
+    T_world_base = np.eye(4)
+    T_world_base[2, 3] = 0.75  # on the table, as mounted
+    return ArmPrior(T_world_obj, T_world_base, table_top_z_m=0.75)
 
 
 def test_the_prior_refuses_palms_from_below_fingers_up_and_under_the_table():
@@ -161,3 +163,92 @@ def test_the_wrist_capsule_covers_link7_and_link6s_bearing_on_the_planning_model
     back6, r6 = axial_radial("link6")
     bearing = back6 < 0.045  # link 6 next to joint 7, before its elbow turns off the axis
     assert bearing.any() and r6[bearing].max() <= WRIST_RADIUS_M
+
+
+def _joint_anchors(pm, q):
+    import mujoco
+
+    pm.T_world_palm(q)
+    ids = [mujoco.mj_name2id(pm.model, mujoco.mjtObj.mjOBJ_JOINT, f"robot/joint{i}") for i in range(1, 8)]
+    return pm.data.xanchor[ids].copy(), pm.data.xaxis[ids].copy()
+
+
+def test_the_reach_constants_are_those_of_the_planning_model():
+    from zerodex.execution.grasp_input import (SHOULDER_BASE_M, SHOULDER_WRIST_RANGE_M, WRIST_CENTRE_PALM_M,
+                                               WRIST_CIRCLE_RADIUS_M)
+    from zerodex.motion.robot_model import build_planning_model
+
+    pm = build_planning_model([], np.eye(4))
+    rng = np.random.default_rng(3)
+    lo, hi = np.maximum(pm.limits.lower_rad, -np.pi), np.minimum(pm.limits.upper_rad, np.pi)
+    for _ in range(20):
+        q = rng.uniform(lo, hi)
+        anchors, axes = _joint_anchors(pm, q)
+        assert np.allclose(anchors[0], SHOULDER_BASE_M, atol=1e-4) and np.allclose(anchors[1], SHOULDER_BASE_M, atol=1e-4)
+        off = anchors[2] - np.asarray(SHOULDER_BASE_M)  # joint 3's axis runs through the shoulder
+        assert np.linalg.norm(np.cross(off, axes[2])) < 1e-6
+        assert np.allclose(anchors[4], anchors[5], atol=1e-6)  # joints 5 and 6 meet
+        T_palm_world = np.linalg.inv(pm.T_world_palm(q))
+        j6 = T_palm_world[:3, :3] @ anchors[5] + T_palm_world[:3, 3]
+        c = np.asarray(WRIST_CENTRE_PALM_M)
+        assert j6[0] == pytest.approx(c[0], abs=1e-4)
+        assert np.hypot(j6[1] - c[1], j6[2] - c[2]) == pytest.approx(WRIST_CIRCLE_RADIUS_M, abs=1e-4)
+    # the shoulder-to-wrist distance over the elbow's range
+    q = pm.home_q_arm_rad.copy()
+    dist = []
+    for q4 in np.linspace(pm.limits.lower_rad[3], pm.limits.upper_rad[3], 801):
+        q[3] = q4
+        dist.append(np.linalg.norm(_joint_anchors(pm, q)[0][5] - np.asarray(SHOULDER_BASE_M)))
+    assert min(dist) == pytest.approx(SHOULDER_WRIST_RANGE_M[0], abs=5e-4)
+    assert max(dist) == pytest.approx(SHOULDER_WRIST_RANGE_M[1], abs=5e-4)
+
+
+def test_the_reach_test_passes_every_pose_the_arm_takes_and_ik_misses_the_poses_it_refuses():
+    from zerodex.execution.grasp_input import REACH_MARGIN_M, reach_excess_m
+    from zerodex.motion import build_planning_model
+    from zerodex.motion.tracking_ik import TrackingTolerances, _solver_for
+
+    T_world_base = np.eye(4)
+    T_world_base[:3, 3] = [-0.4, 0.0, 0.75]
+    pm = build_planning_model([], T_world_base)
+    rng = np.random.default_rng(5)
+    lo, hi = np.maximum(pm.limits.lower_rad, -np.pi), np.minimum(pm.limits.upper_rad, np.pi)
+    reached = np.stack([pm.T_world_palm(rng.uniform(lo, hi)) for _ in range(300)])
+    assert reach_excess_m(reached, T_world_base).max() <= 1e-6  # no pose the arm takes is refused
+    # the stretched arm is on the bound: the bound is tight
+    q = pm.home_q_arm_rad.copy()
+    q[3] = 2.7407
+    assert reach_excess_m(pm.T_world_palm(q)[None], T_world_base)[0] == pytest.approx(0.0, abs=2e-3)
+    # palms moved 3 cm beyond the reach (away from the shoulder): IK from restarts misses them all
+    solver, tol = _solver_for(pm), TrackingTolerances()
+    shoulder = T_world_base[:3, 3] + [0.0, 0.0, 0.267]
+    missed = 0
+    for T in reached[:40]:
+        excess = reach_excess_m(T[None], T_world_base)[0]
+        away = T[:3, 3] - shoulder
+        T_far = T.copy()
+        T_far[:3, 3] += away / np.linalg.norm(away) * (0.03 - excess)
+        e = reach_excess_m(T_far[None], T_world_base)[0]
+        if e <= REACH_MARGIN_M:
+            continue  # a pose whose push turns its wrist circle towards the shoulder: not beyond
+        _, pos_err, _ = solver.cold_solve(T_far, pm.home_q_arm_rad, tol)
+        assert pos_err > tol.position_m
+        missed += 1
+    assert missed >= 10
+
+
+def test_the_prior_refuses_a_grasp_out_of_reach_at_the_grasp_or_along_the_carry():
+    T_world_obj = np.eye(4)
+    T_world_obj[:3, 3] = [0.3, 0.0, 0.8]  # base at the origin: 0.3 m in front of it
+    down = _palm([0, 0, -1], [1, 0, 0], origin=(0.0, 0.0, 0.08))
+    near = ArmPrior(T_world_obj, np.eye(4), table_top_z_m=0.75)
+    assert near.allows(down) and near.reach_excess_m(down) < 0
+    far_obj = T_world_obj.copy()
+    far_obj[:3, 3] = [0.9, 0.0, 0.8]
+    assert not ArmPrior(far_obj, np.eye(4), table_top_z_m=0.75).allows(down)
+    # within reach where it is grasped, carried out of reach: refused with the trajectory, not without
+    traj = np.repeat(T_world_obj[None], 11, axis=0)
+    traj[:, 0, 3] = np.linspace(0.3, 0.9, 11)
+    carried = ArmPrior(T_world_obj, np.eye(4), table_top_z_m=0.75, T_world_obj_traj=traj)
+    assert not carried.allows(down) and carried.reach_excess_m(down) > 0.1
+    assert ArmPrior(T_world_obj, np.eye(4), table_top_z_m=0.75, T_world_obj_traj=traj, check_reach=False).allows(down)

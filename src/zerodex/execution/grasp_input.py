@@ -6,7 +6,10 @@ missing (a VLM that gave no boxes) it falls back to the mesh around the grounded
 says so. `ArmPrior` judges a palm pose in the world before any finger is closed: a palm that would face up
 from under the object, or sit below the table, is dropped, and among the rest the ones the arm
 takes easily (approaching from above, fingers pointing away from the base) rank first.
-`ranked_candidates` orders grasps for motion selection.
+The prior also drops a palm whose wrist the arm cannot bring there at all, at the grasp or at
+any waypoint of the object trajectory the grasp would carry (`reach_excess_m`): a bound on the
+shoulder-to-wrist distance, measured on the planning model, costs microseconds where IK costs
+milliseconds and a failed episode. `ranked_candidates` orders grasps for motion selection.
 """
 
 from __future__ import annotations
@@ -34,6 +37,20 @@ REGION_SAMPLES = 2000
 WRIST_ANCHOR_PALM_M = (-0.065, 0.003, -0.02)
 WRIST_LENGTH_M = 0.10
 WRIST_RADIUS_M = 0.052
+#: The arm's reach, measured on the planning model (tests/execution/test_grasp_input.py re-measures
+#: it and checks it against IK). Joints 1 and 2 meet at the shoulder, `SHOULDER_BASE_M` in the
+#: base frame, and joint 3's axis passes through it, so the distance from the shoulder to joint 6's
+#: anchor (where joints 5 and 6 meet) depends on the elbow (joint 4) alone and lies within
+#: `SHOULDER_WRIST_RANGE_M` over its limits. Seen from the palm, joint 6's anchor runs on a circle
+#: about joint 7's axis (the palm's x): centre `WRIST_CENTRE_PALM_M`, radius `WRIST_CIRCLE_RADIUS_M`.
+#: A palm pose is out of reach when no point of that circle lies within the range (the joint 6
+#: limit and collisions left to IK): the bound holds for every reachable pose, and is tight for the
+#: stretched arm. REACH_MARGIN_M is IK's position tolerance (a pose missed by under 5 mm is reached).
+SHOULDER_BASE_M = (0.0, 0.0, 0.267)
+SHOULDER_WRIST_RANGE_M = (0.0858, 0.6488)
+WRIST_CENTRE_PALM_M = (-0.162, 0.003, -0.02)
+WRIST_CIRCLE_RADIUS_M = 0.076
+REACH_MARGIN_M = 0.005
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,6 +63,12 @@ class GraspProblem:
     region_points_obj: np.ndarray
     region_normals_obj: np.ndarray
     region_source: str
+
+
+#: A part of the object counts as one the region lies on when it holds this share of the region's points.
+REGION_PART_SHARE = 0.1
+#: Two parts are alike when they have as many vertices and their oriented extents agree this closely (m).
+PART_EXTENT_TOLERANCE_M = 0.003
 
 
 def grasp_object_from_known(obj: KnownObject, density_kg_m3: float | None = None) -> Any:
@@ -93,6 +116,43 @@ def grasp_problem(grounding: Any, obj: KnownObject, seed: int = 0, dense: bool =
     return GraspProblem(grasp_object_from_known(obj), pts_obj, normals_obj, source)
 
 
+def wider_problems(problem: GraspProblem, obj: KnownObject, seed: int = 0) -> list[GraspProblem]:
+    """Regions to fall back on, in order, when `problem`'s region gives no grasp the arm can take:
+    the object's other parts shaped like the parts the region lies on (`similar_parts`: a pot's
+    other handle, a kettle's handle when the vote took half of it), then the whole object
+    (`whole_object`). Empty for a problem on the whole object already."""
+    if problem.region_source == "whole_object":
+        return []
+    out = []
+    others = _parts_like_region(obj.mesh_obj, problem.region_points_obj)
+    if others:
+        pts, normals = _surface_near(obj.mesh_obj, np.asarray(trimesh.util.concatenate(others).vertices))
+        normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+        out.append(GraspProblem(problem.object, pts, normals, "similar_parts"))
+    pts, normals = _samples(obj.mesh_obj, seed)
+    normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+    out.append(GraspProblem(problem.object, pts, normals, "whole_object"))
+    return out
+
+
+def _parts_like_region(mesh: trimesh.Trimesh, region_obj: np.ndarray) -> list[trimesh.Trimesh]:
+    """The mesh's connected parts that the region does not lie on but that are shaped like one it
+    lies on (as many vertices, oriented extents within `PART_EXTENT_TOLERANCE_M`)."""
+    region = np.asarray(region_obj, dtype=np.float64)
+    labels = trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(mesh.faces))
+    count = int(labels.max()) + 1 if len(labels) else 0
+    if count < 2 or len(region) == 0:
+        return []
+    _, _, face = trimesh.proximity.closest_point(mesh, region)
+    share = np.bincount(labels[face], minlength=count) / len(region)
+    parts = [mesh.submesh([np.flatnonzero(labels == i)], append=True) for i in range(count)]
+    on = [i for i in range(count) if share[i] >= REGION_PART_SHARE]
+    shape = [(len(p.vertices), np.sort(p.bounding_box_oriented.primitive.extents)) for p in parts]
+    return [parts[j] for j in range(count) if j not in on
+            and any(shape[j][0] == shape[i][0] and np.all(np.abs(shape[j][1] - shape[i][1]) <= PART_EXTENT_TOLERANCE_M)
+                    for i in on)]
+
+
 @dataclass(frozen=True, eq=False)
 class ArmPrior:
     """What the arm can take, judged on the palm pose alone (no IK; motion decides for real).
@@ -103,7 +163,9 @@ class ArmPrior:
     same for the finger axis (palm +x; the wrist above the fingers is the arm's easy side);
     palm_table_clearance_m: the palm origin's least height above the table; wrist_clearance_m:
     the wrist capsule's (`WRIST_*`) least height above the table (motion's support clearance);
-    weight: the prior's weight against the grasp's own score in `ranked_candidates`.
+    weight: the prior's weight against the grasp's own score in `ranked_candidates`;
+    T_world_obj_traj: (N, 4, 4) the object trajectory the grasp will carry (None: the grasp pose
+    alone is checked for reach); check_reach: False leaves the reach test out (the ablation).
     """
 
     T_world_obj: np.ndarray
@@ -114,6 +176,8 @@ class ArmPrior:
     palm_table_clearance_m: float = 0.01
     wrist_clearance_m: float = 0.005
     weight: float = 2.0
+    T_world_obj_traj: np.ndarray | None = None
+    check_reach: bool = True
 
     def support_plane(self) -> Any:
         """The table top as the grasp generator's `SupportPlane`, in the object's frame (the hand keeps
@@ -127,11 +191,20 @@ class ArmPrior:
 
     def allows(self, T_obj_palm: np.ndarray) -> bool:
         """False for a palm pose the arm cannot take at this object: approaching from below,
-        fingers pointing up, the palm under the table top, or the wrist in the table."""
+        fingers pointing up, the palm under the table top, the wrist in the table, or the wrist
+        out of the arm's reach at the grasp or anywhere along the carried trajectory."""
         T = self.palm_world(T_obj_palm)
-        return bool(T[2, 2] <= self.max_approach_up and T[2, 0] <= self.max_fingers_up
-                    and T[2, 3] >= self.table_top_z_m + self.palm_table_clearance_m
-                    and self.wrist_lowest_z_m(T_obj_palm) >= self.table_top_z_m + self.wrist_clearance_m)
+        ok = bool(T[2, 2] <= self.max_approach_up and T[2, 0] <= self.max_fingers_up
+                  and T[2, 3] >= self.table_top_z_m + self.palm_table_clearance_m
+                  and self.wrist_lowest_z_m(T_obj_palm) >= self.table_top_z_m + self.wrist_clearance_m)
+        return ok and (not self.check_reach or self.reach_excess_m(T_obj_palm) <= REACH_MARGIN_M)
+
+    def reach_excess_m(self, T_obj_palm: np.ndarray) -> float:
+        """How far (m) the wrist lies beyond the arm's reach (`SHOULDER_WRIST_RANGE_M`) at the
+        worst of the grasp pose and the trajectory's waypoints; <= 0 within reach."""
+        poses = self.T_world_obj[None] if self.T_world_obj_traj is None else \
+            np.concatenate([self.T_world_obj[None], np.asarray(self.T_world_obj_traj, dtype=np.float64)])
+        return float(reach_excess_m(poses @ np.asarray(T_obj_palm, dtype=np.float64), self.T_world_base).max())
 
     def wrist_lowest_z_m(self, T_obj_palm: np.ndarray) -> float:
         """The lowest world height (m) of the wrist capsule for a palm at `T_obj_palm`."""
@@ -154,13 +227,30 @@ class ArmPrior:
         return float(-T[2, 2] + 0.5 * fingers @ away + 0.5 * approach @ away)
 
 
-def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None) -> list[tuple[Any, Any]]:
+def reach_excess_m(T_world_palm: np.ndarray, T_world_base: np.ndarray) -> np.ndarray:
+    """(N,) for (N, 4, 4) palm poses: how far (m) the nearest point of joint 6's circle lies
+    beyond the shoulder's reach, or the farthest inside its least distance (0 or less: within)."""
+    T = np.asarray(T_world_palm, dtype=np.float64).reshape(-1, 4, 4)
+    shoulder = np.asarray(T_world_base, dtype=np.float64)[:3, :3] @ np.asarray(SHOULDER_BASE_M) + np.asarray(T_world_base)[:3, 3]
+    centre = T[:, :3, :3] @ np.asarray(WRIST_CENTRE_PALM_M) + T[:, :3, 3]
+    axis = T[:, :3, 0]  # joint 7's axis, the circle's normal
+    v = shoulder - centre
+    along = np.einsum("ij,ij->i", v, axis)
+    across = np.linalg.norm(v - along[:, None] * axis, axis=1)
+    nearest = np.hypot(along, across - WRIST_CIRCLE_RADIUS_M)
+    farthest = np.hypot(along, across + WRIST_CIRCLE_RADIUS_M)
+    lo, hi = SHOULDER_WRIST_RANGE_M
+    return np.maximum(nearest - hi, lo - farthest)
+
+
+def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None,
+                      label_suffix: str = "") -> list[tuple[Any, Any]]:
     """(motion candidate, grasp) pairs from a grasp `GenerationResult`, best first, at most `limit`:
     grasps that failed validation are left out, and so are unvalidated ones whose `gate` term says
     they miss the protocol's touch rule (the thumb and two fingers on the object), which validation
     would fail at once (the optimizer's descents that drift off the object end so); the rest rank
     by their score plus the prior's weighted score (validated passes keep a lead of 1000). Labels
-    are "<object>/<method>/<rank>"."""
+    are "<object>/<method>/<rank><label_suffix>"."""
     from zerodex.motion import GraspCandidate, candidate_from_grasp
 
     if limit < 1:
@@ -174,7 +264,7 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
     ordered = sorted(usable, key=lambda g: -rank(g))[:limit]
     out = []
     for i, g in enumerate(ordered):
-        c = candidate_from_grasp(g, label=f"{g.object_name}/{g.method}/{i}")
+        c = candidate_from_grasp(g, label=f"{g.object_name}/{g.method}/{i}{label_suffix}")
         out.append((GraspCandidate(c.T_obj_palm, rank(g), c.hand_closed_rad, c.hand_open_rad, c.label), g))
     return out
 
@@ -185,12 +275,15 @@ def _may_pass(grasp: Any) -> bool:
     return "gate" not in energies or energies["gate"] > 0
 
 
-def arm_prior(obj: KnownObject, known: Any, T_world_base: np.ndarray) -> ArmPrior:
+def arm_prior(obj: KnownObject, known: Any, T_world_base: np.ndarray, T_world_obj_traj: np.ndarray | None = None,
+              check_reach: bool = True) -> ArmPrior:
     """The `ArmPrior` for `obj` among the known objects (the table's top from the one named 'table',
-    else the lowest point of `obj`)."""
+    else the lowest point of `obj`); `T_world_obj_traj` the trajectory the grasp will carry."""
     tables = [o for o in known if o.name == "table"]
     top = float(tables[0].mesh_world().vertices[:, 2].max()) if tables else float(obj.mesh_world().vertices[:, 2].min())
-    return ArmPrior(obj.T_world_obj, np.asarray(T_world_base, dtype=np.float64), top)
+    traj = None if T_world_obj_traj is None else np.asarray(T_world_obj_traj, dtype=np.float64)
+    return ArmPrior(obj.T_world_obj, np.asarray(T_world_base, dtype=np.float64), top, T_world_obj_traj=traj,
+                    check_reach=check_reach)
 
 
 @lru_cache(maxsize=1)

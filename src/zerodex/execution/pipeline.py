@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -21,6 +21,7 @@ from zerodex.errors import ZeroDexError
 from zerodex.execution.errors import ExecutionError
 from zerodex.execution.stage_store import StageStore
 from zerodex.execution.stages import STAGES, StageFailure
+from zerodex.grasp.generate import GenerationResult
 from zerodex.known_objects import KnownObject, save_known_objects
 
 #: Called as progress(stage, status) with status "start", "done", "resumed" or "failed".
@@ -142,7 +143,7 @@ def run_single_step(
         "capture": lambda: _capture(env, root),
         "grounding": lambda: _ground(backend, values["capture"], instruction, settings, root),
         "trajectory": lambda: _trajectory(values["grounding"], values["capture"], action_store, env),
-        "grasps": lambda: _grasps(env, values["grounding"], values["capture"], settings),
+        "grasps": lambda: _grasps(env, values["grounding"], values["capture"], values.get("trajectory"), settings),
         "motion": lambda: _motion(env, values, settings),
         "execution": lambda: _execute(env, values["motion"], root),
         "observation": lambda: _capture(env, root, folder="capture_after"),
@@ -262,26 +263,63 @@ def _trajectory(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]],
     return traj, summary
 
 
-def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], settings: PipelineSettings) -> tuple[Any, dict] | StageFailure:
-    from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene
+@dataclass(frozen=True, eq=False)
+class RegionGeneration(GenerationResult):
+    """The grasp stage's value: the `GenerationResult` on the region it ended on, which that
+    region was (`region_source`: affordance_region, grasp_point_neighbourhood, similar_parts,
+    whole_object) and the regions tried before it, each with its candidates and how many the arm
+    prior and the touch rule left (`regions_tried`: (source, candidates, usable) each)."""
+
+    region_source: str = "affordance_region"
+    regions_tried: tuple[tuple[str, int, int], ...] = ()
+
+
+def _generate(problem: Any, prior: Any, settings: PipelineSettings) -> Any:
+    from zerodex.execution.grasp_input import grasp_scene
     from zerodex.grasp.generate import generate_grasps
+
+    return generate_grasps(grasp_scene(problem), problem.region_points_obj, problem.region_normals_obj,
+                           method=settings.grasp_method, num_validate=0, seed=settings.seed, pose_filter=prior.allows,
+                           support=prior.support_plane())
+
+
+def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], traj: Any,
+            settings: PipelineSettings) -> tuple[Any, dict] | StageFailure:
+    """Grasps on the grounded region; when none is left that the arm can take (the arm prior with
+    its reach over the whole object trajectory, the touch rule), on the wider regions of
+    `grasp_input.wider_problems` in turn (the object's parts like the grounded one, the whole object)."""
+    from zerodex.execution.grasp_input import arm_prior, grasp_problem, ranked_candidates, wider_problems
 
     _, known = captured
     obj = _known(known, grounding.manipulated_object)
     problem = grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense")
-    prior = arm_prior(obj, known, env.T_world_base())
+    prior = arm_prior(obj, known, env.T_world_base(), None if traj is None else traj.T_world_obj)
     support = prior.support_plane()
-    result = generate_grasps(grasp_scene(problem), problem.region_points_obj, problem.region_normals_obj,
-                             method=settings.grasp_method, num_validate=0, seed=settings.seed, pose_filter=prior.allows,
-                             support=support)
+    tried: list[tuple[str, int, int]] = []
+    queue = [problem]
+    result = None
+    while queue:
+        problem = queue.pop(0)
+        result = _generate(problem, prior, settings)
+        usable = len(ranked_candidates(result, settings.max_candidates, prior)) if result.grasps else 0
+        tried.append((problem.region_source, len(result.grasps), usable))
+        if usable:
+            break
+        if len(tried) == 1:
+            queue = wider_problems(problem, obj, settings.seed)
+    assert result is not None
+    value = RegionGeneration(**{f.name: getattr(result, f.name) for f in fields(GenerationResult)},
+                             region_source=problem.region_source, regions_tried=tuple(tried[:-1]))
     summary = {"object": obj.name, "region": problem.region_source, "region_points": int(len(problem.region_points_obj)),
+               "regions_tried": [{"region": r, "candidates": n, "usable": u} for r, n, u in tried],
                "method_used": result.method_used, "candidates": len(result.grasps), "generate_s": result.generate_s,
                "arm_prior": {"max_approach_up": prior.max_approach_up, "max_fingers_up": prior.max_fingers_up,
-                             "table_top_z_m": prior.table_top_z_m},
+                             "table_top_z_m": prior.table_top_z_m, "reach_over_trajectory": prior.T_world_obj_traj is not None},
                "support_clearance_m": support.clearance_m}
     if not result.grasps:
-        return _Outcome(result, summary, StageFailure("grasps", "no_grasp", "no grasp candidate the arm can take"))
-    return result, summary
+        return _Outcome(value, summary, StageFailure("grasps", "no_grasp", "no grasp candidate the arm can take on any region "
+                                                     f"({', '.join(r for r, _, _ in tried)})"))
+    return value, summary
 
 
 @dataclass(frozen=True)
@@ -301,8 +339,12 @@ class GraspChoice:
 def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tuple[Any, dict] | StageFailure:
     """Grasps in rank order: the first one motion finds feasible over the whole trajectory is
     validated in physics (six axes); a failed validation drops it and selection goes on with the
-    ones after it, up to `settings.num_validate` validations."""
-    from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene, ranked_candidates
+    ones after it, up to `settings.num_validate` validations. When no grasp of the grasp stage's
+    region is feasible for the arm (each unreachable, colliding, at a joint limit...) and the
+    validations are not spent, grasps are generated on the wider regions the grasp stage did not
+    reach (`grasp_input.wider_problems`: the object's parts like the grounded one, then the whole
+    object) and selected the same way; the summary lists every region tried."""
+    from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene, ranked_candidates, wider_problems
     from zerodex.execution.support import riders_of
     from zerodex.grasp import validate_grasp
     from zerodex.motion import ManipulationSettings, build_planning_model, select_grasp
@@ -312,41 +354,66 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     obj = _known(known, grounding.manipulated_object)
     model = build_planning_model(list(known), env.T_world_base())
     riders = riders_of(obj.name, known)
-    pairs = ranked_candidates(generation, settings.max_candidates, arm_prior(obj, known, env.T_world_base()))
+    prior = arm_prior(obj, known, env.T_world_base(), traj.T_world_obj)
     q_start = env.robot_state().q_arm_rad
-    remaining = list(pairs)
     rejected: list[dict[str, Any]] = []
     validations: list[tuple[str, Any]] = []
-    scene = None
-    selection = None
-    chosen = None
+    scene: list[Any] = []
     t0 = time.perf_counter()
-    while remaining:
-        selection = select_grasp([c for c, _ in remaining], model, grounding.manipulated_object, traj.T_world_obj,
-                                 traj.dt_s, q_start, ManipulationSettings(), settings.seed, binding_range=traj.binding_range,
-                                 riders=riders, tool_contacts=frozenset(getattr(traj, "tool_contacts", ())))
-        rejected += [{"grasp": g.label, **why.to_json()} for g, why in selection.rejected]
-        if not selection.feasible:
+
+    def select_among(pairs: list[tuple[Any, Any]]) -> tuple[Any, Any]:
+        remaining = list(pairs)
+        selection = chosen = None
+        while remaining:
+            selection = select_grasp([c for c, _ in remaining], model, grounding.manipulated_object, traj.T_world_obj,
+                                     traj.dt_s, q_start, ManipulationSettings(), settings.seed,
+                                     binding_range=traj.binding_range, riders=riders,
+                                     tool_contacts=frozenset(getattr(traj, "tool_contacts", ())))
+            rejected.extend({"grasp": g.label, **why.to_json()} for g, why in selection.rejected)
+            if not selection.feasible:
+                break
+            at = next(i for i, (c, _) in enumerate(remaining) if c is selection.grasp)
+            grasp = remaining[at][1]
+            if settings.num_validate == 0:
+                return selection, grasp
+            if not scene:
+                scene.append(grasp_scene(grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense")))
+            outcome = validate_grasp(scene[0], grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad)
+            validations.append((selection.grasp.label, outcome))
+            if outcome.passed:
+                return selection, grasp.with_validation(outcome)
+            rejected.append({"grasp": selection.grasp.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
+                             "waypoint": 0, "detail": "feasible for the arm but failed the six-axis validation"})
+            remaining = remaining[at + 1:]
+            if len(validations) >= settings.num_validate:
+                break
+        return selection, chosen
+
+    region = getattr(generation, "region_source", "affordance_region")
+    before = {r for r, _, _ in getattr(generation, "regions_tried", ())} | {region}
+    pairs = ranked_candidates(generation, settings.max_candidates, prior)
+    regions = [{"region": region, "candidates": len(pairs), "generated_in": "grasps"}]
+    all_pairs = len(pairs)
+    selection, chosen = select_among(pairs)
+    wider: list[Any] | None = None
+    while chosen is None and not (settings.num_validate and len(validations) >= settings.num_validate):
+        if wider is None:
+            primary = grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense")
+            wider = [w for w in wider_problems(primary, obj, settings.seed) if w.region_source not in before]
+        if not wider:
             break
-        at = next(i for i, (c, _) in enumerate(remaining) if c is selection.grasp)
-        grasp = remaining[at][1]
-        if settings.num_validate == 0:
-            chosen = grasp
-            break
-        if scene is None:
-            scene = grasp_scene(grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense"))
-        outcome = validate_grasp(scene, grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad)
-        validations.append((selection.grasp.label, outcome))
-        if outcome.passed:
-            chosen = grasp.with_validation(outcome)
-            break
-        rejected.append({"grasp": selection.grasp.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
-                         "waypoint": 0, "detail": "feasible for the arm but failed the six-axis validation"})
-        remaining = remaining[at + 1:]
-        if len(validations) >= settings.num_validate:
-            break
-    summary = {"feasible": chosen is not None, "candidates": len(pairs), "riders": sorted(riders),
-               "grasp": None if chosen is None else selection.grasp.label, "rejected": rejected,
+        problem = wider.pop(0)
+        extra = _generate(problem, prior, settings)
+        pairs = ranked_candidates(extra, settings.max_candidates, prior, label_suffix="@" + problem.region_source)
+        regions.append({"region": problem.region_source, "candidates": len(pairs), "generated_in": "motion",
+                        "generate_s": extra.generate_s})
+        all_pairs += len(pairs)
+        region = problem.region_source
+        if pairs:
+            selection, chosen = select_among(pairs)
+    summary = {"feasible": chosen is not None, "candidates": all_pairs, "riders": sorted(riders),
+               "grasp": None if chosen is None else selection.grasp.label,
+               "region": None if chosen is None else region, "regions": regions, "rejected": rejected,
                "validations": [{"grasp": label, "passed": v.passed, "reason": v.reason, "failed_axis": v.failed_axis,
                                 "wall_s": v.wall_s} for label, v in validations],
                "select_s": time.perf_counter() - t0}
@@ -356,7 +423,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         for r in rejected:
             key = r["reason"].split(":")[0]
             reasons[key] = reasons.get(key, 0) + 1
-        if not pairs:
+        if not all_pairs:
             return _Outcome(choice, summary, StageFailure("motion", "no_grasp", "no usable grasp candidate"))
         if validations and len(validations) >= settings.num_validate:
             return _Outcome(choice, summary, StageFailure("motion", "no_grasp",
