@@ -9,7 +9,10 @@ benchmark and the task pipeline call. `method`:
   cylinder's axis, any other is approached along the region's normals); when fewer than
   `AUTO_ENOUGH` of its candidates meet the protocol's touch rule (the score's `gate` term), the
   optimizer runs too and the two lists are merged by score. `method_used` says "template" or
-  "template+optimize".
+  "template+optimize". On a region lying low on the support (`pinch.is_low_region`: a hammer on
+  its side, a flat wrapper) whose template candidates miss the touch rule, the pinch template
+  (`pinch.sample_pinch_grasps`: from above, fingertips on the table top) runs before the
+  optimizer is considered, and "+pinch" joins `method_used`.
 
 Either way the candidates come back best first, the first `num_validate` carrying their six-axis
 validation (`validation.validate_grasp`, the fixed protocol).
@@ -25,6 +28,7 @@ import numpy as np
 
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.grasp import Grasp
+from zerodex.grasp.pinch import PinchSettings, is_low_region, sample_pinch_grasps
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.support import SupportPlane
 from zerodex.grasp.template import CylinderFit, TemplateSettings, fit_cylinder, sample_template_grasps
@@ -41,7 +45,8 @@ class GenerationResult:
     """What `generate_grasps` made.
 
     grasps: every candidate, best first; the validated ones (the first `num_validate`) carry their
-    validation. method_used: "template", "optimize" or "template+optimize" (what `auto` ran). candidates: how many
+    validation. method_used: "template", "optimize", or what `auto` ran ("template", "template+pinch",
+    "template+optimize", "template+pinch+optimize"). candidates: how many
     candidates were generated (closed and scored). generate_s / validate_s: wall time of generation
     (before validation) and of validation. fit: the region's cylinder fit (None when none was made).
     """
@@ -95,10 +100,14 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     base = template_settings or TemplateSettings()
     r = sample_template_grasps(scene, p, n, replace(base, max_validations=0, seed=seed), pose_filter, support)
     grasps, used, count, generate_s = r.grasps, "template", len(r.grasps), r.generate_s
-    if sum(g.energies.get("gate", 0.0) > 0 for g in r.grasps) < AUTO_ENOUGH:
+    if sum(g.energies.get("gate", 0.0) > 0 for g in grasps) < AUTO_ENOUGH and is_low_region(p, support):
+        pr = sample_pinch_grasps(scene, p, support, PinchSettings(seed=seed), pose_filter)
+        grasps = tuple(sorted(grasps + pr.grasps, key=lambda g: -g.score))
+        used, count, generate_s = used + "+pinch", count + len(pr.grasps), generate_s + pr.generate_s
+    if sum(g.energies.get("gate", 0.0) > 0 for g in grasps) < AUTO_ENOUGH:
         o = _optimize(scene, p, n, 0, seed, use_affordance, pose_filter, support)
-        grasps = tuple(sorted(r.grasps + o.grasps, key=lambda g: -g.score))
-        used, count, generate_s = "template+optimize", count + o.candidates, generate_s + o.generate_s
+        grasps = tuple(sorted(grasps + o.grasps, key=lambda g: -g.score))
+        used, count, generate_s = used + "+optimize", count + o.candidates, generate_s + o.generate_s
     t0 = time.perf_counter()
     protocol = base.protocol
     grasps = tuple(g.with_validation(validate_grasp(scene, g.T_obj_palm, g.q_grasp_rad, g.q_squeeze_rad, protocol))

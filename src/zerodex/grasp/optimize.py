@@ -286,7 +286,7 @@ def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
         if min(scene.distances(distmax=0.01).values()) < -settings.max_pregrasp_penetration_m:
             rejected += 1
             continue
-        if support is not None and not support.clears(scene.lowest_hand_height_m(support)):
+        if support is not None and not scene.hand_clears(support):
             rejected += 1
             continue
         closed = close_fingers(scene, T[i], q_pre, settings.closing, support)

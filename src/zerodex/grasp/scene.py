@@ -28,6 +28,8 @@ from zerodex.robot.hand_drive import COUPLING_SOLREF, HAND_GAINS, HAND_JOINT_ARM
 from zerodex.robot.mjcf import COUPLING_PREFIX, HAND_ROOT_BODY
 
 OBJECT_BODY = "object"
+DISTAL_SUFFIX = "_distal"
+"""Hand bodies whose name ends so are the distal phalanges (the fingertips that may touch a support)."""
 GRAVITY_M_S2 = 9.81
 HULL_VERTICES = 96
 """Vertices kept of each hand link's convex hull (robosuite's hulls have 700-1200; collision time
@@ -183,6 +185,8 @@ class GraspScene:
         self._fromto = np.zeros(6)
         self._quat = np.zeros(4)
         self._hand_hull_geoms = np.array([g for g in hand_geoms if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH])
+        distal = {b for b in range(m.nbody) if m.body(b).name.endswith(DISTAL_SUFFIX)}
+        self._hull_is_tip = np.array([int(m.geom_bodyid[g]) in distal for g in self._hand_hull_geoms], dtype=bool)
         self._hand_hull_vertices = [
             m.mesh_vert[m.mesh_vertadr[m.geom_dataid[g]]:m.mesh_vertadr[m.geom_dataid[g]] + m.mesh_vertnum[m.geom_dataid[g]]].copy()
             for g in self._hand_hull_geoms
@@ -244,6 +248,23 @@ class GraspScene:
         """The least signed height (m) of the hand's collision hulls above `support` now (negative:
         under it)."""
         return float(support.height_m(self.hand_points_obj()).min())
+
+    def lowest_heights_m(self, support: SupportPlane) -> tuple[float, float]:
+        """(rest, tips): the least signed height (m) above `support` of the hand's non-distal hulls
+        (palm, proximal and middle links) and of its distal phalanges (the fingertips), now."""
+        d = self.data
+        rest, tips = np.inf, np.inf
+        for g, v, tip in zip(self._hand_hull_geoms, self._hand_hull_vertices, self._hull_is_tip):
+            h = float(support.height_m(v @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g]).min())
+            if tip:
+                tips = min(tips, h)
+            else:
+                rest = min(rest, h)
+        return rest, tips
+
+    def hand_clears(self, support: SupportPlane) -> bool:
+        """Whether the hand now keeps to `support`'s rule (`SupportPlane.clears_hand`)."""
+        return support.clears_hand(*self.lowest_heights_m(support))
 
     def distances(self, distmax: float = 0.05) -> dict[str, float]:
         """`finger_distance` for the palm and every finger."""

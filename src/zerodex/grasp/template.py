@@ -252,7 +252,7 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
             if min(scene.distances(distmax=0.01).values()) < -settings.max_pregrasp_penetration_m:
                 rejected += 1
                 continue
-            if support is not None and not support.clears(scene.lowest_hand_height_m(support)):
+            if support is not None and not scene.hand_clears(support):
                 rejected += 1
                 support_rejected += 1
                 continue

@@ -10,7 +10,16 @@ rejection first:
     return    retreat end -> start (the object checked where it was placed)
 then times every segment (toppra for free ones; the carry keeps its timing when binding), adds
 the close and release holds, and re-checks every timed segment densely under its own collision
-mode. Obstacles are compiled into `model` (see `build_planning_model`), since compiling a MuJoCo
+mode.
+
+Fingertips on the table: an object lying low on the table is picked with the fingertips on the
+table top beside it (`grasp.pinch`). The hand's distal phalanges may therefore touch the supports
+(`CollisionMode.tip_contact`, at most `PlanningModel.tip_contact_depth_m` deep) only near the pick:
+in the approach's last `ManipulationSettings.tip_approach_m` (1 cm) of palm travel, in the close,
+and in the carry's first waypoints until the palm has risen `tip_lift_m` (2 cm) above where it
+grasped. Everything else (transit, the rest of the approach and the carry, the release, the retreat,
+the return) keeps the strict support clearance, and the carry's and the approach's waypoints outside
+those stretches are re-checked under the strict mode. Obstacles are compiled into `model` (see `build_planning_model`), since compiling a MuJoCo
 model costs about a second and a scene serves every grasp.
 """
 
@@ -49,6 +58,8 @@ class ManipulationSettings:
     dense_step_rad: float = 0.005
     return_to_start: bool = True
     approach_speed_share: float = 0.25
+    tip_approach_m: float = 0.01
+    tip_lift_m: float = 0.02
 
 
 def plan_manipulation(
@@ -112,28 +123,44 @@ def plan_manipulation(
                                carried_rests_on=model.resting_on(object_name, T_obj))
     near_mode = CollisionMode(hand_open, ignored=frozenset({object_name}) | riders)
     closing_mode = CollisionMode(hand_closed, ignored=frozenset({object_name}) | riders)
+    # near the pick, the fingertips may rest on the table top (see the module's docstring)
+    tips = model.supports()
+    near_tip = replace(near_mode, tip_contact=tips)
+    close_tip = replace(closing_mode, tip_contact=tips)
+    carry_tip = replace(carry_mode, tip_contact=tips)
     start_mode = CollisionMode(hand_open)
     end_mode = CollisionMode(hand_open, placed=((object_name, T_obj[-1]),), ignored=riders)
 
     stage = time.perf_counter()
     T_palm = T_obj @ grasp.T_obj_palm
-    carry = track_palm_poses(model, T_palm, dt_s, q_start, carry_mode, binding=binding_range or False, tolerances=tol)
+    carry = track_palm_poses(model, T_palm, dt_s, q_start, carry_tip, binding=binding_range or False, tolerances=tol)
     timings["carry_ms"] = _ms(stage)
     if isinstance(carry, Infeasible):
         return carry.in_segment(_held_segment(carry.waypoint, binding_range, len(T_obj)))
+    lift_end = _lift_end(model, carry.q_rad, settings.tip_lift_m)
+    for k in range(lift_end, len(carry.q_rad)):
+        hit = model.first_collision(carry.q_rad[k], carry_mode)
+        if hit is not None:
+            return Infeasible(hit.reason, k, _held_segment(k, binding_range, len(T_obj)),
+                              "past the lift, the carried hand hits something")
     q_grasp, q_release = carry.q_rad[0], carry.q_rad[-1]
 
     stage = time.perf_counter()
-    approach = _track_from(model, approach_poses(T_palm[0], settings.approach_distance_m)[::-1], q_grasp, near_mode, tol)
+    approach = _track_from(model, approach_poses(T_palm[0], settings.approach_distance_m)[::-1], q_grasp, near_tip, tol)
     if isinstance(approach, Infeasible):
         return approach.in_segment("approach")
     approach_q = approach.q_rad[::-1]
+    far = _far_from(model, approach_q, T_palm[0][:3, 3], settings.tip_approach_m)
+    for k in range(far):
+        hit = model.first_collision(approach_q[k], near_mode)
+        if hit is not None:
+            return Infeasible(hit.reason, k, "approach", "farther than the approach's last centimetre, the open hand hits something")
     retreat = _track_from(model, retreat_poses(T_palm[-1], settings.retreat_distance_m), q_release, near_mode, tol)
     if isinstance(retreat, Infeasible):
         return retreat.in_segment("retreat")
     timings["approach_retreat_ms"] = _ms(stage)
-    for kind, q in (("close", q_grasp), ("release", q_release)):
-        hit = model.first_collision(q, closing_mode)
+    for kind, q, mode in (("close", q_grasp, close_tip), ("release", q_release, closing_mode)):
+        hit = model.first_collision(q, mode)
         if hit is not None:
             return Infeasible(hit.reason, 0, kind, "the closed hand hits something besides the object")
 
@@ -146,7 +173,7 @@ def plan_manipulation(
                    acceleration_rad_s2=model.limits.acceleration_rad_s2 * share)
     held: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = []
     if binding_range is None:
-        held.append(("carry", time_free_path(carry.q_rad, model.limits, rate), hand_closed, hand_closed, carry_mode, "tracking_ik"))
+        held.append(("carry", time_free_path(carry.q_rad, model.limits, rate), hand_closed, hand_closed, carry_tip, "tracking_ik"))
     else:
         a, b = binding_range
         skill_kind = "carry" if (a, b) == (0, len(T_obj)) else "skill"
@@ -155,14 +182,14 @@ def plan_manipulation(
             return replace(skill, waypoint=None if skill.waypoint is None else skill.waypoint + a).in_segment(skill_kind)
         if a > 0:
             held.append(("carry", time_free_path(carry.q_rad[:a + 1], model.limits, rate), hand_closed, hand_closed,
-                         carry_mode, "tracking_ik"))
-        held.append((skill_kind, skill, hand_closed, hand_closed, carry_mode, "tracking_ik"))
+                         carry_tip, "tracking_ik"))
+        held.append((skill_kind, skill, hand_closed, hand_closed, carry_tip if a == 0 else carry_mode, "tracking_ik"))
         if b < len(T_obj):
             held.append(("put_down", time_free_path(carry.q_rad[b - 1:], model.limits, rate), hand_closed, hand_closed,
                          carry_mode, "tracking_ik"))
     middle: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
-        ("approach", time_free_path(approach_q, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
-        ("close", _hold(q_grasp, settings.close_duration_s, rate), hand_open, hand_closed, closing_mode, "hold"),
+        ("approach", time_free_path(approach_q, slow, rate), hand_open, hand_open, near_tip, "tracking_ik"),
+        ("close", _hold(q_grasp, settings.close_duration_s, rate), hand_open, hand_closed, close_tip, "hold"),
         *held,
         ("release", _hold(q_release, settings.release_duration_s, rate), hand_closed, hand_open, closing_mode, "hold"),
         ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
@@ -195,9 +222,22 @@ def plan_manipulation(
 
     stage = time.perf_counter()
     for kind, timed, _, _, mode, _ in pieces:
-        bad = check_path_densely(model, timed.q_rad, mode, settings.dense_step_rad)
-        if bad is not None:
-            return Infeasible(bad.reason, bad.waypoint, kind, "the timed trajectory failed the dense re-check")
+        q = timed.q_rad
+        if mode is near_tip:  # the approach: strict until its last stretch, where the fingertips may touch
+            cut = _far_from(model, q, T_palm[0][:3, 3], settings.tip_approach_m)
+            parts = ((near_mode, 0, q[:cut]), (near_tip, max(cut - 1, 0), q[max(cut - 1, 0):]))
+        elif mode is carry_tip:  # the carry: the fingertips may touch while it lifts, strict after
+            cut = _lift_end(model, q, settings.tip_lift_m)
+            parts = ((carry_tip, 0, q[:cut + 1]), (carry_mode, cut, q[cut:]))
+        else:
+            parts = ((mode, 0, q),)
+        for md, off, part in parts:
+            if len(part) == 0:
+                continue
+            bad = check_path_densely(model, part, md, settings.dense_step_rad)
+            if bad is not None:
+                return Infeasible(bad.reason, None if bad.waypoint is None else bad.waypoint + off, kind,
+                                  "the timed trajectory failed the dense re-check")
     timings["recheck_ms"] = _ms(stage)
 
     segments = []
@@ -213,6 +253,25 @@ def plan_manipulation(
     timings["carry_max_position_error_m"] = float(carry.position_error_m.max())
     timings["carry_max_orientation_error_rad"] = float(carry.orientation_error_rad.max())
     return MotionPlan(tuple(segments), grasp, object_name, timings)
+
+
+def _lift_end(model: PlanningModel, q_rad: np.ndarray, height_m: float) -> int:
+    """Index of the first configuration of a carry whose palm is more than `height_m` above the
+    palm at its first one (len(q_rad) when none is): where the fingertips' lift from the table ends."""
+    z0 = model.T_world_palm(q_rad[0])[2, 3]
+    for k in range(1, len(q_rad)):
+        if model.T_world_palm(q_rad[k])[2, 3] - z0 > height_m:
+            return k
+    return len(q_rad)
+
+
+def _far_from(model: PlanningModel, q_rad: np.ndarray, p_grasp_world: np.ndarray, distance_m: float) -> int:
+    """For an approach ending at the grasp: the number of leading configurations whose palm is more
+    than `distance_m` from the grasp's palm position (the rest is the approach's last stretch)."""
+    for k in range(len(q_rad)):
+        if np.linalg.norm(model.T_world_palm(q_rad[k])[:3, 3] - p_grasp_world) <= distance_m:
+            return k
+    return len(q_rad)
 
 
 def _first_limit_violation(model: PlanningModel, q_rad: np.ndarray) -> tuple[int, int] | None:

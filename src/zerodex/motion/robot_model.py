@@ -14,6 +14,11 @@ Collision rules (what counts as a hit):
     robot vs robot           penetrating, except adjacent links (MuJoCo's parent filter), pairs
                              already touching at the home pose, and pairs inside the hand
                              (closing the fingers is the grasp's business)
+    fingertips vs support    under a mode with `tip_contact` (near a grasp of an object lying on
+                             the table: the approach's last centimetre, the close, the lift),
+                             the hand's distal phalanges may touch the named supports, sinking at
+                             most `tip_contact_depth_m` (2 mm) into them; every other link keeps
+                             `support_clearance_m`
     carried object vs robot  penetrating, except against the hand and the flange (link7), which
                              hold it
     carried object vs scene  penetrating deeper than `attached_tolerance_m` against what it rests
@@ -65,6 +70,12 @@ CARRIED_CLEARANCE_M = 0.005
 """Clearance (m) of a carried object from the obstacles it does not rest on: a margin, so that a
 contact thinner than the dense re-check's step cannot slip between two checks (a carried mug was
 once found 3 mm into a neighbour between checks 0.005 rad apart)."""
+TIP_CONTACT_DEPTH_M = 0.002
+"""How deep (m) a fingertip (distal phalanx) may sink into a support under a mode with `tip_contact`:
+a fingertip resting on the table top beside a low object, with the grasp generator's 1.5 mm
+(`grasp.support.DEFAULT_TIP_DEPTH_M`) and half a millimetre of play."""
+DISTAL_SUFFIX = "_distal"
+"""Hand bodies whose name ends so are the distal phalanges (the fingertips)."""
 ROBOT_PREFIX = "robot/"
 FIRST_LINK_BODY = "link1"
 FLANGE_BODY = "link7"
@@ -153,6 +164,8 @@ class CollisionMode:
     carried_rests_on  objects the carried object rests on where it is picked up or put down (None:
                  every obstacle): only against these may it penetrate `attached_tolerance_m`; it
                  keeps the model's `carried_clearance_m` from every other obstacle
+    tip_contact  supports the hand's fingertips (distal phalanges) may touch, down to the model's
+                 `tip_contact_depth_m`; the rest of the robot keeps its clearance from them
     """
 
     hand_rad: np.ndarray
@@ -162,6 +175,7 @@ class CollisionMode:
     placed: tuple[tuple[str, np.ndarray], ...] = ()
     carried_may_touch: frozenset[str] = field(default_factory=frozenset)
     carried_rests_on: frozenset[str] | None = None
+    tip_contact: frozenset[str] = field(default_factory=frozenset)
 
     def __post_init__(self) -> None:
         hand = np.array(self.hand_rad, dtype=np.float64)
@@ -175,6 +189,7 @@ class CollisionMode:
             object.__setattr__(self, "T_palm_obj", _check_transform(self.T_palm_obj, "T_palm_obj"))
         object.__setattr__(self, "ignored", frozenset(self.ignored))
         object.__setattr__(self, "carried_may_touch", frozenset(self.carried_may_touch))
+        object.__setattr__(self, "tip_contact", frozenset(self.tip_contact))
         if self.carried_rests_on is not None:
             object.__setattr__(self, "carried_rests_on", frozenset(self.carried_rests_on))
         object.__setattr__(
@@ -214,6 +229,7 @@ class PlanningModel:
         attached_tolerance_m: float,
         support_clearance_m: dict[str, float] | None = None,
         carried_clearance_m: float = 0.0,
+        tip_contact_depth_m: float = TIP_CONTACT_DEPTH_M,
     ):
         self.model = model
         self.data = mujoco.MjData(model)
@@ -225,6 +241,7 @@ class PlanningModel:
         self.attached_tolerance_m = float(attached_tolerance_m)
         self.support_clearance_m = dict(support_clearance_m or {})
         self.carried_clearance_m = float(carried_clearance_m)
+        self.tip_contact_depth_m = float(tip_contact_depth_m)
         self.home_q_arm_rad = np.array(HOME_QPOS_ARM, dtype=np.float64)
         ranges = driver_ranges_rad()
         self.open_hand_rad = ranges[:, 0].copy()
@@ -245,6 +262,7 @@ class PlanningModel:
         # The hand with the flange it is bolted to (link7 moves with the palm, rigidly).
         flange = _id(m, mujoco.mjtObj.mjOBJ_BODY, ROBOT_PREFIX + FLANGE_BODY)
         self.hand_body_ids = frozenset(_subtree(m, hand_root)) | {flange}
+        self.distal_body_ids = frozenset(b for b in self.hand_body_ids if m.body(b).name.endswith(DISTAL_SUFFIX))
         self.robot_geom_ids = np.array(
             [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in self.robot_body_ids and m.geom_contype[g]]
         )
@@ -320,6 +338,10 @@ class PlanningModel:
         if self.limits.first_violation(q_arm_rad) is not None:
             return False
         return self.first_collision(q_arm_rad, mode) is None
+
+    def supports(self) -> frozenset[str]:
+        """The obstacles checked as supports (the table): what `CollisionMode.tip_contact` may name."""
+        return frozenset(self.support_clearance_m)
 
     def min_clearance_m(
         self, q_arm_rad: np.ndarray, mode: CollisionMode | None = None, distmax_m: float = 0.2
@@ -490,6 +512,8 @@ class PlanningModel:
             robot_body, obj = (b1, o2) if r1 else (b2, o1)
             if obj == carried:
                 return None if robot_body in self.hand_body_ids else 0.0
+            if obj in mode.tip_contact and robot_body in self.distal_body_ids and obj in self.support_clearance_m:
+                return -self.tip_contact_depth_m
             return self.support_clearance_m.get(obj, self.clearance_m)
         if carried is not None and carried in (o1, o2):
             return -self.attached_tolerance_m
