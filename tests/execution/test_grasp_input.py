@@ -252,3 +252,41 @@ def test_the_prior_refuses_a_grasp_out_of_reach_at_the_grasp_or_along_the_carry(
     carried = ArmPrior(T_world_obj, np.eye(4), table_top_z_m=0.75, T_world_obj_traj=traj)
     assert not carried.allows(down) and carried.reach_excess_m(down) > 0.1
     assert ArmPrior(T_world_obj, np.eye(4), table_top_z_m=0.75, T_world_obj_traj=traj, check_reach=False).allows(down)
+
+
+def _two_handled_pot():
+    """A body with a handle on each side (+x and -x), the handles separate pieces of one mesh."""
+    body = trimesh.creation.box((0.16, 0.16, 0.1))
+    handles = []
+    for side in (1.0, -1.0):
+        h = trimesh.creation.cylinder(radius=0.01, height=0.08)
+        h.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+        h.apply_translation([side * 0.11, 0.0, 0.03])
+        handles.append(h)
+    T = np.eye(4)
+    T[:3, 3] = [0.3, 0.0, 0.8]
+    return KnownObject("pot", "pot", trimesh.util.concatenate([body] + handles), T)
+
+
+def test_the_wider_regions_are_the_parts_shaped_like_the_grounded_one_then_the_whole_object():
+    from zerodex.execution.grasp_input import wider_problems
+
+    pot = _two_handled_pot()
+    on_handle = pot.mesh_obj.vertices[pot.mesh_obj.vertices[:, 0] > 0.1]  # the vote took the +x handle
+    region = SimpleNamespace(points_world=on_handle + pot.T_world_obj[:3, 3])
+    grounding = SimpleNamespace(affordance=SimpleNamespace(region=region, object_name="pot"), keypoint=lambda label: None)
+    problem = grasp_problem(grounding, pot, dense=False)
+    assert problem.region_source == "affordance_region"
+    wider = wider_problems(problem, pot)
+    assert [w.region_source for w in wider] == ["similar_parts", "whole_object"]
+    other = wider[0].region_points_obj
+    assert np.all(other[:, 0] < -0.09) and np.all(np.abs(other[:, 1]) <= 0.041)  # the -x handle, only it
+    assert np.allclose(np.linalg.norm(wider[0].region_normals_obj, axis=1), 1.0)
+    everything = wider[1].region_points_obj
+    assert everything[:, 0].min() < -0.1 and everything[:, 0].max() > 0.1 and everything[:, 2].max() > 0.049
+    # nothing wider than the whole object; a one-piece object has no parts like the region's
+    assert wider_problems(wider[1], pot) == []
+    box = _box_object()
+    boxed = grasp_problem(SimpleNamespace(affordance=None, keypoint=lambda label: SimpleNamespace(
+        point_world=np.array([0.43, 0.0, 0.8]))), box)
+    assert [w.region_source for w in wider_problems(boxed, box)] == ["whole_object"]

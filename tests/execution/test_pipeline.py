@@ -84,3 +84,94 @@ def test_settings_are_checked():
         pl.PipelineSettings(grasp_method="magic")
     with pytest.raises(ExecutionError, match="grounding_method"):
         pl.PipelineSettings(grounding_method="lidar")
+
+
+# ------------------------------------------------------------------ the region fallback, on a small case
+def _pot_case():
+    """A two-handled pot (tests/execution/test_grasp_input.py's) with the vote on its +x handle, an
+    env that gives the base and the arm's state, and top-down grasps at a given palm origin."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from tests.execution.test_grasp_input import _grasp, _two_handled_pot
+
+    pot = _two_handled_pot()
+    on_handle = pot.mesh_obj.vertices[pot.mesh_obj.vertices[:, 0] > 0.1]
+    region = SimpleNamespace(points_world=on_handle + pot.T_world_obj[:3, 3])
+    grounding = SimpleNamespace(affordance=SimpleNamespace(region=region, object_name="pot"),
+                                keypoint=lambda label: None, manipulated_object="pot")
+    T_base = np.eye(4)
+    T_base[:3, 3] = [-0.45, 0.0, 0.75]
+    env = SimpleNamespace(T_world_base=lambda: T_base, robot_state=lambda: SimpleNamespace(q_arm_rad=np.zeros(7)))
+    traj = SimpleNamespace(T_world_obj=pot.T_world_obj[None], dt_s=0.05, binding_range=None)
+
+    def grasp_at(x):
+        g = _grasp(1.0)
+        g.T_obj_palm[:3, 3] = [x, 0.0, 0.08]
+        object.__setattr__(g, "object_name", "pot")
+        return g
+
+    return pot, grounding, env, traj, grasp_at
+
+
+def _fake_generation(made, by_region):
+    from zerodex.grasp.generate import GenerationResult
+
+    def generate(problem, prior, settings):
+        made.append(problem.region_source)
+        grasps = tuple(g for g in by_region.get(problem.region_source, ()) if prior.allows(g.T_obj_palm))
+        return GenerationResult(grasps, "template", len(grasps), 0.0, 0.0, None)
+    return generate
+
+
+def test_the_grasp_stage_falls_back_to_the_like_parts_when_the_grounded_region_is_out_of_reach(monkeypatch):
+    pot, grounding, env, traj, grasp_at = _pot_case()
+    far, near = grasp_at(0.11), grasp_at(-0.11)  # the +x handle: the wrist 0.70 m from the shoulder, beyond its reach
+    made: list[str] = []
+    monkeypatch.setattr(pl, "_generate", _fake_generation(made, {"affordance_region": [far], "similar_parts": [near]}))
+    value, summary = pl._grasps(env, grounding, (None, (pot,)), traj, pl.PipelineSettings())
+    assert made == ["affordance_region", "similar_parts"]
+    assert value.region_source == "similar_parts" and value.grasps == (near,)
+    assert value.regions_tried == (("affordance_region", 0, 0),)
+    assert summary["region"] == "similar_parts" and [r["region"] for r in summary["regions_tried"]] == made
+    # nothing anywhere: the stage fails after the whole object, and says so
+    made.clear()
+    monkeypatch.setattr(pl, "_generate", _fake_generation(made, {}))
+    outcome = pl._grasps(env, grounding, (None, (pot,)), traj, pl.PipelineSettings())
+    assert made == ["affordance_region", "similar_parts", "whole_object"]
+    assert outcome.failure.reason == "no_grasp" and "whole_object" in outcome.failure.detail
+
+
+def test_the_motion_stage_widens_the_region_when_no_grasp_of_it_is_feasible_for_the_arm(monkeypatch):
+    from types import SimpleNamespace
+
+    import zerodex.motion as motion
+    from zerodex.grasp.generate import GenerationResult
+
+    pot, grounding, env, traj, grasp_at = _pot_case()
+    colliding, whole = grasp_at(-0.11), grasp_at(0.0)
+    made: list[str] = []
+    monkeypatch.setattr(pl, "_generate", _fake_generation(made, {"similar_parts": [grasp_at(-0.1)], "whole_object": [whole]}))
+    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base: None)
+
+    def select(cands, *args, **kwargs):  # only the whole object's grasp is feasible
+        ok = [c for c in cands if c.label.endswith("@whole_object")]
+        why = SimpleNamespace(to_json=lambda: {"reason": "collision:link5/pot", "segment": "carry", "waypoint": 0})
+        rejected = tuple((c, why) for c in cands if c not in ok)
+        return SimpleNamespace(feasible=bool(ok), grasp=ok[0] if ok else None, rejected=rejected, plan=None)
+
+    monkeypatch.setattr(motion, "select_grasp", select)
+    values = {"capture": (None, (pot,)), "grounding": grounding, "trajectory": traj,
+              "grasps": pl.RegionGeneration((colliding,), "template", 1, 0.0, 0.0, None)}
+    choice, summary = pl._motion(env, values, pl.PipelineSettings(num_validate=0))
+    assert made == ["similar_parts", "whole_object"]
+    assert choice.grasp is whole and summary["grasp"] == "pot/template/0@whole_object" and summary["region"] == "whole_object"
+    assert [r["region"] for r in summary["regions"]] == ["affordance_region", "similar_parts", "whole_object"]
+    assert [r["reason"] for r in summary["rejected"]] == ["collision:link5/pot"] * 2
+    # a grasp stage that ended on the like parts already: motion goes on with the whole object alone
+    made.clear()
+    values["grasps"] = pl.RegionGeneration((colliding,), "template", 1, 0.0, 0.0, None, region_source="similar_parts",
+                                           regions_tried=(("affordance_region", 0, 0),))
+    choice, summary = pl._motion(env, values, pl.PipelineSettings(num_validate=0))
+    assert made == ["whole_object"] and choice.grasp is whole
