@@ -214,3 +214,64 @@ def test_a_carried_object_may_sink_into_what_it_rests_on_and_touch_nothing_else(
     assert scene.carried_clearance_m == CARRIED_CLEARANCE_M and hit is not None and hit.distance_m == pytest.approx(0.002, abs=1e-4)
     loose = planning_model(scene_obstacles(), carried_clearance_m=0.0)
     assert loose.first_collision(q, near) is None
+
+
+
+def _reach_along(model, mode, axis):
+    """(farthest reach along `axis` (3,) of the distal phalanges, of every other hand link) at the
+    home pose under `mode` (world metres)."""
+    import mujoco as mj
+
+    model.set_configuration(model.home_q_arm_rad, mode)
+    m, d = model.model, model.data
+    tips, rest = -np.inf, -np.inf
+    for g in model.robot_geom_ids:
+        b = int(m.geom_bodyid[g])
+        if b not in model.hand_body_ids or m.geom_type[g] != mj.mjtGeom.mjGEOM_MESH:
+            continue
+        mid = int(m.geom_dataid[g])
+        v = m.mesh_vert[m.mesh_vertadr[mid]:m.mesh_vertadr[mid] + m.mesh_vertnum[mid]]
+        s = float(((v @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g]) @ axis).max())
+        if b in model.distal_body_ids:
+            tips = max(tips, s)
+        else:
+            rest = max(rest, s)
+    return tips, rest
+
+
+def test_tip_contact_lets_a_fingertip_touch_the_support_but_not_the_palm():
+    """A support in front of the palm (its top facing the palm, as a table under a hand reaching
+    down): the curled fingertips 1 mm into it pass only with tip contact; deeper, or the support up
+    at the palm's links, is a hit either way."""
+    from zerodex.motion.robot_model import TIP_CONTACT_DEPTH_M, BoxObstacle, CollisionMode
+
+    probe = planning_model([])
+    T_palm = probe.T_world_palm(probe.home_q_arm_rad)
+    x, y, z = T_palm[:3, 0], T_palm[:3, 1], T_palm[:3, 2]
+    hand = probe.open_hand_rad + 0.6 * (probe.closed_hand_rad - probe.open_hand_rad)
+    hand[4:] = probe.open_hand_rad[4:]  # the thumb open, out of the way
+    tips, rest = _reach_along(probe, CollisionMode(hand), z)
+    assert tips - rest > 0.008  # the curled fingertips reach past every other link
+
+    def support_at(top):
+        T = np.eye(4)
+        T[:3, :3] = np.column_stack([x, -y, -z])  # the box's +z face looks back at the palm
+        T[:3, 3] = T_palm[:3, 3] + z * (top - T_palm[:3, 3] @ z + 0.01)
+        return planning_model([BoxObstacle("table", T, np.array([0.15, 0.15, 0.01]))])
+
+    strict, lenient = CollisionMode(hand), CollisionMode(hand, tip_contact=frozenset({"table"}))
+    touching = support_at(tips - 0.001)  # the fingertips 1 mm into it, the rest clear of it
+    assert touching.first_collision(touching.home_q_arm_rad, strict) is not None
+    assert touching.first_collision(touching.home_q_arm_rad, lenient) is None
+    deep = support_at(tips - TIP_CONTACT_DEPTH_M - 0.002)
+    assert deep.first_collision(deep.home_q_arm_rad, lenient) is not None
+    # a closure whose other links (knuckles, palm, thumb) reach past the fingertips
+    shapes = [probe.open_hand_rad + c * (probe.closed_hand_rad - probe.open_hand_rad) for c in (0.0, 0.8, 1.0)]
+    reach = [_reach_along(probe, CollisionMode(h), z) for h in shapes]
+    k = int(np.argmax([r - t for t, r in reach]))
+    other, (tips_o, rest_o) = shapes[k], reach[k]
+    assert rest_o - tips_o > 0.003
+    palm = support_at(rest_o - 0.001)  # a non-distal link 1 mm into it: a hit even with tip contact
+    hit = palm.first_collision(palm.home_q_arm_rad, CollisionMode(other, tip_contact=frozenset({"table"})))
+    assert hit is not None and "table" in (hit.geom_a, hit.geom_b)
+    assert not any(g.endswith("_distal") for g in (hit.geom_a, hit.geom_b))
