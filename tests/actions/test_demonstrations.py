@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from zerodex.actions import BUILTIN_CATEGORIES, ActionStore, hammer_demo, pour_demo, sweep_demo, wok_toss_demo
+from zerodex.actions.demonstrations import TOSS_START_HEIGHT_M
 from zerodex.actions.keyframes import pose
 
 
@@ -46,4 +47,6 @@ def test_scripts_put_the_anchors_where_they_say():
     hammer = hammer_demo(T, np.array([0, 0.05, 0.015]), np.array([0.1, 0.0, 0.1]), "test")
     assert np.allclose(hammer.Xs - hammer.Xe, [0, 0, 0.1], atol=1e-9)
     wok = wok_toss_demo(T, np.array([0, 0, 0.005]), "test")
-    assert np.allclose(wok.Xs, [0, 0, 0.005]) and np.allclose(wok.poses[-1][:3, :3], np.eye(3), atol=1e-9)
+    # the toss starts in the air: Xs (the centre where the wok stands) lies the start height below it
+    assert np.allclose(wok.Xs, [0, 0, 0.005 - TOSS_START_HEIGHT_M]) and np.allclose(wok.poses[-1], np.eye(4), atol=1e-9)
+    assert wok.poses[:, 2, 3].min() >= -1e-9  # never below where it starts: clear of the burner

@@ -47,3 +47,16 @@ def test_a_builtin_pour_holds_over_the_mug_tilted():
     assert np.allclose(aligned.anchors_world[1], opening)
     tilt = np.degrees(np.arccos(traj.T_world_obj[-1, 2, 2]))
     assert tilt == pytest.approx(55.0, abs=0.5)
+
+
+def test_a_skill_starting_straight_above_the_tool_is_reached_by_one_vertical_lift():
+    action = straight_action(length_m=0.2, rate_hz=50.0)
+    tool = box_object("tool", (0.04, 0.04, 0.04), (0.1, 0.1, 0.0))
+    wall = box_object("wall", (0.05, 0.3, 0.2), (0.4, 0.1, 0.0))
+    X_app = np.array([0.1, 0.1, 0.08])  # 8 cm straight above where the tool lies
+    traj = tool_use_trajectory(action, X_app, np.array([0.3, 0.1, 0.08]), tool, [wall], put_down=False)
+    assert [p[0] for p in traj.phases] == ["lift", "skill"]
+    a, b = traj.phase("lift")
+    xy = traj.T_world_obj[a:traj.binding_range[0] + 1, :2, 3]
+    assert np.allclose(xy, xy[0], atol=1e-9)  # straight up: no travel-height detour over the wall
+    assert traj.T_world_obj[:traj.binding_range[0] + 1, 2, 3].max() == pytest.approx(0.08)

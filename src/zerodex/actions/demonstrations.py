@@ -116,39 +116,55 @@ def hammer_demo(T_world_hammer: np.ndarray, tip_hammer: np.ndarray, peg_top_worl
                    frames, rate_hz, above, top, "hammer", source, "end")
 
 
+#: The wok toss (docs/actions.md): where the toss starts, above where the wok stands (m), so that
+#: the lowest point of the throw stays clear of the burner; the throw's rise (m) and duration (s),
+#: the upward speed it leaves the food with (m/s), and how far down from the top the wok falls away
+#: under the flying food (m) and in how long (s); then it comes down to the start under the falling
+#: food (catching it) and holds.
+TOSS_START_HEIGHT_M = 0.10
+TOSS_RISE_M, TOSS_RISE_S, TOSS_RELEASE_M_S = 0.13, 0.36, 0.88
+TOSS_FALL_M, TOSS_FALL_S = 0.065, 0.22
+TOSS_CATCH_S, TOSS_HOLD_S = 0.6, 0.8
+
+
 def wok_toss_demo(T_world_wok: np.ndarray, centre_wok: np.ndarray, source: str, name: str = "wok_toss",
                   rate_hz: float = DEMO_RATE_HZ, tool_category: str = "wok") -> AtomicAction:
-    """Wok toss: from where the wok stands, lift it 6 cm in 0.8 s, push it 4 cm away from the
-    handle in 0.4 s, then the toss: in 150 ms pull it back 7 cm towards the handle and 2 cm up while
-    the far rim tips up 10 degrees, level it again back over the start in 0.4 s and hold 0.6 s for
-    the food to land.
+    """Wok toss, a vertical throw: the wok, level and lifted TOSS_START_HEIGHT_M above where it
+    stands (clear of the burner: the skill starts in the air), rises TOSS_RISE_M in TOSS_RISE_S and
+    is still moving up at TOSS_RELEASE_M_S there; it then decelerates faster than gravity, so the
+    food flies on while the wok falls away TOSS_FALL_M from the top (TOSS_FALL_S); it goes on down
+    to the start in TOSS_CATCH_S under the falling food and holds TOSS_HOLD_S while it lands.
+    Measured in physics with an ideal grip (the wok driven along the poses, the food moved by
+    contact only; wok_toss seed 0): every piece's centre rises 2.0-2.7 cm above the rim in the
+    wok's frame for 0.05-0.07 s and lands back in the wok.
 
     centre_wok: (3,) the wok's centre (its cooking surface) in the wok frame, handle along +x.
-    Xs: the wok centre at the start; Xe: at the end of the pull-back (the toss's extreme).
-    single_anchor "start": one scene point (the food or the wok's place) takes Xs.
+    Xs: the wok centre where it stands (TOSS_START_HEIGHT_M below the skill's first pose: the apply
+    point, the food, takes it, so the toss starts that high above the food); Xe: the wok centre at
+    the top of the throw. single_anchor "start".
     """
     T_rest = rigid_transform(T_world_wok, "T_world_wok")
     centre = _vec(centre_wok)
     R = T_rest[:3, :3]
-    x = _horizontal(R[:, 0])
 
-    def centred(Rk: np.ndarray, c: np.ndarray) -> np.ndarray:
-        return pose(Rk, c - Rk @ centre)
+    def centred(c: np.ndarray) -> np.ndarray:
+        return pose(R, c - R @ centre)
 
     c0 = transform_points(T_rest, centre)
-    up = c0 + 0.06 * UP
-    R_flick = R @ rot_y(np.radians(10.0))
-    extreme = up + 0.03 * x + 0.02 * UP
+    start = c0 + TOSS_START_HEIGHT_M * UP
+    top = start + TOSS_RISE_M * UP
+    t = [0.0, TOSS_RISE_S, TOSS_RISE_S + TOSS_FALL_S]
+    t += [t[-1] + TOSS_CATCH_S, t[-1] + TOSS_CATCH_S + TOSS_HOLD_S]
     frames = [
-        Keyframe(0.0, centred(R, c0)),
-        Keyframe(0.8, centred(R, up)),
-        Keyframe(1.2, centred(R, up - 0.04 * x)),
-        Keyframe(1.35, centred(R_flick, extreme)),
-        Keyframe(1.75, centred(R, up)),
-        Keyframe(2.35, centred(R, up)),
+        Keyframe(t[0], centred(start)),
+        Keyframe(t[1], centred(top), tuple(TOSS_RELEASE_M_S * UP)),
+        Keyframe(t[2], centred(top - TOSS_FALL_M * UP)),
+        Keyframe(t[3], centred(start)),
+        Keyframe(t[4], centred(start)),
     ]
-    return _action(name, "wok_toss", "lift, push away, then a 150 ms pull-back and flick that tosses the food, level and hold",
-                   frames, rate_hz, c0, extreme, tool_category, source, "start")
+    return _action(name, "wok_toss", f"a vertical throw from {TOSS_START_HEIGHT_M:g} m above the burner: up {TOSS_RISE_M:g} m, "
+                   f"leaving the food at {TOSS_RELEASE_M_S:g} m/s, the wok falls away and catches it",
+                   frames, rate_hz, c0, top, tool_category, source, "start")
 
 
 def _action(name: str, category: str, description: str, frames: list[Keyframe], rate_hz: float,

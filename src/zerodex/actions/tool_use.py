@@ -24,6 +24,10 @@ CARRY_TURN_RAD_S = 1.0
 PUT_DOWN_HEIGHT_M = 0.01
 #: A skill's first pose this close to the tool's present one (m, rad) is reached directly.
 NEAR_M, NEAR_RAD = 0.01, 0.05
+#: A skill that starts straight above (or below) the tool's present pose, within this horizontal
+#: distance (m) and this turn (rad), is reached by one straight vertical move (a wok lifted off its
+#: burner to where the toss starts), not by the travel-height detour.
+STRAIGHT_XY_M, STRAIGHT_RAD = 0.03, 0.35
 
 
 def tool_use_trajectory(
@@ -57,7 +61,7 @@ def tool_use_trajectory(
     skill = aligned.T_world_obj
     T_now = tool.T_world_obj
     tops = [float(o.mesh_world().vertices[:, 2].max()) for o in obstacles if o.name != tool.name]
-    top = max(tops + [float(tool.mesh_world().vertices[:, 2].max())])
+    top = max(tops + [float(tool.mesh_world().vertices[:, 2].min())])  # the tool's own top is no obstacle to it
     segments: list[tuple[str, np.ndarray]] = []
     segments += _approach(T_now, skill[0], tool, top, dt, speed_m_s, turn_rad_s, ("lift", "carry", "lower"))
     segments.append(("skill", skill))
@@ -106,10 +110,14 @@ def tool_use_trajectory(
 def _approach(T_from: np.ndarray, T_to: np.ndarray, tool: KnownObject, top_z: float, dt: float, speed: float,
               turn: float, names: tuple[str, str, str]) -> list[tuple[str, np.ndarray]]:
     """Samples after `T_from` up to and including `T_to`: up, across turning, down (or directly
-    when the two poses are near)."""
+    when the two poses are near, or straight up / down when one lies above the other)."""
     dist = float(np.linalg.norm(T_to[:3, 3] - T_from[:3, 3]))
     if dist < NEAR_M and _angle(T_from, T_to) < NEAR_RAD:
         return [(names[1], _segment(T_from, T_to, dt, speed, turn))] if dist > 0 or _angle(T_from, T_to) > 0 else []
+    xy = float(np.linalg.norm(T_to[:2, 3] - T_from[:2, 3]))
+    if xy < STRAIGHT_XY_M and _angle(T_from, T_to) < STRAIGHT_RAD:
+        name = names[0] if T_to[2, 3] >= T_from[2, 3] else names[2]
+        return [(name, _segment(T_from, T_to, dt, speed, turn))]
     mesh = tool.mesh_obj
     below = max(_below_origin(mesh, T_from), _below_origin(mesh, T_to))
     z_travel = max(top_z + LIFT_CLEARANCE_M + below, T_from[2, 3] + LIFT_CLEARANCE_M, T_to[2, 3])
