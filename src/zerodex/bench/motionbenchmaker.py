@@ -33,6 +33,7 @@ import numpy as np
 
 from zerodex.motion.infeasible import Infeasible
 from zerodex.motion.robot_model import ArmLimits, Collision
+from zerodex.motion.spheres import Obstacles, SphereChecker, UrdfChain, fit_spheres
 from zerodex.motion.transit import JointPath, TransitSettings, check_path_densely, plan_transit
 
 FAMILIES = ("table_pick", "table_under_pick", "box", "cage", "bookshelf_small", "bookshelf_tall", "bookshelf_thin")
@@ -50,10 +51,15 @@ TIME_LIMIT_S = 5.0
 #: MotionBenchMaker lie 7 mm or more from them, and a margin covers contacts thinner than the
 #: planner's motion resolution.
 PLANNING_CLEARANCE_M = 0.002
-#: The transit settings used here: motion checks every 0.03 rad (measured on 5 problems per family:
-#: success 1.00, median 290 ms, against 0.94 and 442 ms at our suite's 0.01 rad; 0.05 rad fails more
-#: dense re-checks), RRTConnect's range 1 rad, the dense re-check at 0.005 rad as in our suite.
-MBM_SETTINGS = TransitSettings(time_limit_s=TIME_LIMIT_S, check_step_rad=0.03, range_rad=1.0)
+#: The transit settings used here: motion checks every 0.03 rad (measured with OMPL on 5 problems
+#: per family: success 1.00, median 290 ms, against 0.94 and 442 ms at our suite's 0.01 rad; 0.05
+#: rad fails more dense re-checks), range 1 rad, the dense re-check at 0.005 rad as in our suite;
+#: the planner is the batched RRT-Connect (`zerodex.motion.batch_rrt`) keeping the valid part of a
+#: blocked extension (measured on cage and box problems 21-26: success 1.00 at a median 167 ms of
+#: CPU, against 0.83 and 322 ms rejecting blocked extensions whole; on 4 problems of table_pick,
+#: cage, bookshelf_thin and box each (11-14), OMPL's RRTConnect 1.00 at 273 ms CPU).
+MBM_SETTINGS = TransitSettings(time_limit_s=TIME_LIMIT_S, check_step_rad=0.03, range_rad=1.0, planner="batch",
+                               partial_extend=True)
 INDEPENDENT_STEP_RAD = 0.001
 #: Acceleration is not used by transit planning; ArmLimits needs a value.
 PANDA_ACCELERATION_RAD_S2 = 10.0
@@ -343,6 +349,7 @@ class PandaScene:
                  srdf_path: Path | None = None, clearance_m: float = 0.0):
         urdf_path = Path(urdf_path)
         text = urdf_path.read_text()
+        self.urdf_key = (str(urdf_path.resolve()), tuple(joint_names), str(srdf_path))
         base = str(urdf_path.parent.resolve()) + "/"
         text = text.replace("package://", base)
         text = re.sub(r'(filename=")(?!/)', r"\g<1>" + base, text)
@@ -394,6 +401,8 @@ class PandaScene:
         self._robot_body = np.array([not (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "").startswith("obstacle/")
                                      for b in range(m.nbody)])
         self._labels = [self._label(g) for g in range(m.ngeom)]
+        self._robot_geom_list = self._robot_body[m.geom_bodyid].tolist()
+        self.queries = 0
 
     def default_mode(self) -> None:
         return None
@@ -405,26 +414,311 @@ class PandaScene:
         d.qpos[self.qpos_adr] = q_arm_rad
         mujoco.mj_kinematics(m, d)
         mujoco.mj_collision(m, d)
+        n = d.ncon
+        if n == 0:
+            return None
+        con = d.contact
+        robot, clearance = self._robot_geom_list, self.clearance_m
         worst = None
-        for i in range(d.ncon):
-            con = d.contact[i]
-            if con.exclude != 0:
+        for dist, (g1, g2), excl in zip(con.dist[:n].tolist(), con.geom[:n].tolist(), con.exclude[:n].tolist()):
+            r1, r2 = robot[g1], robot[g2]
+            if excl or not (r1 or r2):
                 continue
-            g1, g2 = int(con.geom1), int(con.geom2)
-            robot1, robot2 = self._robot_body[m.geom_bodyid[g1]], self._robot_body[m.geom_bodyid[g2]]
-            if not (robot1 or robot2):
-                continue
-            threshold = 0.0 if (robot1 and robot2) else self.clearance_m
-            if con.dist < threshold and (worst is None or con.dist - threshold < worst[0]):
-                worst = (float(con.dist) - threshold, g1, g2, float(con.dist))
+            over = dist - (0.0 if (r1 and r2) else clearance)
+            if over < 0 and (worst is None or over < worst[0]):
+                worst = (over, g1, g2, dist)
         if worst is None:
             return None
         a, b = sorted((self._labels[worst[1]], self._labels[worst[2]]))
         return Collision(a, b, worst[3])
 
+    def first_invalid(self, q_rad: np.ndarray) -> int | None:
+        """Index of the first row of (N, 7) outside the limits or colliding, in the given order
+        (the batched contract of `zerodex.motion.batch_rrt`), or None."""
+        q = np.atleast_2d(q_rad)
+        inside = np.all((q >= self.limits.lower_rad) & (q <= self.limits.upper_rad), axis=1)
+        for i in range(len(q)):
+            self.queries += 1
+            if not inside[i] or self.first_collision(q[i]) is not None:
+                return i
+        return None
+
     def _label(self, g: int) -> str:
         name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, int(self.model.geom_bodyid[g])) or f"geom{g}"
         return name.split("/")[-1] if name.startswith("obstacle/") else name
+
+
+# --- the sphere model: a fast, exact-by-construction validity check ---------------------------
+
+
+def primitives_to_obstacles(obstacles: Sequence[Primitive]) -> Obstacles:
+    """The problem's primitives as the sphere checker's closed-form obstacles."""
+    boxes = [p for p in obstacles if p.kind == "box"]
+    cyls = [p for p in obstacles if p.kind == "cylinder"]
+    sphs = [p for p in obstacles if p.kind == "sphere"]
+
+    def stack(items, f, shape):
+        return np.array([f(p) for p in items], dtype=float).reshape((len(items),) + shape)
+
+    return Obstacles(
+        box_center=stack(boxes, lambda p: p.T_world[:3, 3], (3,)), box_R=stack(boxes, lambda p: p.T_world[:3, :3], (3, 3)),
+        box_half=stack(boxes, lambda p: np.array(p.dimensions) / 2, (3,)),
+        cyl_center=stack(cyls, lambda p: p.T_world[:3, 3], (3,)), cyl_R=stack(cyls, lambda p: p.T_world[:3, :3], (3, 3)),
+        cyl_radius=stack(cyls, lambda p: p.dimensions[1], ()), cyl_half_height=stack(cyls, lambda p: p.dimensions[0] / 2, ()),
+        sph_center=stack(sphs, lambda p: p.T_world[:3, 3], (3,)), sph_radius=stack(sphs, lambda p: p.dimensions[0], ()),
+    )
+
+
+def hull_points(vertices: np.ndarray, spacing_m: float, rng: np.random.Generator,
+                interior_count: int = 4000) -> tuple[np.ndarray, np.ndarray]:
+    """(surface, interior) points of the convex hull of `vertices` (N, 3): the surface sampled
+    on a barycentric grid at most `spacing_m` apart on every hull triangle (MuJoCo collides the
+    hull of each mesh), the interior by rejection sampling in the bounding box."""
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(vertices)
+    surface = [vertices[hull.vertices]]
+    for tri in vertices[hull.simplices]:
+        edge = max(np.linalg.norm(tri[0] - tri[1]), np.linalg.norm(tri[1] - tri[2]), np.linalg.norm(tri[2] - tri[0]))
+        n = max(1, int(math.ceil(edge / spacing_m)))
+        w = np.array([(i, j, n - i - j) for i in range(n + 1) for j in range(n + 1 - i)], dtype=float) / n
+        surface.append(w @ tri)
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    cand = rng.uniform(lo, hi, (interior_count * 4, 3))
+    inside = np.all(cand @ hull.equations[:, :3].T + hull.equations[:, 3] <= 0, axis=1)
+    interior = cand[inside][:interior_count]
+    if len(interior) < 8:
+        interior = vertices[hull.vertices]
+    return np.concatenate(surface), interior
+
+
+#: Spheres fitted per link, and the surface sampling (m) their cover is measured at; every radius
+#: grows by the measured gap plus SPHERE_PAD_EXTRA_M (a surface point lies within about 0.6 x
+#: the spacing of a sample).
+SPHERES_PER_LINK = 24
+SPHERE_SURFACE_SPACING_M = 0.003
+SPHERE_PAD_EXTRA_M = 0.002
+_SPHERE_CACHE: dict[tuple, dict[str, list[tuple[np.ndarray, float]]]] = {}
+
+
+def covering_spheres(scene: "PandaScene", per_link: int = SPHERES_PER_LINK, seed: int = 0) -> dict[str, list[tuple[np.ndarray, float]]]:
+    """Spheres per robot body (centres in the body frame) whose union covers the convex hulls of
+    the body's collision meshes in the compiled scene (cached per robot file)."""
+    key = (scene.urdf_key, per_link, seed)
+    if key in _SPHERE_CACHE:
+        return _SPHERE_CACHE[key]
+    m = scene.model
+    rng = np.random.default_rng(seed)
+    surf: dict[str, list] = {}
+    inner: dict[str, list] = {}
+    for g in range(m.ngeom):
+        if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH or not scene._robot_body[m.geom_bodyid[g]]:
+            continue
+        body = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g]))
+        mid = m.geom_dataid[g]
+        v = m.mesh_vert[m.mesh_vertadr[mid]:m.mesh_vertadr[mid] + m.mesh_vertnum[mid]].astype(float)
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, m.geom_quat[g])
+        su, inn = hull_points(v, SPHERE_SURFACE_SPACING_M, rng)
+        surf.setdefault(body, []).append(su @ R.reshape(3, 3).T + m.geom_pos[g])
+        inner.setdefault(body, []).append(inn @ R.reshape(3, 3).T + m.geom_pos[g])
+    out = {}
+    for body in surf:
+        su, inn = np.concatenate(surf[body]), np.concatenate(inner[body])
+        fit_on = su[rng.choice(len(su), min(len(su), 3000), replace=False)]
+        centers, radii = fit_spheres(fit_on, inn, per_link, rng)
+        gap = np.min(np.linalg.norm(su[:, None] - centers, axis=-1) - radii, axis=1)
+        radii = radii + max(float(np.max(gap)), 0.0) + SPHERE_PAD_EXTRA_M
+        out[body] = [(c, float(r)) for c, r in zip(centers, radii)]
+    _SPHERE_CACHE[key] = out
+    return out
+
+
+def sphere_cover_gap(scene: "PandaScene", spheres: dict[str, list[tuple[np.ndarray, float]]]) -> dict[str, float]:
+    """How far (m) each body's hull surface reaches out of the union of its spheres (<= 0: covered)."""
+    m = scene.model
+    rng = np.random.default_rng(1)
+    gaps: dict[str, float] = {}
+    for g in range(m.ngeom):
+        if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH or not scene._robot_body[m.geom_bodyid[g]]:
+            continue
+        body = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g]))
+        mid = m.geom_dataid[g]
+        v = m.mesh_vert[m.mesh_vertadr[mid]:m.mesh_vertadr[mid] + m.mesh_vertnum[mid]].astype(float)
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, m.geom_quat[g])
+        su = hull_points(v, SPHERE_SURFACE_SPACING_M, rng, 8)[0] @ R.reshape(3, 3).T + m.geom_pos[g]
+        if not spheres.get(body):
+            gaps[body] = math.inf
+            continue
+        c = np.array([x[0] for x in spheres[body]])
+        r = np.array([x[1] for x in spheres[body]])
+        gaps[body] = max(gaps.get(body, -math.inf), float(np.max(np.min(np.linalg.norm(su[:, None] - c, axis=-1) - r, axis=1))))
+    return gaps
+
+
+class SphereScene:
+    """`PandaScene`'s verdict, answered mostly by spheres.
+
+    Spheres fitted to the robot's collision hulls in the compiled scene (`covering_spheres`),
+    grown until they cover them, are checked against the primitives with the scene's clearance:
+    where they are free, the hulls are free too (with the same clearance); only configurations
+    where a sphere comes close go to MuJoCo's exact query. So the verdict is the exact model's,
+    and the spheres only decide how often MuJoCo is asked. The static base (panda_link0) is left
+    to MuJoCo's check of the ends. (vamp's `panda_spherized.urdf` spheres leave parts of the hulls
+    uncovered, up to 6 cm on link5, so they cannot stand in for the hull model.)
+
+    Offers `first_invalid(q (N, 7))` (the batched contract of `zerodex.motion.batch_rrt`) beside
+    `PandaScene`'s `limits`, `default_mode` and `first_collision`.
+    """
+
+    def __init__(self, scene: "PandaScene", urdf_path: Path, joint_names: Sequence[str],
+                 obstacles: Sequence[Primitive], srdf_path: Path | None = None,
+                 spheres: dict[str, list[tuple[np.ndarray, float]]] | None = None):
+        self.scene = scene
+        self.limits = scene.limits
+        chain = _chain(Path(urdf_path), tuple(joint_names))
+        self.spheres = covering_spheres(scene) if spheres is None else spheres
+        disabled = srdf_disabled_pairs(srdf_path)
+        names = list(self.spheres)
+        adjacent = {(c, p) for c, p in chain.parent_link.items()} | {(p, c) for c, p in chain.parent_link.items()}
+        pairs = [(a, b) for i, a in enumerate(names) for b in names[i + 1:] if (a, b) not in disabled and (a, b) not in adjacent]
+        root = [n for n in chain.link_frame if chain.link_frame[n] == 0]
+        self.tables = pair_tables(scene, chain, self.spheres, pairs)
+        tabled = {pair for t in self.tables for pair in t.pairs}
+        self.checker = SphereChecker(chain, self.spheres, primitives_to_obstacles(obstacles), scene.clearance_m,
+                                     [p for p in pairs if p not in tabled], static_links=root)
+        self.exact_queries = 0
+        self.queries = 0
+
+    def sure_free(self, q_rad: np.ndarray) -> np.ndarray:
+        """(B,) True where the spheres and the pair tables prove the exact model free."""
+        q = np.atleast_2d(q_rad)
+        ok = self.checker.valid(q)
+        for t in self.tables:
+            ok &= t.sure_free(q)
+        return ok
+
+    def default_mode(self) -> None:
+        return None
+
+    def first_collision(self, q_arm_rad: np.ndarray, mode: object = None) -> Collision | None:
+        if self.sure_free(np.asarray(q_arm_rad)[None])[0]:
+            return None
+        self.exact_queries += 1
+        return self.scene.first_collision(q_arm_rad, mode)
+
+    def first_invalid(self, q_rad: np.ndarray) -> int | None:
+        q = np.atleast_2d(q_rad)
+        self.queries += len(q)
+        inside = np.all((q >= self.limits.lower_rad) & (q <= self.limits.upper_rad), axis=1)
+        sure = self.sure_free(q)
+        for i in np.flatnonzero(~sure):
+            if not inside[i]:
+                return int(i)
+            self.exact_queries += 1
+            if self.scene.first_collision(q[i]) is not None:
+                return int(i)
+        return None
+
+
+@dataclass(frozen=True)
+class PairTable:
+    """Self-collision of link pairs whose relative pose depends on two joints only (the Panda's
+    wrist: link5 against link7, the hand and the fingers), tabulated once with MuJoCo's exact
+    distance on a grid over those joints. A configuration is surely free when the distance at the
+    nearest grid point exceeds what the joints' offsets from it can take away (each joint's
+    lever: the farthest sphere of the moving side from its axis)."""
+
+    pairs: tuple[tuple[str, str], ...]
+    joints: tuple[int, int]
+    lower: np.ndarray
+    step: np.ndarray
+    distance: np.ndarray       # (n0, n1) smallest distance over the pairs, m
+    slack_m: float             # lever x half a grid step, summed over the two joints
+
+    def sure_free(self, q: np.ndarray) -> np.ndarray:
+        idx = np.rint((q[:, self.joints] - self.lower) / self.step).astype(int)
+        idx = np.clip(idx, 0, np.array(self.distance.shape) - 1)
+        return self.distance[idx[:, 0], idx[:, 1]] > self.slack_m
+
+
+#: Grid step of the pair tables (rad): with the wrist's levers (about 0.3 m) a 0.02 rad grid
+#: leaves a few millimetres of slack.
+PAIR_TABLE_STEP_RAD = 0.02
+_TABLES: dict[tuple, list[PairTable]] = {}
+
+
+def _frame_path(chain: UrdfChain, f: int) -> list[int]:
+    out = [f]
+    while chain.frame_parent[out[-1]] >= 0:
+        out.append(int(chain.frame_parent[out[-1]]))
+    return out
+
+
+def pair_tables(scene: "PandaScene", chain: UrdfChain, spheres: dict, pairs: Sequence[tuple[str, str]]) -> list[PairTable]:
+    """Pair tables for the self-collision pairs that two joints separate (cached per robot)."""
+    key = (scene.urdf_key, tuple(pairs))
+    if key in _TABLES:
+        return _TABLES[key]
+    groups: dict[tuple[int, int], list[tuple[str, str, list[int]]]] = {}
+    for a, b in pairs:
+        pa, pb = _frame_path(chain, chain.link_frame[a]), _frame_path(chain, chain.link_frame[b])
+        common = next(f for f in pa if f in pb)
+        between = [f for f in pa[:pa.index(common)] + pb[:pb.index(common)]]
+        if len(between) != 2 or len(pa[:pa.index(common)]) and len(pb[:pb.index(common)]):
+            continue  # only pairs with both joints on one side (a chain, not a fork)
+        far = b if len(pb[:pb.index(common)]) else a
+        groups.setdefault(tuple(sorted(int(chain.q_index[f]) for f in between)), []).append((a, b, [far] + between))
+    m, d = scene.model, scene.data
+    tables = []
+    for joints, items in groups.items():
+        lo = chain.lower_rad[list(joints)]
+        hi = chain.upper_rad[list(joints)]
+        n = np.ceil((hi - lo) / PAIR_TABLE_STEP_RAD).astype(int) + 1
+        step = (hi - lo) / (n - 1)
+        geoms = []
+        for a, b, _ in items:
+            ga = [g for g in range(m.ngeom) if mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g])) == a]
+            gb = [g for g in range(m.ngeom) if mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g])) == b]
+            geoms += [(x, y) for x in ga for y in gb]
+        # Levers: for each joint, the farthest point of the far side's spheres from the joint's
+        # frame origin (on its axis), through the fixed offsets of the frames in between.
+        lever = np.zeros(2)
+        for a, b, path in items:
+            far = path[0]
+            f_far = chain.link_frame[far]
+            ext = max(float(np.linalg.norm(chain.T_frame_link[far][:3, :3] @ c + chain.T_frame_link[far][:3, 3]) + r)
+                      for c, r in spheres[far])
+            frames = _frame_path(chain, f_far)
+            for k, j in enumerate(joints):
+                f_j = next(f for f in frames if chain.q_index[f] == j)
+                reach = ext + sum(float(np.linalg.norm(chain.T_fixed[f][:3, 3])) for f in frames[:frames.index(f_j)])
+                lever[k] = max(lever[k], reach)
+        dist = np.empty(tuple(n))
+        qpos0 = d.qpos.copy()
+        jadr = [scene.qpos_adr[j] for j in joints]
+        for i0 in range(n[0]):
+            for i1 in range(n[1]):
+                d.qpos[:] = qpos0
+                d.qpos[jadr[0]], d.qpos[jadr[1]] = lo[0] + i0 * step[0], lo[1] + i1 * step[1]
+                mujoco.mj_kinematics(m, d)
+                dist[i0, i1] = min(mujoco.mj_geomDistance(m, d, x, y, 0.05, None) for x, y in geoms)
+        d.qpos[:] = qpos0
+        tables.append(PairTable(tuple((a, b) for a, b, _ in items), joints, lo, step, dist,
+                                float(np.sum(lever * step / 2)) + 0.0005))
+    _TABLES[key] = tables
+    return tables
+
+
+_CHAINS: dict[tuple, UrdfChain] = {}
+
+
+def _chain(urdf_path: Path, joint_names: tuple[str, ...]) -> UrdfChain:
+    key = (str(urdf_path.resolve()), joint_names)
+    if key not in _CHAINS:
+        _CHAINS[key] = UrdfChain.from_urdf(urdf_path, joint_names)
+    return _CHAINS[key]
 
 
 # --- the benchmark --------------------------------------------------------------------------
@@ -452,11 +746,13 @@ class MbmReport:
 
 def run_problem(problem: MbmProblem, urdf_path: Path, srdf_path: Path | None = None,
                 settings: TransitSettings = MBM_SETTINGS, seed: int = 0,
-                clearance_m: float = PLANNING_CLEARANCE_M) -> MbmOutcome:
+                clearance_m: float = PLANNING_CLEARANCE_M, spheres: bool = False) -> MbmOutcome:
     """Plan one problem with our transit planner; a returned path is re-checked at
     INDEPENDENT_STEP_RAD (ten times finer than the planner's motion checks): a hit there is a
     false feasible. A failure, or a path found after the limit, counts at the limit."""
     scene = PandaScene(urdf_path, problem.joint_names, problem.obstacles, srdf_path, clearance_m)
+    if spheres:
+        scene = SphereScene(scene, urdf_path, problem.joint_names, problem.obstacles, srdf_path)
     judge = PandaScene(urdf_path, problem.joint_names, problem.obstacles, srdf_path, 0.0)
     limit_ms = settings.time_limit_s * 1000.0
     c0 = time.process_time()
@@ -476,14 +772,16 @@ def run_problem(problem: MbmProblem, urdf_path: Path, srdf_path: Path | None = N
 
 def run_mbm_bench(mbm_dir: Path, families: Sequence[str] = FAMILIES, limit: int | None = None,
                   settings: TransitSettings = MBM_SETTINGS,
-                  progress: Callable[[int, int], None] | None = None, urdf_name: str = "panda.urdf") -> MbmReport:
+                  progress: Callable[[int, int], None] | None = None, urdf_name: str = "panda.urdf",
+                  spheres: bool = False) -> MbmReport:
     mbm_dir = Path(mbm_dir)
     urdf, srdf = mbm_dir / urdf_name, mbm_dir / "panda.srdf"
     jobs = [(fam, item) for fam in families for item in family_problems(mbm_dir, fam, limit)]
     report = MbmReport(mbm_dir=str(mbm_dir))
     for done, (fam, (scene_path, req_path, idx)) in enumerate(jobs, 1):
         problem = load_problem(scene_path, req_path, fam, idx)
-        report.outcomes.append(run_problem(problem, urdf, srdf if srdf.is_file() else None, settings, seed=idx))
+        report.outcomes.append(run_problem(problem, urdf, srdf if srdf.is_file() else None, settings, seed=idx,
+                                               spheres=spheres))
         if progress is not None:
             progress(done, len(jobs))
     return report

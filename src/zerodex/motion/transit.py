@@ -38,10 +38,18 @@ class TransitSettings:
     dense_step_rad: float = 0.005
     simplify_time_s: float = 0.02
     range_rad: float = 1.0
+    planner: str = "ompl"
+    """"ompl": OMPL's RRTConnect with a per-configuration validity callback (any model);
+    "batch": `zerodex.motion.batch_rrt`'s RRT-Connect with batched motion checks, for models that
+    offer `first_invalid(q (N, 7)) -> int | None` (falls back to "ompl" for those that do not)."""
+    shortcut_tries: int = 40
+    partial_extend: bool = False
 
     def __post_init__(self) -> None:
         if min(self.time_limit_s, self.check_step_rad, self.dense_step_rad, self.simplify_time_s, self.range_rad) <= 0:
             raise MotionError("transit settings must be positive")
+        if self.planner not in ("ompl", "batch"):
+            raise MotionError(f"transit planner must be 'ompl' or 'batch', got {self.planner!r}")
 
 
 @dataclass(frozen=True)
@@ -89,6 +97,8 @@ def plan_transit(
         if hit is not None:
             return Infeasible(hit.reason, k, detail=f"the {'start' if k == 0 else 'goal'} configuration collides")
 
+    if settings.planner == "batch" and hasattr(model, "first_invalid"):
+        return _plan_batched(model, counter, q_start, q_goal, settings, seed, t0)
     if _straight_line_is_free(counter, q_start, q_goal, settings):
         return JointPath(np.stack([q_start, q_goal]), "straight", (time.perf_counter() - t0) * 1000.0, counter.count)
     step = settings.check_step_rad
@@ -105,6 +115,52 @@ def plan_transit(
             return JointPath(found, "rrtconnect", (time.perf_counter() - t0) * 1000.0, counter.count)
         step /= 2  # the planner's resolution missed a thin collision: plan again, finer
     detail = f"RRTConnect found no path in {settings.time_limit_s:.1f} s"
+    if bad is not None:
+        detail += f" that passes the dense re-check at {settings.dense_step_rad} rad (last: {bad})"
+    return Infeasible("no_path", None, detail=detail)
+
+
+def _plan_batched(model, counter: "_Counter", q_start: np.ndarray, q_goal: np.ndarray,
+                  settings: TransitSettings, seed: int, t0: float) -> JointPath | Infeasible:
+    """The straight line, else batched RRT-Connect and shortening; the dense re-check of the
+    result in one batch (a failure replans at half the motion resolution, as the OMPL path)."""
+    from zerodex.motion import batch_rrt
+
+    q0 = getattr(model, "queries", 0)
+
+    def first_invalid(q: np.ndarray) -> int | None:
+        return model.first_invalid(q)
+
+    def done(path: np.ndarray, planner: str) -> JointPath:
+        # Configurations the model evaluated (its `queries` counter, where it keeps one).
+        return JointPath(path, planner, (time.perf_counter() - t0) * 1000.0, counter.count + getattr(model, "queries", 0) - q0)
+
+    coarse = batch_rrt.motion_points(q_start, q_goal, settings.check_step_rad)
+    if first_invalid(coarse[batch_rrt.coarse_to_fine(len(coarse))]) is None:
+        dense = batch_rrt.motion_points(q_start, q_goal, settings.dense_step_rad)
+        if first_invalid(dense) is None:
+            return done(np.stack([q_start, q_goal]), "straight")
+    rng = np.random.default_rng(seed)
+    step = settings.check_step_rad
+    bad = None
+    for _ in range(PLAN_ATTEMPTS):
+        budget = settings.time_limit_s - (time.perf_counter() - t0)
+        if budget <= 0:
+            break
+        rrt = batch_rrt.BatchRrtSettings(time_limit_s=budget, range_rad=settings.range_rad, step_rad=step,
+                                        partial_extend=settings.partial_extend)
+        found = batch_rrt.rrt_connect(first_invalid, q_start, q_goal, model.limits.lower_rad, model.limits.upper_rad, rng, rrt)
+        if found is None:
+            break
+        found = batch_rrt.shorten(first_invalid, found, step, rng, settings.shortcut_tries,
+                                  deadline=time.perf_counter() + settings.simplify_time_s * 5)
+        pts = np.concatenate([batch_rrt.motion_points(a, b, settings.dense_step_rad) for a, b in zip(found[:-1], found[1:])])
+        k = first_invalid(pts)
+        if k is None:
+            return done(found, "rrtconnect")
+        bad = counter.reason(pts[k]) or "invalid"
+        step /= 2
+    detail = f"RRT-Connect (batched) found no path in {settings.time_limit_s:.1f} s"
     if bad is not None:
         detail += f" that passes the dense re-check at {settings.dense_step_rad} rad (last: {bad})"
     return Infeasible("no_path", None, detail=detail)
