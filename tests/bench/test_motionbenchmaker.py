@@ -168,3 +168,58 @@ def test_missing_folder_says_how_to_get_the_problems(tmp_path, monkeypatch):
     monkeypatch.setenv(mbm.ENV_VAR, str(tmp_path))
     (tmp_path / "problems").mkdir()
     assert mbm.resolve_mbm_dir(None) == tmp_path
+
+
+def write_box_obj(path: Path, half) -> None:
+    hx, hy, hz = half
+    verts = [(x, y, z) for x in (-hx, hx) for y in (-hy, hy) for z in (-hz, hz)]
+    faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
+    path.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in verts) + "".join(f"f {a} {b} {c} {d}\n" for a, b, c, d in faces))
+
+
+def write_mesh_urdf(path: Path) -> None:
+    """The toy arm with box meshes (OBJ) as collision geometry, as the Panda's URDF has."""
+    link, base = path.parent / "link.obj", path.parent / "base.obj"
+    write_box_obj(link, (0.03, 0.03, 0.06))
+    write_box_obj(base, (0.1, 0.1, 0.025))
+    write_urdf(path)
+    text = path.read_text().replace('<geometry><cylinder radius="0.03" length="0.12"/></geometry>',
+                                    f'<geometry><mesh filename="{link}"/></geometry>')
+    text = text.replace('<geometry><box size="0.2 0.2 0.05"/></geometry>', f'<geometry><mesh filename="{base}"/></geometry>')
+    path.write_text(text)
+
+
+def test_first_invalid_is_the_first_colliding_row(mbm_dir):
+    (scene, request, idx), _ = mbm.family_problems(mbm_dir, "box")
+    problem = mbm.load_problem(scene, request, "box", idx)
+    pscene = mbm.PandaScene(mbm_dir / "panda.urdf", problem.joint_names, problem.obstacles, mbm_dir / "panda.srdf")
+    through = np.array([0.785, 1.0, 0.0, 0.6, 0.0, 0.3, 0.0])
+    rows = np.stack([problem.q_start_rad, problem.q_goal_rad, through, problem.q_start_rad])
+    assert pscene.first_invalid(rows) == 2 and pscene.queries == 3
+    assert pscene.first_invalid(rows[:2]) is None
+    beyond = problem.q_start_rad.copy()
+    beyond[0] = 3.5  # outside the URDF's +-2.9
+    assert pscene.first_invalid(np.stack([problem.q_start_rad, beyond])) == 1
+
+
+def test_sphere_scene_gives_the_exact_verdict_and_its_sure_free_is_sound(tmp_path, monkeypatch, mbm_dir):
+    monkeypatch.setattr(mbm, "SPHERES_PER_LINK", 6)
+    urdf = tmp_path / "arm.urdf"
+    write_mesh_urdf(urdf)
+    (scene, request, idx), _ = mbm.family_problems(mbm_dir, "box")
+    problem = mbm.load_problem(scene, request, "box", idx)
+    exact = mbm.PandaScene(urdf, problem.joint_names, problem.obstacles, mbm_dir / "panda.srdf", 0.002)
+    fast = mbm.SphereScene(exact, urdf, problem.joint_names, problem.obstacles, mbm_dir / "panda.srdf", table_step_rad=0.1)
+    gaps = mbm.sphere_cover_gap(exact, fast.spheres)
+    assert max(gaps.values()) <= 0.0  # the spheres cover every link's hull
+    rng = np.random.default_rng(0)
+    q = rng.uniform(exact.limits.lower_rad, exact.limits.upper_rad, (300, 7))
+    truth = np.array([exact.first_collision(x) is None for x in q])
+    assert 0.1 < truth.mean() < 0.9
+    sure = fast.sure_free(q)
+    assert not np.any(sure & ~truth)          # never free where the meshes collide
+    assert sure.sum() > 0.3 * truth.sum()     # and it settles a good part of the free ones
+    verdict = np.array([fast.first_invalid(x[None]) is None for x in q])
+    assert np.array_equal(verdict, truth)
+    with pytest.raises(mbm.MbmError, match="meshes only"):
+        mbm.covering_spheres(mbm.PandaScene(mbm_dir / "panda.urdf", problem.joint_names, problem.obstacles))

@@ -498,6 +498,9 @@ def hull_points(vertices: np.ndarray, spacing_m: float, rng: np.random.Generator
 SPHERES_PER_LINK = 24
 SPHERE_SURFACE_SPACING_M = 0.003
 SPHERE_PAD_EXTRA_M = 0.002
+#: Grid step of the pair tables (rad): with the wrist's levers (about 0.3 m) a 0.02 rad grid
+#: leaves a few millimetres of slack.
+PAIR_TABLE_STEP_RAD = 0.02
 _SPHERE_CACHE: dict[tuple, dict[str, list[tuple[np.ndarray, float]]]] = {}
 
 
@@ -512,9 +515,11 @@ def covering_spheres(scene: "PandaScene", per_link: int = SPHERES_PER_LINK, seed
     surf: dict[str, list] = {}
     inner: dict[str, list] = {}
     for g in range(m.ngeom):
-        if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH or not scene._robot_body[m.geom_bodyid[g]]:
+        if not scene._robot_body[m.geom_bodyid[g]]:
             continue
         body = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g]))
+        if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
+            raise MbmError(f"{body}: the sphere model covers collision meshes only, not geom type {int(m.geom_type[g])}")
         mid = m.geom_dataid[g]
         v = m.mesh_vert[m.mesh_vertadr[mid]:m.mesh_vertadr[mid] + m.mesh_vertnum[mid]].astype(float)
         R = np.zeros(9)
@@ -574,7 +579,8 @@ class SphereScene:
 
     def __init__(self, scene: "PandaScene", urdf_path: Path, joint_names: Sequence[str],
                  obstacles: Sequence[Primitive], srdf_path: Path | None = None,
-                 spheres: dict[str, list[tuple[np.ndarray, float]]] | None = None):
+                 spheres: dict[str, list[tuple[np.ndarray, float]]] | None = None,
+                 table_step_rad: float = PAIR_TABLE_STEP_RAD):
         self.scene = scene
         self.limits = scene.limits
         chain = _chain(Path(urdf_path), tuple(joint_names))
@@ -584,7 +590,7 @@ class SphereScene:
         adjacent = {(c, p) for c, p in chain.parent_link.items()} | {(p, c) for c, p in chain.parent_link.items()}
         pairs = [(a, b) for i, a in enumerate(names) for b in names[i + 1:] if (a, b) not in disabled and (a, b) not in adjacent]
         root = [n for n in chain.link_frame if chain.link_frame[n] == 0]
-        self.tables = pair_tables(scene, chain, self.spheres, pairs)
+        self.tables = pair_tables(scene, chain, self.spheres, pairs, table_step_rad)
         tabled = {pair for t in self.tables for pair in t.pairs}
         self.checker = SphereChecker(chain, self.spheres, primitives_to_obstacles(obstacles), scene.clearance_m,
                                      [p for p in pairs if p not in tabled], static_links=root)
@@ -643,9 +649,6 @@ class PairTable:
         return self.distance[idx[:, 0], idx[:, 1]] > self.slack_m
 
 
-#: Grid step of the pair tables (rad): with the wrist's levers (about 0.3 m) a 0.02 rad grid
-#: leaves a few millimetres of slack.
-PAIR_TABLE_STEP_RAD = 0.02
 _TABLES: dict[tuple, list[PairTable]] = {}
 
 
@@ -656,9 +659,10 @@ def _frame_path(chain: UrdfChain, f: int) -> list[int]:
     return out
 
 
-def pair_tables(scene: "PandaScene", chain: UrdfChain, spheres: dict, pairs: Sequence[tuple[str, str]]) -> list[PairTable]:
+def pair_tables(scene: "PandaScene", chain: UrdfChain, spheres: dict, pairs: Sequence[tuple[str, str]],
+                step_rad: float = PAIR_TABLE_STEP_RAD) -> list[PairTable]:
     """Pair tables for the self-collision pairs that two joints separate (cached per robot)."""
-    key = (scene.urdf_key, tuple(pairs))
+    key = (scene.urdf_key, tuple(pairs), step_rad)
     if key in _TABLES:
         return _TABLES[key]
     groups: dict[tuple[int, int], list[tuple[str, str, list[int]]]] = {}
@@ -675,7 +679,7 @@ def pair_tables(scene: "PandaScene", chain: UrdfChain, spheres: dict, pairs: Seq
     for joints, items in groups.items():
         lo = chain.lower_rad[list(joints)]
         hi = chain.upper_rad[list(joints)]
-        n = np.ceil((hi - lo) / PAIR_TABLE_STEP_RAD).astype(int) + 1
+        n = np.ceil((hi - lo) / step_rad).astype(int) + 1
         step = (hi - lo) / (n - 1)
         geoms = []
         for a, b, _ in items:

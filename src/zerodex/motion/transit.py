@@ -154,16 +154,49 @@ def _plan_batched(model, counter: "_Counter", q_start: np.ndarray, q_goal: np.nd
             break
         found = batch_rrt.shorten(first_invalid, found, step, rng, settings.shortcut_tries,
                                   deadline=time.perf_counter() + settings.simplify_time_s * 5)
-        pts = np.concatenate([batch_rrt.motion_points(a, b, settings.dense_step_rad) for a, b in zip(found[:-1], found[1:])])
-        k = first_invalid(pts)
-        if k is None:
-            return done(found, "rrtconnect")
-        bad = counter.reason(pts[k]) or "invalid"
+        for _ in range(REPAIRS):
+            k, bad = _first_dense_failure(first_invalid, counter, found, settings.dense_step_rad)
+            if k is None:
+                return done(found, "rrtconnect")
+            # Repair the one segment at the dense resolution rather than replanning the path.
+            budget = settings.time_limit_s - (time.perf_counter() - t0)
+            if budget <= 0:
+                break
+            local = batch_rrt.BatchRrtSettings(time_limit_s=min(budget, 0.5), range_rad=settings.range_rad / 2,
+                                               step_rad=settings.dense_step_rad, partial_extend=settings.partial_extend)
+            piece = batch_rrt.rrt_connect(first_invalid, found[k], found[k + 1], model.limits.lower_rad,
+                                          model.limits.upper_rad, rng, local)
+            if piece is None:
+                break
+            piece = batch_rrt.shorten(first_invalid, piece, settings.dense_step_rad, rng, settings.shortcut_tries // 2,
+                                      deadline=time.perf_counter() + settings.simplify_time_s * 2)
+            found = np.concatenate([found[:k], piece, found[k + 2:]])
+        else:
+            k, bad = _first_dense_failure(first_invalid, counter, found, settings.dense_step_rad)
+            if k is None:
+                return done(found, "rrtconnect")
         step /= 2
     detail = f"RRT-Connect (batched) found no path in {settings.time_limit_s:.1f} s"
     if bad is not None:
         detail += f" that passes the dense re-check at {settings.dense_step_rad} rad (last: {bad})"
     return Infeasible("no_path", None, detail=detail)
+
+
+REPAIRS = 3
+"""Segments of a batched plan re-planned at the dense resolution before the whole is replanned."""
+
+
+def _first_dense_failure(first_invalid, counter: "_Counter", path: np.ndarray, step_rad: float) -> tuple[int | None, str | None]:
+    """(segment, reason) of the first configuration on the path that fails at `step_rad`, checked
+    in one batch; (None, None) when the whole path passes."""
+    from zerodex.motion import batch_rrt
+
+    pts = [batch_rrt.motion_points(a, b, step_rad) for a, b in zip(path[:-1], path[1:])]
+    k = first_invalid(np.concatenate(pts))
+    if k is None:
+        return None, None
+    seg = int(np.searchsorted(np.cumsum([len(p) for p in pts]), k, side="right"))
+    return seg, counter.reason(np.concatenate(pts)[k]) or "invalid"
 
 
 def check_path_densely(
