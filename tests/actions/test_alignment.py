@@ -97,3 +97,43 @@ def test_vertical_anchors_are_flagged_degenerate_and_keep_the_heading():
 def test_alignment_rejects_coincident_scene_points():
     with pytest.raises(ActionError, match="coincide"):
         align_action(straight_action(), np.zeros(3), np.zeros(3), np.eye(4))
+
+
+def test_a_free_heading_keeps_the_tool_clear_of_the_robots_base_and_turns_only_as_far_as_reach_needs():
+    from zerodex.actions.alignment import BASE_KEEPOUT_M, REACH_COMFORT_M
+
+    # a broom-like bar from its origin back 0.05 m and forward 0.25 m along its x, held 0.15 m forward,
+    # pushed 0.1 m along its x; one scene point 0.28 m in front of the base
+    action = straight_action(single_anchor="start", length_m=0.1)
+    bar = np.array([[x, y, z] for x in (-0.05, 0.25) for y in (-0.02, 0.02) for z in (0.0, 0.04)])
+    X = np.array([-0.12, 0.0, 0.05])
+    held_now = np.array([0.15, 0.0, 0.0])
+    base = np.array([-0.4, 0.0, 0.0])
+
+    def clearances(aligned):
+        held = aligned.T_world_obj[:, :3, :3] @ held_now + aligned.T_world_obj[:, :3, 3]
+        tool = np.einsum("nij,vj->nvi", aligned.T_world_obj[:, :3, :3], bar) + aligned.T_world_obj[:, None, :3, 3]
+        return (np.linalg.norm(held[:, :2] - base[:2], axis=1).max(),
+                np.linalg.norm(tool[..., :2] - base[:2], axis=2).min())
+
+    # the present heading keeps the held point in reach and the bar clear of the base: kept (bringing
+    # the held point nearest, the tool would be turned round and pushed through the base)
+    kept = align_action(action, X, None, np.eye(4), Reach(held_now, base, bar))
+    assert np.allclose(kept.T_world_obj[0][:3, :3], np.eye(3)) and "kept" in kept.notes[0]
+    far, near = clearances(kept)
+    assert far <= REACH_COMFORT_M and near >= BASE_KEEPOUT_M
+    # the arm on the far side: turned, by the least turn that brings the held point within reach
+    other = np.array([0.2, -0.6, 0.0])
+    turned = align_action(action, X, None, np.eye(4), Reach(held_now, other, bar))
+    assert "turned" in turned.notes[0]
+    held = turned.T_world_obj[:, :3, :3] @ held_now + turned.T_world_obj[:, :3, 3]
+    assert np.linalg.norm(held[:, :2] - other[:2], axis=1).max() <= REACH_COMFORT_M + 1e-9
+    yaw_taken = np.arctan2(turned.T_world_obj[0][1, 0], turned.T_world_obj[0][0, 0])
+    for smaller in np.radians(np.arange(0, abs(np.degrees(yaw_taken)) - 4.9, 5.0)):  # no lesser turn would do
+        for sign in (1.0, -1.0):
+            R = np.eye(4)
+            R[:3, :3] = yaw(sign * smaller)
+            R[:3, 3] = X - R[:3, :3] @ X
+            T = R @ kept.T_world_obj
+            h = T[:, :3, :3] @ held_now + T[:, :3, 3]
+            assert np.linalg.norm(h[:, :2] - other[:2], axis=1).max() > REACH_COMFORT_M

@@ -114,3 +114,26 @@ def test_a_cold_solve_reaches_every_pose_the_arm_can_take():
         _, p, r = solver.cold_solve(T, pm.home_q_arm_rad, tol)
         reached += p <= tol.position_m and r <= tol.orientation_rad
     assert missed_once >= 1 and reached == len(targets)
+
+
+def test_a_pose_whose_first_solution_collides_is_reached_with_another_elbow():
+    import mujoco
+
+    from tests.motion.helpers import box_object, table
+
+    free = planning_model()
+    q0 = free.home_q_arm_rad
+    T = free.T_world_palm(q0)
+    elbow = free.data.xpos[mujoco.mj_name2id(free.model, mujoco.mjtObj.mjOBJ_BODY, "robot/link4")].copy()
+    # a lamp just above the elbow the IK lands on from the home configuration
+    lamp = box_object("lamp", tuple(elbow + [0.0, 0.0, 0.08]), (0.06, 0.06, 0.06), fixed=True)
+    pm = planning_model([table(), lamp])
+    assert pm.first_collision(q0) is not None and pm.first_collision(q0).reason.startswith("collision:lamp/link4")
+    q = solve_palm_pose(pm, T, q0)
+    assert not isinstance(q, Infeasible)
+    assert pm.first_collision(q) is None
+    pos_err, rot_err = pose_errors(pm.T_world_palm(q), T)
+    assert pos_err <= 0.005 and rot_err <= math.radians(3.0)
+    # a tracked segment starting there too, rather than being refused at its first waypoint
+    result = track_palm_poses(pm, line_of_poses(T, (0.0, 0.0, -0.05), 12), 0.05, q0)
+    assert not isinstance(result, Infeasible)

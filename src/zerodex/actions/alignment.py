@@ -9,9 +9,10 @@ placed with `geometry.align_two_anchors(..., yaw_only=True)`: Xs exactly on the 
 horizontal direction Xs->Xe onto apply->terminal, nothing scaled (the length mismatch is
 reported). With one scene point, or anchors whose direction is vertical, the yaw is free: by
 default the tool's present heading (the skill is done the way the tool now points); given where the
-hand holds the tool and where the arm stands (`reach`), the heading that keeps the held point
-nearest the arm's base over the skill, so that a kettle poured with its handle on the far side is
-turned round first instead of being held out of reach.
+hand holds the tool and where the arm stands (`reach`), the least turn from it that keeps the held
+point within the arm's comfortable reach and the tool clear of the robot's base over the skill, so
+that a kettle poured with its handle on the far side is turned round first instead of being held
+out of reach, and a broom is not swept into the robot.
 """
 
 from __future__ import annotations
@@ -28,6 +29,13 @@ from zerodex.geometry.se3 import AnchorAlignment, align_two_anchors, rigid_trans
 UP_WORLD = np.array([0.0, 0.0, 1.0])
 #: Headings tried for a free yaw (every 5 degrees).
 HEADING_STEPS = 72
+#: A free heading is taken as the tool lies when, over the skill, the held point stays within this
+#: horizontal distance (m) of the arm's base and the tool keeps `BASE_KEEPOUT_M` from the base's
+#: vertical axis; else the least turn that keeps both. The xArm7's wrist centre reaches 0.65 m from
+#: its shoulder and the palm lies up to 0.16 m beyond it, so 0.55 m leaves the wrist room to turn.
+REACH_COMFORT_M = 0.55
+#: The robot's base and its first links stand within this radius (m) of the base's axis.
+BASE_KEEPOUT_M = 0.2
 
 
 @dataclass(frozen=True)
@@ -35,11 +43,13 @@ class Reach:
     """Where the tool is held and where the arm stands, for choosing a free heading.
 
     held_point_world: (3,) the point the hand holds (the grounded grasp point), with the tool at its
-    present pose; base_world: (3,) the arm's base.
+    present pose; base_world: (3,) the arm's base; tool_points_obj: (V, 3) points of the tool in its
+    own frame (its hull's vertices) that must keep `BASE_KEEPOUT_M` from the base (None: not checked).
     """
 
     held_point_world: np.ndarray
     base_world: np.ndarray
+    tool_points_obj: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,9 +97,9 @@ def align_action(
     `X_term_world` None: only one scene point; it takes the anchor `action.single_anchor` names
     (ActionError when the action needs two). ActionError for non-finite points, coincident
     anchors or a tool pose that is not rigid. `reach`: when the yaw is free (one scene point, or a
-    vertical anchor direction), the heading about the vertical through the anchor that minimises the
-    mean horizontal distance from the arm's base to the held point over the skill (`HEADING_STEPS`
-    headings; ties keep the present one).
+    vertical anchor direction), the heading about the vertical through the anchor chosen by
+    `_free_heading` (the least turn that keeps the held point within reach and the tool clear of
+    the base).
     """
     X_app = _point(X_app_world, "X_app_world")
     X_term = None if X_term_world is None else _point(X_term_world, "X_term_world")
@@ -140,32 +150,50 @@ def align_action(
 def _free_heading(action: AtomicAction, T_world_lev: np.ndarray, pivot_world: np.ndarray, R_lev_tool: np.ndarray,
                   T_world_tool_now: np.ndarray, reach: Reach | None) -> tuple[np.ndarray, str]:
     """`T_world_lev` turned about the vertical through `pivot_world` to the heading `reach` prefers
-    (unchanged without one), and a note saying which heading was taken."""
+    (unchanged without one), and a note saying which heading was taken.
+
+    Each of `HEADING_STEPS` headings is judged over the skill: the held point's largest horizontal
+    distance from the base (within `REACH_COMFORT_M`?) and the tool's least horizontal distance
+    from the base (beyond `BASE_KEEPOUT_M`?). The least turn from the present heading that keeps
+    both is taken; when none does, the one that misses them by the least. (Bringing the held point
+    as near the base as it goes, the earlier rule, swept a broom into the robot's base.)"""
     if reach is None:
         return T_world_lev, "the tool's present heading kept"
     held_tool = np.linalg.inv(T_world_tool_now) @ np.append(_point(reach.held_point_world, "held_point_world"), 1.0)
     base = _point(reach.base_world, "base_world")
     T_lev_start = np.eye(4)
     T_lev_start[:3, :3] = R_lev_tool
-    # the held point along the skill in the levelled frame placed by T_world_lev
-    held_world = (T_world_lev @ T_lev_start @ action.poses @ held_tool)[:, :3]
-    rel = held_world - pivot_world
-    best_cost, best_yaw = np.inf, 0.0
-    for yaw in np.arange(HEADING_STEPS) * (2.0 * np.pi / HEADING_STEPS):
-        c, s = np.cos(yaw), np.sin(yaw)
-        xy = np.stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]], axis=1) + pivot_world[:2]
-        cost = float(np.mean(np.linalg.norm(xy - base[:2], axis=1)))
-        if cost < best_cost - 1e-9:
-            best_cost, best_yaw = cost, yaw
+    placed = T_world_lev @ T_lev_start @ action.poses  # (N, 4, 4) the skill at the present heading
+    rel_held = (placed @ held_tool)[:, :2] - pivot_world[:2]  # (N, 2)
+    if reach.tool_points_obj is not None and len(reach.tool_points_obj):
+        pts = np.asarray(reach.tool_points_obj, dtype=np.float64)
+        world = pts @ placed[:, :3, :3].transpose(0, 2, 1) + placed[:, None, :3, 3]  # (N, V, 3)
+        rel_tool = world[:, :, :2].reshape(-1, 2) - pivot_world[:2]
+    else:
+        rel_tool = np.zeros((0, 2))
+    yaws = np.arange(HEADING_STEPS) * (2.0 * np.pi / HEADING_STEPS)
+    far, near, mean = np.zeros(HEADING_STEPS), np.full(HEADING_STEPS, np.inf), np.zeros(HEADING_STEPS)
+    for i, yaw in enumerate(yaws):
+        R = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+        d_held = np.linalg.norm(rel_held @ R.T + pivot_world[:2] - base[:2], axis=1)
+        far[i], mean[i] = d_held.max(), d_held.mean()
+        if len(rel_tool):
+            near[i] = np.linalg.norm(rel_tool @ R.T + pivot_world[:2] - base[:2], axis=1).min()
+    miss = np.maximum(far - REACH_COMFORT_M, 0.0) + np.maximum(BASE_KEEPOUT_M - near, 0.0)
+    turn = np.abs((yaws + np.pi) % (2.0 * np.pi) - np.pi)
+    best = int(np.lexsort((mean, turn, np.round(miss, 6)))[0])  # least miss, then least turn, then nearest
+    best_yaw = float(yaws[best])
+    how = (f"the held point within {far[best]:.2f} m of the arm's base" if miss[best] == 0.0 else
+           f"the heading nearest the arm's reach (the held point up to {far[best]:.2f} m from the base, the tool "
+           f"{near[best]:.2f} m from it)")
     if best_yaw == 0.0:
-        return T_world_lev, "the tool's present heading kept (it keeps the held point nearest the arm)"
+        return T_world_lev, f"the tool's present heading kept ({how})"
     c, s = np.cos(best_yaw), np.sin(best_yaw)
-    turn = np.eye(4)
-    turn[:2, :2] = [[c, -s], [s, c]]
-    turn[:3, 3] = pivot_world - turn[:3, :3] @ pivot_world
+    turn_T = np.eye(4)
+    turn_T[:2, :2] = [[c, -s], [s, c]]
+    turn_T[:3, 3] = pivot_world - turn_T[:3, :3] @ pivot_world
     degrees = np.degrees(best_yaw)
-    return turn @ T_world_lev, (f"the heading turned by {degrees if degrees <= 180 else degrees - 360:.0f} deg about the vertical "
-                                f"to keep the held point nearest the arm ({best_cost:.2f} m on average)")
+    return turn_T @ T_world_lev, f"the heading turned by {degrees if degrees <= 180 else degrees - 360:.0f} deg about the vertical ({how})"
 
 
 def levelling_rotation(R_world_tool: np.ndarray, up_tool: np.ndarray) -> np.ndarray:

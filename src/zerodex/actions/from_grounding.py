@@ -10,12 +10,13 @@ from typing import Sequence
 import numpy as np
 
 from zerodex.actions.action import AtomicAction
-from zerodex.actions.alignment import Reach
+from zerodex.actions.alignment import Reach, align_action
 from zerodex.actions.errors import ActionNotFoundError
 from zerodex.actions.store import ActionStore
 from zerodex.actions.tool_use import tool_use_trajectory
 from zerodex.actions.trajectory import NoTrajectory, ObjectTrajectory
-from zerodex.actions.transfer import TRANSFER_DT_S, TRANSFER_SPEED_M_S, object_bounds_world, transfer_trajectory
+from zerodex.actions.transfer import (TRANSFER_DT_S, TRANSFER_SPEED_M_S, object_bounds_world, obstacles_under_path,
+                                     transfer_trajectory)
 from zerodex.grounding.grounder import GroundingResult
 from zerodex.known_objects import KnownObject
 
@@ -54,7 +55,8 @@ def object_trajectory(
     point (one point: the action's single-anchor rule); put down and released when the plan's
     last step is RELEASE, held at the skill's end when it is HOLD. `base_world` (3,): the arm's
     base; with it, a skill whose heading the points leave free is turned so that the grounded
-    grasp point stays nearest the arm (`alignment.Reach`).
+    grasp point stays nearest the arm (`alignment.Reach`). The carry to the skill clears the objects
+    under the tool's way there and back (`transfer.obstacles_under_path`), not every object on the table.
     Reasons of a NoTrajectory: "no_manipulated_object", "missing_point:WAYPOINT",
     "missing_point:APPLY_ACTION", "missing_point:terminal" (the action needs two points),
     "no_action:<recipe or tool category>", "unknown_mode:<mode>".
@@ -94,9 +96,15 @@ def object_trajectory(
     grasp = grounding.keypoint("GRASP")
     reach = None
     if base_world is not None and grasp is not None and grasp.point_world is not None:
-        reach = Reach(np.asarray(grasp.point_world, dtype=np.float64), np.asarray(base_world, dtype=np.float64))
-    traj = tool_use_trajectory(action, X_app, X_term, obj, others, put_down=last_label == "RELEASE", speed_m_s=speed_m_s,
-                               reach=reach)
+        reach = Reach(np.asarray(grasp.point_world, dtype=np.float64), np.asarray(base_world, dtype=np.float64),
+                      np.asarray(obj.mesh_obj.convex_hull.vertices, dtype=np.float64))
+    aligned = align_action(action, X_app, X_term, obj.T_world_obj, reach)
+    # the carry's height clears what lies under the tool's way to the skill and back, not the whole table
+    start, skill = obj.T_world_obj, aligned.T_world_obj
+    under = {o.name: o for o in obstacles_under_path(obj, start, skill[0], others)
+             + obstacles_under_path(obj, skill[-1], start, others)}
+    traj = tool_use_trajectory(action, X_app, X_term, obj, list(under.values()), put_down=last_label == "RELEASE",
+                               speed_m_s=speed_m_s, aligned=aligned)
     if action.category not in CONTACT_SKILLS:
         return traj
     contacts = skill_targets([X_app] + ([] if X_term is None else [X_term]), others)

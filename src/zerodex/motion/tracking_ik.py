@@ -120,14 +120,29 @@ def track_palm_poses(
     else:
         bind_lo, bind_hi = (int(v) for v in binding)
 
+    start_at: tuple[np.ndarray, float, float] | None = None
     if early_rejection and n > 2:
         for k in sorted({0, n // 2, n - 1}):
             q, pos_err, rot_err = solver.cold_solve(targets[k], q_seed, tolerances)
             failure = _waypoint_failure(model, solver, targets[k], q_seed, q, pos_err, rot_err, k, mode, tolerances)
+            if failure is not None and failure.kind == "collision":
+                # one arm configuration collides; the arm's other solutions for the pose may not
+                other = _collision_free_solution(model, solver, targets[k], q_seed, mode, tolerances)
+                if other is not None:
+                    failure, (q, pos_err, rot_err) = None, other
             if failure is not None:
                 return failure
+            if k == 0:
+                start_at = (q, pos_err, rot_err)  # the chain starts where the check ended
+    elif n >= 1:
+        q, pos_err, rot_err = solver.cold_solve(targets[0], q_seed, tolerances)
+        failure = _waypoint_failure(model, solver, targets[0], q_seed, q, pos_err, rot_err, 0, mode, tolerances)
+        if failure is not None and failure.kind == "collision":
+            other = _collision_free_solution(model, solver, targets[0], q_seed, mode, tolerances)
+            q, pos_err, rot_err = other if other is not None else (q, pos_err, rot_err)
+        start_at = (q, pos_err, rot_err)
 
-    first = _chain(model, solver, targets, dt_s, q_seed, None, mode, tolerances, bind_lo, bind_hi)
+    first = _chain(model, solver, targets, dt_s, q_seed, start_at, mode, tolerances, bind_lo, bind_hi)
     if not isinstance(first, Infeasible) or first.waypoint in (None, 0) or first.kind not in BRANCH_RETRY_REASONS:
         return first
     # The chain got stuck on the way from the branch its first waypoint chose: track again from the
@@ -145,6 +160,25 @@ def track_palm_poses(
             solver.branch_retries_used += 1
             return again
     return first
+
+
+def _collision_free_solution(model: PlanningModel, solver: "_Solver", T_target: np.ndarray, q_seed: np.ndarray,
+                             mode: CollisionMode, tol: TrackingTolerances) -> tuple[np.ndarray, float, float] | None:
+    """A configuration reaching `T_target` within the limits and free of collision, from the cold
+    solve's restarts and `COLLISION_RESTARTS` more draws (the 7-joint arm reaches most palm poses
+    with its elbow anywhere on a circle: a forearm on the kettle at one elbow angle clears it at
+    another), or None. The solution found and the restarts are tried in that order."""
+    for start in solver._restarts(T_target, q_seed) + solver.collision_starts:
+        q, pos_err, rot_err = solver._cold_once(T_target, start, tol)
+        if pos_err <= tol.position_m and rot_err <= tol.orientation_rad and model.limits.first_violation(q) is None \
+                and model.first_collision(q, mode) is None:
+            solver.collision_restarts_used += 1
+            return q, pos_err, rot_err
+    return None
+
+
+COLLISION_RESTARTS = 8
+"""Extra starts (fixed draws inside the joint limits) when the solution for a waypoint collides."""
 
 
 BRANCH_RETRY_REASONS = ("unreachable", "singular", "joint_limit", "too_fast", "collision")
@@ -263,6 +297,9 @@ class _Solver:
         lo, hi = model.limits.lower_rad, model.limits.upper_rad
         self._random_starts = [rng.uniform(np.maximum(lo, -math.pi), np.minimum(hi, math.pi))
                                for _ in range(COLD_RANDOM_RESTARTS)]
+        self.collision_starts = [rng.uniform(np.maximum(lo, -math.pi), np.minimum(hi, math.pi))
+                                 for _ in range(COLLISION_RESTARTS)]
+        self.collision_restarts_used = 0
 
     def cold_solve(
         self, T_target: np.ndarray, q_start: np.ndarray, tol: TrackingTolerances,
