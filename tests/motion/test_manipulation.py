@@ -44,7 +44,8 @@ def test_pick_and_place_plan_has_every_segment_within_limits_and_free(pm):
     for seg in plan.segments:
         from zerodex.motion.timing import TimedTrajectory
 
-        assert limit_violation(TimedTrajectory(seg.t_s - seg.t_s[0], seg.q_rad, seg.qd_rad_s), pm.limits) is None
+        assert limit_violation(TimedTrajectory(seg.t_s - seg.t_s[0], seg.q_rad, seg.qd_rad_s, binding=seg.binding),
+                               pm.limits) is None
     # Segments join: each starts where the previous one ended.
     for a, b in zip(plan.segments[:-1], plan.segments[1:]):
         assert np.allclose(a.q_rad[-1], b.q_rad[0], atol=1e-6) and a.t_s[-1] == pytest.approx(b.t_s[0])
@@ -100,7 +101,8 @@ def test_binding_range_gives_a_free_carry_a_binding_skill_and_a_free_put_down(pm
     for seg in plan.segments:
         from zerodex.motion.timing import TimedTrajectory
 
-        assert limit_violation(TimedTrajectory(seg.t_s - seg.t_s[0], seg.q_rad, seg.qd_rad_s), pm.limits) is None
+        assert limit_violation(TimedTrajectory(seg.t_s - seg.t_s[0], seg.q_rad, seg.qd_rad_s, binding=seg.binding),
+                               pm.limits) is None
     for x, y in zip(plan.segments[:-1], plan.segments[1:]):
         assert np.allclose(x.q_rad[-1], y.q_rad[0], atol=1e-6)
     # The palm follows the skill's poses at the skill's samples.

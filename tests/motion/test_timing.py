@@ -5,8 +5,13 @@ import pytest
 
 from zerodex.motion.errors import MotionError
 from zerodex.motion.infeasible import Infeasible
-from zerodex.motion.robot_model import XARM7_ACCELERATION_LIMIT_RAD_S2, XARM7_VELOCITY_LIMIT_RAD_S, ArmLimits
-from zerodex.motion.timing import CONTROL_RATE_HZ, limit_violation, time_binding, time_free_path
+from zerodex.motion.robot_model import (
+    XARM7_ACCELERATION_LIMIT_RAD_S2,
+    XARM7_SKILL_ACCELERATION_LIMIT_RAD_S2,
+    XARM7_VELOCITY_LIMIT_RAD_S,
+    ArmLimits,
+)
+from zerodex.motion.timing import CONTROL_RATE_HZ, TimedTrajectory, limit_violation, time_binding, time_free_path
 
 LIMITS = ArmLimits(
     lower_rad=np.full(7, -6.0), upper_rad=np.full(7, 6.0),
@@ -46,6 +51,24 @@ def test_binding_segment_keeps_its_timing_or_is_too_fast():
     assert traj.duration_s == pytest.approx(1.0) and len(traj.t_s) == 101
     fast = time_binding(t * 0.2, q, LIMITS)  # the same motion in 0.2 s: 7.9 rad/s
     assert isinstance(fast, Infeasible) and fast.reason == "too_fast" and fast.waypoint == 0
+
+
+def test_a_skill_may_use_the_sdk_acceleration_cap_but_free_segments_may_not():
+    skill_limits = ArmLimits(LIMITS.lower_rad, LIMITS.upper_rad, LIMITS.velocity_rad_s, LIMITS.acceleration_rad_s2,
+                             skill_acceleration_rad_s2=np.array(XARM7_SKILL_ACCELERATION_LIMIT_RAD_S2))
+    t = np.linspace(0.0, 0.5, 51)
+    q = np.zeros((51, 7))
+    q[:, 1] = 0.3 * (1 - np.cos(2 * np.pi * t / 0.5))  # peak accel 0.3 (2 pi / 0.5)^2 = 47 -> too much
+    q[:, 1] *= 15.0 / 47.4  # peak 15 rad/s^2: over the free limit, under the skill's
+    assert isinstance(time_binding(t, q, LIMITS), Infeasible)
+    traj = time_binding(t, q, skill_limits)
+    assert not isinstance(traj, Infeasible)
+    assert limit_violation(traj, skill_limits) is None
+    free_view = TimedTrajectory(traj.t_s, traj.q_rad, traj.qd_rad_s)  # the same samples, not binding
+    assert "acceleration" in (limit_violation(free_view, skill_limits) or "")
+    with pytest.raises(MotionError):
+        ArmLimits(LIMITS.lower_rad, LIMITS.upper_rad, LIMITS.velocity_rad_s, LIMITS.acceleration_rad_s2,
+                  skill_acceleration_rad_s2=np.full(7, 5.0))
 
 
 def test_limit_violation_names_the_joint():

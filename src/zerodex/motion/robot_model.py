@@ -57,8 +57,13 @@ XARM7_VELOCITY_LIMIT_RAD_S: tuple[float, ...] = (math.pi,) * 7
 """xArm7 maximum joint speed, 180 deg/s on every joint (UFactory xArm7 data sheet; xarm_ros's
 MoveIt joint_limits.yaml uses 3.14 rad/s)."""
 XARM7_ACCELERATION_LIMIT_RAD_S2: tuple[float, ...] = (10.0,) * 7
-"""Planning joint acceleration limit. The data sheet gives none; UFactory's SDK is said to cap
-joint acceleration near 20 rad/s^2 (1145 deg/s^2), which we could not confirm: half of it is used."""
+"""Planning joint acceleration limit of the free segments (transit, approach, carry; toppra uses 90 %
+of it): half of the SDK's cap below. The data sheet gives no joint acceleration."""
+XARM7_SKILL_ACCELERATION_LIMIT_RAD_S2: tuple[float, ...] = (20.0,) * 7
+"""Joint acceleration limit of a binding skill segment (a toss, a strike): the cap UFactory's SDK
+puts on joint acceleration commands (xarm-python-sdk 1.18.4, the locked version:
+`xarm/x3/base.py`, `_min_joint_acc, _max_joint_acc = 0.01, 20.0  # rad/s^2`). A skill's timing is
+the skill, so it may use what the arm accepts; free segments keep the margin."""
 
 SUPPORT_NAMES: tuple[str, ...] = ("table",)
 """Obstacles that are supports by default: the table, whose top is known from calibration."""
@@ -86,15 +91,20 @@ OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 2, 1
 
 @dataclass(frozen=True)
 class ArmLimits:
-    """Per-joint limits of the 7 arm joints, (7,) float64 each: position (rad), speed, acceleration."""
+    """Per-joint limits of the 7 arm joints, (7,) float64 each: position (rad), speed, acceleration
+    of the free (re-timed) segments, and the acceleration a binding skill segment may use
+    (`skill_acceleration_rad_s2`; None: the same as the free segments')."""
 
     lower_rad: np.ndarray
     upper_rad: np.ndarray
     velocity_rad_s: np.ndarray
     acceleration_rad_s2: np.ndarray
+    skill_acceleration_rad_s2: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name in ("lower_rad", "upper_rad", "velocity_rad_s", "acceleration_rad_s2"):
+        if self.skill_acceleration_rad_s2 is None:
+            object.__setattr__(self, "skill_acceleration_rad_s2", self.acceleration_rad_s2)
+        for name in ("lower_rad", "upper_rad", "velocity_rad_s", "acceleration_rad_s2", "skill_acceleration_rad_s2"):
             value = np.array(getattr(self, name), dtype=np.float64)
             if value.shape != (7,) or not np.all(np.isfinite(value)):
                 raise MotionError(f"arm limits: {name} must be 7 finite values, got {value.tolist()}")
@@ -104,6 +114,8 @@ class ArmLimits:
             raise MotionError("arm limits: every lower position limit must lie under the upper one")
         if np.any(self.velocity_rad_s <= 0) or np.any(self.acceleration_rad_s2 <= 0):
             raise MotionError("arm limits: velocity and acceleration limits must be positive")
+        if np.any(self.skill_acceleration_rad_s2 < self.acceleration_rad_s2):
+            raise MotionError("arm limits: a skill's acceleration limit cannot lie under the free segments'")
 
     def first_violation(self, q_arm_rad: np.ndarray, tolerance_rad: float = 1e-6) -> int | None:
         """Index of the first joint outside its position range, or None."""
@@ -640,6 +652,7 @@ def build_planning_model(
             upper_rad=model.jnt_range[jids, 1],
             velocity_rad_s=np.array(XARM7_VELOCITY_LIMIT_RAD_S),
             acceleration_rad_s2=np.array(XARM7_ACCELERATION_LIMIT_RAD_S2),
+            skill_acceleration_rad_s2=np.array(XARM7_SKILL_ACCELERATION_LIMIT_RAD_S2),
         )
     else:  # the IK's joint limits are the model's: make them the given ones
         jids = [_id(model, mujoco.mjtObj.mjOBJ_JOINT, ROBOT_PREFIX + n) for n in ARM_JOINT_NAMES]

@@ -108,7 +108,8 @@ def time_binding(
     t_s: np.ndarray, q_rad: np.ndarray, limits: ArmLimits, control_rate_hz: float = CONTROL_RATE_HZ
 ) -> TimedTrajectory | Infeasible:
     """Keep a segment's own timing (t_s (N,), q_rad (N, 7)), resampled at `control_rate_hz`;
-    `too_fast` at the first waypoint whose velocity or acceleration exceeds the limits."""
+    `too_fast` at the first waypoint whose velocity or acceleration exceeds the limits (the
+    acceleration limit of a skill: `ArmLimits.skill_acceleration_rad_s2`)."""
     t = np.asarray(t_s, dtype=np.float64)
     q = _check_path(q_rad)
     if t.shape != (len(q),) or np.any(np.diff(t) <= 0):
@@ -122,12 +123,12 @@ def time_binding(
         return Infeasible("too_fast", int(k), detail=f"joint{j + 1} at {abs(qd[k, j]):.2f} rad/s (limit {limits.velocity_rad_s[j]:.2f})")
     if len(q) > 2:
         qdd = np.gradient(qd, t, axis=0)
-        over_a = np.abs(qdd) > limits.acceleration_rad_s2 * (1 + 1e-9)
+        over_a = np.abs(qdd) > limits.skill_acceleration_rad_s2 * (1 + 1e-9)
         if np.any(over_a):
             k, j = np.argwhere(over_a)[0]
             return Infeasible(
                 "too_fast", int(k),
-                detail=f"joint{j + 1} at {abs(qdd[k, j]):.1f} rad/s^2 (limit {limits.acceleration_rad_s2[j]:.1f})",
+                detail=f"joint{j + 1} at {abs(qdd[k, j]):.1f} rad/s^2 (limit {limits.skill_acceleration_rad_s2[j]:.1f})",
             )
     t0 = t - t[0]
     n = int(math.floor(t0[-1] * control_rate_hz + 1e-9)) + 1
@@ -141,14 +142,16 @@ def time_binding(
 
 def limit_violation(traj: TimedTrajectory, limits: ArmLimits, slack: float = LIMIT_SLACK) -> str | None:
     """A line naming the first velocity or acceleration (finite differences) above the limits
-    times `slack`, or None: the independent check of a timed trajectory."""
+    times `slack`, or None: the independent check of a timed trajectory (a binding one against the
+    skill's acceleration limit)."""
     over = np.abs(traj.qd_rad_s) > limits.velocity_rad_s * slack
     if np.any(over):
         k, j = np.argwhere(over)[0]
         return f"joint{j + 1} velocity {abs(traj.qd_rad_s[k, j]):.3f} rad/s at t = {traj.t_s[k]:.3f} s"
     if len(traj.t_s) > 2:
         qdd = np.diff(traj.qd_rad_s, axis=0) / np.diff(traj.t_s)[:, None]
-        over = np.abs(qdd) > limits.acceleration_rad_s2 * slack
+        accel = limits.skill_acceleration_rad_s2 if traj.binding else limits.acceleration_rad_s2
+        over = np.abs(qdd) > accel * slack
         if np.any(over):
             k, j = np.argwhere(over)[0]
             return f"joint{j + 1} acceleration {abs(qdd[k, j]):.2f} rad/s^2 at t = {traj.t_s[k]:.3f} s"
