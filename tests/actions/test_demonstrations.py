@@ -50,3 +50,30 @@ def test_scripts_put_the_anchors_where_they_say():
     # the toss starts in the air: Xs (the centre where the wok stands) lies the start height below it
     assert np.allclose(wok.Xs, [0, 0, 0.005 - TOSS_START_HEIGHT_M]) and np.allclose(wok.poses[-1], np.eye(4), atol=1e-9)
     assert wok.poses[:, 2, 3].min() >= -1e-9  # never below where it starts: clear of the burner
+
+
+# ---------------------------------------------------------------- the physics check (bench.demo_check)
+# The built-in aligned to the scene's true apply point and driven without the robot (a check of the
+# demonstration, not of its execution): the wok by an ideal grip, the hammer by the compliant drive,
+# whose spring alone cannot push the peg, so the strike's momentum must.
+
+
+@pytest.mark.slow
+def test_the_builtin_wok_toss_tosses_the_food_and_catches_it():
+    from zerodex.bench.demo_check import check_action
+
+    result = check_action("wok_toss", 0, ActionStore.builtin().get("wok_toss"))
+    assert result.drive == "ideal"
+    tossed = next(c for c in result.evaluation["conditions"] if "per_object" in c)
+    assert all(v["max_rise_m"] > 0.005 and v["back"] for v in tossed["per_object"].values())
+    assert result.success
+
+
+@pytest.mark.slow
+def test_the_builtin_hammer_strike_drives_the_peg_by_the_depth():
+    from zerodex.bench.demo_check import check_action
+
+    result = check_action("hammer", 0, ActionStore.builtin().get("hammer"))
+    assert result.drive == "compliant"
+    assert result.moved_down_m("peg") >= 0.01
+    assert result.success
