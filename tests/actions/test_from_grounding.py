@@ -96,3 +96,14 @@ def test_contact_skills_name_what_the_tool_may_touch():
     kettle = object_trajectory(_grounding("tool", ["GRASP", "APPLY_ACTION", "HOLD"], {0: (0, -0.2, 0.1), 1: (0.2, 0.2, 0.12)}),
                                _scene("kettle"))
     assert kettle.tool_contacts == ()  # a pour stays clear of the cup
+
+
+def test_a_sweep_may_touch_the_movable_objects_it_passes_over_not_those_beside_it():
+    crumbs = [box_object(f"crumb_{i}", (0.01, 0.01, 0.01), (x, 0.2, 0.0)) for i, x in enumerate((-0.1, 0.0, 0.1))]
+    aside = box_object("cup", (0.05, 0.05, 0.08), (0.0, -0.05, 0.0))      # on the way there, not in the sweep
+    stove = box_object("stove", (0.1, 0.1, 0.05), (0.05, 0.2, 0.0), fixed=True)  # fixed: never pushed
+    g = _grounding("tool", ["GRASP", "APPLY_ACTION", "WAYPOINT", "RELEASE"],
+                   {0: (0, -0.2, 0.1), 1: (-0.2, 0.2, 0.0), 2: (0.2, 0.2, 0.0)})
+    sweep = object_trajectory(g, _scene("broom")[:2] + crumbs + [aside, stove])
+    assert sweep.kind == "sweep"
+    assert set(sweep.tool_contacts) == {"crumb_0", "crumb_1", "crumb_2", "table"}

@@ -15,8 +15,8 @@ from zerodex.actions.errors import ActionNotFoundError
 from zerodex.actions.store import ActionStore
 from zerodex.actions.tool_use import tool_use_trajectory
 from zerodex.actions.trajectory import NoTrajectory, ObjectTrajectory
-from zerodex.actions.transfer import (TRANSFER_DT_S, TRANSFER_SPEED_M_S, object_bounds_world, obstacles_under_path,
-                                     transfer_trajectory)
+from zerodex.actions.transfer import (TRANSFER_DT_S, TRANSFER_SPEED_M_S, _outline_meets_box, object_bounds_world,
+                                     obstacles_under_path, transfer_trajectory)
 from zerodex.grounding.grounder import GroundingResult
 from zerodex.known_objects import KnownObject
 
@@ -29,8 +29,9 @@ TERMINAL_LABELS = ("WAYPOINT", "APPLY_ACTION")
 CLEAR_ABOVE_TARGET_M = {"pour": 0.03}
 #: Skills whose tool touches what it works on, and whether it also runs along the support (a broom
 #: over the table): the tool may touch the known objects within `TARGET_REACH_M` of the apply or
-#: terminal point (the peg, the debris, the pan), and with True the table too
-#: (`ObjectTrajectory.tool_contacts`).
+#: terminal point (the peg, the debris, the pan), and with True the table too and the movable
+#: objects its outline passes over in the skill (`swept_objects`: every piece of debris in the
+#: sweep's way, the pan it ends at) (`ObjectTrajectory.tool_contacts`).
 CONTACT_SKILLS = {"sweep": True, "hammer": False}
 #: How near (m) the apply or terminal point a known object's bounds must come to be a skill's target.
 TARGET_REACH_M = 0.03
@@ -109,6 +110,11 @@ def object_trajectory(
         return traj
     contacts = skill_targets([X_app] + ([] if X_term is None else [X_term]), others)
     if CONTACT_SKILLS[action.category]:
+        # a tool run along the support pushes what lies in its way: the debris the sweep is for,
+        # the pan it ends at
+        b0, b1 = traj.binding_range
+        swept = swept_objects(obj, traj.T_world_obj[b0:b1], [o for o in others if not o.fixed])
+        contacts += tuple(n for n in swept if n not in contacts)
         contacts += tuple(o.name for o in known_objects if _is_table(o) and o.name != obj.name)
     return replace(traj, tool_contacts=contacts)
 
@@ -119,6 +125,21 @@ def skill_targets(points_world: Sequence[np.ndarray], others: Sequence[KnownObje
     for o in others:
         lo, hi = object_bounds_world(o)
         if any(np.all(p >= lo - TARGET_REACH_M) and np.all(p <= hi + TARGET_REACH_M) for p in points_world):
+            out.append(o.name)
+    return tuple(out)
+
+
+def swept_objects(tool: KnownObject, T_world_tool_skill: np.ndarray, others: Sequence[KnownObject],
+                  margin_m: float = 0.01) -> tuple[str, ...]:
+    """Names of the objects whose bounds (grown by `margin_m`) the tool's outline seen from above
+    meets at some pose of the skill (N, 4, 4) and whose top lies below the tool's highest point there."""
+    hull = np.asarray(tool.mesh_obj.convex_hull.vertices, dtype=np.float64)
+    world = hull @ T_world_tool_skill[:, :3, :3].transpose(0, 2, 1) + T_world_tool_skill[:, None, :3, 3]  # (N, V, 3)
+    out = []
+    for o in others:
+        lo, hi = object_bounds_world(o)
+        lo2, hi2 = lo[:2] - margin_m, hi[:2] + margin_m
+        if any(P[:, 2].min() <= hi[2] + margin_m and _outline_meets_box(P[:, :2], lo2, hi2) for P in world):
             out.append(o.name)
     return tuple(out)
 
