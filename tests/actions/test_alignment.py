@@ -137,3 +137,19 @@ def test_a_free_heading_keeps_the_tool_clear_of_the_robots_base_and_turns_only_a
             T = R @ kept.T_world_obj
             h = T[:, :3, :3] @ held_now + T[:, :3, 3]
             assert np.linalg.norm(h[:, :2] - other[:2], axis=1).max() > REACH_COMFORT_M
+
+
+def test_a_free_heading_turns_the_tool_away_from_an_obstacle_in_its_way():
+    action = straight_action(single_anchor="start", length_m=0.1)
+    bar = np.array([[x, y, z] for x in (-0.05, 0.25) for y in (-0.02, 0.02) for z in (0.0, 0.04)])
+    X = np.array([-0.12, 0.0, 0.05])
+    held_now, base = np.array([0.15, 0.0, 0.0]), np.array([-0.4, 0.0, 0.0])
+    bottle = (np.array([0.1, -0.03, 0.0]), np.array([0.16, 0.03, 0.3]))  # where the bar's far end goes
+    clear = align_action(action, X, None, np.eye(4), Reach(held_now, base, bar))
+    assert "kept" in clear.notes[0]
+    moved = align_action(action, X, None, np.eye(4), Reach(held_now, base, bar, (bottle,)))
+    assert "turned" in moved.notes[0]
+    tool = np.einsum("nij,vj->nvi", moved.T_world_obj[:, :3, :3], bar) + moved.T_world_obj[:, None, :3, 3]
+    lo, hi = bottle
+    assert not np.any(np.all((tool >= lo) & (tool <= hi), axis=2))
+    assert np.allclose(moved.anchors_world[0], X)

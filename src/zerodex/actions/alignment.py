@@ -44,12 +44,15 @@ class Reach:
 
     held_point_world: (3,) the point the hand holds (the grounded grasp point), with the tool at its
     present pose; base_world: (3,) the arm's base; tool_points_obj: (V, 3) points of the tool in its
-    own frame (its hull's vertices) that must keep `BASE_KEEPOUT_M` from the base (None: not checked).
+    own frame (its hull's vertices) that must keep `BASE_KEEPOUT_M` from the base (None: not checked);
+    obstacles_world: ((3,) lowest, (3,) highest corner) boxes of the objects the tool must not run
+    into during the skill (a bottle beside the cup a kettle pours into; checked with tool_points_obj).
     """
 
     held_point_world: np.ndarray
     base_world: np.ndarray
     tool_points_obj: np.ndarray | None = None
+    obstacles_world: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,9 +156,11 @@ def _free_heading(action: AtomicAction, T_world_lev: np.ndarray, pivot_world: np
     (unchanged without one), and a note saying which heading was taken.
 
     Each of `HEADING_STEPS` headings is judged over the skill: the held point's largest horizontal
-    distance from the base (within `REACH_COMFORT_M`?) and the tool's least horizontal distance
-    from the base (beyond `BASE_KEEPOUT_M`?). The least turn from the present heading that keeps
-    both is taken; when none does, the one that misses them by the least. (Bringing the held point
+    distance from the base (within `REACH_COMFORT_M`?), the tool's least horizontal distance
+    from the base (beyond `BASE_KEEPOUT_M`?) and whether the tool meets one of the obstacles
+    (`reach.obstacles_world`). The least turn from the present heading that keeps all three is
+    taken; when none does, the one that misses them by the least (metres plus the share of poses
+    in an obstacle). (Bringing the held point
     as near the base as it goes, the earlier rule, swept a broom into the robot's base.)"""
     if reach is None:
         return T_world_lev, "the tool's present heading kept"
@@ -181,7 +186,17 @@ def _free_heading(action: AtomicAction, T_world_lev: np.ndarray, pivot_world: np
             near[i] = np.linalg.norm(rel_tool @ R.T + pivot_world[:2] - base[:2], axis=1).min()
     miss = np.maximum(far - REACH_COMFORT_M, 0.0) + np.maximum(BASE_KEEPOUT_M - near, 0.0)
     turn = np.abs((yaws + np.pi) % (2.0 * np.pi) - np.pi)
-    best = int(np.lexsort((mean, turn, np.round(miss, 6)))[0])  # least miss, then least turn, then nearest
+    # least miss, then least turn, then nearest; the obstacles checked lazily in that order
+    best = None
+    for i in np.lexsort((mean, turn, np.round(miss, 6))):
+        if miss[i] > 0.0:
+            break
+        if _obstacle_hits(reach, placed, pivot_world, yaws[i:i + 1])[0] == 0.0:
+            best = int(i)
+            break
+    if best is None:
+        miss = miss + _obstacle_hits(reach, placed, pivot_world, yaws)
+        best = int(np.lexsort((mean, turn, np.round(miss, 6)))[0])
     best_yaw = float(yaws[best])
     how = (f"the held point within {far[best]:.2f} m of the arm's base" if miss[best] == 0.0 else
            f"the heading nearest the arm's reach (the held point up to {far[best]:.2f} m from the base, the tool "
@@ -194,6 +209,42 @@ def _free_heading(action: AtomicAction, T_world_lev: np.ndarray, pivot_world: np
     turn_T[:3, 3] = pivot_world - turn_T[:3, :3] @ pivot_world
     degrees = np.degrees(best_yaw)
     return turn_T @ T_world_lev, f"the heading turned by {degrees if degrees <= 180 else degrees - 360:.0f} deg about the vertical ({how})"
+
+
+def _obstacle_hits(reach: Reach, placed: np.ndarray, pivot_world: np.ndarray, yaws: np.ndarray) -> np.ndarray:
+    """(len(yaws),) for each heading, the share of the skill's poses (every `OBSTACLE_POSE_STRIDE`th)
+    at which the tool's hull meets one of `reach.obstacles_world` (grown by `OBSTACLE_MARGIN_M`):
+    a hull vertex inside a box, or a box's corner, edge midpoint, face centre or centre inside the hull."""
+    out = np.zeros(len(yaws))
+    if not reach.obstacles_world or reach.tool_points_obj is None or len(reach.tool_points_obj) < 4:
+        return out
+    import trimesh
+
+    hull = trimesh.Trimesh(np.asarray(reach.tool_points_obj, dtype=np.float64)).convex_hull
+    normals = np.asarray(hull.face_normals)
+    offsets = np.einsum("fi,fi->f", normals, np.asarray(hull.triangles_center))
+    verts = np.asarray(hull.vertices)
+    grid = np.array([[a, b, c] for a in (0.0, 0.5, 1.0) for b in (0.0, 0.5, 1.0) for c in (0.0, 0.5, 1.0)])
+    boxes = [(np.asarray(lo) - OBSTACLE_MARGIN_M, np.asarray(hi) + OBSTACLE_MARGIN_M) for lo, hi in reach.obstacles_world]
+    box_pts = np.concatenate([lo + grid * (hi - lo) for lo, hi in boxes])  # (27 B, 3)
+    poses = placed[::OBSTACLE_POSE_STRIDE]
+    for i, yaw in enumerate(yaws):
+        c, s = np.cos(yaw), np.sin(yaw)
+        turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        R = turn @ poses[:, :3, :3]  # (P, 3, 3)
+        t = (poses[:, :3, 3] - pivot_world) @ turn.T + pivot_world  # (P, 3)
+        tool_w = verts @ R.transpose(0, 2, 1) + t[:, None, :]  # (P, V, 3)
+        hit = np.zeros(len(poses), dtype=bool)
+        for lo, hi in boxes:
+            hit |= np.any(np.all((tool_w >= lo) & (tool_w <= hi), axis=2), axis=1)
+        local = np.einsum("pji,pkj->pki", R, box_pts[None] - t[:, None, :])  # box points in the tool frame
+        hit |= np.any(np.all(local @ normals.T <= offsets, axis=2), axis=1)
+        out[i] = hit.mean()
+    return out
+
+
+OBSTACLE_POSE_STRIDE = 3
+OBSTACLE_MARGIN_M = 0.01
 
 
 def levelling_rotation(R_world_tool: np.ndarray, up_tool: np.ndarray) -> np.ndarray:

@@ -97,8 +97,12 @@ def object_trajectory(
     grasp = grounding.keypoint("GRASP")
     reach = None
     if base_world is not None and grasp is not None and grasp.point_world is not None:
+        # a skill that must not touch its surroundings keeps clear of all but its targets while it turns
+        avoid = () if action.category in CONTACT_SKILLS else tuple(
+            object_bounds_world(o) for o in others
+            if o.name not in skill_targets([X_app] + ([] if X_term is None else [X_term]), others))
         reach = Reach(np.asarray(grasp.point_world, dtype=np.float64), np.asarray(base_world, dtype=np.float64),
-                      np.asarray(obj.mesh_obj.convex_hull.vertices, dtype=np.float64))
+                      np.asarray(obj.mesh_obj.convex_hull.vertices, dtype=np.float64), avoid)
     aligned = align_action(action, X_app, X_term, obj.T_world_obj, reach)
     # the carry's height clears what lies under the tool's way to the skill and back, not the whole table
     start, skill = obj.T_world_obj, aligned.T_world_obj
