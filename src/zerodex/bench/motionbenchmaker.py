@@ -57,9 +57,11 @@ PLANNING_CLEARANCE_M = 0.002
 #: the planner is the batched RRT-Connect (`zerodex.motion.batch_rrt`) keeping the valid part of a
 #: blocked extension (measured on cage and box problems 21-26: success 1.00 at a median 167 ms of
 #: CPU, against 0.83 and 322 ms rejecting blocked extensions whole; on 4 problems of table_pick,
-#: cage, bookshelf_thin and box each (11-14), OMPL's RRTConnect 1.00 at 273 ms CPU).
+#: cage, bookshelf_thin and box each (11-14), OMPL's RRTConnect 1.00 at 273 ms CPU); 10 random
+#: shortcuts after the greedy pass (on indices 65-69 and 70-74 of each family: CPU medians 77 and
+#: 103 ms against 122 and 126 ms with 40, paths 3-5 % longer).
 MBM_SETTINGS = TransitSettings(time_limit_s=TIME_LIMIT_S, check_step_rad=0.03, range_rad=1.0, planner="batch",
-                               partial_extend=True)
+                               partial_extend=True, shortcut_tries=10)
 INDEPENDENT_STEP_RAD = 0.001
 #: Acceleration is not used by transit planning; ArmLimits needs a value.
 PANDA_ACCELERATION_RAD_S2 = 10.0
