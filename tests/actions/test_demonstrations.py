@@ -45,7 +45,13 @@ def test_scripts_put_the_anchors_where_they_say():
     sweep = sweep_demo(T, np.array([0, 0, 0.02]), np.array([0.0, 0.0, 0.0]), np.array([0.0, 0.3, 0.0]), 0.0, "test")
     assert sweep.Xe[1] - sweep.Xs[1] == pytest.approx(0.3)
     hammer = hammer_demo(T, np.array([0, 0.05, 0.015]), np.array([0.1, 0.0, 0.1]), "test")
-    assert np.allclose(hammer.Xs - hammer.Xe, [0, 0, 0.1], atol=1e-9)
+    # Xs lies 10 cm above the peg top (Xe); the face (+y) points down from the start (the roll is the
+    # carry's) and the hammer does not turn during the skill
+    assert np.allclose(hammer.Xs - hammer.Xe, 0.1 * hammer.up_tool, atol=1e-9)
+    assert np.allclose(hammer.up_tool, [0, -1, 0], atol=1e-9)
+    assert np.allclose(hammer.poses[:, :3, :3], np.eye(3), atol=1e-9)
+    # the strike's follow-through stops 2.5 cm past the peg top: never further down
+    assert (hammer.poses[:, :3, 3] @ hammer.up_tool).min() >= (hammer.Xe @ hammer.up_tool) - 0.025 - 1e-9
     wok = wok_toss_demo(T, np.array([0, 0, 0.005]), "test")
     # the toss starts in the air: Xs (the centre where the wok stands) lies the start height below it
     assert np.allclose(wok.Xs, [0, 0, 0.005 - TOSS_START_HEIGHT_M]) and np.allclose(wok.poses[-1], np.eye(4), atol=1e-9)

@@ -26,7 +26,9 @@ def test_show_gives_the_peak_speeds():
     result = runner.invoke(app, ["actions", "show", "hammer", "--json"])
     assert result.exit_code == 0, result.output
     info = json.loads(result.stdout)
-    assert info["category"] == "hammer" and 0 < info["peak_speed_m_s"] < 1.0 and 0 < info["peak_turn_rad_s"] < 3.0
+    assert info["category"] == "hammer" and 0 < info["peak_speed_m_s"] < 1.0 and info["peak_turn_rad_s"] < 1e-6
+    pour = json.loads(runner.invoke(app, ["actions", "show", "pour", "--json"]).stdout)
+    assert 0 < pour["peak_turn_rad_s"] < 3.0  # the pour tilts the kettle
 
 
 def test_record_from_an_npz_then_show_and_list(tmp_path):

@@ -20,7 +20,12 @@ DEMO_RATE_HZ = 50.0
 UP = np.array([0.0, 0.0, 1.0])
 #: Speed of the hammer's face when it reaches its strike keyframe (m/s): the peak of the strike
 #: stays under the xArm7's 1 m/s tool speed.
-STRIKE_SPEED_M_S = 0.6
+STRIKE_SPEED_M_S = 0.7
+#: The strike's planned follow-through below the peg's top (m) and its duration (s): the face
+#: decelerates from STRIKE_SPEED_M_S at the top to rest 2.5 cm lower (peak about 14 m/s^2, no
+#: overshoot of the quintic), above the board (the peg stands 4.6 to 6.5 cm out of it on hammer
+#: seeds 0 and 100-104).
+HAMMER_FOLLOW_M, HAMMER_FOLLOW_S = 0.025, 0.09
 
 
 def pour_demo(T_world_kettle: np.ndarray, tip_kettle: np.ndarray, opening_world: np.ndarray, source: str,
@@ -84,35 +89,37 @@ def sweep_demo(T_world_broom: np.ndarray, tip_broom: np.ndarray, debris_world: n
 
 def hammer_demo(T_world_hammer: np.ndarray, tip_hammer: np.ndarray, peg_top_world: np.ndarray, source: str,
                 name: str = "hammer", rate_hz: float = DEMO_RATE_HZ) -> AtomicAction:
-    """Hammer: the hammer, lying on its side as on the table, rolls 90 degrees about its handle in
-    1.4 s so that the striking face points down with the face 10 cm above the peg top, then strikes
-    twice: down in 0.2 s to 1 cm (then 2.5 cm) below the top, still moving at STRIKE_SPEED_M_S
-    there, stopped within 0.2 s, and back up to 10 cm in 0.5 s.
+    """Hammer: the striking face down, 10 cm above the peg top (the hammer rolled 90 degrees about
+    its handle from how it lies: the carry to the skill's start does the roll, re-timed), held
+    0.3 s, then two strikes: down in 0.25 s to the peg top, still moving at STRIKE_SPEED_M_S
+    there, on through HAMMER_FOLLOW_M in HAMMER_FOLLOW_S (the peg stops the head in physics; the
+    plan decelerates at about 14 m/s^2 and stays clear of the board), and back up to 10 cm in 0.5 s.
+
+    The roll is not part of the skill: a 90 degree roll at the strike's pace asks more than the
+    xArm7's 180 deg/s of joint 6, and a free carry can roll at its own pace.
 
     tip_hammer: (3,) the striking face centre in the hammer frame (face at +y). Xs: the face centre
-    above the peg at the end of the roll; Xe: the peg top (the first impact). The anchors are
-    vertical, so the yaw is the hammer's present heading; single_anchor "end": the peg top takes Xe.
+    above the peg at the start; Xe: the peg top (the first impact). The anchors are vertical, so
+    the yaw is the hammer's present heading; single_anchor "end": the peg top takes Xe.
     """
     T_rest = rigid_transform(T_world_hammer, "T_world_hammer")
     tip, top = _vec(tip_hammer), _vec(peg_top_world)
-    R_lying = T_rest[:3, :3]
-    R_strike = R_lying @ rot_x(np.radians(-90.0))
+    R_strike = T_rest[:3, :3] @ rot_x(np.radians(-90.0))
 
-    def face_at(R: np.ndarray, p: np.ndarray) -> np.ndarray:
-        return pose(R, p - R @ tip)
+    def face_at(p: np.ndarray) -> np.ndarray:
+        return pose(R_strike, p - R_strike @ tip)
 
-    start_face = top + np.array([0.0, 0.0, 0.16])
     above = top + 0.10 * UP
-    frames = [Keyframe(0.0, face_at(R_lying, start_face)), Keyframe(1.4, face_at(R_strike, above))]
-    t = 1.4
-    for depth in (0.01, 0.025):
+    frames = [Keyframe(0.0, face_at(above)), Keyframe(0.3, face_at(above))]
+    t = 0.3
+    for _ in range(2):
         frames += [
-            Keyframe(t + 0.2, face_at(R_strike, top - depth * UP), (0.0, 0.0, -STRIKE_SPEED_M_S)),
-            Keyframe(t + 0.4, face_at(R_strike, top - (depth + 0.01) * UP)),
-            Keyframe(t + 0.9, face_at(R_strike, above)),
+            Keyframe(t + 0.25, face_at(top), (0.0, 0.0, -STRIKE_SPEED_M_S)),
+            Keyframe(t + 0.25 + HAMMER_FOLLOW_S, face_at(top - HAMMER_FOLLOW_M * UP)),
+            Keyframe(t + 0.75 + HAMMER_FOLLOW_S, face_at(above)),
         ]
-        t += 0.9
-    return _action(name, "hammer", f"roll the face down over the peg and strike it twice, {STRIKE_SPEED_M_S} m/s at impact",
+        t += 0.75 + HAMMER_FOLLOW_S
+    return _action(name, "hammer", f"face down over the peg, strike it twice, {STRIKE_SPEED_M_S} m/s at impact",
                    frames, rate_hz, above, top, "hammer", source, "end")
 
 
