@@ -1,5 +1,6 @@
 import pytest
 
+from zerodex.motion.errors import MotionError
 from zerodex.motion.grasp_selection import select_grasp
 from tests.motion.helpers import planning_model, table
 from tests.motion.test_manipulation import CUP, top_grasp, transfer
@@ -24,3 +25,14 @@ def test_no_feasible_grasp_returns_every_reason(pm):
     pick = select_grasp([top_grasp("a", 1.0, -0.08), top_grasp("b", 0.5, -0.09)], pm, "cup", transfer(), 0.05)
     assert not pick.feasible and pick.plan is None and len(pick.rejected) == 2
     assert [g.label for g, _ in pick.rejected] == ["a", "b"]
+
+
+def test_a_spent_time_budget_stops_before_the_next_candidate(pm):
+    # The first candidate is always tried; with a budget far below one plan's cost the rest are not.
+    grasps = [top_grasp("a", 1.0, -0.08), top_grasp("b", 0.5, -0.09), top_grasp("top", 0.1)]
+    pick = select_grasp(grasps, pm, "cup", transfer(), 0.05, time_budget_s=1e-6)
+    assert pick.out_of_time and not pick.feasible and [g.label for g, _ in pick.rejected] == ["a"]
+    full = select_grasp(grasps, pm, "cup", transfer(), 0.05, time_budget_s=60.0)
+    assert not full.out_of_time and full.feasible and full.grasp.label == "top"
+    with pytest.raises(MotionError):
+        select_grasp(grasps, pm, "cup", transfer(), 0.05, time_budget_s=0.0)
