@@ -159,7 +159,8 @@ def test_the_motion_stage_widens_the_region_when_no_grasp_of_it_is_feasible_for_
         ok = [c for c in cands if c.label.endswith("@whole_object")]
         why = SimpleNamespace(to_json=lambda: {"reason": "collision:link5/pot", "segment": "carry", "waypoint": 0})
         rejected = tuple((c, why) for c in cands if c not in ok)
-        return SimpleNamespace(feasible=bool(ok), grasp=ok[0] if ok else None, rejected=rejected, plan=None)
+        return SimpleNamespace(feasible=bool(ok), grasp=ok[0] if ok else None, rejected=rejected, plan=None,
+                               out_of_time=False)
 
     monkeypatch.setattr(motion, "select_grasp", select)
     values = {"capture": (None, (pot,)), "grounding": grounding, "trajectory": traj,
@@ -175,3 +176,33 @@ def test_the_motion_stage_widens_the_region_when_no_grasp_of_it_is_feasible_for_
                                            regions_tried=(("affordance_region", 0, 0),))
     choice, summary = pl._motion(env, values, pl.PipelineSettings(num_validate=0))
     assert made == ["whole_object"] and choice.grasp is whole
+
+
+def test_the_motion_stage_stops_when_its_time_budget_is_spent(monkeypatch):
+    import time
+    from types import SimpleNamespace
+
+    import zerodex.motion as motion
+
+    pot, grounding, env, traj, grasp_at = _pot_case()
+    made: list[str] = []
+    monkeypatch.setattr(pl, "_generate", _fake_generation(made, {"similar_parts": [grasp_at(-0.1)], "whole_object": [grasp_at(0.0)]}))
+    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base: None)
+    budgets: list[float] = []
+
+    def slow_select(cands, *args, time_budget_s=None, **kwargs):  # every grasp fails, slowly
+        budgets.append(time_budget_s)
+        time.sleep(0.2)
+        why = SimpleNamespace(to_json=lambda: {"reason": "too_fast", "segment": "skill", "waypoint": 40})
+        return SimpleNamespace(feasible=False, grasp=None, rejected=((cands[0], why),), plan=None, out_of_time=True)
+
+    monkeypatch.setattr(motion, "select_grasp", slow_select)
+    values = {"capture": (None, (pot,)), "grounding": grounding, "trajectory": traj,
+              "grasps": pl.RegionGeneration((grasp_at(-0.11),), "template", 1, 0.0, 0.0, None)}
+    outcome = pl._motion(env, values, pl.PipelineSettings(num_validate=0, motion_budget_s=0.1))
+    # selection got what was left of the budget, ran out, and the wider regions were never generated
+    assert len(budgets) == 1 and 0 < budgets[0] <= 0.1 and made == []
+    assert outcome.failure.reason == "too_fast" and "budget ran out" in outcome.failure.detail
+    assert outcome.summary["out_of_time"] is True and outcome.summary["motion_budget_s"] == 0.1
+    with pytest.raises(ExecutionError, match="motion_budget_s"):
+        pl.PipelineSettings(motion_budget_s=0.0)

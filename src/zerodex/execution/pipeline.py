@@ -46,6 +46,10 @@ class PipelineSettings:
     num_validate      most grasps validated in physics per episode: each one motion found
                       feasible, in rank order, until one passes (0: none, the first feasible runs)
     max_candidates    grasps handed to motion selection, best first
+    motion_budget_s   wall time (s) the motion stage may spend on selection, validation and wider
+                      regions before it gives up (None: no limit): a scene in which every grasp
+                      fails late in a long skill otherwise takes minutes (hammer tuning seeds:
+                      48-85 candidates, 60-120 s); the candidate under way is finished
     seed              seeds the grasp sampler and the transit planner
     """
 
@@ -55,6 +59,7 @@ class PipelineSettings:
     region_points: str = "vertices"
     num_validate: int = 8
     max_candidates: int = 48
+    motion_budget_s: float | None = 45.0
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -66,6 +71,8 @@ class PipelineSettings:
             raise ExecutionError(f"pipeline: region_points must be dense or vertices, got {self.region_points!r}")
         if self.num_validate < 0 or self.max_candidates < 1:
             raise ExecutionError("pipeline: num_validate must be >= 0 and max_candidates >= 1")
+        if self.motion_budget_s is not None and not self.motion_budget_s > 0:
+            raise ExecutionError(f"pipeline: motion_budget_s must be positive or None, got {self.motion_budget_s}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -360,16 +367,28 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     validations: list[tuple[str, Any]] = []
     scene: list[Any] = []
     t0 = time.perf_counter()
+    budget = settings.motion_budget_s
+    out_of_time = [False]
+
+    def time_left() -> float | None:
+        return None if budget is None else budget - (time.perf_counter() - t0)
 
     def select_among(pairs: list[tuple[Any, Any]]) -> tuple[Any, Any]:
         remaining = list(pairs)
         selection = chosen = None
         while remaining:
+            left = time_left()
+            if left is not None and left <= 0:
+                out_of_time[0] = True
+                break
             selection = select_grasp([c for c, _ in remaining], model, grounding.manipulated_object, traj.T_world_obj,
                                      traj.dt_s, q_start, ManipulationSettings(), settings.seed,
                                      binding_range=traj.binding_range, riders=riders,
-                                     tool_contacts=frozenset(getattr(traj, "tool_contacts", ())))
+                                     tool_contacts=frozenset(getattr(traj, "tool_contacts", ())),
+                                     time_budget_s=left)
             rejected.extend({"grasp": g.label, **why.to_json()} for g, why in selection.rejected)
+            if selection.out_of_time:
+                out_of_time[0] = True
             if not selection.feasible:
                 break
             at = next(i for i, (c, _) in enumerate(remaining) if c is selection.grasp)
@@ -397,6 +416,9 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     selection, chosen = select_among(pairs)
     wider: list[Any] | None = None
     while chosen is None and not (settings.num_validate and len(validations) >= settings.num_validate):
+        if out_of_time[0] or (time_left() is not None and time_left() <= 0):
+            out_of_time[0] = True
+            break
         if wider is None:
             primary = grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense")
             wider = [w for w in wider_problems(primary, obj, settings.seed) if w.region_source not in before]
@@ -416,7 +438,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
                "region": None if chosen is None else region, "regions": regions, "rejected": rejected,
                "validations": [{"grasp": label, "passed": v.passed, "reason": v.reason, "failed_axis": v.failed_axis,
                                 "wall_s": v.wall_s} for label, v in validations],
-               "select_s": time.perf_counter() - t0}
+               "select_s": time.perf_counter() - t0, "motion_budget_s": budget, "out_of_time": out_of_time[0]}
     choice = GraspChoice(selection, chosen, tuple(validations))
     if chosen is None:
         reasons: dict[str, int] = {}
@@ -429,7 +451,8 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             return _Outcome(choice, summary, StageFailure("motion", "no_grasp",
                                                           f"{len(validations)} arm-feasible grasps failed validation"))
         reason = max(reasons, key=reasons.get) if reasons else "no_candidates"
-        return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} grasps rejected: {reasons}"))
+        spent = f" (the {budget:.0f} s budget ran out with candidates left)" if out_of_time[0] else ""
+        return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} grasps rejected{spent}: {reasons}"))
     return choice, summary
 
 
