@@ -2,6 +2,7 @@
 bad input as one red line with exit code 2."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -70,3 +71,28 @@ def test_record_from_sim_stages_the_pour(tmp_path):
     info = json.loads(result.stdout)
     assert info["category"] == "pour" and info["tool_category"] == "kettle" and info["single_anchor"] == "end"
     assert (tmp_path / "my_pour.toml").exists() and (tmp_path / "my_pour.npz").exists()
+
+
+def test_record_builtins_rewrites_only_what_changed(tmp_path):
+    first = runner.invoke(app, ["actions", "record-builtins", "--store", str(tmp_path), "--json"])
+    assert first.exit_code == 0, first.output
+    rows = json.loads(first.stdout)["actions"]
+    assert {r["name"] for r in rows} == {"pour", "sweep", "hammer", "wok_toss"} and all(r["written"] for r in rows)
+    stamps = {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir()}
+    again = json.loads(runner.invoke(app, ["actions", "record-builtins", "--store", str(tmp_path), "--json"]).stdout)
+    assert not any(r["written"] for r in again["actions"])
+    assert {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir()} == stamps  # nothing touched
+
+
+def test_same_action_ignores_float_noise_but_not_a_changed_pose():
+    from zerodex.actions import ActionStore
+    from zerodex.cli.actions import same_action
+
+    hammer = ActionStore.builtin().get("hammer")
+    jitter = hammer.poses.copy()
+    jitter[:, :3, 3] += 1e-8  # 10 nm: what re-running a script on a settled scene gives
+    noisy = replace(hammer, poses=jitter)
+    moved = hammer.poses.copy()
+    moved[10, 2, 3] += 1e-4  # 0.1 mm
+    assert same_action(hammer, noisy) and not same_action(hammer, replace(hammer, poses=moved))
+    assert not same_action(hammer, replace(hammer, description="another strike"))

@@ -10,6 +10,7 @@ keyframe script of `zerodex.actions.demonstrations`.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import typer
@@ -134,7 +135,11 @@ def record_builtins_cmd(
     try:
         for name, (scenario, seed) in BUILTIN_SOURCES.items():
             action = action_from_sim(scenario, seed, name, name)
-            made.append({**action.summary(), **peak_speeds(action.poses, action.dt_s), "file": str(st.add(action, overwrite=True))})
+            old = st.get(name) if name in st.names() else None
+            unchanged = old is not None and same_action(old, action)
+            path = st.where(name) if unchanged else st.add(action, overwrite=True)
+            made.append({**action.summary(), **peak_speeds(action.poses, action.dt_s), "file": str(path),
+                         "written": not unchanged})
     except ZeroDexError as exc:
         fail(str(exc))
     if json_out:
@@ -142,11 +147,27 @@ def record_builtins_cmd(
         return
     for m in made:
         console.print(f"{m['name']}: {m['n_samples']} samples, {m['duration_s']:.2f} s, peak {m['peak_speed_m_s']:.2f} m/s, "
-                      f"{m['peak_turn_rad_s']:.2f} rad/s, from {m['source']}")
+                      f"{m['peak_turn_rad_s']:.2f} rad/s, from {m['source']}"
+                      + ("" if m["written"] else " (unchanged: not rewritten)"))
     console.print(str(st.folders[0]))
 
 
 # ------------------------------------------------------------------------------------ helpers
+#: Poses and anchors that differ by less than this (m, or unitless for rotations) are the same
+#: recording: re-running a script on the settled scene gives differences of up to 0.1 um (the
+#: sweep's, measured), far below anything a skill can feel.
+SAME_ACTION_TOLERANCE = 1e-6
+
+
+def same_action(a: Any, b: Any, tol: float = SAME_ACTION_TOLERANCE) -> bool:
+    """True when two actions are the same recording up to float noise: same name, category,
+    description, tool, source, rate, anchor rule, sample count, and poses, anchors and up within `tol`."""
+    fields = ("name", "category", "description", "tool_category", "source", "rate_hz", "single_anchor")
+    if any(getattr(a, f) != getattr(b, f) for f in fields) or a.poses.shape != b.poses.shape:
+        return False
+    return all(np.allclose(getattr(a, f), getattr(b, f), rtol=0.0, atol=tol) for f in ("poses", "Xs", "Xe", "up_tool"))
+
+
 def peak_speeds(poses: np.ndarray, dt_s: float) -> dict[str, float]:
     """Peak linear speed (m/s) of the tool frame's origin and peak turning rate (rad/s), by finite differences."""
     p = poses[:, :3, 3]
