@@ -370,6 +370,15 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     budget = settings.motion_budget_s
     out_of_time = [False]
 
+    made: list[Any] = []
+
+    def primary() -> Any:
+        """The grounded region's grasp problem (as the grasp stage made it), once: its object is
+        the validation scene's, its region what `wider_problems` widens."""
+        if not made:
+            made.append(grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense"))
+        return made[0]
+
     def time_left() -> float | None:
         return None if budget is None else budget - (time.perf_counter() - t0)
 
@@ -396,7 +405,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             if settings.num_validate == 0:
                 return selection, grasp
             if not scene:
-                scene.append(grasp_scene(grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense")))
+                scene.append(grasp_scene(primary()))
             outcome = validate_grasp(scene[0], grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad)
             validations.append((selection.grasp.label, outcome))
             if outcome.passed:
@@ -420,8 +429,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             out_of_time[0] = True
             break
         if wider is None:
-            primary = grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense")
-            wider = [w for w in wider_problems(primary, obj, settings.seed) if w.region_source not in before]
+            wider = [w for w in wider_problems(primary(), obj, settings.seed) if w.region_source not in before]
         if not wider:
             break
         problem = wider.pop(0)

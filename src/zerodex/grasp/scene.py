@@ -23,13 +23,11 @@ import trimesh
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.hand_model import FINGER_NAMES, HandModel, joint_angles_12
 from zerodex.grasp.support import SupportPlane
-from zerodex.robot import HAND_DOF_NAMES, HAND_JOINTS, driver_joint, hand_description
+from zerodex.robot import DISTAL_BODY_SUFFIX, HAND_DOF_NAMES, HAND_JOINTS, driver_joint, hand_description
 from zerodex.robot.hand_drive import COUPLING_SOLREF, HAND_GAINS, HAND_JOINT_ARMATURE, HAND_JOINT_DAMPING
 from zerodex.robot.mjcf import COUPLING_PREFIX, HAND_ROOT_BODY
 
 OBJECT_BODY = "object"
-DISTAL_SUFFIX = "_distal"
-"""Hand bodies whose name ends so are the distal phalanges (the fingertips that may touch a support)."""
 GRAVITY_M_S2 = 9.81
 HULL_VERTICES = 96
 """Vertices kept of each hand link's convex hull (robosuite's hulls have 700-1200; collision time
@@ -185,7 +183,7 @@ class GraspScene:
         self._fromto = np.zeros(6)
         self._quat = np.zeros(4)
         self._hand_hull_geoms = np.array([g for g in hand_geoms if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH])
-        distal = {b for b in range(m.nbody) if m.body(b).name.endswith(DISTAL_SUFFIX)}
+        distal = {b for b in range(m.nbody) if m.body(b).name.endswith(DISTAL_BODY_SUFFIX)}
         self._hull_is_tip = np.array([int(m.geom_bodyid[g]) in distal for g in self._hand_hull_geoms], dtype=bool)
         self._hand_hull_vertices = [
             m.mesh_vert[m.mesh_vertadr[m.geom_dataid[g]]:m.mesh_vertadr[m.geom_dataid[g]] + m.mesh_vertnum[m.geom_dataid[g]]].copy()

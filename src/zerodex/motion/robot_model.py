@@ -44,6 +44,7 @@ from zerodex.motion.errors import MotionError
 from zerodex.robot import (
     ARM_JOINT_NAMES,
     BASE_BODY,
+    DISTAL_BODY_SUFFIX,
     HAND_JOINTS,
     HAND_PREFIX,
     HOME_QPOS_ARM,
@@ -79,8 +80,6 @@ TIP_CONTACT_DEPTH_M = 0.002
 """How deep (m) a fingertip (distal phalanx) may sink into a support under a mode with `tip_contact`:
 a fingertip resting on the table top beside a low object, with the grasp generator's 1.5 mm
 (`grasp.support.DEFAULT_TIP_DEPTH_M`) and half a millimetre of play."""
-DISTAL_SUFFIX = "_distal"
-"""Hand bodies whose name ends so are the distal phalanges (the fingertips)."""
 ROBOT_PREFIX = "robot/"
 FIRST_LINK_BODY = "link1"
 FLANGE_BODY = "link7"
@@ -274,7 +273,7 @@ class PlanningModel:
         # The hand with the flange it is bolted to (link7 moves with the palm, rigidly).
         flange = _id(m, mujoco.mjtObj.mjOBJ_BODY, ROBOT_PREFIX + FLANGE_BODY)
         self.hand_body_ids = frozenset(_subtree(m, hand_root)) | {flange}
-        self.distal_body_ids = frozenset(b for b in self.hand_body_ids if m.body(b).name.endswith(DISTAL_SUFFIX))
+        self.distal_body_ids = frozenset(b for b in self.hand_body_ids if m.body(b).name.endswith(DISTAL_BODY_SUFFIX))
         self.robot_geom_ids = np.array(
             [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in self.robot_body_ids and m.geom_contype[g]]
         )

@@ -10,6 +10,7 @@ from zerodex.robot.arm import (
 from zerodex.robot.assets import RobotAssets, find_robosuite_dir, robot_assets
 from zerodex.robot.errors import RobotError
 from zerodex.robot.hand import (
+    DISTAL_BODY_SUFFIX,
     HAND_DOF_NAMES,
     HAND_JOINTS,
     HandJoint,
@@ -32,6 +33,7 @@ __all__ = [
     "ARM_JOINT_NAMES",
     "ARM_TORQUE_LIMIT_NM",
     "BASE_BODY",
+    "DISTAL_BODY_SUFFIX",
     "FINGERTIP_SITES",
     "FLANGE_SITE",
     "HAND_DOF_NAMES",

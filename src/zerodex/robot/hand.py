@@ -45,6 +45,9 @@ HAND_THUMB_LINK_MASS_KG = 0.02
 """Masses of the hand's links: 0.35 + 8 x 0.015 + 4 x 0.02 = 0.55 kg, the real RH56's weight
 (robosuite gives each finger link 0.1 kg plus its visual mesh's volume at water density,
 1.8 kg in all)."""
+DISTAL_BODY_SUFFIX = "_distal"
+"""The hand's bodies whose name ends so are its distal phalanges, the fingertips
+(`r_index_distal`, ..., `r_thumb_distal`)."""
 
 
 @dataclass(frozen=True)
