@@ -171,7 +171,6 @@ def close_with_lift(scene: GraspScene, T_obj_palm: np.ndarray, q_pregrasp_rad: n
     the thumb counting first; the lower palm on ties), or None when even the pregrasp breaks the support's rule."""
     T0 = np.asarray(T_obj_palm, dtype=np.float64)
     up = support.normal_obj
-    allowed = support.tip_depth_m if support.tip_depth_m is not None else -support.clearance_m
     best: tuple[tuple[int, int], LiftedClosing] | None = None
     h = 0.0
     for _ in range(lift.iterations):
@@ -186,7 +185,7 @@ def close_with_lift(scene: GraspScene, T_obj_palm: np.ndarray, q_pregrasp_rad: n
             best = (key, LiftedClosing(T, closed, h))
         if key[0] and key[1] >= min_fingers or not closed.blocked:
             break
-        need = _lift_needed(scene, T, closed, support, allowed)
+        need = _lift_needed(scene, T, closed, support)
         if need is None:
             break
         h += max(need + lift.margin_m, lift.min_step_m)
@@ -195,8 +194,8 @@ def close_with_lift(scene: GraspScene, T_obj_palm: np.ndarray, q_pregrasp_rad: n
     return best[1]
 
 
-def _lift_needed(scene: GraspScene, T_obj_palm: np.ndarray, closed: ClosingResult, support: SupportPlane,
-                 allowed_m: float) -> float | None:
+def _lift_needed(scene: GraspScene, T_obj_palm: np.ndarray, closed: ClosingResult,
+                 support: SupportPlane) -> float | None:
     """The most any blocked finger lacks (m) to reach the object: each is closed on past the support
     (the others as they are) until it touches the object; how far its links then sink below the
     support's allowed depth. None when no blocked finger reaches the object even fully closed."""
@@ -216,9 +215,7 @@ def _lift_needed(scene: GraspScene, T_obj_palm: np.ndarray, closed: ClosingResul
                 break
         if not found:
             continue
-        rest, tips = scene.lowest_heights_m(support)
-        lack = max(support.clearance_m - rest, -allowed_m - tips) if support.tip_depth_m is not None \
-            else support.clearance_m - min(rest, tips)
+        lack = support.shortfall_m(*scene.lowest_heights_m(support))
         worst = lack if worst is None else max(worst, lack)
     return worst
 

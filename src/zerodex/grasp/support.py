@@ -83,13 +83,18 @@ class SupportPlane:
     def tips_may_touch(self) -> bool:
         return self.tip_depth_m is not None
 
-    def clears_hand(self, lowest_rest_m: float, lowest_tip_m: float) -> bool:
-        """Whether a hand keeps to the plane's rule: its lowest non-distal point `lowest_rest_m` and its
-        lowest fingertip point `lowest_tip_m` above the plane (m). Strict (no `tip_depth_m`): both keep
-        the clearance. Tip contact: the rest keeps the clearance, the tips stay above -tip_depth_m."""
+    def shortfall_m(self, lowest_rest_m: float, lowest_tip_m: float) -> float:
+        """How far (m) a hand falls short of the plane's rule (0 or less: it keeps it), given its
+        lowest non-distal point `lowest_rest_m` and its lowest fingertip point `lowest_tip_m` above
+        the plane. Strict (no `tip_depth_m`): both keep the clearance. Tip contact: the rest keeps
+        the clearance, the tips stay above -tip_depth_m."""
         if self.tip_depth_m is None:
-            return self.clears(min(lowest_rest_m, lowest_tip_m))
-        return bool(lowest_rest_m >= self.clearance_m and lowest_tip_m >= -self.tip_depth_m)
+            return self.clearance_m - min(lowest_rest_m, lowest_tip_m)
+        return max(self.clearance_m - lowest_rest_m, -self.tip_depth_m - lowest_tip_m)
+
+    def clears_hand(self, lowest_rest_m: float, lowest_tip_m: float) -> bool:
+        """Whether a hand keeps to the plane's rule (`shortfall_m` <= 0)."""
+        return bool(self.shortfall_m(lowest_rest_m, lowest_tip_m) <= 0.0)
 
     def with_tip_contact(self, tip_depth_m: float = DEFAULT_TIP_DEPTH_M) -> "SupportPlane":
         """The same plane and clearance, the fingertips allowed to touch it (`tip_depth_m` deep at most)."""
