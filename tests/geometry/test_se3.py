@@ -245,3 +245,15 @@ def test_nearest_rotation_projects_a_noisy_rotation_back():
     se3.rotation_matrix(out)
     assert np.abs(out - R).max() < 1e-3
     assert np.linalg.det(se3.nearest_rotation(np.diag([1.0, 1.0, -1.0]))) > 0
+
+
+def test_rotation_angle_between_poses_is_the_relative_turn():
+    from zerodex.geometry.se3 import rotation_angle_rad
+
+    T_a = np.eye(4)
+    T_a[:3, :3] = quat_wxyz_to_matrix(np.array([np.cos(0.2), np.sin(0.2), 0.0, 0.0]))  # 0.4 rad about x
+    T_b = T_a.copy()
+    T_b[:3, :3] = T_a[:3, :3] @ quat_wxyz_to_matrix(np.array([np.cos(0.75), 0.0, 0.0, np.sin(0.75)]))  # then 1.5 rad
+    assert rotation_angle_rad(T_a, T_b) == pytest.approx(1.5, abs=1e-9)
+    assert rotation_angle_rad(T_b, T_a) == pytest.approx(1.5, abs=1e-9)
+    assert rotation_angle_rad(T_a, T_a) == pytest.approx(0.0, abs=1e-7)

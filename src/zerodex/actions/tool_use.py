@@ -15,7 +15,7 @@ from zerodex.actions.alignment import AlignedAction, Reach, align_action
 from zerodex.actions.errors import ActionError
 from zerodex.actions.trajectory import ObjectTrajectory
 from zerodex.actions.transfer import LIFT_CLEARANCE_M, TRANSFER_SPEED_M_S
-from zerodex.geometry.se3 import interpolate
+from zerodex.geometry.se3 import interpolate, rotation_angle_rad
 from zerodex.known_objects import KnownObject
 
 #: Turning rate of the free phases (rad/s): the orientation change is spread over enough samples.
@@ -112,10 +112,10 @@ def _approach(T_from: np.ndarray, T_to: np.ndarray, tool: KnownObject, top_z: fl
     """Samples after `T_from` up to and including `T_to`: up, across turning, down (or directly
     when the two poses are near, or straight up / down when one lies above the other)."""
     dist = float(np.linalg.norm(T_to[:3, 3] - T_from[:3, 3]))
-    if dist < NEAR_M and _angle(T_from, T_to) < NEAR_RAD:
-        return [(names[1], _segment(T_from, T_to, dt, speed, turn))] if dist > 0 or _angle(T_from, T_to) > 0 else []
+    if dist < NEAR_M and rotation_angle_rad(T_from, T_to) < NEAR_RAD:
+        return [(names[1], _segment(T_from, T_to, dt, speed, turn))] if dist > 0 or rotation_angle_rad(T_from, T_to) > 0 else []
     xy = float(np.linalg.norm(T_to[:2, 3] - T_from[:2, 3]))
-    if xy < STRAIGHT_XY_M and _angle(T_from, T_to) < STRAIGHT_RAD:
+    if xy < STRAIGHT_XY_M and rotation_angle_rad(T_from, T_to) < STRAIGHT_RAD:
         name = names[0] if T_to[2, 3] >= T_from[2, 3] else names[2]
         return [(name, _segment(T_from, T_to, dt, speed, turn))]
     mesh = tool.mesh_obj
@@ -136,16 +136,13 @@ def _approach(T_from: np.ndarray, T_to: np.ndarray, tool: KnownObject, top_z: fl
 def _segment(A: np.ndarray, B: np.ndarray, dt: float, speed: float, turn: float) -> np.ndarray:
     """Poses from A (excluded) to B (included), spaced by at most speed*dt and turn*dt."""
     dist = float(np.linalg.norm(B[:3, 3] - A[:3, 3]))
-    ang = _angle(A, B)
+    ang = rotation_angle_rad(A, B)
     if dist < 1e-12 and ang < 1e-12:
         return np.zeros((0, 4, 4))
     n = max(1, int(math.ceil(dist / (speed * dt))), int(math.ceil(ang / (turn * dt))))
     return interpolate(A, B, np.arange(1, n + 1) / n)
 
 
-def _angle(A: np.ndarray, B: np.ndarray) -> float:
-    R = A[:3, :3].T @ B[:3, :3]
-    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
 
 
 def _below_origin(mesh, T: np.ndarray) -> float:

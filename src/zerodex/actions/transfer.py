@@ -11,7 +11,7 @@ import numpy as np
 
 from zerodex.actions.errors import ActionError
 from zerodex.actions.trajectory import TRANSFER, ObjectTrajectory
-from zerodex.geometry.se3 import interpolate
+from zerodex.geometry.se3 import interpolate, rotation_angle_rad
 from zerodex.known_objects import KnownObject
 
 #: Carry speed of the transfer (m/s) and its sample period (s).
@@ -87,7 +87,7 @@ def obstacles_under_path(obj: KnownObject, T_from_world: np.ndarray, T_to_world:
     (the convex hull of its mesh seen from above) at some pose of the way."""
     hull = np.asarray(obj.mesh_obj.convex_hull.vertices, dtype=np.float64)
     A, B = np.asarray(T_from_world, dtype=np.float64), np.asarray(T_to_world, dtype=np.float64)
-    turn = float(np.arccos(np.clip((np.trace(A[:3, :3].T @ B[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)))
+    turn = rotation_angle_rad(A, B)
     steps = max(2, int(math.ceil(np.linalg.norm(B[:2, 3] - A[:2, 3]) / 0.01)) + 1, int(math.ceil(turn / 0.05)) + 1)
     poses = interpolate(A, B, np.linspace(0.0, 1.0, steps))
     outlines = hull @ poses[:, :3, :3].transpose(0, 2, 1)[:, :, :2] + poses[:, None, :2, 3]  # (steps, V, 2)

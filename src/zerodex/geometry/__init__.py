@@ -20,6 +20,7 @@ from zerodex.geometry.se3 import (
     invert,
     matrix_to_quat_wxyz,
     quat_wxyz_to_matrix,
+    rotation_angle_rad,
     slerp_wxyz,
     transform_points,
 )
@@ -55,6 +56,7 @@ __all__ = [
     "ray_candidates",
     "robust_lift",
     "robust_lift_batch",
+    "rotation_angle_rad",
     "slerp_wxyz",
     "transform_points",
     "triangulate",

@@ -216,6 +216,12 @@ def slerp_wxyz(q0_wxyz: np.ndarray, q1_wxyz: np.ndarray, alpha: float | np.ndarr
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
+def rotation_angle_rad(T_a: np.ndarray, T_b: np.ndarray) -> float:
+    """The angle (rad, 0..pi) of the rotation between two poses' (or rotations') orientations."""
+    R = np.asarray(T_a, dtype=np.float64)[:3, :3].T @ np.asarray(T_b, dtype=np.float64)[:3, :3]
+    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+
+
 def interpolate(T0: np.ndarray, T1: np.ndarray, alpha: float | np.ndarray) -> np.ndarray:
     """Interpolate two poses: slerp on rotation, linear on translation.
 
