@@ -15,7 +15,7 @@ from zerodex.actions.errors import ActionNotFoundError
 from zerodex.actions.store import ActionStore
 from zerodex.actions.tool_use import tool_use_trajectory
 from zerodex.actions.trajectory import NoTrajectory, ObjectTrajectory
-from zerodex.actions.transfer import (TRANSFER_DT_S, TRANSFER_SPEED_M_S, _outline_meets_box, object_bounds_world,
+from zerodex.actions.transfer import (TRANSFER_DT_S, TRANSFER_SPEED_M_S, object_bounds_world, outline_meets_box,
                                      obstacles_under_path, transfer_trajectory)
 from zerodex.grounding.grounder import GroundingResult
 from zerodex.known_objects import KnownObject
@@ -143,7 +143,7 @@ def swept_objects(tool: KnownObject, T_world_tool_skill: np.ndarray, others: Seq
     for o in others:
         lo, hi = object_bounds_world(o)
         lo2, hi2 = lo[:2] - margin_m, hi[:2] + margin_m
-        if any(P[:, 2].min() <= hi[2] + margin_m and _outline_meets_box(P[:, :2], lo2, hi2) for P in world):
+        if any(P[:, 2].min() <= hi[2] + margin_m and outline_meets_box(P[:, :2], lo2, hi2) for P in world):
             out.append(o.name)
     return tuple(out)
 

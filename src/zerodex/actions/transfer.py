@@ -95,12 +95,12 @@ def obstacles_under_path(obj: KnownObject, T_from_world: np.ndarray, T_to_world:
     for o in others:
         lo, hi = object_bounds_world(o)
         lo2, hi2 = lo[:2] - margin_m, hi[:2] + margin_m
-        if any(_outline_meets_box(P, lo2, hi2) for P in outlines):
+        if any(outline_meets_box(P, lo2, hi2) for P in outlines):
             out.append(o)
     return out
 
 
-def _outline_meets_box(points_xy: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+def outline_meets_box(points_xy: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
     """Whether the convex hull of the (V, 2) points meets the axis-aligned box [lo, hi] (separating
     axes: the box's two and the hull's edge normals)."""
     if np.any(points_xy.max(axis=0) < lo) or np.any(points_xy.min(axis=0) > hi):

@@ -123,24 +123,13 @@ def track_palm_poses(
     start_at: tuple[np.ndarray, float, float] | None = None
     if early_rejection and n > 2:
         for k in sorted({0, n // 2, n - 1}):
-            q, pos_err, rot_err = solver.cold_solve(targets[k], q_seed, tolerances)
-            failure = _waypoint_failure(model, solver, targets[k], q_seed, q, pos_err, rot_err, k, mode, tolerances)
-            if failure is not None and failure.kind == "collision":
-                # one arm configuration collides; the arm's other solutions for the pose may not
-                other = _collision_free_solution(model, solver, targets[k], q_seed, mode, tolerances)
-                if other is not None:
-                    failure, (q, pos_err, rot_err) = None, other
+            solved, failure = _cold_solve_free(model, solver, targets[k], q_seed, k, mode, tolerances)
             if failure is not None:
                 return failure
             if k == 0:
-                start_at = (q, pos_err, rot_err)  # the chain starts where the check ended
+                start_at = solved  # the chain starts where the check ended
     elif n >= 1:
-        q, pos_err, rot_err = solver.cold_solve(targets[0], q_seed, tolerances)
-        failure = _waypoint_failure(model, solver, targets[0], q_seed, q, pos_err, rot_err, 0, mode, tolerances)
-        if failure is not None and failure.kind == "collision":
-            other = _collision_free_solution(model, solver, targets[0], q_seed, mode, tolerances)
-            q, pos_err, rot_err = other if other is not None else (q, pos_err, rot_err)
-        start_at = (q, pos_err, rot_err)
+        start_at, _ = _cold_solve_free(model, solver, targets[0], q_seed, 0, mode, tolerances)
 
     first = _chain(model, solver, targets, dt_s, q_seed, start_at, mode, tolerances, bind_lo, bind_hi)
     if not isinstance(first, Infeasible) or first.waypoint in (None, 0) or first.kind not in BRANCH_RETRY_REASONS:
@@ -160,6 +149,20 @@ def track_palm_poses(
             solver.branch_retries_used += 1
             return again
     return first
+
+
+def _cold_solve_free(model: PlanningModel, solver: "_Solver", T_target: np.ndarray, q_seed: np.ndarray, k: int,
+                     mode: CollisionMode, tol: TrackingTolerances) -> tuple[tuple[np.ndarray, float, float], Infeasible | None]:
+    """Cold-solve waypoint `k`: (q, position error, orientation error) and its failure (None when
+    reached). A solution that collides is replaced by a collision-free one of the arm's other
+    solutions for the pose when there is one (`_collision_free_solution`)."""
+    q, pos_err, rot_err = solver.cold_solve(T_target, q_seed, tol)
+    failure = _waypoint_failure(model, solver, T_target, q_seed, q, pos_err, rot_err, k, mode, tol)
+    if failure is not None and failure.kind == "collision":
+        other = _collision_free_solution(model, solver, T_target, q_seed, mode, tol)
+        if other is not None:
+            return other, None
+    return (q, pos_err, rot_err), failure
 
 
 def _collision_free_solution(model: PlanningModel, solver: "_Solver", T_target: np.ndarray, q_seed: np.ndarray,
