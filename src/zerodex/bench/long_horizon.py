@@ -124,13 +124,35 @@ def aggregate(results: list[EpisodeResult]) -> list[dict[str, Any]]:
 
 
 def run_long_horizon_bench(scenarios: tuple[str, ...], seeds: tuple[int, ...], perturb: bool, out: Path,
-                           profile: str = "long_horizon", progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """Every scenario x seed, sequentially (each episode is minutes of physics and planning)."""
-    results = []
-    total = len(scenarios) * len(seeds)
-    for scenario in scenarios:
-        for seed in seeds:
-            results.append(run_episode(scenario, seed, perturb, out / f"{scenario}_{seed}{'_perturb' if perturb else ''}", profile))
+                           profile: str = "long_horizon", progress: Callable[[int, int], None] | None = None,
+                           workers: int = 1) -> dict[str, Any]:
+    """Every scenario x seed (each episode is minutes of physics and planning): in this process with
+    `workers` 1, else in that many spawned processes, one episode each at a time; the episodes come
+    back in scenario and seed order either way."""
+    if workers < 1:
+        raise ValueError(f"long-horizon bench: workers must be at least 1, got {workers}")
+    jobs = [(scenario, seed) for scenario in scenarios for seed in seeds]
+    total = len(jobs)
+
+    def run_dir(scenario: str, seed: int) -> Path:
+        return out / f"{scenario}_{seed}{'_perturb' if perturb else ''}"
+
+    done: dict[tuple[str, int], EpisodeResult] = {}
+    if workers == 1:
+        for scenario, seed in jobs:
+            done[(scenario, seed)] = run_episode(scenario, seed, perturb, run_dir(scenario, seed), profile)
             if progress is not None:
-                progress(len(results), total)
+                progress(len(done), total)
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+            futures = {pool.submit(run_episode, scenario, seed, perturb, run_dir(scenario, seed), profile): (scenario, seed)
+                       for scenario, seed in jobs}
+            for future in as_completed(futures):
+                done[futures[future]] = future.result()
+                if progress is not None:
+                    progress(len(done), total)
+    results = [done[job] for job in jobs]
     return {"vlm": f"simulated VLM sim:{profile}", "results": aggregate(results), "episodes": [r.to_json() for r in results]}

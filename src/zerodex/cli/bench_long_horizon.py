@@ -16,6 +16,7 @@ def long_horizon(
     scenarios: str = typer.Option("", "--scenarios", help="Comma-separated long scenarios (default: all)."),
     profile: str = typer.Option("long_horizon", "--profile", help="Simulated-VLM profile."),
     out: str = typer.Option(None, "--out", help="Run directory (default runs/bench_long_horizon)."),
+    workers: int = typer.Option(1, "--workers", min=1, help="Episodes run at once, each in its own process."),
 ) -> None:
     """Per scenario: per-step success, end to end, retries, replans, the decisions against the truth (simulated VLM)."""
     from pathlib import Path
@@ -36,7 +37,8 @@ def long_horizon(
     with Progress(console=err_console, transient=True) as bar:
         task = bar.add_task("long-horizon episodes", total=len(names) * len(seeds))
         doc = run_long_horizon_bench(names, seeds, perturb, root, profile,
-                                     progress=lambda done, total: bar.update(task, completed=done, total=total))
+                                     progress=lambda done, total: bar.update(task, completed=done, total=total),
+                                     workers=workers)
     machine = machine_info()
     if json_out:
         print_json({"machine": machine, "vlm": doc["vlm"], "results": doc["results"]})
