@@ -133,3 +133,40 @@ def test_the_protocol_gate_outranks_every_other_term():
     assert sum(meets.values()) > sum(no_thumb.values()) + 2 * 2 * 1.5  # more than the arm prior's swing
     # a link 1.2 cm deep fails the protocol's penetration rule: no gate
     assert _score_terms(["thumb", "index", "middle"], 0.0, few, 0.012, np.zeros(3), 0.05)["gate"] == 0.0
+
+
+def _loop_handle_pieces():
+    """A pot-like loop handle as three convex pieces, beside a box body: two arms along x and an
+    outer bar along y (radius 0.01 m, 0.09 m long) at x = 0.16."""
+    body = trimesh.creation.box(extents=[0.2, 0.2, 0.1])
+    arms = []
+    for y in (-0.04, 0.04):
+        arm = trimesh.creation.cylinder(radius=0.01, height=0.06, sections=24)
+        arm.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+        arm.apply_translation([0.13, y, 0.03])
+        arms.append(arm)
+    bar = trimesh.creation.cylinder(radius=0.01, height=0.09, sections=24)
+    bar.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+    bar.apply_translation([0.16, 0.0, 0.03])
+    return (body, arms[0], bar, arms[1])
+
+
+def test_handle_piece_finds_the_bar_of_a_loop_handle_that_fits_no_single_cylinder():
+    from zerodex.grasp.template import handle_piece
+
+    pieces = _loop_handle_pieces()
+    loop = trimesh.util.concatenate(pieces[1:])
+    p, fi = trimesh.sample.sample_surface(loop, 600, seed=3)
+    n = loop.face_normals[fi]
+    outer = p[:, 0] > 0.115  # the region: the loop's visible outside, not its inner faces on the body
+    whole = fit_cylinder(p[outer], n[outer])
+    piece = handle_piece(pieces, p[outer], n[outer])
+    assert piece is not None and piece.index == 2
+    assert abs(piece.fit.axis_obj @ np.array([0.0, 1.0, 0.0])) > 0.999
+    assert piece.fit.radius_m == pytest.approx(0.01, abs=1e-3)
+    assert piece.fit.handle_like and piece.fit.radius_m <= THIN_HANDLE_RADIUS_M
+    assert piece.mask.sum() < outer.sum()  # only the bar's points
+    assert not (whole.handle_like and abs(whole.radius_m - 0.01) < 2e-3)  # the loop as one cylinder is not the bar
+    # a region on a single body piece (no handle under it) gives none
+    top = trimesh.sample.sample_surface(pieces[0], 300, seed=4)
+    assert handle_piece(pieces, top[0], pieces[0].face_normals[top[1]]) is None

@@ -108,6 +108,65 @@ def fit_cylinder(points_obj: np.ndarray, normals_obj: np.ndarray | None = None) 
     return CylinderFit(axis, centre, radius, extent, residual, coverage, quality, quality >= HANDLE_QUALITY)
 
 
+#: A convex piece is a handle candidate when it holds at least this many region points and this
+#: fraction of them (`handle_piece`).
+PIECE_MIN_POINTS = 10
+PIECE_MIN_FRACTION = 0.15
+#: Surface samples of a piece's hull for its cylinder fit, and the |normal . axis| above which a
+#: sample counts as an end cap (left out of the second fit).
+PIECE_SAMPLES = 400
+CAP_NORMAL_DOT = 0.5
+#: A handle-like region whose cylinder is this many times wider than the handle-like piece under it
+#: is an assembly of bars (a loop), not one handle: the piece is wrapped.
+PIECE_RADIUS_RATIO = 1.5
+
+
+@dataclass(frozen=True)
+class HandlePiece:
+    """A handle-like convex piece of the object under the region (`handle_piece`): which piece,
+    the cylinder fitted to its hull's side surface, and which region points lie on it."""
+
+    index: int
+    fit: CylinderFit
+    mask: np.ndarray
+
+
+def handle_piece(hulls_obj: tuple, points_obj: np.ndarray, normals_obj: np.ndarray | None = None,
+                 seed: int = 0) -> HandlePiece | None:
+    """The handle-like convex piece under a region that as a whole is no cylinder (a pot's loop
+    handle: two arms and a bar; a kettle's handle: a grip and two arms), or None.
+
+    Each region point goes to the hull whose surface is nearest; every hull holding at least
+    `PIECE_MIN_POINTS` points and `PIECE_MIN_FRACTION` of them is fitted (`fit_cylinder` on
+    `PIECE_SAMPLES` area-weighted samples of the hull's surface, then again without the end caps);
+    of the handle-like fits, the piece with the most region points wins. The fit uses the piece's
+    whole known surface, not only the region points on it, so a region that covers one side of a
+    bar still finds the bar's axis and radius."""
+    import trimesh
+
+    p = _points(points_obj, "region points")
+    if len(hulls_obj) < 2 or len(p) < PIECE_MIN_POINTS:
+        return None
+    distance = np.stack([np.abs(trimesh.proximity.signed_distance(h, p)) for h in hulls_obj], axis=1)
+    owner = distance.argmin(axis=1)
+    counts = np.bincount(owner, minlength=len(hulls_obj))
+    best: HandlePiece | None = None
+    for k in np.argsort(-counts):
+        if counts[k] < max(PIECE_MIN_POINTS, PIECE_MIN_FRACTION * len(p)):
+            break
+        hull = hulls_obj[k]
+        samples, face = trimesh.sample.sample_surface(hull, PIECE_SAMPLES, seed=seed)
+        normals = np.asarray(hull.face_normals[face])
+        fit = fit_cylinder(np.asarray(samples), normals)
+        side = np.abs(normals @ fit.axis_obj) < CAP_NORMAL_DOT
+        if side.sum() >= 6:
+            fit = fit_cylinder(np.asarray(samples)[side], normals[side])
+        if fit.handle_like:
+            best = HandlePiece(int(k), fit, owner == k)
+            break
+    return best
+
+
 @dataclass(frozen=True)
 class TemplateSettings:
     """The template's sampling grid and budget.
@@ -206,7 +265,7 @@ def template_poses(fit: CylinderFit, points_obj: np.ndarray, normals_obj: np.nda
 def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_obj: np.ndarray | None = None,
                            settings: TemplateSettings = TemplateSettings(),
                            pose_filter: Callable[[np.ndarray], bool] | None = None,
-                           support: SupportPlane | None = None) -> TemplateResult:
+                           support: SupportPlane | None = None, pieces: bool = True) -> TemplateResult:
     """Template grasps of `scene`'s object on the region (object frame), best first.
 
     Score of a closed candidate (`_score`): 2 when the thumb touches, plus the number of other fingers
@@ -226,9 +285,20 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
     pregrasp comes closer to it than its clearance is dropped (counted in `support_rejected` and
     `pregrasp_rejected`), and the fingers close onto it as onto a table top (`close_fingers`): one
     that reaches it before the object stops there, not touching.
+
+    pieces: when the region as a whole is not handle-like, or its cylinder is wider than a thin
+    handle and more than `PIECE_RADIUS_RATIO` times as wide as the handle-like convex piece under it
+    (`handle_piece`; a pot's loop handle fitted as one wide cylinder), wrap that piece instead, on the
+    region points lying on it.
     """
     t0 = time.perf_counter()
     fit = fit_cylinder(points_obj, normals_obj)
+    if pieces and (not fit.handle_like or fit.radius_m > THIN_HANDLE_RADIUS_M):
+        piece = handle_piece(scene.object.hulls_obj, points_obj, normals_obj, settings.seed)
+        if piece is not None and (not fit.handle_like or fit.radius_m > PIECE_RADIUS_RATIO * piece.fit.radius_m):
+            fit = piece.fit
+            points_obj = np.asarray(points_obj)[piece.mask]
+            normals_obj = None if normals_obj is None else np.asarray(normals_obj)[piece.mask]
     vertices = np.concatenate([h.vertices for h in scene.object.hulls_obj])
     centre, size = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0)), scene.object.size_m
     candidates: list[Grasp] = []
