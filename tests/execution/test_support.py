@@ -65,3 +65,22 @@ def test_objects_in_a_container_ride_with_it_and_nothing_else_does():
     assert riders_of("wok", known) == frozenset({"food", "low"})
     assert riders_of("can", known) == frozenset() and riders_of("food", known) == frozenset()
     assert riders_of("missing", known) == frozenset()
+
+
+def test_support_under_names_the_fixed_object_an_object_rests_on():
+    from zerodex.execution.grasp_input import arm_prior
+    from zerodex.execution.support import support_under
+
+    known = _scene(can_z=0.75 + 0.05 - 0.003)
+    assert support_under("can", known).name == "table"
+    assert support_under("pan", known).name == "stove"  # the highest support under it, not the table
+    assert support_under("far", known) is None  # 3 cm above anything: held
+    assert support_under("nothing", known) is None
+    by = {o.name: o for o in known}
+    T_base = np.eye(4)
+    # the grasp's support plane is the stove's top under the pan, the table's under the can
+    pan_plane = arm_prior(by["pan"], known, T_base).support_plane()
+    can_plane = arm_prior(by["can"], known, T_base).support_plane()
+    to_world = lambda obj, plane: obj.T_world_obj[2, 3] + plane.offset_m  # noqa: E731  (frames are upright)
+    assert abs(to_world(by["pan"], pan_plane) - 0.80) < 1e-9
+    assert abs(to_world(by["can"], can_plane) - 0.75) < 1e-9

@@ -165,7 +165,9 @@ class ArmPrior:
     the wrist capsule's (`WRIST_*`) least height above the table (motion's support clearance);
     weight: the prior's weight against the grasp's own score in `ranked_candidates`;
     T_world_obj_traj: (N, 4, 4) the object trajectory the grasp will carry (None: the grasp pose
-    alone is checked for reach); check_reach: False leaves the reach test out (the ablation).
+    alone is checked for reach); check_reach: False leaves the reach test out (the ablation);
+    support_top_z_m: the top of the fixed object the object rests on when that is not the table
+    (a stove under a wok), what the grasp's support plane is (None: the table).
     """
 
     T_world_obj: np.ndarray
@@ -178,13 +180,16 @@ class ArmPrior:
     weight: float = 2.0
     T_world_obj_traj: np.ndarray | None = None
     check_reach: bool = True
+    support_top_z_m: float | None = None
 
     def support_plane(self) -> Any:
-        """The table top as the grasp generator's `SupportPlane`, in the object's frame (the hand keeps
+        """The top of what the object rests on (`support_top_z_m`: a stove under a wok; None: the
+        table) as the grasp generator's `SupportPlane`, in the object's frame (the hand keeps
         `grasp.DEFAULT_SUPPORT_CLEARANCE_M` from it)."""
         from zerodex.grasp.support import SupportPlane
 
-        return SupportPlane.from_world(self.T_world_obj, self.table_top_z_m)
+        top = self.table_top_z_m if self.support_top_z_m is None else self.support_top_z_m
+        return SupportPlane.from_world(self.T_world_obj, top)
 
     def palm_world(self, T_obj_palm: np.ndarray) -> np.ndarray:
         return self.T_world_obj @ np.asarray(T_obj_palm, dtype=np.float64)
@@ -279,11 +284,15 @@ def arm_prior(obj: KnownObject, known: Any, T_world_base: np.ndarray, T_world_ob
               check_reach: bool = True) -> ArmPrior:
     """The `ArmPrior` for `obj` among the known objects (the table's top from the one named 'table',
     else the lowest point of `obj`); `T_world_obj_traj` the trajectory the grasp will carry."""
+    from zerodex.execution.support import support_under
+
     tables = [o for o in known if o.name == "table"]
     top = float(tables[0].mesh_world().vertices[:, 2].max()) if tables else float(obj.mesh_world().vertices[:, 2].min())
     traj = None if T_world_obj_traj is None else np.asarray(T_world_obj_traj, dtype=np.float64)
+    under = support_under(obj.name, list(known))
+    support_top = None if under is None or under.name == "table" else float(under.mesh_world().vertices[:, 2].max())
     return ArmPrior(obj.T_world_obj, np.asarray(T_world_base, dtype=np.float64), top, T_world_obj_traj=traj,
-                    check_reach=check_reach)
+                    check_reach=check_reach, support_top_z_m=support_top)
 
 
 @lru_cache(maxsize=1)

@@ -359,7 +359,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     _, known = values["capture"]
     grounding, traj, generation = values["grounding"], values["trajectory"], values["grasps"]
     obj = _known(known, grounding.manipulated_object)
-    model = build_planning_model(list(known), env.T_world_base())
+    model = build_planning_model(list(known), env.T_world_base(), supports=_supports(obj, known))
     riders = riders_of(obj.name, known)
     prior = arm_prior(obj, known, env.T_world_base(), traj.T_world_obj)
     q_start = env.robot_state().q_arm_rad
@@ -462,6 +462,17 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         spent = f" (the {budget:.0f} s budget ran out with candidates left)" if out_of_time[0] else ""
         return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} grasps rejected{spent}: {reasons}"))
     return choice, summary
+
+
+def _supports(obj: KnownObject, known: Sequence[KnownObject]) -> tuple[str, ...]:
+    """The planning model's supports: the table, and the fixed object `obj` rests on when that is
+    another (a stove under a wok): the hand may come as close to it as to the table, as the grasp
+    stage's support plane (`ArmPrior.support_plane`) lets it."""
+    from zerodex.execution.support import support_under
+    from zerodex.motion import SUPPORT_NAMES
+
+    under = support_under(obj.name, list(known))
+    return SUPPORT_NAMES if under is None or under.name in SUPPORT_NAMES else (*SUPPORT_NAMES, under.name)
 
 
 def _execute(env: Env, choice: GraspChoice, root: Path) -> tuple[ExecutionReport, dict] | StageFailure:

@@ -49,14 +49,7 @@ def settle_on_supports(known: Sequence[KnownObject], snap_m: float = SNAP_M) -> 
         if _inside_another(obj, centre, lo, known, bounds):
             out.append(obj)  # it rests in or on a movable object (food in a wok), not on a support
             continue
-        best: tuple[float, str] | None = None
-        for sup in supports:
-            slo, shi = bounds[sup.name]
-            if not (slo[0] <= centre[0] <= shi[0] and slo[1] <= centre[1] <= shi[1]):
-                continue
-            gap = float(lo[2] - shi[2])
-            if abs(gap) <= snap_m and (best is None or shi[2] > best[0]):
-                best = (float(shi[2]), sup.name)
+        best = _support_below(centre, float(lo[2]), supports, bounds, snap_m)
         if best is None:
             out.append(obj)
             continue
@@ -67,6 +60,33 @@ def settle_on_supports(known: Sequence[KnownObject], snap_m: float = SNAP_M) -> 
         if shift != 0.0:
             moved.append(Settled(obj.name, best[1], shift))
     return tuple(out), tuple(moved)
+
+
+def support_under(name: str, known: Sequence[KnownObject], snap_m: float = SNAP_M) -> KnownObject | None:
+    """The fixed known object that the object `name` rests on (the table, or a stove a wok stands
+    on): the highest one under its footprint's centre whose top lies within `snap_m` of its lowest
+    point; None when it rests on none (held, or on a movable object)."""
+    bounds = {o.name: _bounds(o) for o in known}
+    if name not in bounds:
+        return None
+    lo, hi = bounds[name]
+    supports = [o for o in known if o.fixed and o.name != name]
+    best = _support_below(0.5 * (lo[:2] + hi[:2]), float(lo[2]), supports, bounds, snap_m)
+    return None if best is None else next(o for o in supports if o.name == best[1])
+
+
+def _support_below(centre_xy: np.ndarray, lowest_z: float, supports: Sequence[KnownObject],
+                   bounds: dict[str, tuple[np.ndarray, np.ndarray]], snap_m: float) -> tuple[float, str] | None:
+    """(top z, name) of the highest support under `centre_xy` whose top lies within `snap_m` of
+    `lowest_z`, or None."""
+    best: tuple[float, str] | None = None
+    for sup in supports:
+        slo, shi = bounds[sup.name]
+        if not (slo[0] <= centre_xy[0] <= shi[0] and slo[1] <= centre_xy[1] <= shi[1]):
+            continue
+        if abs(lowest_z - float(shi[2])) <= snap_m and (best is None or shi[2] > best[0]):
+            best = (float(shi[2]), sup.name)
+    return best
 
 
 def riders_of(name: str, known: Sequence[KnownObject]) -> frozenset[str]:
