@@ -12,7 +12,9 @@ the known objects (a pose estimator's, on a rig as in the simulator) before and 
     object_not_moved         pick mode, execution completed: the grasped object is re-found within
                              `moved_min_m` of where it was before the attempt
     object_off_target        pick mode, execution completed: it is re-found more than
-                             `off_target_m` from where the object trajectory ends
+                             `off_target_m` from where the object trajectory ends, and not over
+                             the known object the trajectory put it in or on (a fruit dropped
+                             into a basket rolls to its side: it is in the basket, not off target)
 
 `combine(verifier, evidence)` states the rule: a verifier "succeeded" (or "unclear") is overruled
 to "failed" when any of these holds; a verifier "failed" is never overruled (the images are the
@@ -101,11 +103,41 @@ def assess_attempt(
             if traj is not None and getattr(traj, "kind", "transfer") == "transfer":
                 end = np.asarray(traj.T_world_obj[-1])[:3, 3]
                 off = float(np.linalg.norm(after[obj].T_world_obj[:3, 3] - end))
-                if off > off_target_m:
+                if off > off_target_m and not _over_place(after[obj], end, known_after):
                     reasons.append("object_off_target")
     elif obj is not None and obj in before and obj not in after and failure is None:
         reasons.append("object_not_found")
     return AttemptEvidence(bool(reasons), tuple(reasons), obj, moved, off)
+
+
+def _bounds(obj: KnownObject) -> tuple[np.ndarray, np.ndarray]:
+    v = obj.mesh_world().vertices
+    return v.min(axis=0), v.max(axis=0)
+
+
+def _over_place(obj: KnownObject, end_world: np.ndarray, known: Sequence[KnownObject]) -> bool:
+    """Whether `obj`'s centre lies over a known object that holds the trajectory's end: one, not the
+    object itself nor a support (the table: anything is over it), whose horizontal bounds contain
+    the end and whose height range reaches up to it (what the object was released into or onto),
+    with the object's centre inside those bounds and above their bottom."""
+    from zerodex.motion.robot_model import SUPPORT_NAMES
+
+    lo_o, hi_o = _bounds(obj)
+    centre = 0.5 * (lo_o + hi_o)
+    for place in known:
+        if place.name == obj.name or place.name in SUPPORT_NAMES:
+            continue
+        lo, hi = _bounds(place)
+        holds_end = bool(np.all(lo[:2] <= end_world[:2]) and np.all(end_world[:2] <= hi[:2])
+                         and lo[2] <= end_world[2] <= hi[2] + PLACE_ABOVE_M)
+        if holds_end and np.all(lo[:2] <= centre[:2]) and np.all(centre[:2] <= hi[:2]) and centre[2] >= lo[2]:
+            return True
+    return False
+
+
+#: How far above a place's top (m) the trajectory's end may lie and still be released onto it
+#: (the transfer lets go 3 cm above the top, plus the object's own height under its origin).
+PLACE_ABOVE_M = 0.25
 
 
 @dataclass(frozen=True)
