@@ -107,3 +107,16 @@ def test_a_sweep_may_touch_the_movable_objects_it_passes_over_not_those_beside_i
     sweep = object_trajectory(g, _scene("broom")[:2] + crumbs + [aside, stove])
     assert sweep.kind == "sweep"
     assert set(sweep.tool_contacts) == {"crumb_0", "crumb_1", "crumb_2", "table"}
+
+
+def test_an_object_put_into_a_container_is_dropped_from_higher_above_its_rim():
+    from zerodex.actions.transfer import CONTAINER_RELEASE_HEIGHT_M, RELEASE_HEIGHT_M, object_bounds_world
+
+    scene = _scene()
+    bin_top = object_bounds_world(scene[2])[1][2]
+    below = scene[0].T_world_obj[2, 3] - object_bounds_world(scene[0])[0][2]
+    inside = _grounding("pick", ["GRASP", "WAYPOINT", "RELEASE"], {0: (0, -0.2, 0.03), 1: (0.2, 0.2, bin_top - 0.05)})
+    traj = object_trajectory(inside, scene)
+    assert traj.T_world_obj[-1, 2, 3] == pytest.approx(bin_top + CONTAINER_RELEASE_HEIGHT_M + below)
+    on_top = _grounding("pick", ["GRASP", "WAYPOINT", "RELEASE"], {0: (0, -0.2, 0.03), 1: (0.2, 0.2, bin_top)})
+    assert object_trajectory(on_top, scene).T_world_obj[-1, 2, 3] == pytest.approx(bin_top + RELEASE_HEIGHT_M + below)

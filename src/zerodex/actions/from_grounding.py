@@ -15,8 +15,8 @@ from zerodex.actions.errors import ActionNotFoundError
 from zerodex.actions.store import ActionStore
 from zerodex.actions.tool_use import tool_use_trajectory
 from zerodex.actions.trajectory import NoTrajectory, ObjectTrajectory
-from zerodex.actions.transfer import (TRANSFER_DT_S, TRANSFER_SPEED_M_S, object_bounds_world, outline_meets_box,
-                                     obstacles_under_path, transfer_trajectory)
+from zerodex.actions.transfer import (CONTAINER_RELEASE_HEIGHT_M, RELEASE_HEIGHT_M, TRANSFER_DT_S, TRANSFER_SPEED_M_S,
+                                     object_bounds_world, outline_meets_box, obstacles_under_path, transfer_trajectory)
 from zerodex.grounding.grounder import GroundingResult
 from zerodex.known_objects import KnownObject
 
@@ -35,6 +35,9 @@ CLEAR_ABOVE_TARGET_M = {"pour": 0.03}
 CONTACT_SKILLS = {"sweep": True, "hammer": False}
 #: How near (m) the apply or terminal point a known object's bounds must come to be a skill's target.
 TARGET_REACH_M = 0.03
+#: A placement point this far (m) under the top of the known object around it lies inside a
+#: container (a bin's or a basket's opening): the object is dropped from `CONTAINER_RELEASE_HEIGHT_M`.
+INSIDE_CONTAINER_M = 0.02
 
 
 def object_trajectory(
@@ -72,7 +75,10 @@ def object_trajectory(
         place = next((p for label, _, p in points if label == "WAYPOINT"), None)
         if place is None:
             return NoTrajectory("missing_point:WAYPOINT", "pick mode: the plan's WAYPOINT (placement) point was not grounded")
-        return transfer_trajectory(obj, place[:2], release_floor_z(place, others), others, speed_m_s, dt_s)
+        floor = release_floor_z(place, others)
+        into = floor > float(place[2]) + INSIDE_CONTAINER_M  # the place lies inside a bin's or a basket's hull
+        return transfer_trajectory(obj, place[:2], floor, others, speed_m_s, dt_s,
+                                   CONTAINER_RELEASE_HEIGHT_M if into else RELEASE_HEIGHT_M)
     if grounding.mode != "tool":
         return NoTrajectory(f"unknown_mode:{grounding.mode}", f"mode {grounding.mode!r} is neither pick nor tool")
     store = store or ActionStore.builtin()

@@ -20,6 +20,10 @@ TRANSFER_DT_S = 0.05
 #: Height the object is lifted to above everything it passes, and the release height above the place.
 LIFT_CLEARANCE_M = 0.10
 RELEASE_HEIGHT_M = 0.03
+#: Release height above a container's rim (m): an object put into a bin or a basket is dropped from
+#: higher, so that the fingers and the wrist around it stay clear of the rim (the planner sees the
+#: container as its convex hull, solid).
+CONTAINER_RELEASE_HEIGHT_M = 0.08
 #: An obstacle is under the carry when its horizontal bounds, grown by this margin (m), meet the
 #: carried object's outline seen from above somewhere on its way.
 PATH_MARGIN_M = 0.02
@@ -32,8 +36,9 @@ def transfer_trajectory(
     others: Sequence[KnownObject] = (),
     speed_m_s: float = TRANSFER_SPEED_M_S,
     dt_s: float = TRANSFER_DT_S,
+    release_height_m: float = RELEASE_HEIGHT_M,
 ) -> ObjectTrajectory:
-    """Lift `obj` straight up, carry it above the place, lower it to RELEASE_HEIGHT_M above
+    """Lift `obj` straight up, carry it above the place, lower it to `release_height_m` above
     `place_top_z_m` (its lowest point there), release.
 
     The travel height clears the place and the top of every object in `others` under the carry
@@ -50,10 +55,12 @@ def transfer_trajectory(
         raise ActionError(f"transfer: place_top_z_m must be finite, got {place_top_z_m}")
     if not (speed_m_s > 0 and dt_s > 0):
         raise ActionError(f"transfer: speed_m_s and dt_s must be positive, got {speed_m_s}, {dt_s}")
+    if not (np.isfinite(release_height_m) and release_height_m >= 0):
+        raise ActionError(f"transfer: release_height_m must be finite and >= 0, got {release_height_m}")
     T0 = obj.T_world_obj
     lo, hi = object_bounds_world(obj)
     below = T0[2, 3] - lo[2]  # object origin above its lowest point
-    z_end = float(place_top_z_m) + RELEASE_HEIGHT_M + below
+    z_end = float(place_top_z_m) + float(release_height_m) + below
     T_place = T0.copy()
     T_place[:2, 3] = place[:2]
     under = obstacles_under_path(obj, T0, T_place, others)
