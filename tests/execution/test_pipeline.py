@@ -153,7 +153,7 @@ def test_the_motion_stage_widens_the_region_when_no_grasp_of_it_is_feasible_for_
     colliding, whole = grasp_at(-0.11), grasp_at(0.0)
     made: list[str] = []
     monkeypatch.setattr(pl, "_generate", _fake_generation(made, {"similar_parts": [grasp_at(-0.1)], "whole_object": [whole]}))
-    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base: None)
+    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base, **kw: None)
 
     def select(cands, *args, **kwargs):  # only the whole object's grasp is feasible
         ok = [c for c in cands if c.label.endswith("@whole_object")]
@@ -187,7 +187,7 @@ def test_the_motion_stage_stops_when_its_time_budget_is_spent(monkeypatch):
     pot, grounding, env, traj, grasp_at = _pot_case()
     made: list[str] = []
     monkeypatch.setattr(pl, "_generate", _fake_generation(made, {"similar_parts": [grasp_at(-0.1)], "whole_object": [grasp_at(0.0)]}))
-    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base: None)
+    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base, **kw: None)
     budgets: list[float] = []
 
     def slow_select(cands, *args, time_budget_s=None, **kwargs):  # every grasp fails, slowly
