@@ -93,7 +93,8 @@ def test_the_region_falls_back_to_the_mesh_around_the_grasp_point_then_to_the_wh
 
 def test_the_region_comes_from_the_affordance_vote_in_the_object_frame():
     obj = _box_object()
-    pts_world = np.array([[0.43, 0.0, 0.8], [0.43, 0.01, 0.81], [0.43, -0.01, 0.79]])
+    yz = np.stack(np.meshgrid(np.linspace(-0.01, 0.01, 4), np.linspace(0.79, 0.81, 3)), axis=-1).reshape(-1, 2)
+    pts_world = np.column_stack([np.full(len(yz), 0.43), yz])  # 12 points on the +x face
     region = SimpleNamespace(points_world=pts_world)
     grounding = SimpleNamespace(affordance=SimpleNamespace(region=region, object_name="box"), keypoint=lambda label: None)
     problem = grasp_problem(grounding, obj)
@@ -101,6 +102,18 @@ def test_the_region_comes_from_the_affordance_vote_in_the_object_frame():
     assert np.allclose(problem.region_points_obj[:, 0], 0.03, atol=1e-6)
     assert np.allclose(problem.region_normals_obj, [1.0, 0.0, 0.0], atol=1e-6)
     assert len(problem.object.pieces_obj) == 1
+
+
+def test_a_region_too_small_for_the_generators_falls_back_to_the_grasp_point():
+    from zerodex.execution.grasp_input import MIN_REGION_POINTS
+
+    obj = _box_object()
+    few = SimpleNamespace(points_world=np.array([[0.43, 0.0, 0.8]] * (MIN_REGION_POINTS - 5)))  # five vertices of a corner
+    grasp_kp = SimpleNamespace(point_world=np.array([0.43, 0.0, 0.8]))
+    grounding = SimpleNamespace(affordance=SimpleNamespace(region=few, object_name="box"),
+                                keypoint=lambda label: grasp_kp if label == "GRASP" else None)
+    problem = grasp_problem(grounding, obj)
+    assert problem.region_source == "grasp_point_neighbourhood" and len(problem.region_points_obj) >= MIN_REGION_POINTS
 
 
 def test_the_prior_takes_the_table_top_from_the_known_table():
@@ -114,12 +127,12 @@ def test_the_prior_takes_the_table_top_from_the_known_table():
 
 def test_the_dense_votes_samples_and_normals_are_taken_as_they_are():
     obj = _box_object()
-    samples = np.array([[0.43, 0.0, 0.8], [0.43, 0.01, 0.81], [0.43, -0.01, 0.79], [0.42, 0.0, 0.85]])
-    normals = np.array([[1.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0]])
+    samples = np.array([[0.43, 0.0, 0.8], [0.43, 0.01, 0.81], [0.43, -0.01, 0.79], [0.42, 0.0, 0.85]] * 3)
+    normals = np.array([[1.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0]] * 3)
     region = SimpleNamespace(points_world=np.zeros((0, 3)), samples_world=samples, sample_normals_world=normals)
     grounding = SimpleNamespace(affordance=SimpleNamespace(region=region, object_name="box"), keypoint=lambda label: None)
     problem = grasp_problem(grounding, obj)
-    assert problem.region_source == "affordance_region" and len(problem.region_points_obj) == 4
+    assert problem.region_source == "affordance_region" and len(problem.region_points_obj) == 12
     assert np.allclose(problem.region_points_obj[3], [0.02, 0.0, 0.05]) and np.allclose(problem.region_normals_obj[3], [0, 0, 1])
 
 

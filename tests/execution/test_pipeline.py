@@ -52,6 +52,23 @@ def test_a_failing_stage_ends_the_episode_and_keeps_what_it_made(tmp_path, fake_
     assert (tmp_path / "stages" / "04_motion.failed.json").is_file()
 
 
+def test_a_typed_error_inside_a_stage_fails_that_stage_instead_of_the_run(tmp_path, fake_stages, monkeypatch):
+    from zerodex.grasp.errors import GraspError
+
+    calls = fake_stages()
+
+    def broken(*args, **kwargs):
+        calls.append("grasps")
+        raise GraspError("cylinder fit: need at least 6 region points, got 5")
+
+    monkeypatch.setattr(pl, "_grasps", broken)
+    report = pl.run_single_step(object(), object(), tmp_path)
+    assert calls == ["capture", "grounding", "trajectory", "grasps"]
+    assert report.failure.stage == "grasps" and report.failure.reason == "error" and report.failure.code == "no_grasp"
+    assert "GraspError: cylinder fit" in report.failure.detail
+    assert (tmp_path / "stages" / "03_grasps.failed.json").is_file()
+
+
 def test_resume_takes_recorded_stages_and_redoes_the_failed_one(tmp_path, fake_stages):
     fake_stages(fail="motion")
     pl.run_single_step(object(), object(), tmp_path)
@@ -141,6 +158,28 @@ def test_the_grasp_stage_falls_back_to_the_like_parts_when_the_grounded_region_i
     outcome = pl._grasps(env, grounding, (None, (pot,)), traj, pl.PipelineSettings())
     assert made == ["affordance_region", "similar_parts", "whole_object"]
     assert outcome.failure.reason == "no_grasp" and "whole_object" in outcome.failure.detail
+
+
+def test_a_region_the_generators_refuse_is_a_region_without_grasps_not_a_crash(monkeypatch):
+    from zerodex.grasp.errors import GraspError
+
+    pot, grounding, env, traj, grasp_at = _pot_case()
+    made: list[str] = []
+    fallback = _fake_generation(made, {"similar_parts": [grasp_at(-0.11)]})
+
+    def generate(problem, prior, settings):
+        if problem.region_source == "affordance_region":
+            made.append(problem.region_source)
+            raise GraspError("cylinder fit: need at least 6 region points, got 5")
+        return fallback(problem, prior, settings)
+
+    monkeypatch.setattr(pl, "_generate", generate)
+    value, summary = pl._grasps(env, grounding, (None, (pot,)), traj, pl.PipelineSettings())
+    assert made == ["affordance_region", "similar_parts"] and value.region_source == "similar_parts"
+    assert summary["errors"] == ["affordance_region: cylinder fit: need at least 6 region points, got 5"]
+    monkeypatch.setattr(pl, "_generate", lambda problem, prior, settings: (_ for _ in ()).throw(GraspError("bad region")))
+    outcome = pl._grasps(env, grounding, (None, (pot,)), traj, pl.PipelineSettings())
+    assert outcome.failure.reason == "no_grasp" and "bad region" in outcome.failure.detail
 
 
 def test_the_motion_stage_widens_the_region_when_no_grasp_of_it_is_feasible_for_the_arm(monkeypatch):

@@ -82,8 +82,14 @@ def grasp_object_from_known(obj: KnownObject, density_kg_m3: float | None = None
     return GraspObject(obj.name, tuple(parts), **kwargs)
 
 
+#: Fewest points a region needs to be grasped on (the generators' cylinder fit needs 6): a vote that
+#: kept fewer (five vertices of a box's corner) falls back to the grasp point's neighbourhood.
+MIN_REGION_POINTS = 10
+
+
 def grasp_problem(grounding: Any, obj: KnownObject, seed: int = 0, dense: bool = True) -> GraspProblem:
-    """The grasp input for `obj` from a `GroundingResult` (its affordance region, else its grasp point).
+    """The grasp input for `obj` from a `GroundingResult` (its affordance region when it has at least
+    `MIN_REGION_POINTS` points, else its grasp point's neighbourhood, else the whole object).
     dense: take the vote's surface samples when it has them, else its joined vertices."""
     T_obj_world = np.linalg.inv(obj.T_world_obj)
     mesh = obj.mesh_obj
@@ -92,11 +98,11 @@ def grasp_problem(grounding: Any, obj: KnownObject, seed: int = 0, dense: bool =
             and grounding.affordance.object_name == obj.name:
         region = grounding.affordance.region
     samples = None if region is None or not dense else getattr(region, "samples_world", None)
-    if samples is not None and len(samples) >= 3:  # the dense vote's surface samples, with normals
+    if samples is not None and len(samples) >= MIN_REGION_POINTS:  # the dense vote's surface samples, with normals
         pts_obj = _to_obj(T_obj_world, np.asarray(samples, dtype=np.float64))
         normals_obj = np.asarray(region.sample_normals_world, dtype=np.float64) @ T_obj_world[:3, :3].T
         source = "affordance_region"
-    elif region is not None and len(region.points_world) >= 3:  # a vertex-only vote
+    elif region is not None and len(region.points_world) >= MIN_REGION_POINTS:  # a vertex-only vote
         pts_obj, normals_obj = _surface_near(mesh, _to_obj(T_obj_world, np.asarray(region.points_world, dtype=np.float64)))
         source = "affordance_region"
     else:
@@ -105,7 +111,7 @@ def grasp_problem(grounding: Any, obj: KnownObject, seed: int = 0, dense: bool =
             centre_obj = _to_obj(T_obj_world, np.asarray(kp.point_world, dtype=np.float64)[None])[0]
             pts_obj, normals_obj = _samples(mesh, seed)
             keep = np.linalg.norm(pts_obj - centre_obj, axis=1) <= FALLBACK_REGION_RADIUS_M
-            if keep.sum() >= 10:
+            if keep.sum() >= MIN_REGION_POINTS:
                 pts_obj, normals_obj, source = pts_obj[keep], normals_obj[keep], "grasp_point_neighbourhood"
             else:
                 source = "whole_object"

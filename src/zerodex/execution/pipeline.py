@@ -21,6 +21,7 @@ from zerodex.errors import ZeroDexError
 from zerodex.execution.errors import ExecutionError
 from zerodex.execution.stage_store import StageStore
 from zerodex.execution.stages import STAGES, StageFailure
+from zerodex.grasp.errors import GraspError
 from zerodex.grasp.generate import GenerationResult
 from zerodex.known_objects import KnownObject, save_known_objects
 
@@ -162,7 +163,10 @@ def run_single_step(
             continue
         say(stage, "start")
         t0 = time.perf_counter()
-        outcome = runners[stage]()
+        try:
+            outcome = runners[stage]()
+        except ZeroDexError as exc:  # an input a stage cannot use fails that stage, typed, like its own failures
+            outcome = StageFailure(stage, "error", f"{type(exc).__name__}: {exc}")
         wall[stage] = time.perf_counter() - t0
         if isinstance(outcome, StageFailure):
             outcome = _Outcome(None, {}, outcome)
@@ -305,9 +309,14 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
     tried: list[tuple[str, int, int]] = []
     queue = [problem]
     result = None
+    errors: list[str] = []
     while queue:
         problem = queue.pop(0)
-        result = _generate(problem, prior, settings)
+        try:
+            result = _generate(problem, prior, settings)
+        except GraspError as exc:  # a region the generators cannot use is a region without grasps
+            errors.append(f"{problem.region_source}: {exc}")
+            result = GenerationResult((), "none", 0, 0.0, 0.0, None)
         usable = len(ranked_candidates(result, settings.max_candidates, prior)) if result.grasps else 0
         tried.append((problem.region_source, len(result.grasps), usable))
         if usable:
@@ -322,10 +331,11 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
                "method_used": result.method_used, "candidates": len(result.grasps), "generate_s": result.generate_s,
                "arm_prior": {"max_approach_up": prior.max_approach_up, "max_fingers_up": prior.max_fingers_up,
                              "table_top_z_m": prior.table_top_z_m, "reach_over_trajectory": prior.T_world_obj_traj is not None},
-               "support_clearance_m": support.clearance_m}
+               "support_clearance_m": support.clearance_m, "errors": errors}
     if not result.grasps:
+        why = f"; {'; '.join(errors)}" if errors else ""
         return _Outcome(value, summary, StageFailure("grasps", "no_grasp", "no grasp candidate the arm can take on any region "
-                                                     f"({', '.join(r for r, _, _ in tried)})"))
+                                                     f"({', '.join(r for r, _, _ in tried)}){why}"))
     return value, summary
 
 
@@ -433,7 +443,11 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         if not wider:
             break
         problem = wider.pop(0)
-        extra = _generate(problem, prior, settings)
+        try:
+            extra = _generate(problem, prior, settings)
+        except GraspError as exc:  # a region the generators cannot use gives no grasps
+            regions.append({"region": problem.region_source, "candidates": 0, "generated_in": "motion", "error": str(exc)})
+            continue
         pairs = ranked_candidates(extra, settings.max_candidates, prior, label_suffix="@" + problem.region_source)
         regions.append({"region": problem.region_source, "candidates": len(pairs), "generated_in": "motion",
                         "generate_s": extra.generate_s})
