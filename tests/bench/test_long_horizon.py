@@ -59,3 +59,16 @@ def test_bench_runs_every_scenario_and_seed_in_order(monkeypatch, tmp_path):
     assert doc["vlm"].startswith("simulated VLM")
     with pytest.raises(ValueError, match="workers"):
         run_long_horizon_bench(("cooking",), (0,), False, tmp_path, workers=0)
+
+
+def test_a_crashing_episode_is_counted_against_itself(monkeypatch, tmp_path):
+    def fake(scenario, seed, perturb, run_dir, profile="long_horizon", views=5, on_event=None):
+        if seed == 1:
+            raise RuntimeError("boom")
+        return EpisodeResult(scenario, seed, perturb, "done", True, 0, 0, 1, [(0, True)], [("succeeded", "done")], 0, [], 1.0)
+
+    monkeypatch.setattr(lh, "run_episode", fake)
+    doc = run_long_horizon_bench(("cooking",), (0, 1), False, tmp_path)
+    (row,) = doc["results"]
+    assert row["end_to_end_success_frac"] == 0.5 and row["outcomes"] == {"done": 1, "error": 1}
+    assert doc["episodes"][1]["error"] == "RuntimeError: boom"

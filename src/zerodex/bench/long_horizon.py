@@ -41,6 +41,7 @@ class EpisodeResult:
     verifier_errors: int = 0
     changes: list[dict[str, Any]] = field(default_factory=list)
     wall_s: float = 0.0
+    error: str | None = None
 
     def to_json(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -96,6 +97,17 @@ def run_episode(scenario: str, seed: int, perturb: bool, run_dir: Path, profile:
         env.close()
 
 
+def run_episode_safely(scenario: str, seed: int, perturb: bool, run_dir: Path, profile: str = "long_horizon") -> EpisodeResult:
+    """`run_episode`, with a crash counted against its own episode (outcome "error", the message
+    kept) instead of ending the benchmark."""
+    t0 = time.perf_counter()
+    try:
+        return run_episode(scenario, seed, perturb, run_dir, profile)
+    except Exception as exc:  # noqa: BLE001 (one episode's crash is that episode's result)
+        return EpisodeResult(scenario, seed, perturb, "error", False, 0, 0, 0, wall_s=time.perf_counter() - t0,
+                             error=f"{type(exc).__name__}: {exc}")
+
+
 def aggregate(results: list[EpisodeResult]) -> list[dict[str, Any]]:
     """Rows of the issue's JSON, one per (scenario, perturb)."""
     rows = []
@@ -140,7 +152,7 @@ def run_long_horizon_bench(scenarios: tuple[str, ...], seeds: tuple[int, ...], p
     done: dict[tuple[str, int], EpisodeResult] = {}
     if workers == 1:
         for scenario, seed in jobs:
-            done[(scenario, seed)] = run_episode(scenario, seed, perturb, run_dir(scenario, seed), profile)
+            done[(scenario, seed)] = run_episode_safely(scenario, seed, perturb, run_dir(scenario, seed), profile)
             if progress is not None:
                 progress(len(done), total)
     else:
@@ -148,7 +160,7 @@ def run_long_horizon_bench(scenarios: tuple[str, ...], seeds: tuple[int, ...], p
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-            futures = {pool.submit(run_episode, scenario, seed, perturb, run_dir(scenario, seed), profile): (scenario, seed)
+            futures = {pool.submit(run_episode_safely, scenario, seed, perturb, run_dir(scenario, seed), profile): (scenario, seed)
                        for scenario, seed in jobs}
             for future in as_completed(futures):
                 done[futures[future]] = future.result()
