@@ -287,15 +287,17 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
     that reaches it before the object stops there, not touching.
 
     pieces: when the region as a whole is not handle-like, or its cylinder is wider than a thin
-    handle and more than `PIECE_RADIUS_RATIO` times as wide as the handle-like convex piece under it
-    (`handle_piece`; a pot's loop handle fitted as one wide cylinder), wrap that piece instead, on the
-    region points lying on it.
+    handle while the handle-like convex piece under it (`handle_piece`) is a thin handle and more
+    than `PIECE_RADIUS_RATIO` times narrower (a pot's loop handle fitted as one wide cylinder; not a
+    crumpled ball whose pieces are as thick as itself), wrap that piece instead, on the region
+    points lying on it.
     """
     t0 = time.perf_counter()
     fit = fit_cylinder(points_obj, normals_obj)
     if pieces and (not fit.handle_like or fit.radius_m > THIN_HANDLE_RADIUS_M):
         piece = handle_piece(scene.object.hulls_obj, points_obj, normals_obj, settings.seed)
-        if piece is not None and (not fit.handle_like or fit.radius_m > PIECE_RADIUS_RATIO * piece.fit.radius_m):
+        if piece is not None and (not fit.handle_like or (piece.fit.radius_m <= THIN_HANDLE_RADIUS_M
+                                                          and fit.radius_m > PIECE_RADIUS_RATIO * piece.fit.radius_m)):
             fit = piece.fit
             points_obj = np.asarray(points_obj)[piece.mask]
             normals_obj = None if normals_obj is None else np.asarray(normals_obj)[piece.mask]
