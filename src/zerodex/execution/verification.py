@@ -110,24 +110,20 @@ def assess_attempt(
     return AttemptEvidence(bool(reasons), tuple(reasons), obj, moved, off)
 
 
-def _bounds(obj: KnownObject) -> tuple[np.ndarray, np.ndarray]:
-    v = obj.mesh_world().vertices
-    return v.min(axis=0), v.max(axis=0)
-
-
 def _over_place(obj: KnownObject, end_world: np.ndarray, known: Sequence[KnownObject]) -> bool:
     """Whether `obj`'s centre lies over a known object that holds the trajectory's end: one, not the
     object itself nor a support (the table: anything is over it), whose horizontal bounds contain
     the end and whose height range reaches up to it (what the object was released into or onto),
     with the object's centre inside those bounds and above their bottom."""
+    from zerodex.actions.transfer import object_bounds_world
     from zerodex.motion.robot_model import SUPPORT_NAMES
 
-    lo_o, hi_o = _bounds(obj)
+    lo_o, hi_o = object_bounds_world(obj)
     centre = 0.5 * (lo_o + hi_o)
     for place in known:
         if place.name == obj.name or place.name in SUPPORT_NAMES:
             continue
-        lo, hi = _bounds(place)
+        lo, hi = object_bounds_world(place)
         holds_end = bool(np.all(lo[:2] <= end_world[:2]) and np.all(end_world[:2] <= hi[:2])
                          and lo[2] <= end_world[2] <= hi[2] + PLACE_ABOVE_M)
         if holds_end and np.all(lo[:2] <= centre[:2]) and np.all(centre[:2] <= hi[:2]) and centre[2] >= lo[2]:
