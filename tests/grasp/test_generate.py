@@ -55,7 +55,7 @@ def test_auto_starts_with_the_template_and_adds_the_optimizer_when_too_few_touch
     both = generate_grasps(scene, p[keep], n[keep], method="auto", num_validate=1)
     assert both.method_used == "template+optimize"
     assert {g.method for g in both.grasps} == {"template", "optimize"}
-    assert both.candidates == len(both.grasps)
+    assert both.candidates == len(both.grasps) + both.approach_rejected
     assert np.all(np.diff([g.score for g in both.grasps]) <= 0)
     assert both.grasps[0].validation is not None and all(g.validation is None for g in both.grasps[1:])
 
@@ -66,5 +66,5 @@ def test_optimize_method_runs_the_optimizer_only():
     keep = n[:, 0] > 0.9
     r = generate_grasps(GraspScene(obj), p[keep], n[keep], method="optimize", num_validate=0)
     assert r.method_used == "optimize" and all(g.method == "optimize" for g in r.grasps)
-    assert r.candidates == len(r.grasps)
+    assert r.candidates == len(r.grasps) + r.approach_rejected
     assert np.all(np.diff([g.score for g in r.grasps]) <= 0)

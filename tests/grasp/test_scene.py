@@ -89,3 +89,32 @@ def test_the_broad_phase_gives_the_same_distances_as_every_pair(scene):
         full = min(min(mujoco.mj_geomDistance(scene.model, scene.data, int(g), int(o), 0.05, fromto)
                        for o in scene.object_geoms) for g in geoms)
         assert scene.finger_distance(finger, 0.05) == pytest.approx(min(full, 0.05), abs=1e-9)
+
+
+def test_approach_penetration_is_zero_from_outside_and_deep_through_the_object(scene):
+    """The pregrasp hand backed off along the palm's z: from the can's near side it stays clear;
+    a palm on the far side, facing away, backs off straight through the can."""
+    q_open = command_from_normalized(np.zeros(6))
+    backs = (0.02, 0.04, 0.06, 0.08, 0.10)
+    T_near = wrap_pose(offset_m=0.02)
+    assert scene.approach_penetration_m(T_near, q_open, backs) == 0.0
+    T_far = T_near.copy()
+    T_far[:3, 3] = -T_near[:3, 3]  # behind the can, still facing -x: backing off goes through it
+    assert scene.approach_penetration_m(T_far, q_open, backs) > 0.01
+
+
+def test_approach_clear_keeps_order_and_drops_the_grasps_that_sweep_through():
+    from zerodex.grasp.generate import approach_clear
+    from zerodex.grasp.grasp import Grasp
+
+    scene = GraspScene(can_object(), HandModel.load())
+    q_open = command_from_normalized(np.zeros(6))
+    near = wrap_pose(offset_m=0.02)
+    far = near.copy()
+    far[:3, 3] = -near[:3, 3]
+
+    def grasp(T, label):
+        return Grasp("can", T, q_open, q_open, q_open, (), "template", 1.0, label=label)
+
+    kept, dropped = approach_clear(scene, (grasp(near, "a"), grasp(far, "b"), grasp(near, "c")))
+    assert [g.label for g in kept] == ["a", "c"] and dropped == 1

@@ -38,6 +38,12 @@ METHODS: tuple[str, ...] = ("template", "optimize", "auto")
 """The names `generate_grasps` accepts."""
 AUTO_ENOUGH = 4
 """`auto` runs the optimizer only when fewer template candidates than this meet the touch rule."""
+APPROACH_BACKS_M: tuple[float, ...] = (0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.10)
+"""Palm back-offs (m, along the palm's z) at which the pregrasp hand must clear the object: the
+motion layer's straight approach (`zerodex.motion.approach.APPROACH_DISTANCE_M`, 10 cm); the last
+2 cm are left to the pose estimate's error and the fingers' own opening."""
+MAX_APPROACH_PENETRATION_M = 0.001
+"""How deep the pregrasp hand may dip into the object on the approach (the pregrasp's own rule)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,6 +55,8 @@ class GenerationResult:
     "template+optimize", "template+pinch+optimize"). candidates: how many
     candidates were generated (closed and scored). generate_s / validate_s: wall time of generation
     (before validation) and of validation. fit: the region's cylinder fit (None when none was made).
+    approach_rejected: candidates dropped because their open hand, moved straight back along the
+    palm's z (the approach), sweeps through the object (`APPROACH_BACKS_M`); they are not in `grasps`.
     """
 
     grasps: tuple[Grasp, ...]
@@ -57,6 +65,7 @@ class GenerationResult:
     generate_s: float
     validate_s: float
     fit: CylinderFit | None
+    approach_rejected: int = 0
 
     @property
     def validated(self) -> tuple[Grasp, ...]:
@@ -92,27 +101,52 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
         base = template_settings or TemplateSettings()
         r = sample_template_grasps(scene, p, n, replace(base, max_validations=num_validate, seed=seed), pose_filter,
                                    support)
-        return GenerationResult(r.grasps, "template", len(r.grasps), r.generate_s, r.validate_s, r.fit)
+        t0 = time.perf_counter()
+        kept, dropped = approach_clear(scene, r.grasps)
+        return GenerationResult(kept, "template", len(r.grasps), r.generate_s + time.perf_counter() - t0,
+                                r.validate_s, r.fit, dropped)
     if method == "optimize":
         o = _optimize(scene, p, n, num_validate, seed, use_affordance, pose_filter, support)
-        return GenerationResult(o.grasps, "optimize", o.candidates, o.generate_s, o.validate_s, fit)
+        t0 = time.perf_counter()
+        kept, dropped = approach_clear(scene, o.grasps)
+        return GenerationResult(kept, "optimize", o.candidates, o.generate_s + time.perf_counter() - t0,
+                                o.validate_s, fit, dropped)
     # auto: the template; the optimizer too when too few template candidates touch as the protocol asks
+    # (counted after the approach check: a candidate whose approach sweeps through the object is none)
     base = template_settings or TemplateSettings()
     r = sample_template_grasps(scene, p, n, replace(base, max_validations=0, seed=seed), pose_filter, support)
-    grasps, used, count, generate_s = r.grasps, "template", len(r.grasps), r.generate_s
+    t0 = time.perf_counter()
+    grasps, dropped = approach_clear(scene, r.grasps)
+    used, count, generate_s = "template", len(r.grasps), r.generate_s + time.perf_counter() - t0
     if sum(g.energies.get("gate", 0.0) > 0 for g in grasps) < AUTO_ENOUGH and is_low_region(p, support):
         pr = sample_pinch_grasps(scene, p, support, PinchSettings(seed=seed), pose_filter)
-        grasps = tuple(sorted(grasps + pr.grasps, key=lambda g: -g.score))
-        used, count, generate_s = used + "+pinch", count + len(pr.grasps), generate_s + pr.generate_s
+        t0 = time.perf_counter()
+        kept, more = approach_clear(scene, pr.grasps)
+        grasps = tuple(sorted(grasps + kept, key=lambda g: -g.score))
+        used, count, dropped = used + "+pinch", count + len(pr.grasps), dropped + more
+        generate_s += pr.generate_s + time.perf_counter() - t0
     if sum(g.energies.get("gate", 0.0) > 0 for g in grasps) < AUTO_ENOUGH:
         o = _optimize(scene, p, n, 0, seed, use_affordance, pose_filter, support)
-        grasps = tuple(sorted(grasps + o.grasps, key=lambda g: -g.score))
-        used, count, generate_s = used + "+optimize", count + o.candidates, generate_s + o.generate_s
+        t0 = time.perf_counter()
+        kept, more = approach_clear(scene, o.grasps)
+        grasps = tuple(sorted(grasps + kept, key=lambda g: -g.score))
+        used, count, dropped = used + "+optimize", count + o.candidates, dropped + more
+        generate_s += o.generate_s + time.perf_counter() - t0
     t0 = time.perf_counter()
     protocol = base.protocol
     grasps = tuple(g.with_validation(validate_grasp(scene, g.T_obj_palm, g.q_grasp_rad, g.q_squeeze_rad, protocol))
                    if i < num_validate else g for i, g in enumerate(grasps))
-    return GenerationResult(grasps, used, count, generate_s, time.perf_counter() - t0, r.fit)
+    return GenerationResult(grasps, used, count, generate_s, time.perf_counter() - t0, r.fit, dropped)
+
+
+def approach_clear(scene: GraspScene, grasps: tuple[Grasp, ...],
+                   backs_m: tuple[float, ...] = APPROACH_BACKS_M) -> tuple[tuple[Grasp, ...], int]:
+    """The grasps (order kept) whose pregrasp hand clears the object all along the straight approach
+    (`GraspScene.approach_penetration_m` at `backs_m`), and how many were dropped. An opposed thumb
+    that passes through a mug on the way to its far side pushes the mug over before the fingers close."""
+    kept = tuple(g for g in grasps
+                 if scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m) <= MAX_APPROACH_PENETRATION_M)
+    return kept, len(grasps) - len(kept)
 
 
 def _optimize(scene: GraspScene, p: np.ndarray, n: np.ndarray, num_validate: int, seed: int, use_affordance: bool,

@@ -264,6 +264,19 @@ class GraspScene:
         """Whether the hand now keeps to `support`'s rule (`SupportPlane.clears_hand`)."""
         return support.clears_hand(*self.lowest_heights_m(support))
 
+    def approach_penetration_m(self, T_obj_palm: np.ndarray, q6_rad: np.ndarray,
+                               backs_m: tuple[float, ...]) -> float:
+        """Deepest penetration (m, 0 when clear) of the hand at `q6_rad` into the object at the palm
+        poses `T_obj_palm` backed off along the palm's z axis by each of `backs_m`: the straight
+        approach the motion layer takes from the pregrasp to the grasp. Leaves the hand at the last."""
+        worst = 0.0
+        for back in backs_m:
+            T = np.array(T_obj_palm, dtype=np.float64)
+            T[:3, 3] -= back * T[:3, 2]
+            self.set_grasp(T, q6_rad)
+            worst = max(worst, -min(self.distances(distmax=0.005).values()))
+        return worst
+
     def distances(self, distmax: float = 0.05) -> dict[str, float]:
         """`finger_distance` for the palm and every finger."""
         return {f: self.finger_distance(f, distmax) for f in ("palm", *FINGER_NAMES)}
