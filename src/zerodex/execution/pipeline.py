@@ -328,12 +328,15 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
                              region_source=problem.region_source, regions_tried=tuple(tried[:-1]))
     summary = {"object": obj.name, "region": problem.region_source, "region_points": int(len(problem.region_points_obj)),
                "regions_tried": [{"region": r, "candidates": n, "usable": u} for r, n, u in tried],
-               "method_used": result.method_used, "candidates": len(result.grasps), "generate_s": result.generate_s,
+               "method_used": result.method_used, "candidates": len(result.grasps),
+               "approach_rejected": result.approach_rejected, "generate_s": result.generate_s,
                "arm_prior": {"max_approach_up": prior.max_approach_up, "max_fingers_up": prior.max_fingers_up,
                              "table_top_z_m": prior.table_top_z_m, "reach_over_trajectory": prior.T_world_obj_traj is not None},
                "support_clearance_m": support.clearance_m, "errors": errors}
     if not result.grasps:
         why = f"; {'; '.join(errors)}" if errors else ""
+        if result.approach_rejected:
+            why += f"; {result.approach_rejected} dropped: the open hand's approach sweeps through the object"
         return _Outcome(value, summary, StageFailure("grasps", "no_grasp", "no grasp candidate the arm can take on any region "
                                                      f"({', '.join(r for r, _, _ in tried)}){why}"))
     return value, summary
