@@ -217,6 +217,41 @@ def test_the_motion_stage_widens_the_region_when_no_grasp_of_it_is_feasible_for_
     assert made == ["whole_object"] and choice.grasp is whole
 
 
+def test_the_motion_stage_spends_at_most_its_per_region_share_of_validations_before_widening(monkeypatch):
+    from types import SimpleNamespace
+
+    import zerodex.execution.grasp_input as gi
+    import zerodex.grasp as grasp
+    import zerodex.motion as motion
+
+    pot, grounding, env, traj, grasp_at = _pot_case()
+    made: list[str] = []
+    other = grasp_at(-0.1)
+    monkeypatch.setattr(pl, "_generate", _fake_generation(made, {"similar_parts": [other]}))
+    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base, **kw: None)
+    monkeypatch.setattr(gi, "grasp_scene", lambda problem: None)
+
+    def select(cands, *args, **kwargs):  # every grasp is feasible for the arm
+        return SimpleNamespace(feasible=True, grasp=cands[0], rejected=(), plan=None, out_of_time=False)
+
+    def validate(scene, T_obj_palm, q_grasp, q_squeeze):  # only the other handle's grasp holds
+        ok = T_obj_palm is other.T_obj_palm
+        return SimpleNamespace(passed=ok, reason=None if ok else "squeeze: moved 4.0 cm, turned 20.0 deg",
+                               failed_axis=None, wall_s=0.0)
+
+    monkeypatch.setattr(motion, "select_grasp", select)
+    monkeypatch.setattr(grasp, "validate_grasp", validate)
+    monkeypatch.setattr(type(other), "with_validation", lambda self, v: self)
+    values = {"capture": (None, (pot,)), "grounding": grounding, "trajectory": traj,
+              "grasps": pl.RegionGeneration(tuple(grasp_at(-0.11) for _ in range(4)), "template", 4, 0.0, 0.0, None)}
+    choice, summary = pl._motion(env, values, pl.PipelineSettings(num_validate=5, num_validate_per_region=2))
+    assert [v["grasp"] for v in summary["validations"]] == ["pot/template/0", "pot/template/1",
+                                                            "pot/template/0@similar_parts"]
+    assert choice.grasp is other and summary["region"] == "similar_parts" and made == ["similar_parts"]
+    with pytest.raises(ExecutionError, match="num_validate_per_region"):
+        pl.PipelineSettings(num_validate_per_region=0)
+
+
 def test_the_motion_stage_stops_when_its_time_budget_is_spent(monkeypatch):
     import time
     from types import SimpleNamespace

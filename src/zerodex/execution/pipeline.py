@@ -46,6 +46,9 @@ class PipelineSettings:
                       grasps mostly put the closed fingers into the table
     num_validate      most grasps validated in physics per episode: each one motion found
                       feasible, in rank order, until one passes (0: none, the first feasible runs)
+    num_validate_per_region  most of them spent on one region before the wider regions get
+                      their turn: a pot whose grounded handle gave 15 arm-feasible grasps that all
+                      failed had a passing one on its other handle (tuning seed 102)
     max_candidates    grasps handed to motion selection, best first
     motion_budget_s   wall time (s) the motion stage may spend on selection, validation and wider
                       regions before it gives up (None: no limit): a scene in which every grasp
@@ -58,7 +61,8 @@ class PipelineSettings:
     grasp_method: str = "auto"
     grounding_method: str = "ours"
     region_points: str = "vertices"
-    num_validate: int = 8
+    num_validate: int = 12
+    num_validate_per_region: int = 6
     max_candidates: int = 48
     motion_budget_s: float | None = 45.0
     seed: int = 0
@@ -70,8 +74,8 @@ class PipelineSettings:
             raise ExecutionError(f"pipeline: grounding_method must be ours or rgbd_stereo, got {self.grounding_method!r}")
         if self.region_points not in ("dense", "vertices"):
             raise ExecutionError(f"pipeline: region_points must be dense or vertices, got {self.region_points!r}")
-        if self.num_validate < 0 or self.max_candidates < 1:
-            raise ExecutionError("pipeline: num_validate must be >= 0 and max_candidates >= 1")
+        if self.num_validate < 0 or self.max_candidates < 1 or self.num_validate_per_region < 1:
+            raise ExecutionError("pipeline: num_validate must be >= 0, num_validate_per_region and max_candidates >= 1")
         if self.motion_budget_s is not None and not self.motion_budget_s > 0:
             raise ExecutionError(f"pipeline: motion_budget_s must be positive or None, got {self.motion_budget_s}")
 
@@ -359,9 +363,10 @@ class GraspChoice:
 def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tuple[Any, dict] | StageFailure:
     """Grasps in rank order: the first one motion finds feasible over the whole trajectory is
     validated in physics (six axes); a failed validation drops it and selection goes on with the
-    ones after it, up to `settings.num_validate` validations. When no grasp of the grasp stage's
-    region is feasible for the arm (each unreachable, colliding, at a joint limit...) and the
-    validations are not spent, grasps are generated on the wider regions the grasp stage did not
+    ones after it, up to `settings.num_validate` validations, at most
+    `settings.num_validate_per_region` of them on one region. When no grasp of the grasp stage's
+    region is feasible for the arm (each unreachable, colliding, at a joint limit...) or its share of
+    validations is spent, and the validations are not spent, grasps are generated on the wider regions the grasp stage did not
     reach (`grasp_input.wider_problems`: the object's parts like the grounded one, then the whole
     object) and selected the same way; the summary lists every region tried."""
     from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene, ranked_candidates, wider_problems
@@ -398,6 +403,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     def select_among(pairs: list[tuple[Any, Any]]) -> tuple[Any, Any]:
         remaining = list(pairs)
         selection = chosen = None
+        spent_before = len(validations)
         while remaining:
             left = time_left()
             if left is not None and left <= 0:
@@ -426,7 +432,8 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             rejected.append({"grasp": selection.grasp.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
                              "waypoint": 0, "detail": "feasible for the arm but failed the six-axis validation"})
             remaining = remaining[at + 1:]
-            if len(validations) >= settings.num_validate:
+            if len(validations) >= settings.num_validate or \
+                    len(validations) - spent_before >= settings.num_validate_per_region:
                 break
         return selection, chosen
 
