@@ -275,3 +275,42 @@ def test_tip_contact_lets_a_fingertip_touch_the_support_but_not_the_palm():
     hit = palm.first_collision(palm.home_q_arm_rad, CollisionMode(other, tip_contact=frozenset({"table"})))
     assert hit is not None and "table" in (hit.geom_a, hit.geom_b)
     assert not any(g.endswith("_distal") for g in (hit.geom_a, hit.geom_b))
+
+
+def test_an_object_of_a_few_pieces_collides_piece_by_piece(monkeypatch):
+    """Two walls with a gap under the hand: as pieces the gap is free, as one convex hull it is solid."""
+    import trimesh
+
+    import zerodex.motion.robot_model as rm
+    from zerodex.known_objects import KnownObject
+
+    probe = planning_model([table()], clearance_m=0.0)
+    q = probe.home_q_arm_rad
+    (x, y), lowest = _under_the_hand(probe, q)
+    walls = [trimesh.creation.box(extents=(0.02, 0.30, 0.10)) for _ in range(2)]
+    walls[0].apply_translation((-0.12, 0.0, 0.0))
+    walls[1].apply_translation((0.12, 0.0, 0.0))
+    T = np.eye(4)
+    T[:3, 3] = (x, y, lowest)  # the walls' middle at the hand's lowest point, the hand between them
+    pair = KnownObject("walls", "box", trimesh.util.concatenate(walls), T, fixed=True)
+    assert len(rm.collision_pieces(pair.mesh_obj)) == 2
+    assert planning_model([table(), pair], clearance_m=0.005).first_collision(q) is None
+    monkeypatch.setattr(rm, "MAX_COLLISION_PIECES", 1)
+    hit = planning_model([table(), pair], clearance_m=0.005).first_collision(q)
+    assert hit is not None and "walls" in hit.reason
+
+
+def test_the_hand_may_come_as_close_as_touching_to_a_skill_target_but_not_into_it():
+    probe = planning_model([table()], clearance_m=0.0)
+    q = probe.home_q_arm_rad
+    xy, lowest = _under_the_hand(probe, q)
+    near = _renamed(table_box(lowest - 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "pan")
+    model = planning_model([table(), near])
+    free_hand = CollisionMode(model.open_hand_rad)
+    target = CollisionMode(model.open_hand_rad, carried_may_touch=frozenset({"pan"}))
+    hit = model.first_collision(q, free_hand)
+    assert hit is not None and "pan" in hit.reason  # 4 mm is inside the 1 cm margin
+    assert model.first_collision(q, target) is None
+    into = _renamed(table_box(lowest + 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "pan")
+    hit = planning_model([table(), into]).first_collision(q, target)
+    assert hit is not None and "pan" in hit.reason and hit.distance_m < 0

@@ -21,6 +21,9 @@ from zerodex.sim.errors import SimError
 #: The drive each built-in skill is checked with (sim.demo_check): a strike must move the peg by
 #: its momentum (compliant); a toss is the grip's own motion (ideal).
 DRIVE_OF_CATEGORY = {"hammer": "compliant", "wok_toss": "ideal", "pour": "ideal", "sweep": "ideal"}
+#: Skills whose plan gives a terminal point too, and the scenario target it is (the simulated VLM's
+#: WAYPOINT after APPLY_ACTION): a sweep ends in the dustpan. The others are aligned to one point.
+TERMINAL_OF_CATEGORY = {"sweep": "destination"}
 #: The way from where the tool lies to the skill's start (`reach_start`): clearance above the higher
 #: pose (m), time per leg (s), the hold before the skill (s), and the horizontal distance under which
 #: the start counts as straight above the rest (m).
@@ -28,14 +31,18 @@ APPROACH_CLEARANCE_M, APPROACH_SEGMENT_S, APPROACH_HOLD_S, STRAIGHT_XY_M = 0.05,
 
 
 def aligned_poses(scene, action: AtomicAction) -> tuple[str, np.ndarray]:
-    """The scene's tool and the action's poses in the world, aligned (single anchor) to the scene's
-    true `tool_action` target from the tool's present pose."""
+    """The scene's tool and the action's poses in the world, aligned to the scene's true
+    `tool_action` target (and, for the skills of TERMINAL_OF_CATEGORY, towards their terminal
+    target) from the tool's present pose."""
     tool = (scene.roles.get("tool") or (None,))[0]
     if tool is None:
         raise SimError(f"demo check: scenario {scene.name!r} has no tool")
-    X_app = scene.targets_world()["tool_action"]
+    targets = scene.targets_world()
+    X_app = targets["tool_action"]
+    terminal = TERMINAL_OF_CATEGORY.get(action.category)
+    X_term = targets.get(terminal) if terminal is not None else None
     T_rest = scene.world.T_world_obj(tool)
-    skill = align_action(action, X_app, None, T_rest).T_world_obj
+    skill = align_action(action, X_app, X_term, T_rest).T_world_obj
     return tool, np.concatenate([reach_start(T_rest, skill[0], action.rate_hz), skill[1:]])
 
 

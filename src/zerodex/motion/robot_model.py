@@ -25,7 +25,9 @@ Collision rules (what counts as a hit):
                              on where it is picked up or put down (`carried_rests_on`), touching
                              anything else; asked as geom distances, since MuJoCo never collides
                              a mocap body with a static one
-Meshes collide as their convex hulls (MuJoCo's rule): a bowl or a bin is a solid hull here.
+Meshes collide as their convex hulls (MuJoCo's rule): an object of a few connected pieces (up to
+`MAX_COLLISION_PIECES`: a dustpan, a broom, a stove) as the hulls of its pieces, one of many pieces
+(a bowl, a bin, a pot) as one solid hull.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from typing import Sequence, Union
 
 import mujoco
 import numpy as np
+import trimesh
 
 from zerodex.geometry.errors import GeometryError
 from zerodex.geometry.se3 import rigid_transform
@@ -171,7 +174,8 @@ class CollisionMode:
     placed       (name, T_world_obj) of movable objects that are no longer where the model has
                  them (an object after it was carried and released)
     carried_may_touch  objects the carried object may touch (a skill's targets: the peg a hammer
-                 strikes); the robot itself is still checked against them
+                 strikes, the dustpan a broom sweeps into); the robot is still checked against
+                 them, the hand without the clearance margin (it may come as close as touching)
     carried_rests_on  objects the carried object rests on where it is picked up or put down (None:
                  every obstacle): only against these may it penetrate `attached_tolerance_m`; it
                  keeps the model's `carried_clearance_m` from every other obstacle
@@ -525,6 +529,8 @@ class PlanningModel:
                 return None if robot_body in self.hand_body_ids else 0.0
             if obj in mode.tip_contact and robot_body in self.distal_body_ids and obj in self.support_clearance_m:
                 return -self.tip_contact_depth_m
+            if obj in mode.carried_may_touch and robot_body in self.hand_body_ids and obj not in self.support_clearance_m:
+                return 0.0  # the hand works at the skill's targets (over a dustpan's lip): no margin, no penetration
             return self.support_clearance_m.get(obj, self.clearance_m)
         if carried is not None and carried in (o1, o2):
             return -self.attached_tolerance_m
@@ -623,22 +629,29 @@ def build_planning_model(
         if not fixed:
             body.mocap = True
             movable.append(obs.name)
-        geom = body.add_geom(name="obstacle/" + obs.name)
+        geoms = []
         if isinstance(obs, BoxObstacle):
+            geom = body.add_geom(name="obstacle/" + obs.name)
             geom.type = mujoco.mjtGeom.mjGEOM_BOX
             geom.size = obs.half_extents_m
+            geoms.append(geom)
         else:
-            mesh = spec.add_mesh(name="mesh/" + obs.name)
-            mesh.uservert = np.asarray(obs.mesh_obj.vertices, dtype=np.float64).reshape(-1).tolist()
-            mesh.userface = np.asarray(obs.mesh_obj.faces, dtype=np.int64).reshape(-1).tolist()
-            geom.type = mujoco.mjtGeom.mjGEOM_MESH
-            geom.meshname = mesh.name
-        geom.contype, geom.conaffinity = OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY
-        geom.margin = support_clearance_m if obs.name in support_of else clearance_m
+            for i, piece in enumerate(collision_pieces(obs.mesh_obj)):
+                mesh = spec.add_mesh(name=f"mesh/{obs.name}" + (f"/{i}" if i else ""))
+                mesh.uservert = np.asarray(piece.vertices, dtype=np.float64).reshape(-1).tolist()
+                mesh.userface = np.asarray(piece.faces, dtype=np.int64).reshape(-1).tolist()
+                geom = body.add_geom(name=f"obstacle/{obs.name}" + (f"/{i}" if i else ""))
+                geom.type = mujoco.mjtGeom.mjGEOM_MESH
+                geom.meshname = mesh.name
+                geoms.append(geom)
+        for geom in geoms:
+            geom.contype, geom.conaffinity = OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY
+            geom.margin = support_clearance_m if obs.name in support_of else clearance_m
         if fixed and _supports_base(_world_bounds(obs), T_base):
             # The surface the arm stands on always touches link1 (which spins on the base).
             spec.add_exclude(bodyname1=ROBOT_PREFIX + FIRST_LINK_BODY, bodyname2=body.name)
-        geom.rgba = [0.6, 0.6, 0.65, 1.0]
+        for geom in geoms:
+            geom.rgba = [0.6, 0.6, 0.65, 1.0]
     try:
         model = spec.compile()
     except ValueError as exc:
@@ -659,6 +672,20 @@ def build_planning_model(
         model.jnt_range[jids, 1] = limits.upper_rad
     return PlanningModel(model, T_base, names, movable, limits, clearance_m, attached_tolerance_m, support_of,
                          carried_clearance_m)
+
+
+MAX_COLLISION_PIECES = 8
+"""A known object whose mesh has at most this many connected pieces collides piece by piece (each
+as its convex hull): a dustpan's floor, lip, walls and handle leave the pan open above its floor.
+One with more (a bin's 85 wall strips, a pot's 55) collides as one convex hull, solid: each piece is
+a mesh geom that every collision query pays for."""
+
+
+def collision_pieces(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
+    """The meshes a known object collides as in the planning model: its connected pieces when it
+    has 2 to `MAX_COLLISION_PIECES` of them (with 4 vertices or more), else the whole mesh."""
+    pieces = [p for p in mesh.split(only_watertight=False) if len(p.vertices) >= 4]
+    return pieces if 2 <= len(pieces) <= MAX_COLLISION_PIECES else [mesh]
 
 
 def _world_bounds(obs: Obstacle) -> np.ndarray:

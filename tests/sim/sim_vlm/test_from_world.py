@@ -19,6 +19,7 @@ EVALUATION_TARGET = {
     "step0_functional_tip": "functional_tip",
     "step1_apply_action": "tool_action",
     "step1_waypoint": "destination",
+    "step2_waypoint": "destination",  # a sweep's stroke ends in the dustpan
 }
 
 
@@ -168,3 +169,17 @@ def test_the_tool_scenarios_plan_grasps_the_handle_and_acts_with_their_skill(sce
     assert (task.mode, task.recipe, task.tool, task.target, task.tip_part) == ("tool", scenario, tool, target, "functional_tip")
     steps = [(s.label, s.object_name, s.part_name) for s in plan_steps(task)]
     assert steps == [("GRASP", tool, "grasp"), ("APPLY_ACTION", target, apply_part), ("HOLD", target, apply_part)]
+
+
+def test_a_sweep_ends_at_its_destination_and_a_toss_does_not(tool_scene):
+    """The broom carries the debris into the dustpan (its success asks for them there); the wok's
+    food stays in the wok, not in the stove the scenario names as its destination."""
+    from zerodex.sim.scene import make_scene
+
+    assert SimulatedVLM(tool_scene).truth.task.ends_at_destination is True
+    wok = make_scene("wok_toss", seed=0)
+    try:
+        task = SimulatedVLM(wok).truth.task
+        assert task.destination == "stove" and task.ends_at_destination is False
+    finally:
+        wok.close()

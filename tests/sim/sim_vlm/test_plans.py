@@ -56,3 +56,19 @@ def test_unnamed_text_falls_back_to_the_task_step_with_that_label(toy_truth):
     assert resolve_surface(toy_truth, "the body", "TARGET_BODY_REF").key == "mug_0"
     with pytest.raises(SimVLMError, match="cannot tell which object part"):
         resolve_surface(toy_truth, "the handle", "APPLY_ACTION")
+
+
+def test_a_tool_task_that_carries_its_target_into_the_destination_ends_at_a_waypoint_there():
+    sweep = TaskTruth(instruction="sweep the box onto the tray with the mug", mode="tool", tool="mug_0", target="box_0",
+                      destination="tray_0", place_part="support", tip_part="body", final_step="HOLD",
+                      ends_at_destination=True)
+    steps = plan_steps(sweep)
+    assert [s.label for s in steps] == ["GRASP", "APPLY_ACTION", "WAYPOINT", "HOLD"]
+    assert steps[2].moving_ref_kind == "FUNCTIONAL_TIP"
+    assert (steps[2].object_name, steps[2].part_name) == ("tray_0", "support")
+    assert (steps[3].object_name, steps[3].part_name) == ("tray_0", "support")
+    assert step_geometric_meaning(steps[2]).startswith("where the tool's working end finishes")
+    # the same roles without the flag (a wok tossed over the stove it stands on): no waypoint
+    plain = TaskTruth(instruction="toss", mode="tool", tool="mug_0", target="box_0", destination="tray_0",
+                      place_part="support", tip_part="body", final_step="HOLD")
+    assert [s.label for s in plan_steps(plain)] == ["GRASP", "APPLY_ACTION", "HOLD"]

@@ -261,6 +261,7 @@ def answer_roles_plan(truth: SimTruth, profile: NoiseProfile, seed: int, query: 
         apply_part=task.apply_part,
         place_part=task.place_part,
         final_step=task.final_step,
+        ends_at_destination=task.ends_at_destination and mode == task.mode,
     )
     steps = [_checked_step(truth, s) for s in plan_steps(shown)]
 

@@ -44,8 +44,10 @@ def describe_surface(object_name: str, part_name: str | None) -> str:
 def plan_steps(task: TaskTruth, *, mode: str | None = None) -> tuple[StepSpec, ...]:
     """The true plan of `task` (or of the task read in another `mode`, for injected mode errors).
 
-    Tool mode: GRASP the tool's grasp part, APPLY_ACTION its functional tip to the target, then
-    the task's final step (RELEASE or HOLD). Pick mode: GRASP the target's grasp part, WAYPOINT to
+    Tool mode: GRASP the tool's grasp part, APPLY_ACTION its functional tip to the target, a
+    WAYPOINT of the tip at the destination's part when the skill carries the target there
+    (`TaskTruth.ends_at_destination`: where a sweep's stroke ends), then the task's final step
+    (RELEASE or HOLD). Pick mode: GRASP the target's grasp part, WAYPOINT to
     the destination's placement part (or the target's own place when there is no destination),
     then the final step. The final step's point is the last point step's surface.
     """
@@ -57,6 +59,8 @@ def plan_steps(task: TaskTruth, *, mode: str | None = None) -> tuple[StepSpec, .
             StepSpec("GRASP", *tip, tool, task.grasp_part),
             StepSpec("APPLY_ACTION", *tip, task.target, task.apply_part),
         ]
+        if task.ends_at_destination and task.destination is not None:
+            steps.append(StepSpec("WAYPOINT", *tip, task.destination, task.place_part))
     else:
         body = ("TARGET_BODY_REF", task.target, None)
         if task.destination is not None:
@@ -70,6 +74,8 @@ def plan_steps(task: TaskTruth, *, mode: str | None = None) -> tuple[StepSpec, .
 
 
 def step_geometric_meaning(step: StepSpec) -> str:
+    if step.label == "WAYPOINT" and step.moving_ref_kind == "FUNCTIONAL_TIP":
+        return f"where the tool's working end finishes: on {describe_surface(step.object_name, step.part_name)}"
     verb = {
         "GRASP": "grasp point on",
         "APPLY_ACTION": "where the tool acts: on",

@@ -178,8 +178,9 @@ class TaskTruth:
 
     Tool mode: the hand grasps `tool` at `grasp_part` and brings its `tip_part` to `target` (at
     `apply_part`, None for the object as a whole). Pick mode: the hand grasps `target` at
-    `grasp_part` and brings it to `destination` (at `place_part`). `final_step` ends the plan
-    (RELEASE or HOLD). `success` says whether the scenario's success check holds now (None when
+    `grasp_part` and brings it to `destination` (at `place_part`). `ends_at_destination` (tool
+    mode): the skill carries the target into `destination` (a sweep into a dustpan), so the
+    tool's working end finishes there. `final_step` ends the plan (RELEASE or HOLD). `success` says whether the scenario's success check holds now (None when
     unknown) and `holding` what the hand holds, both for long-horizon verification.
     """
 
@@ -193,6 +194,7 @@ class TaskTruth:
     apply_part: str | None = None
     place_part: str | None = None
     final_step: Literal["RELEASE", "HOLD"] = "RELEASE"
+    ends_at_destination: bool = False
     recipe: str | None = None
     subtasks: tuple[str, ...] = ()
     success: bool | None = None
