@@ -365,10 +365,10 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     validated in physics (six axes); a failed validation drops it and selection goes on with the
     ones after it, up to `settings.num_validate` validations, at most
     `settings.num_validate_per_region` of them on one region. When no grasp of the grasp stage's
-    region is feasible for the arm (each unreachable, colliding, at a joint limit...) or its share of
-    validations is spent, and the validations are not spent, grasps are generated on the wider regions the grasp stage did not
-    reach (`grasp_input.wider_problems`: the object's parts like the grounded one, then the whole
-    object) and selected the same way; the summary lists every region tried."""
+    region is left (each unreachable, colliding, at a joint limit..., or the region's share of
+    validations spent) and validations remain, grasps are generated on the wider regions the grasp
+    stage did not reach (`grasp_input.wider_problems`: the object's parts like the grounded one,
+    then the whole object) and selected the same way; the summary lists every region tried."""
     from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene, ranked_candidates, wider_problems
     from zerodex.execution.support import riders_of
     from zerodex.grasp import validate_grasp
