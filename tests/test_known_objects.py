@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from zerodex.known_objects import KnownObject, KnownObjectsError, load_known_objects, save_known_objects
+from zerodex.known_objects import KnownObject, KnownObjectsError, connected_pieces, load_known_objects, save_known_objects
 
 
 def _pose(x):
@@ -72,3 +72,11 @@ def test_duplicate_object_names_on_load_are_named(tmp_path):
     path.write_text(json.dumps(doc))
     with pytest.raises(KnownObjectsError, match=r"objects\[1\]: duplicate object name 'a'"):
         load_known_objects(tmp_path)
+
+
+def test_connected_pieces_splits_disjoint_parts_and_falls_back_to_the_whole_mesh():
+    a, b = trimesh.creation.box(extents=(0.02, 0.02, 0.02)), trimesh.creation.box(extents=(0.02, 0.02, 0.02))
+    b.apply_translation((0.1, 0.0, 0.0))
+    assert len(connected_pieces(trimesh.util.concatenate([a, b]))) == 2
+    sliver = trimesh.Trimesh(vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0]], faces=[[0, 1, 2]], process=False)
+    assert connected_pieces(sliver) == [sliver]  # no piece of 4 vertices: the mesh itself

@@ -62,6 +62,13 @@ class KnownObject:
         return mesh
 
 
+def connected_pieces(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
+    """The mesh's connected pieces with 4 vertices or more (what collides as one convex hull each),
+    or the whole mesh when it has none."""
+    pieces = [p for p in mesh.split(only_watertight=False) if len(p.vertices) >= 4]
+    return pieces or [mesh]
+
+
 def save_known_objects(objects: list[KnownObject] | tuple[KnownObject, ...], capture_dir: str | os.PathLike[str]) -> Path:
     """Write `objects/objects.json` and one binary PLY per object under `capture_dir`, atomically."""
     folder = Path(capture_dir) / OBJECTS_DIR

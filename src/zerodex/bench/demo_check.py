@@ -21,9 +21,6 @@ from zerodex.sim.errors import SimError
 #: The drive each built-in skill is checked with (sim.demo_check): a strike must move the peg by
 #: its momentum (compliant); a toss is the grip's own motion (ideal).
 DRIVE_OF_CATEGORY = {"hammer": "compliant", "wok_toss": "ideal", "pour": "ideal", "sweep": "ideal"}
-#: Skills whose plan gives a terminal point too, and the scenario target it is (the simulated VLM's
-#: WAYPOINT after APPLY_ACTION): a sweep ends in the dustpan. The others are aligned to one point.
-TERMINAL_OF_CATEGORY = {"sweep": "destination"}
 #: The way from where the tool lies to the skill's start (`reach_start`): clearance above the higher
 #: pose (m), time per leg (s), the hold before the skill (s), and the horizontal distance under which
 #: the start counts as straight above the rest (m).
@@ -32,18 +29,28 @@ APPROACH_CLEARANCE_M, APPROACH_SEGMENT_S, APPROACH_HOLD_S, STRAIGHT_XY_M = 0.05,
 
 def aligned_poses(scene, action: AtomicAction) -> tuple[str, np.ndarray]:
     """The scene's tool and the action's poses in the world, aligned to the scene's true
-    `tool_action` target (and, for the skills of TERMINAL_OF_CATEGORY, towards their terminal
-    target) from the tool's present pose."""
+    `tool_action` target (and towards its true `destination` when the skill carries its target
+    there, as the simulated VLM's plan then ends at a WAYPOINT: the sweep into the dustpan) from the
+    tool's present pose."""
     tool = (scene.roles.get("tool") or (None,))[0]
     if tool is None:
         raise SimError(f"demo check: scenario {scene.name!r} has no tool")
     targets = scene.targets_world()
     X_app = targets["tool_action"]
-    terminal = TERMINAL_OF_CATEGORY.get(action.category)
-    X_term = targets.get(terminal) if terminal is not None else None
+    X_term = targets.get("destination") if _ends_at_destination(scene) else None
     T_rest = scene.world.T_world_obj(tool)
     skill = align_action(action, X_app, X_term, T_rest).T_world_obj
     return tool, np.concatenate([reach_start(T_rest, skill[0], action.rate_hz), skill[1:]])
+
+
+def _ends_at_destination(scene) -> bool:
+    """The rule of the simulated VLM's plan (`sim_vlm.from_world`): a target and a destination of
+    their own, and success conditions judged against a region of the destination."""
+    from zerodex.sim.scenarios.spec import region_owners
+
+    target, destination = scene.roles.get("target", ()), scene.roles.get("destination", ())
+    return bool(target and destination and set(target).isdisjoint(destination)
+                and region_owners(scene.scenario.spec.success) & set(destination))
 
 
 def reach_start(T_rest: np.ndarray, T_start: np.ndarray, rate_hz: float) -> np.ndarray:

@@ -22,7 +22,7 @@ import numpy as np
 import trimesh
 
 from zerodex.execution.errors import ExecutionError
-from zerodex.known_objects import KnownObject
+from zerodex.known_objects import KnownObject, connected_pieces
 
 #: Radius (m) of the fallback region around the grounded grasp point.
 FALLBACK_REGION_RADIUS_M = 0.04
@@ -75,9 +75,7 @@ def grasp_object_from_known(obj: KnownObject, density_kg_m3: float | None = None
     """A `grasp.GraspObject` of a known object: its mesh's connected pieces (each collides as its hull)."""
     from zerodex.grasp.scene import GraspObject
 
-    parts = [p for p in obj.mesh_obj.split(only_watertight=False) if len(p.vertices) >= 4]
-    if not parts:
-        parts = [obj.mesh_obj]
+    parts = connected_pieces(obj.mesh_obj)
     kwargs = {} if density_kg_m3 is None else {"density_kg_m3": density_kg_m3}
     return GraspObject(obj.name, tuple(parts), **kwargs)
 

@@ -42,7 +42,7 @@ import trimesh
 
 from zerodex.geometry.errors import GeometryError
 from zerodex.geometry.se3 import rigid_transform
-from zerodex.known_objects import KnownObject
+from zerodex.known_objects import KnownObject, connected_pieces
 from zerodex.motion.errors import MotionError
 from zerodex.robot import (
     ARM_JOINT_NAMES,
@@ -684,7 +684,7 @@ a mesh geom that every collision query pays for."""
 def collision_pieces(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
     """The meshes a known object collides as in the planning model: its connected pieces when it
     has 2 to `MAX_COLLISION_PIECES` of them (with 4 vertices or more), else the whole mesh."""
-    pieces = [p for p in mesh.split(only_watertight=False) if len(p.vertices) >= 4]
+    pieces = connected_pieces(mesh)
     return pieces if 2 <= len(pieces) <= MAX_COLLISION_PIECES else [mesh]
 
 

@@ -168,6 +168,13 @@ class Condition(_Strict):
         return self.kind in HISTORY_KINDS
 
 
+def region_owners(conditions: list[Condition]) -> set[str]:
+    """The objects (by scenario name) whose regions the conditions judge against (`region_of`): a
+    tool task whose conditions name its destination there carries its target into it (the
+    broom's debris into the dustpan), so the skill ends at the destination."""
+    return {c.region_of for c in conditions if getattr(c, "region_of", None)}
+
+
 class SubtaskSpec(_Strict):
     """One subtask of a long scenario, as a single-step task of its own: its instruction, mode and
     skill, its roles and evaluation targets (as a scenario's, `grasp` naming the one object it

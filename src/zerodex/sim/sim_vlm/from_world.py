@@ -179,10 +179,12 @@ def _task(gt: Any, spec: Any, objects: dict[str, ObjectSurfaces], success: bool 
             raise SimVLMError(f"scenario '{spec.name}': tool mode needs a target or a destination")
         apply_default = target_part("destination", None) if target == destination else None
         apply_part = target_part("tool_action", apply_default)
+        from zerodex.sim.scenarios.spec import region_owners
+
         # the skill carries the target into the destination (debris swept into a dustpan): the
         # success conditions ask for the target in a region of the destination
-        into_destination = destination is not None and destination != target and any(
-            getattr(c, "region_of", None) in {destination, *roles.get("destination", ())} for c in spec.success)
+        into_destination = destination is not None and destination != target and bool(
+            region_owners(spec.success) & {destination, *roles.get("destination", ())})
         return TaskTruth(
             instruction=instruction,
             mode="tool",
