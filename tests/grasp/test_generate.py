@@ -68,3 +68,31 @@ def test_optimize_method_runs_the_optimizer_only():
     assert r.method_used == "optimize" and all(g.method == "optimize" for g in r.grasps)
     assert r.candidates == len(r.grasps) + r.approach_rejected
     assert np.all(np.diff([g.score for g in r.grasps]) <= 0)
+
+
+@pytest.mark.slow
+def test_a_candidate_whose_straight_approach_sweeps_through_the_bowl_is_kept_with_a_tilted_one():
+    """On the grasp library's bowl the straight approach of most rim grasps passes a finger through
+    the rim; approach_clear keeps them with a tilted direction along which the open hand clears the
+    bowl, and drops only those no direction clears."""
+    from zerodex.bench.grasp_objects import library_grasp_problem
+    from zerodex.grasp.generate import (APPROACH_BACKS_M, APPROACH_DIRECTIONS_PALM, MAX_APPROACH_PENETRATION_M,
+                                        approach_clear)
+    from zerodex.grasp.template import TemplateSettings, sample_template_grasps
+
+    problem = library_grasp_problem("bowl", 0)
+    scene = GraspScene(problem.object)
+    r = sample_template_grasps(scene, problem.region_points_obj, problem.region_normals_obj,
+                               TemplateSettings(max_validations=0), None, None)
+    grasps = r.grasps[:20]
+    straight, dropped_straight = approach_clear(scene, grasps, directions_palm=APPROACH_DIRECTIONS_PALM[:1])
+    kept, dropped = approach_clear(scene, grasps)
+    assert dropped < dropped_straight and len(kept) > len(straight)
+    tilted = [g for g in kept if not np.allclose(g.approach_palm, (0.0, 0.0, 1.0))]
+    assert len(tilted) == len(kept) - len(straight) > 0
+    for g in tilted:
+        assert any(np.allclose(g.approach_palm, d) for d in APPROACH_DIRECTIONS_PALM[1:])
+        assert scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, APPROACH_BACKS_M) > MAX_APPROACH_PENETRATION_M
+        assert scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, APPROACH_BACKS_M,
+                                            g.approach_palm) <= MAX_APPROACH_PENETRATION_M
+    assert [g.label for g in kept] == [g.label for g in grasps if g.label in {k.label for k in kept}]  # order kept

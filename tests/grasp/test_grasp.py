@@ -28,3 +28,24 @@ def test_grasp_rejects_a_bad_pose_or_command():
         _grasp(T_obj_palm=T)
     with pytest.raises(GraspError, match="q_grasp_rad"):
         _grasp(q_grasp_rad=np.zeros(5))
+
+
+def test_the_approach_is_the_palm_z_unless_tilted_and_travels_with_the_grasp():
+    from zerodex.grasp.validation import ValidationResult
+
+    g = _grasp()
+    assert np.allclose(g.approach_palm, (0.0, 0.0, 1.0)) and g.to_json()["approach_palm"] == [0.0, 0.0, 1.0]
+    tilted = g.with_approach(np.array([1.0, 0.0, np.sqrt(3.0)]))  # 30 degrees towards the fingertips, unnormalised
+    assert np.allclose(tilted.approach_palm, (0.5, 0.0, np.sqrt(3.0) / 2))
+    assert np.allclose(g.approach_palm, (0.0, 0.0, 1.0))  # the original is untouched
+    v = ValidationResult(passed=True, reason=None, axes=(), penetration_m=0.0, touching=(),
+                         distances_m={}, force_n=1.0, torque_nm=0.1, sim_steps=1, wall_s=0.0)
+    assert np.allclose(tilted.with_validation(v).approach_palm, tilted.approach_palm)
+    with pytest.raises(ValueError):
+        tilted.approach_palm[0] = 0.0
+
+
+def test_an_approach_that_does_not_move_the_palm_onto_the_object_is_refused():
+    for bad in ((0.0, 0.0, -1.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (np.nan, 0.0, 1.0), (0.0, 1.0)):
+        with pytest.raises(GraspError, match="approach_palm"):
+            _grasp(approach_palm=np.array(bad))

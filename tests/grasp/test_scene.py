@@ -103,6 +103,25 @@ def test_approach_penetration_is_zero_from_outside_and_deep_through_the_object(s
     assert scene.approach_penetration_m(T_far, q_open, backs) > 0.01
 
 
+def test_approach_penetration_counts_the_support_and_follows_the_given_direction(scene):
+    """With a support plane the hand's shortfall under its clearance counts as penetration; the
+    back-off follows `approach_palm` (palm frame): with the palm's x along the can's axis, a
+    direction tilted 60 degrees against the way up backs the hand off upwards, clear of the plane."""
+    from zerodex.grasp.support import SupportPlane
+
+    q_open = command_from_normalized(np.zeros(6))
+    T = wrap_pose(angle_deg=90.0, offset_m=0.02)  # palm x along the can's axis (object z)
+    backs = (0.02, 0.05)
+    scene.set_grasp(T, q_open)
+    low = scene.lowest_hand_height_m(SupportPlane(np.array([0.0, 0.0, 1.0]), 0.0, clearance_m=0.0))
+    support = SupportPlane(np.array([0.0, 0.0, 1.0]), low + 0.001, clearance_m=0.006)  # 7 mm short at the grasp
+    assert scene.approach_penetration_m(T, q_open, backs) == 0.0
+    assert scene.approach_penetration_m(T, q_open, backs, support=support) == pytest.approx(0.007, abs=1e-6)
+    s = np.sin(np.radians(60.0))
+    up = np.array([-s, 0.0, 0.5]) if T[2, 0] > 0 else np.array([s, 0.0, 0.5])  # backed off against it: rises
+    assert scene.approach_penetration_m(T, q_open, backs, up, support) == 0.0
+
+
 def test_approach_clear_keeps_order_and_drops_the_grasps_that_sweep_through():
     from zerodex.grasp.generate import approach_clear
     from zerodex.grasp.grasp import Grasp

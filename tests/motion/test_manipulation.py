@@ -57,6 +57,28 @@ def test_pick_and_place_plan_has_every_segment_within_limits_and_free(pm):
     assert doc["format"] == "zerodex-motion-plan" and len(doc["segments"]) == len(PICK_AND_PLACE_KINDS)
 
 
+def test_the_approach_and_the_retreat_follow_the_grasps_approach_direction(pm):
+    """A grasp tilted 30 degrees towards the fingertips: the pregrasp palm stands 10 cm back along
+    that direction (drawn back towards the wrist and up), and the retreat leaves the same way."""
+    import dataclasses
+
+    d_palm = np.array([np.sin(np.radians(30)), 0.0, np.cos(np.radians(30))])
+    grasp = dataclasses.replace(top_grasp(), approach_palm=d_palm)
+    plan = plan_manipulation(pm, "cup", grasp, transfer(), 0.05)
+    assert isinstance(plan, MotionPlan), plan
+    T_grasp = CUP.T_world_obj @ grasp.T_obj_palm
+    T_pre = pm.T_world_palm(plan.segment("approach").q_rad[0])
+    assert np.allclose(T_pre[:3, 3], T_grasp[:3, 3] - 0.10 * (T_grasp[:3, :3] @ d_palm), atol=0.005)
+    T_release = transfer()[-1] @ grasp.T_obj_palm
+    T_out = pm.T_world_palm(plan.segment("retreat").q_rad[-1])
+    assert np.allclose(T_out[:3, 3], T_release[:3, 3] - 0.10 * (T_release[:3, :3] @ d_palm), atol=0.005)
+
+
+def test_an_approach_direction_into_the_palm_raises():
+    with pytest.raises(MotionError, match="approach_palm"):
+        GraspCandidate(np.eye(4), 1.0, np.zeros(6), approach_palm=np.array([0.0, 0.0, -1.0]))
+
+
 def test_grasp_inside_the_table_fails_in_the_carry_with_a_collision(pm):
     result = plan_manipulation(pm, "cup", top_grasp(height_m=-0.08), transfer(), 0.05)
     assert isinstance(result, Infeasible) and result.segment == "carry" and result.kind == "collision", result

@@ -158,11 +158,11 @@ def _contact_sheet(scene, plan, title: str) -> np.ndarray:
 
 def candidates_from_grasps_json(path: Path, object_name: str) -> list:
     """The grasps of a `zerodex grasp generate` grasps.json as motion candidates: palm pose in the
-    object frame, score, squeeze command closed, pregrasp command open (validated ones that held
+    object frame, score, squeeze command closed, pregrasp command open, approach direction (validated ones that held
     first: their score is raised above every other's, keeping their order)."""
     import json
 
-    from zerodex.motion import GraspCandidate
+    from zerodex.motion import GraspCandidate, MotionError
 
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
@@ -183,8 +183,10 @@ def candidates_from_grasps_json(path: Path, object_name: str) -> list:
             out.append(GraspCandidate(np.asarray(g["T_obj_palm"], dtype=np.float64), score,
                                       np.asarray(g["q_squeeze_rad"], dtype=np.float64),
                                       np.asarray(g["q_pregrasp_rad"], dtype=np.float64),
-                                      label=str(g.get("label") or f"{g.get('method', 'grasp')}_{i}")))
-        except (KeyError, TypeError, ValueError) as exc:
+                                      label=str(g.get("label") or f"{g.get('method', 'grasp')}_{i}"),
+                                      approach_palm=None if g.get("approach_palm") is None
+                                      else np.asarray(g["approach_palm"], dtype=np.float64)))
+        except (KeyError, TypeError, ValueError, MotionError) as exc:
             fail(f"{path}: grasps[{i}]: {exc}")
     return out
 

@@ -129,7 +129,9 @@ def load_plan(path: Path):
         fail(f"{path}: not a zerodex motion plan (expected format 'zerodex-motion-plan')")
     try:
         g = doc["grasp"]
-        grasp = GraspCandidate(np.array(g["T_obj_palm"]), float(g["score"]), np.array(g["hand_closed_rad"]), None, str(g.get("label", "")))
+        grasp = GraspCandidate(np.array(g["T_obj_palm"]), float(g["score"]), np.array(g["hand_closed_rad"]), None,
+                               str(g.get("label", "")),
+                               None if g.get("approach_palm") is None else np.array(g["approach_palm"], dtype=np.float64))
         segments = tuple(
             Segment(s["kind"], np.array(s["t_s"], dtype=np.float64), np.array(s["q_rad"], dtype=np.float64),
                     np.array(s["qd_rad_s"], dtype=np.float64), np.array(s["hand_start_rad"], dtype=np.float64),

@@ -14,6 +14,7 @@ milliseconds and a failed episode. `ranked_candidates` orders grasps for motion 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -260,7 +261,7 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
     would fail at once (the optimizer's descents that drift off the object end so); the rest rank
     by their score plus the prior's weighted score (validated passes keep a lead of 1000). Labels
     are "<object>/<method>/<rank><label_suffix>"."""
-    from zerodex.motion import GraspCandidate, candidate_from_grasp
+    from zerodex.motion import candidate_from_grasp
 
     if limit < 1:
         raise ExecutionError(f"ranked_candidates: limit must be >= 1, got {limit}")
@@ -274,7 +275,7 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
     out = []
     for i, g in enumerate(ordered):
         c = candidate_from_grasp(g, label=f"{g.object_name}/{g.method}/{i}{label_suffix}")
-        out.append((GraspCandidate(c.T_obj_palm, rank(g), c.hand_closed_rad, c.hand_open_rad, c.label), g))
+        out.append((dataclasses.replace(c, score=rank(g)), g))
     return out
 
 

@@ -20,6 +20,7 @@ validation (`validation.validate_grasp`, the fixed protocol).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
 from typing import Callable
@@ -102,13 +103,13 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
         r = sample_template_grasps(scene, p, n, replace(base, max_validations=num_validate, seed=seed), pose_filter,
                                    support)
         t0 = time.perf_counter()
-        kept, dropped = approach_clear(scene, r.grasps)
+        kept, dropped = approach_clear(scene, r.grasps, support=support)
         return GenerationResult(kept, "template", len(r.grasps), r.generate_s + time.perf_counter() - t0,
                                 r.validate_s, r.fit, dropped)
     if method == "optimize":
         o = _optimize(scene, p, n, num_validate, seed, use_affordance, pose_filter, support)
         t0 = time.perf_counter()
-        kept, dropped = approach_clear(scene, o.grasps)
+        kept, dropped = approach_clear(scene, o.grasps, support=support)
         return GenerationResult(kept, "optimize", o.candidates, o.generate_s + time.perf_counter() - t0,
                                 o.validate_s, fit, dropped)
     # auto: the template; the optimizer too when too few template candidates touch as the protocol asks
@@ -116,19 +117,19 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     base = template_settings or TemplateSettings()
     r = sample_template_grasps(scene, p, n, replace(base, max_validations=0, seed=seed), pose_filter, support)
     t0 = time.perf_counter()
-    grasps, dropped = approach_clear(scene, r.grasps)
+    grasps, dropped = approach_clear(scene, r.grasps, support=support)
     used, count, generate_s = "template", len(r.grasps), r.generate_s + time.perf_counter() - t0
     if sum(g.energies.get("gate", 0.0) > 0 for g in grasps) < AUTO_ENOUGH and is_low_region(p, support):
         pr = sample_pinch_grasps(scene, p, support, PinchSettings(seed=seed), pose_filter)
         t0 = time.perf_counter()
-        kept, more = approach_clear(scene, pr.grasps)
+        kept, more = approach_clear(scene, pr.grasps, support=support)
         grasps = tuple(sorted(grasps + kept, key=lambda g: -g.score))
         used, count, dropped = used + "+pinch", count + len(pr.grasps), dropped + more
         generate_s += pr.generate_s + time.perf_counter() - t0
     if sum(g.energies.get("gate", 0.0) > 0 for g in grasps) < AUTO_ENOUGH:
         o = _optimize(scene, p, n, 0, seed, use_affordance, pose_filter, support)
         t0 = time.perf_counter()
-        kept, more = approach_clear(scene, o.grasps)
+        kept, more = approach_clear(scene, o.grasps, support=support)
         grasps = tuple(sorted(grasps + kept, key=lambda g: -g.score))
         used, count, dropped = used + "+optimize", count + o.candidates, dropped + more
         generate_s += o.generate_s + time.perf_counter() - t0
@@ -139,14 +140,47 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     return GenerationResult(grasps, used, count, generate_s, time.perf_counter() - t0, r.fit, dropped)
 
 
-def approach_clear(scene: GraspScene, grasps: tuple[Grasp, ...],
-                   backs_m: tuple[float, ...] = APPROACH_BACKS_M) -> tuple[tuple[Grasp, ...], int]:
-    """The grasps (order kept) whose pregrasp hand clears the object all along the straight approach
-    (`GraspScene.approach_penetration_m` at `backs_m`), and how many were dropped. An opposed thumb
-    that passes through a mug on the way to its far side pushes the mug over before the fingers close."""
-    kept = tuple(g for g in grasps
-                 if scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m) <= MAX_APPROACH_PENETRATION_M)
-    return kept, len(grasps) - len(kept)
+def approach_clear(scene: GraspScene, grasps: tuple[Grasp, ...], backs_m: tuple[float, ...] = APPROACH_BACKS_M,
+                   support: SupportPlane | None = None,
+                   directions_palm: tuple[tuple[float, float, float], ...] | None = None,
+                   ) -> tuple[tuple[Grasp, ...], int]:
+    """The grasps (order kept) whose pregrasp hand clears the object all along a straight approach
+    (`GraspScene.approach_penetration_m` at `backs_m`), each carrying the first direction of
+    `directions_palm` (default `APPROACH_DIRECTIONS_PALM`: the palm's z, then tilted towards the
+    fingertips, the wrist and the sides) along which it does, and how many were dropped. With
+    `support`, a direction must also keep the hand above the support's clearance; when none does,
+    the palm's z is kept if it clears the object (the motion layer then judges the table). An opposed
+    thumb that passes through a mug on the way to its far side pushes the mug over before the fingers
+    close; the same grasp reached with the fingertips drawn back clears it."""
+    dirs = APPROACH_DIRECTIONS_PALM if directions_palm is None else tuple(directions_palm)
+    kept = []
+    for g in grasps:
+        chosen = None
+        for d in dirs:
+            if scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m, np.asarray(d), support) \
+                    <= MAX_APPROACH_PENETRATION_M:
+                chosen = d
+                break
+        if chosen is None and support is not None and np.allclose(dirs[0], (0.0, 0.0, 1.0)) and \
+                scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m) <= MAX_APPROACH_PENETRATION_M:
+            chosen = dirs[0]
+        if chosen is not None:
+            kept.append(g if np.allclose(chosen, g.approach_palm) else g.with_approach(np.asarray(chosen)))
+    return tuple(kept), len(grasps) - len(kept)
+
+
+def _tilted(degrees: float) -> tuple[tuple[float, float, float], ...]:
+    """The palm's z tilted by `degrees` towards +x (the fingertips: the hand comes in drawn back
+    towards the wrist), -x, +y and -y, in that order."""
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    return ((s, 0.0, c), (-s, 0.0, c), (0.0, s, c), (0.0, -s, c))
+
+
+APPROACH_DIRECTIONS_PALM: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 1.0), *_tilted(30.0), *_tilted(60.0))
+"""The approach directions `approach_clear` tries, in order (palm frame, unit): straight along the
+palm's z first, then 30 and 60 degrees off it. Measured on the grasp library (seed 0, truth region,
+template candidates): of the candidates the straight approach drops on mug, pot, bowl, pan and book,
+all but one clear at 30 degrees towards the fingertips."""
 
 
 def _optimize(scene: GraspScene, p: np.ndarray, n: np.ndarray, num_validate: int, seed: int, use_affordance: bool,

@@ -6,7 +6,7 @@ joint vectors (`*_12`) follow `zerodex.grasp.hand_model.HAND_JOINT_NAMES` throug
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -36,6 +36,9 @@ class Grasp:
     method: how it was made ("template", ...); score: higher is better (method-specific);
     energies: named cost terms of the generator (empty for the template sampler);
     validation: the six-axis outcome, or None when not validated.
+    approach_palm: (3,) unit direction (palm frame) the palm travels along on its straight approach
+    from the pregrasp to the grasp, and back out on the retreat; +z (out of the palm) unless
+    `generate.approach_clear` tilted it so that the open hand clears the object on the way in.
     """
 
     object_name: str
@@ -49,6 +52,7 @@ class Grasp:
     energies: dict[str, float] = field(default_factory=dict)
     validation: ValidationResult | None = None
     label: str = ""
+    approach_palm: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
 
     def __post_init__(self) -> None:
         try:
@@ -56,6 +60,7 @@ class Grasp:
         except GeometryError as exc:
             raise GraspError(str(exc)) from None
         object.__setattr__(self, "T_obj_palm", T)
+        object.__setattr__(self, "approach_palm", approach_direction(self.approach_palm, f"grasp {self.label!r}"))
         for name in ("q_pregrasp_rad", "q_grasp_rad", "q_squeeze_rad"):
             q = np.asarray(getattr(self, name), dtype=np.float64)
             if q.shape != (6,) or not np.all(np.isfinite(q)):
@@ -95,6 +100,7 @@ class Grasp:
             "q_pregrasp_12": self.q_pregrasp_12.tolist(),
             "q_grasp_12": self.q_grasp_12.tolist(),
             "q_squeeze_12": self.q_squeeze_12.tolist(),
+            "approach_palm": self.approach_palm.tolist(),
             "contacts": [{"finger": c.finger, "p_obj": list(c.p_obj), "n_obj": list(c.n_obj), "distance_m": c.distance_m}
                          for c in self.contacts],
             "energies": dict(self.energies),
@@ -115,5 +121,27 @@ class Grasp:
         }
 
     def with_validation(self, validation: ValidationResult) -> "Grasp":
-        return Grasp(self.object_name, self.T_obj_palm, self.q_pregrasp_rad, self.q_grasp_rad, self.q_squeeze_rad,
-                     self.contacts, self.method, self.score, dict(self.energies), validation, self.label)
+        return replace(self, energies=dict(self.energies), validation=validation)
+
+    def with_approach(self, approach_palm: np.ndarray) -> "Grasp":
+        """The same grasp reached along `approach_palm` (palm frame, normalised)."""
+        return replace(self, energies=dict(self.energies), approach_palm=np.asarray(approach_palm, dtype=np.float64))
+
+
+MIN_APPROACH_Z = 0.2
+"""An approach direction's least component along the palm's z (out of the palm): the palm must move
+onto the object, not slide past it (0.2: at most about 78 degrees off the palm's normal)."""
+
+
+def approach_direction(v, what: str) -> np.ndarray:
+    """`v` as a read-only unit 3-vector with a z component of at least `MIN_APPROACH_Z`, or GraspError
+    naming `what`."""
+    d = np.asarray(v, dtype=np.float64).reshape(-1)
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-9:
+        raise GraspError(f"{what}: approach_palm must be a finite non-zero 3-vector, got {np.asarray(v).tolist()}")
+    d = d / np.linalg.norm(d)
+    if d[2] < MIN_APPROACH_Z:
+        raise GraspError(f"{what}: approach_palm {d.round(3).tolist()} must point out of the palm "
+                         f"(z >= {MIN_APPROACH_Z})")
+    d.setflags(write=False)
+    return d

@@ -265,16 +265,23 @@ class GraspScene:
         return support.clears_hand(*self.lowest_heights_m(support))
 
     def approach_penetration_m(self, T_obj_palm: np.ndarray, q6_rad: np.ndarray,
-                               backs_m: tuple[float, ...]) -> float:
+                               backs_m: tuple[float, ...], approach_palm: np.ndarray | None = None,
+                               support: SupportPlane | None = None) -> float:
         """Deepest penetration (m, 0 when clear) of the hand at `q6_rad` into the object at the palm
-        poses `T_obj_palm` backed off along the palm's z axis by each of `backs_m`: the straight
-        approach the motion layer takes from the pregrasp to the grasp. Leaves the hand at the last."""
+        poses `T_obj_palm` backed off by each of `backs_m` against `approach_palm` (palm frame, unit;
+        default the palm's z): the straight approach the motion layer takes from the pregrasp to the
+        grasp. With `support`, a hand point below the support's clearance counts as penetration by
+        its shortfall too. Leaves the hand at the last back-off."""
+        T0 = np.asarray(T_obj_palm, dtype=np.float64)
+        d_obj = T0[:3, 2] if approach_palm is None else T0[:3, :3] @ np.asarray(approach_palm, dtype=np.float64)
         worst = 0.0
         for back in backs_m:
-            T = np.array(T_obj_palm, dtype=np.float64)
-            T[:3, 3] -= back * T[:3, 2]
+            T = T0.copy()
+            T[:3, 3] -= back * d_obj
             self.set_grasp(T, q6_rad)
             worst = max(worst, -min(self.distances(distmax=0.005).values()))
+            if support is not None:
+                worst = max(worst, support.clearance_m - self.lowest_hand_height_m(support))
         return worst
 
     def distances(self, distmax: float = 0.05) -> dict[str, float]:

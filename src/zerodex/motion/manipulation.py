@@ -4,8 +4,8 @@
 rejection first:
     carry     tracking IK of T_world_palm(t) = T_world_obj(t) @ T_obj_palm with the hand closed
               and the object attached (its first, middle and last waypoints first)
-    approach  pregrasp -> grasp along the palm's approach axis, hand open, the object ignored
-    retreat   release pose -> straight back out, hand open, the released object ignored
+    approach  pregrasp -> grasp along the grasp's approach direction, hand open, the object ignored
+    retreat   release pose -> straight back out the same way, hand open, the released object ignored
     transit   start -> pregrasp (the object checked where it stands)
     return    retreat end -> start (the object checked where it was placed)
 then times every segment (toppra for free ones; the carry keeps its timing when binding), adds
@@ -146,7 +146,7 @@ def plan_manipulation(
     q_grasp, q_release = carry.q_rad[0], carry.q_rad[-1]
 
     stage = time.perf_counter()
-    approach = _track_from(model, approach_poses(T_palm[0], settings.approach_distance_m)[::-1], q_grasp, near_tip, tol)
+    approach = _track_from(model, approach_poses(T_palm[0], settings.approach_distance_m, direction_palm=grasp.approach_palm)[::-1], q_grasp, near_tip, tol)
     if isinstance(approach, Infeasible):
         return approach.in_segment("approach")
     approach_q = approach.q_rad[::-1]
@@ -155,7 +155,7 @@ def plan_manipulation(
         hit = model.first_collision(approach_q[k], near_mode)
         if hit is not None:
             return Infeasible(hit.reason, k, "approach", "farther than the approach's last centimetre, the open hand hits something")
-    retreat = _track_from(model, retreat_poses(T_palm[-1], settings.retreat_distance_m), q_release, near_mode, tol)
+    retreat = _track_from(model, retreat_poses(T_palm[-1], settings.retreat_distance_m, direction_palm=grasp.approach_palm), q_release, near_mode, tol)
     if isinstance(retreat, Infeasible):
         return retreat.in_segment("retreat")
     timings["approach_retreat_ms"] = _ms(stage)

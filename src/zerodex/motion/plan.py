@@ -35,6 +35,8 @@ class GraspCandidate:
     hand_closed_rad   (6,) hand driver angles holding the object (RH56 order)
     hand_open_rad     (6,) pregrasp hand angles, or None for the fully open hand
     label             a name for reports
+    approach_palm     (3,) unit direction (palm frame) of the straight approach onto the grasp and
+                      back out on the retreat, or None for the palm's z
     """
 
     T_obj_palm: np.ndarray
@@ -42,6 +44,7 @@ class GraspCandidate:
     hand_closed_rad: np.ndarray
     hand_open_rad: np.ndarray | None = None
     label: str = ""
+    approach_palm: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -59,6 +62,12 @@ class GraspCandidate:
             object.__setattr__(self, name, v)
         if not np.isfinite(self.score):
             raise MotionError(f"grasp {self.label!r}: score must be finite")
+        if self.approach_palm is not None:
+            d = np.asarray(self.approach_palm, dtype=np.float64).reshape(-1)
+            if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-9 or d[2] <= 0:
+                raise MotionError(f"grasp {self.label!r}: approach_palm must be a finite 3-vector pointing out of "
+                                  f"the palm (z > 0), got {np.asarray(self.approach_palm).tolist()}")
+            object.__setattr__(self, "approach_palm", d / np.linalg.norm(d))
 
 
 def candidate_from_grasp(grasp, label: str | None = None) -> GraspCandidate:
@@ -71,6 +80,7 @@ def candidate_from_grasp(grasp, label: str | None = None) -> GraspCandidate:
         hand_closed_rad=grasp.q_squeeze_rad,
         hand_open_rad=grasp.q_pregrasp_rad,
         label=label if label is not None else f"{grasp.object_name}/{grasp.method}",
+        approach_palm=getattr(grasp, "approach_palm", None),
     )
 
 
@@ -179,6 +189,7 @@ class MotionPlan:
                 "score": self.grasp.score,
                 "T_obj_palm": self.grasp.T_obj_palm.tolist(),
                 "hand_closed_rad": self.grasp.hand_closed_rad.tolist(),
+                "approach_palm": None if self.grasp.approach_palm is None else self.grasp.approach_palm.tolist(),
             },
             "duration_s": self.duration_s,
             "checks": dict(self.checks),
