@@ -158,3 +158,24 @@ def test_contents_riding_in_the_carried_object_are_not_obstacles_to_it():
     assert isinstance(riding, MotionPlan), riding
     with pytest.raises(MotionError, match="ride on itself"):
         plan_manipulation(pm_crumb, "cup", top_grasp(), transfer(), 0.05, riders=frozenset({"cup"}))
+
+
+def test_the_close_and_the_release_last_long_enough_for_the_fingers_to_follow(pm):
+    """The hand's command ramps no faster than hand_speed_rad_s (the simulated fingers move at most
+    2.35 rad/s): a close of 1.4 rad lasts 1.4 / 1.5 + 0.2 s, a small one keeps the 0.5 s floor."""
+    from zerodex.motion.manipulation import ManipulationSettings
+
+    settings = ManipulationSettings()
+    assert settings.hand_ramp_s(np.zeros(6), np.full(6, 0.3), 0.5) == pytest.approx(0.5)
+    assert settings.hand_ramp_s(np.zeros(6), np.array([0.2, 0.2, 1.4, 0.2, 0.1, 0.0]), 0.5) == pytest.approx(1.4 / 1.5 + 0.2)
+    wide = GraspCandidate(top_grasp().T_obj_palm, 1.0, np.array([1.2, 1.2, 1.4, 1.3, 0.5, 1.0]),
+                          hand_open_rad=np.zeros(6), label="wide")
+    plan = plan_manipulation(pm, "cup", wide, transfer(), 0.05)
+    assert isinstance(plan, MotionPlan), plan
+    for kind in ("close", "release"):
+        seg = plan.segment(kind)
+        duration = seg.t_s[-1] - seg.t_s[0]
+        assert duration == pytest.approx(1.4 / 1.5 + 0.2, abs=0.011)
+        assert np.max(np.abs(seg.hand_end_rad - seg.hand_start_rad)) / duration <= settings.hand_speed_rad_s
+    with pytest.raises(MotionError, match="hand_speed_rad_s"):
+        ManipulationSettings(hand_speed_rad_s=0.0)

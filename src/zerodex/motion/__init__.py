@@ -4,7 +4,7 @@ from zerodex.motion.approach import APPROACH_DISTANCE_M, approach_poses, backed_
 from zerodex.motion.errors import MotionError
 from zerodex.motion.grasp_selection import GraspSelection, select_grasp
 from zerodex.motion.infeasible import Infeasible
-from zerodex.motion.manipulation import ManipulationSettings, plan_manipulation
+from zerodex.motion.manipulation import HAND_RAMP_SPEED_RAD_S, HAND_SETTLE_S, ManipulationSettings, plan_manipulation
 from zerodex.motion.plan import (
     CARRYING_KINDS,
     HOLDING_KINDS,
@@ -36,6 +36,8 @@ __all__ = [
     "APPROACH_DISTANCE_M",
     "CARRYING_KINDS",
     "CONTROL_RATE_HZ",
+    "HAND_RAMP_SPEED_RAD_S",
+    "HAND_SETTLE_S",
     "HOLDING_KINDS",
     "SEGMENT_KINDS",
     "SUPPORT_CLEARANCE_M",

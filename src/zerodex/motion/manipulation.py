@@ -40,12 +40,24 @@ from zerodex.motion.tracking_ik import JointTrajectory, TrackingTolerances, trac
 from zerodex.motion.transit import TransitSettings, check_path_densely, plan_transit
 
 
+HAND_RAMP_SPEED_RAD_S = 1.5
+"""How fast (rad/s of driver angle) a plan ramps the hand's command in the close and the release.
+Measured in the simulated hand (`zerodex.sim`, free air, a step command): the flexion drivers move
+at most 2.35 rad/s (fully open to fully closed in 0.69 s), the thumb's bend 2.3 rad/s; a command
+ramped faster than that leaves the fingers behind it, and the carry lifts before they hold (seen on
+cluttered_precise_pick_place tuning seed 102: a 0.5 s close of 1.43 rad left the middle finger
+0.33 rad short of its command when the mug rose). 1.5 rad/s keeps a third in reserve."""
+HAND_SETTLE_S = 0.2
+"""Added to the close and the release beyond the ramp: the fingers catch up and press (or let go)."""
+
+
 @dataclass(frozen=True)
 class ManipulationSettings:
-    """approach/retreat distances (m), close/release hold times (s), whether the carry's timing is
-    binding (a skill) or free (a transfer, re-timed), the IK tolerances, the transit planner's
-    settings, the control rate, the dense re-check resolution (rad), and the share of the joint
-    velocity and acceleration limits the approach and the retreat may use (slow near contact)."""
+    """approach/retreat distances (m), the least close/release hold times (s; each lasts at least
+    its hand's largest driver travel / `hand_speed_rad_s` + `hand_settle_s`), whether the carry's
+    timing is binding (a skill) or free (a transfer, re-timed), the IK tolerances, the transit
+    planner's settings, the control rate, the dense re-check resolution (rad), and the share of the
+    joint velocity and acceleration limits the approach and the retreat may use (slow near contact)."""
 
     approach_distance_m: float = APPROACH_DISTANCE_M
     retreat_distance_m: float = APPROACH_DISTANCE_M
@@ -60,6 +72,23 @@ class ManipulationSettings:
     approach_speed_share: float = 0.25
     tip_approach_m: float = 0.01
     tip_lift_m: float = 0.02
+    hand_speed_rad_s: float = HAND_RAMP_SPEED_RAD_S
+    hand_settle_s: float = HAND_SETTLE_S
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.hand_speed_rad_s) and self.hand_speed_rad_s > 0):
+            raise MotionError(f"manipulation settings: hand_speed_rad_s must be > 0, got {self.hand_speed_rad_s}")
+        for name in ("close_duration_s", "release_duration_s", "hand_settle_s"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise MotionError(f"manipulation settings: {name} must be >= 0, got {v}")
+
+    def hand_ramp_s(self, hand_from_rad: np.ndarray, hand_to_rad: np.ndarray, least_s: float) -> float:
+        """How long a hold that moves the hand from one command to another lasts (s): at least
+        `least_s`, and long enough for its largest driver travel at `hand_speed_rad_s`, plus
+        `hand_settle_s`."""
+        travel = float(np.max(np.abs(np.asarray(hand_to_rad, dtype=np.float64) - np.asarray(hand_from_rad, dtype=np.float64))))
+        return max(float(least_s), travel / self.hand_speed_rad_s + self.hand_settle_s)
 
 
 def plan_manipulation(
@@ -189,9 +218,11 @@ def plan_manipulation(
                          carry_mode, "tracking_ik"))
     middle: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
         ("approach", time_free_path(approach_q, slow, rate), hand_open, hand_open, near_tip, "tracking_ik"),
-        ("close", _hold(q_grasp, settings.close_duration_s, rate), hand_open, hand_closed, close_tip, "hold"),
+        ("close", _hold(q_grasp, settings.hand_ramp_s(hand_open, hand_closed, settings.close_duration_s), rate),
+         hand_open, hand_closed, close_tip, "hold"),
         *held,
-        ("release", _hold(q_release, settings.release_duration_s, rate), hand_closed, hand_open, closing_mode, "hold"),
+        ("release", _hold(q_release, settings.hand_ramp_s(hand_closed, hand_open, settings.release_duration_s), rate),
+         hand_closed, hand_open, closing_mode, "hold"),
         ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
     ]
     for kind, timed, _, _, _, _ in middle:
