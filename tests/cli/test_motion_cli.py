@@ -72,3 +72,20 @@ def test_grasps_json_for_another_object_is_a_user_error(tmp_path):
     result = runner.invoke(app, ["motion", "plan", "--scenario", "place_pot_on_stove", "--seed", "100", "--out",
                                  str(tmp_path / "run"), "--grasp", str(grasps)])
     assert result.exit_code == 2 and "mug" in result.output
+
+
+def test_a_grasps_json_carries_each_grasps_approach_direction_and_a_bad_one_names_its_entry(tmp_path, capsys):
+    import numpy as np
+
+    from zerodex.cli.motion import candidates_from_grasps_json
+
+    eye = np.eye(4).tolist()
+    entry = {"T_obj_palm": eye, "score": 1.0, "q_squeeze_rad": [0.5] * 6, "q_pregrasp_rad": [0.0] * 6}
+    path = tmp_path / "grasps.json"
+    path.write_text(json.dumps({"object": "pot", "grasps": [dict(entry, approach_palm=[0.5, 0.0, 0.866]), entry]}))
+    tilted, straight = candidates_from_grasps_json(path, "pot")
+    assert np.allclose(tilted.approach_palm, (0.5, 0.0, 0.866), atol=1e-3) and straight.approach_palm is None
+    path.write_text(json.dumps({"object": "pot", "grasps": [entry, dict(entry, approach_palm=[0.0, 0.0, -1.0])]}))
+    with pytest.raises(SystemExit) as exc:
+        candidates_from_grasps_json(path, "pot")
+    assert exc.value.code == 2 and "grasps[1]" in capsys.readouterr().err
