@@ -64,10 +64,11 @@ class FakeVerifier(VLMBackend):
 
     name = "fake"
 
-    def __init__(self, env, false_success=()):
+    def __init__(self, env, false_success=(), false_failure=()):
         super().__init__(model="fake")
         self.env = env
         self.false_success = set(false_success)
+        self.false_failure = set(false_failure)
         self.verifications = 0
 
     async def respond(self, query):
@@ -78,7 +79,7 @@ class FakeVerifier(VLMBackend):
         assert isinstance(query, TaskVerifyQuery)
         self.verifications += 1
         cur = query.current_task.object
-        ok = env.done(cur) or self.verifications in self.false_success
+        ok = (env.done(cur) or self.verifications in self.false_success) and self.verifications not in self.false_failure
         believed = [n for n in pending if not (n == cur and ok)]
         queue = [t.object for t in query.queue]
         tasks = [Subtask(instruction=TASKS[n], object=n) for n in believed]
@@ -126,9 +127,9 @@ def fake_runner(script):
     return run
 
 
-def _run(tmp_path, script, false_success=(), names=("apple", "box"), between=None, **kw):
+def _run(tmp_path, script, false_success=(), names=("apple", "box"), between=None, false_failure=(), **kw):
     env = FakeEnv(names)
-    vlm = FakeVerifier(env, false_success)
+    vlm = FakeVerifier(env, false_success, false_failure)
     runner = fake_runner(script)
     events = []
     report = run_long_horizon(env, vlm, "sort the things", tmp_path, LoopSettings(**kw), step_runner=runner,
@@ -191,3 +192,21 @@ def test_evidence_overrules_a_false_success(tmp_path, failure, reason):
 def test_a_verifier_failure_is_never_overruled(tmp_path):
     report, runner, env, _ = _run(tmp_path, ["miss", "ok", "ok"])
     assert report.decisions[0].outcome == "failed" and not report.decisions[0].overruled
+
+
+def test_a_retry_that_finds_its_subtask_done_after_a_false_failure_continues(tmp_path):
+    """The apple is placed (attempt 1) but the verifier says it failed; the retry finds no grasp
+    (the apple sits in the basket) and the verifier now sees it done: the evidence of a retry that
+    did not act does not overrule that, since attempt 1 ran clean. The loop goes on to the box."""
+    report, runner, env, _ = _run(tmp_path, ["ok", "nograsp", "ok"], false_failure=(1,))
+    first, second = report.decisions[:2]
+    assert first.verifier_outcome == "failed" and first.decision == "retry"
+    assert second.verifier_outcome == "succeeded" and not second.overruled and second.outcome == "succeeded"
+    assert second.evidence.reasons == ("no_execution:no_grasp",) and second.decision == "continue"
+    assert [c[0] for c in runner.calls] == ["apple", "apple", "box"] and report.done and report.retries_used == 1
+
+
+def test_a_retry_that_does_not_act_is_still_overruled_when_no_attempt_ran_clean(tmp_path):
+    report, runner, env, _ = _run(tmp_path, ["nograsp", "nograsp", "ok", "ok"], false_success=(2,))
+    second = report.decisions[1]
+    assert second.verifier_outcome == "succeeded" and second.overruled and second.decision == "retry"

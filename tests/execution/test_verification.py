@@ -58,3 +58,16 @@ def test_an_object_left_where_it_was_has_not_moved():
     fruit = _obj("fruit", (0.06, 0.06, 0.06), (0.0, -0.2, 0.78))
     ev = assess_attempt(_completed_pick(END), [TABLE, BASKET, fruit], [TABLE, BASKET, fruit])
     assert ev.failed and "object_not_moved" in ev.reasons and "object_off_target" in ev.reasons
+
+
+def test_combine_trusts_a_success_on_an_idle_retry_only_after_a_clean_attempt():
+    from zerodex.execution.verification import AttemptEvidence, combine
+
+    idle = AttemptEvidence(True, ("no_execution:no_grasp",), "apple")
+    dropped = AttemptEvidence(True, ("no_execution:no_grasp", "grasp_lost_in_carry"), "apple")
+    assert combine("succeeded", idle).overruled
+    assert not combine("succeeded", idle, ran_clean_before=True).overruled
+    assert combine("succeeded", idle, ran_clean_before=True).outcome == "succeeded"
+    assert combine("succeeded", dropped, ran_clean_before=True).overruled  # anything beyond not acting still counts
+    assert combine("unclear", idle, ran_clean_before=True).outcome == "failed"  # only a plain success is trusted
+    assert combine("failed", AttemptEvidence(False, ()), ran_clean_before=True).outcome == "failed"

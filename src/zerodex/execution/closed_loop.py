@@ -168,6 +168,7 @@ def run_long_horizon(
     decisions: list[LoopDecision] = []
     reports: list[Any] = []
     last_outcome: dict[str, str] = {}
+    ran_clean: set[str] = set()  # subtasks an attempt of which executed with no robot-side failure
     retries = replans = attempts = 0
     outcome, detail = "step_cap", f"the step cap of {cap_steps} attempts was reached"
 
@@ -203,7 +204,9 @@ def run_long_horizon(
         except Exception as exc:
             outcome, detail = "vlm_error", f"verification failed: {type(exc).__name__}: {exc}"
             break
-        judged = combine(answer.last_outcome, evidence)
+        judged = combine(answer.last_outcome, evidence, key in ran_clean)
+        if not evidence.failed:
+            ran_clean.add(key)
         decision, new_queue, reason = _decide(answer, judged.outcome, judged.overruled, sub, queue)
         if decision == "replan":
             replans += 1

@@ -16,9 +16,15 @@ the known objects (a pose estimator's, on a rig as in the simulator) before and 
                              the known object the trajectory put it in or on (a fruit dropped
                              into a basket rolls to its side: it is in the basket, not off target)
 
-`combine(verifier, evidence)` states the rule: a verifier "succeeded" (or "unclear") is overruled
-to "failed" when any of these holds; a verifier "failed" is never overruled (the images are the
-truth, and a false failure costs one retry, a false success costs the task).
+`combine(verifier, evidence, ran_clean_before)` states the rule: a verifier "succeeded" (or
+"unclear") is overruled to "failed" when any of these holds; a verifier "failed" is never overruled
+(the images are the truth, and a false failure costs one retry, a false success costs the task).
+One exception: an attempt that did not act at all (`no_execution` only) says nothing about whether
+its subtask holds, only that this attempt did not achieve it. When an earlier attempt of the same
+subtask ran with no robot-side failure (`ran_clean_before`) and the verifier now says "succeeded",
+the earlier attempt is what achieved it (the verifier had judged that one falsely "failed", and
+the retry then found the object already in its place, where no grasp or motion fits): the
+verifier's word stands.
 """
 
 from __future__ import annotations
@@ -146,10 +152,15 @@ class Judgement:
     why: str
 
 
-def combine(verifier_outcome: str, evidence: AttemptEvidence) -> Judgement:
-    """The rule of the module docstring."""
+def combine(verifier_outcome: str, evidence: AttemptEvidence, ran_clean_before: bool = False) -> Judgement:
+    """The rule of the module docstring. `ran_clean_before`: an earlier attempt of the same subtask
+    executed with no robot-side failure."""
     if verifier_outcome == "failed":
         return Judgement("failed", False, "the verifier saw it fail" + (f" ({', '.join(evidence.reasons)})" if evidence.failed else ""))
+    if verifier_outcome == "succeeded" and ran_clean_before and evidence.failed and \
+            all(r.startswith("no_execution:") for r in evidence.reasons):
+        return Judgement("succeeded", False, "the verifier sees the subtask achieved; this attempt did not act "
+                         f"({', '.join(evidence.reasons)}), an earlier one of it ran clean")
     if evidence.failed:
         return Judgement("failed", True, f"the verifier said {verifier_outcome}, overruled by {', '.join(evidence.reasons)}")
     if verifier_outcome == "unclear":
