@@ -56,8 +56,9 @@ class GenerationResult:
     "template+optimize", "template+pinch+optimize"). candidates: how many
     candidates were generated (closed and scored). generate_s / validate_s: wall time of generation
     (before validation) and of validation. fit: the region's cylinder fit (None when none was made).
-    approach_rejected: candidates dropped because their open hand, moved straight back along the
-    palm's z (the approach), sweeps through the object (`APPROACH_BACKS_M`); they are not in `grasps`.
+    approach_rejected: candidates dropped because their open hand, backed off along every direction
+    of `APPROACH_DIRECTIONS_PALM` (`APPROACH_BACKS_M`), sweeps through the object; they are not in
+    `grasps` (the others carry the direction that clears it as `Grasp.approach_palm`).
     """
 
     grasps: tuple[Grasp, ...]
