@@ -49,3 +49,16 @@ def test_an_approach_that_does_not_move_the_palm_onto_the_object_is_refused():
     for bad in ((0.0, 0.0, -1.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (np.nan, 0.0, 1.0), (0.0, 1.0)):
         with pytest.raises(GraspError, match="approach_palm"):
             _grasp(approach_palm=np.array(bad))
+
+
+def test_a_grasp_pickled_before_the_approach_direction_existed_unpickles_with_the_palm_z():
+    import pickle
+
+    g = _grasp()
+    state = dict(g.__dict__)
+    del state["approach_palm"]
+    old = Grasp.__new__(Grasp)
+    old.__setstate__(state)
+    assert np.allclose(old.approach_palm, (0.0, 0.0, 1.0)) and old.with_validation(None).object_name == "can"
+    again = pickle.loads(pickle.dumps(g.with_approach(np.array([0.5, 0.0, 0.866]))))
+    assert np.allclose(again.approach_palm, (0.5, 0.0, 0.866), atol=1e-3)

@@ -43,3 +43,18 @@ def test_bad_values_raise():
         Segment("dance", np.zeros(1), np.zeros((1, 7)), np.zeros((1, 7)), np.zeros(6), np.zeros(6))
     with pytest.raises(MotionError, match="orthonormal"):
         GraspCandidate(np.diag([2.0, 1.0, 1.0, 1.0]), 1.0, np.zeros(6))
+
+
+def test_a_candidate_pickled_before_the_approach_direction_existed_unpickles_with_none():
+    import pickle
+
+    from zerodex.motion.plan import GraspCandidate
+
+    c = GraspCandidate(np.eye(4), 1.0, np.zeros(6), label="old")
+    state = dict(c.__dict__)
+    del state["approach_palm"]
+    old = GraspCandidate.__new__(GraspCandidate)
+    old.__setstate__(state)
+    assert old.approach_palm is None and old.label == "old"
+    tilted = GraspCandidate(np.eye(4), 1.0, np.zeros(6), approach_palm=np.array([0.0, 0.5, 0.866]))
+    assert np.allclose(pickle.loads(pickle.dumps(tilted)).approach_palm, tilted.approach_palm)

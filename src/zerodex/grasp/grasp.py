@@ -68,6 +68,14 @@ class Grasp:
             q.setflags(write=False)
             object.__setattr__(self, name, q)
 
+    def __setstate__(self, state: dict) -> None:
+        """Unpickle; a grasp pickled before `approach_palm` existed (a run directory of an earlier
+        version, `zerodex run --resume`) is approached along the palm's z, as it was then."""
+        state = dict(state)
+        if "approach_palm" not in state:
+            state["approach_palm"] = approach_direction((0.0, 0.0, 1.0), "grasp")
+        self.__dict__.update(state)
+
     @property
     def validated(self) -> bool:
         return self.validation is not None and self.validation.passed

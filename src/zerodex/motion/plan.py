@@ -69,6 +69,10 @@ class GraspCandidate:
                                   f"the palm (z > 0), got {np.asarray(self.approach_palm).tolist()}")
             object.__setattr__(self, "approach_palm", d / np.linalg.norm(d))
 
+    def __setstate__(self, state: dict) -> None:
+        """Unpickle; a candidate pickled before `approach_palm` existed approaches along the palm's z."""
+        self.__dict__.update({"approach_palm": None, **dict(state)})
+
 
 def candidate_from_grasp(grasp, label: str | None = None) -> GraspCandidate:
     """The motion stage's view of a `zerodex.grasp.Grasp` (same palm frame: the robot
