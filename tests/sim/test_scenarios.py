@@ -221,3 +221,17 @@ def test_bad_scenario_specs_are_refused_with_the_reason(over, match):
 def test_tool_scenarios_name_the_skill_of_a_built_in_action():
     skills = {n: get_scenario(n).spec.skill for n in SUITE_ORDER if get_scenario(n).spec.mode == "tool"}
     assert skills == {"broom_clean": "sweep", "pour_kettle": "pour", "hammer": "hammer", "wok_toss": "wok_toss"}
+
+
+def test_only_a_skill_that_carries_its_target_into_the_destination_ends_there():
+    """The broom sweeps the debris into the dustpan (judged in the dustpan's region); the wok's
+    food lands back in the wok, the hammer has no region, the kettle's target is its destination,
+    and pick tasks have no skill."""
+    from zerodex.sim.scenarios.spec import skill_ends_at_destination, subtask_spec
+
+    ends = {name: skill_ends_at_destination(get_scenario(name).spec)
+            for name in ("broom_clean", "wok_toss", "hammer", "pour_kettle", "throw_away_trash")}
+    assert ends == {"broom_clean": True, "wok_toss": False, "hammer": False, "pour_kettle": False,
+                    "throw_away_trash": False}
+    sweep = get_scenario("clear_and_sweep").spec
+    assert [skill_ends_at_destination(subtask_spec(sweep, i)) for i in range(len(sweep.steps))] == [False, False, True]

@@ -17,6 +17,7 @@ from zerodex.actions import AtomicAction, align_action
 from zerodex.actions.keyframes import Keyframe, smooth_keyframes
 from zerodex.sim.demo_check import DemoCheck, check_demonstration
 from zerodex.sim.errors import SimError
+from zerodex.sim.scenarios.spec import skill_ends_at_destination
 
 #: The drive each built-in skill is checked with (sim.demo_check): a strike must move the peg by
 #: its momentum (compliant); a toss is the grip's own motion (ideal).
@@ -37,20 +38,10 @@ def aligned_poses(scene, action: AtomicAction) -> tuple[str, np.ndarray]:
         raise SimError(f"demo check: scenario {scene.name!r} has no tool")
     targets = scene.targets_world()
     X_app = targets["tool_action"]
-    X_term = targets.get("destination") if _ends_at_destination(scene) else None
+    X_term = targets.get("destination") if skill_ends_at_destination(scene.scenario.spec) else None
     T_rest = scene.world.T_world_obj(tool)
     skill = align_action(action, X_app, X_term, T_rest).T_world_obj
     return tool, np.concatenate([reach_start(T_rest, skill[0], action.rate_hz), skill[1:]])
-
-
-def _ends_at_destination(scene) -> bool:
-    """The rule of the simulated VLM's plan (`sim_vlm.from_world`): a target and a destination of
-    their own, and success conditions judged against a region of the destination."""
-    from zerodex.sim.scenarios.spec import region_owners
-
-    target, destination = scene.roles.get("target", ()), scene.roles.get("destination", ())
-    return bool(target and destination and set(target).isdisjoint(destination)
-                and region_owners(scene.scenario.spec.success) & set(destination))
 
 
 def reach_start(T_rest: np.ndarray, T_start: np.ndarray, rate_hz: float) -> np.ndarray:

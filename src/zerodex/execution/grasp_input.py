@@ -14,8 +14,7 @@ milliseconds and a failed episode. `ranked_candidates` orders grasps for motion 
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Any
 
@@ -275,7 +274,7 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
     out = []
     for i, g in enumerate(ordered):
         c = candidate_from_grasp(g, label=f"{g.object_name}/{g.method}/{i}{label_suffix}")
-        out.append((dataclasses.replace(c, score=rank(g)), g))
+        out.append((replace(c, score=rank(g)), g))
     return out
 
 

@@ -162,9 +162,9 @@ def approach_clear(scene: GraspScene, grasps: tuple[Grasp, ...], backs_m: tuple[
                     <= MAX_APPROACH_PENETRATION_M:
                 chosen = d
                 break
-        if chosen is None and support is not None and np.allclose(dirs[0], (0.0, 0.0, 1.0)) and \
+        if chosen is None and support is not None and \
                 scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m) <= MAX_APPROACH_PENETRATION_M:
-            chosen = dirs[0]
+            chosen = (0.0, 0.0, 1.0)
         if chosen is not None:
             kept.append(g if np.allclose(chosen, g.approach_palm) else g.with_approach(np.asarray(chosen)))
     return tuple(kept), len(grasps) - len(kept)

@@ -175,7 +175,8 @@ def plan_manipulation(
     q_grasp, q_release = carry.q_rad[0], carry.q_rad[-1]
 
     stage = time.perf_counter()
-    approach = _track_from(model, approach_poses(T_palm[0], settings.approach_distance_m, direction_palm=grasp.approach_palm)[::-1], q_grasp, near_tip, tol)
+    approach_path = approach_poses(T_palm[0], settings.approach_distance_m, direction_palm=grasp.approach_palm)
+    approach = _track_from(model, approach_path[::-1], q_grasp, near_tip, tol)
     if isinstance(approach, Infeasible):
         return approach.in_segment("approach")
     approach_q = approach.q_rad[::-1]
@@ -184,7 +185,8 @@ def plan_manipulation(
         hit = model.first_collision(approach_q[k], near_mode)
         if hit is not None:
             return Infeasible(hit.reason, k, "approach", "farther than the approach's last centimetre, the open hand hits something")
-    retreat = _track_from(model, retreat_poses(T_palm[-1], settings.retreat_distance_m, direction_palm=grasp.approach_palm), q_release, near_mode, tol)
+    retreat_path = retreat_poses(T_palm[-1], settings.retreat_distance_m, direction_palm=grasp.approach_palm)
+    retreat = _track_from(model, retreat_path, q_release, near_mode, tol)
     if isinstance(retreat, Infeasible):
         return retreat.in_segment("retreat")
     timings["approach_retreat_ms"] = _ms(stage)

@@ -647,11 +647,10 @@ def build_planning_model(
         for geom in geoms:
             geom.contype, geom.conaffinity = OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY
             geom.margin = support_clearance_m if obs.name in support_of else clearance_m
+            geom.rgba = [0.6, 0.6, 0.65, 1.0]
         if fixed and _supports_base(_world_bounds(obs), T_base):
             # The surface the arm stands on always touches link1 (which spins on the base).
             spec.add_exclude(bodyname1=ROBOT_PREFIX + FIRST_LINK_BODY, bodyname2=body.name)
-        for geom in geoms:
-            geom.rgba = [0.6, 0.6, 0.65, 1.0]
     try:
         model = spec.compile()
     except ValueError as exc:

@@ -168,11 +168,14 @@ class Condition(_Strict):
         return self.kind in HISTORY_KINDS
 
 
-def region_owners(conditions: list[Condition]) -> set[str]:
-    """The objects (by scenario name) whose regions the conditions judge against (`region_of`): a
-    tool task whose conditions name its destination there carries its target into it (the
-    broom's debris into the dustpan), so the skill ends at the destination."""
-    return {c.region_of for c in conditions if getattr(c, "region_of", None)}
+def skill_ends_at_destination(spec: "ScenarioSpec") -> bool:
+    """Whether the tool skill of `spec` carries its target into its destination (the broom's debris
+    into the dustpan), so that the skill's stroke ends there: tool mode, a target and a destination
+    of their own, and a success condition judged against a region of the destination (`region_of`)."""
+    target, destination = spec.roles.get("target"), spec.roles.get("destination")
+    owners = {c.region_of for c in spec.success if getattr(c, "region_of", None)}
+    return spec.mode == "tool" and target is not None and destination is not None and target != destination \
+        and destination in owners
 
 
 class SubtaskSpec(_Strict):

@@ -179,12 +179,8 @@ def _task(gt: Any, spec: Any, objects: dict[str, ObjectSurfaces], success: bool 
             raise SimVLMError(f"scenario '{spec.name}': tool mode needs a target or a destination")
         apply_default = target_part("destination", None) if target == destination else None
         apply_part = target_part("tool_action", apply_default)
-        from zerodex.sim.scenarios.spec import region_owners
+        from zerodex.sim.scenarios.spec import skill_ends_at_destination
 
-        # the skill carries the target into the destination (debris swept into a dustpan): the
-        # success conditions ask for the target in a region of the destination
-        into_destination = destination is not None and destination != target and bool(
-            region_owners(spec.success) & {destination, *roles.get("destination", ())})
         return TaskTruth(
             instruction=instruction,
             mode="tool",
@@ -196,7 +192,7 @@ def _task(gt: Any, spec: Any, objects: dict[str, ObjectSurfaces], success: bool 
             apply_part=_part_or_none(objects, target, apply_part),
             place_part=_part_or_none(objects, destination, target_part("destination", None)),
             final_step="HOLD",
-            ends_at_destination=into_destination,
+            ends_at_destination=destination is not None and destination != target and skill_ends_at_destination(spec),
             recipe=getattr(spec, "skill", None),
             subtasks=subtasks,
             success=success,
