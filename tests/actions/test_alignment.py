@@ -36,6 +36,36 @@ def test_alignment_reports_the_length_mismatch_and_never_scales():
     assert np.allclose(aligned.T_world_obj[-1, :3, 3], [0.0, 0.2, 0.1])  # turned onto +y
 
 
+def test_a_stretched_action_ends_on_the_terminal_point_and_keeps_its_run_up():
+    # a run-up of 5 cm behind Xs, then 20 cm beyond it; the scene asks for 30 cm beyond
+    poses = np.repeat(np.eye(4)[None], 26, axis=0)
+    poses[:, 0, 3] = np.linspace(0.0, 0.25, 26)
+    poses[:, 2, 3] = 0.01 * np.sin(np.linspace(0.0, np.pi, 26))  # a small rise across the direction
+    action = straight_action(poses=poses, Xs=np.array([0.05, 0.0, 0.0]), Xe=np.array([0.25, 0.0, 0.0]), stretch=True)
+    X_app, X_term = np.array([0.1, 0.2, 0.0]), np.array([0.1, 0.5, 0.0])
+    aligned = align_action(action, X_app, X_term, np.eye(4))
+    assert aligned.stretch_ratio == pytest.approx(1.5)
+    assert aligned.end_error_m == pytest.approx(0.0, abs=1e-12)
+    assert aligned.length_mismatch_m == pytest.approx(0.1)  # the demonstration's mismatch, still reported
+    assert np.allclose(aligned.anchors_world[1], X_term) and np.allclose(aligned.T_world_obj[-1, :3, 3], X_term, atol=1e-12)
+    p = aligned.T_world_obj[:, :3, 3]
+    assert np.allclose(p[:6, 1], np.linspace(0.15, 0.2, 6))  # the run-up behind X_app unchanged
+    assert np.allclose(p[:, 0], 0.1) and np.allclose(p[:, 2], poses[:, 2, 3])  # across and up: unchanged
+    assert len(p) == action.n_samples and np.all(np.diff(p[:, 1]) > 0)  # same timing, still monotone
+    rigid = align_action(straight_action(poses=poses, Xs=action.Xs, Xe=action.Xe), X_app, X_term, np.eye(4))
+    assert rigid.stretch_ratio == 1.0 and rigid.end_error_m == pytest.approx(0.1)
+
+
+def test_a_stretch_is_bounded_and_the_rest_is_reported_as_end_error():
+    action = straight_action(length_m=0.2, stretch=True)
+    aligned = align_action(action, np.zeros(3), np.array([0.0, 0.6, 0.0]), np.eye(4))
+    assert aligned.stretch_ratio == pytest.approx(2.0)
+    assert aligned.end_error_m == pytest.approx(0.2)
+    assert any("stretched by 2.00" in note for note in aligned.notes)
+    short = align_action(action, np.zeros(3), np.array([0.05, 0.0, 0.0]), np.eye(4))
+    assert short.stretch_ratio == pytest.approx(0.5) and short.end_error_m == pytest.approx(0.05)
+
+
 def test_alignment_keeps_the_up_axis_for_a_sloped_scene_segment():
     action = straight_action()
     aligned = align_action(action, np.zeros(3), np.array([0.1, 0.1, 0.15]), np.eye(4))

@@ -18,6 +18,15 @@ def test_store_round_trip(tmp_path):
     with pytest.raises(ActionError, match="exists"):
         store.add(action)
     store.add(action, overwrite=True)
+    stretched = straight_action(name="sweep_like", stretch=True)
+    store.add(stretched)
+    assert store.get("sweep_like").stretch and not store.get("push").stretch
+
+
+def test_the_builtin_sweep_stretches_and_the_others_are_rigid():
+    store = ActionStore.builtin()
+    assert store.get("sweep").stretch
+    assert not any(store.get(name).stretch for name in ("pour", "hammer", "wok_toss"))
 
 
 def test_retrieval_by_category_prefers_the_same_tool(tmp_path):
@@ -64,6 +73,7 @@ def _write(tmp_path, **changes):
         ({"format": 'format = "other"'}, "format"),
         ({"name": 'name = "other"'}, "name"),
         ({"single_anchor": 'single_anchor = "middle"'}, "single_anchor"),
+        ({"stretch": 'stretch = "yes"'}, "stretch"),
     ],
 )
 def test_bad_toml_fields_are_named_with_the_file(tmp_path, changes, field):

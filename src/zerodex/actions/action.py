@@ -39,6 +39,10 @@ class AtomicAction:
         (how the tool stood when the skill began).
     single_anchor: which anchor the apply point binds to when the scene gives only one point
         ("start" or "end"); None: the action needs both.
+    stretch: with two scene points, the part of the skill beyond the apply point is stretched
+        along the anchors' horizontal direction so that Xe lands on the terminal point (a sweep's
+        stroke ends at the pan however far it is); False: placed rigidly, the length mismatch
+        reported (`alignment.align_action`).
     """
 
     name: str
@@ -52,6 +56,7 @@ class AtomicAction:
     source: str
     up_tool: np.ndarray = (0.0, 0.0, 1.0)
     single_anchor: SingleAnchor | None = None
+    stretch: bool = False
 
     def __post_init__(self) -> None:
         if not NAME_PATTERN.match(self.name or ""):
@@ -75,6 +80,9 @@ class AtomicAction:
             raise ActionError(f"action '{self.name}': field 'single_anchor' must be 'start', 'end' or absent, got {self.single_anchor!r}")
         if not self.tool_category:
             raise ActionError(f"action '{self.name}': field 'tool_category' must be non-empty")
+        if not isinstance(self.stretch, (bool, np.bool_)):
+            raise ActionError(f"action '{self.name}': field 'stretch' must be true or false, got {self.stretch!r}")
+        object.__setattr__(self, "stretch", bool(self.stretch))
 
     @property
     def dt_s(self) -> float:
@@ -110,6 +118,7 @@ class AtomicAction:
             "anchor_length_m": round(self.anchor_length_m, 6),
             "up_tool": [round(float(v), 6) for v in self.up_tool],
             "single_anchor": self.single_anchor,
+            "stretch": self.stretch,
         }
 
 

@@ -7,7 +7,8 @@ tool's present orientation is turned by the smallest rotation that makes it stan
 the demonstration's start (no turn at all when it already does). Then the levelled trajectory is
 placed with `geometry.align_two_anchors(..., yaw_only=True)`: Xs exactly on the apply point, the
 horizontal direction Xs->Xe onto apply->terminal, nothing scaled (the length mismatch is
-reported). With one scene point, or anchors whose direction is vertical, the yaw is free: by
+reported), except for an action marked `stretch` (a sweep): the part of it beyond the apply point
+is stretched along that direction so that Xe lands on the terminal point (`STRETCH_RANGE`). With one scene point, or anchors whose direction is vertical, the yaw is free: by
 default the tool's present heading (the skill is done the way the tool now points); given where the
 hand holds the tool and where the arm stands (`reach`), the least turn from it that keeps the held
 point within the arm's comfortable reach and the tool clear of the robot's base over the skill, so
@@ -36,6 +37,10 @@ HEADING_STEPS = 72
 REACH_COMFORT_M = 0.55
 #: The robot's base and its first links stand within this radius (m) of the base's axis.
 BASE_KEEPOUT_M = 0.2
+#: The least and the largest factor a stretched action's part beyond the apply point is scaled by
+#: along the anchors' direction; a scene farther off than that keeps the bound's length and
+#: reports the rest as its end error.
+STRETCH_RANGE = (0.5, 2.0)
 
 
 @dataclass(frozen=True)
@@ -64,7 +69,10 @@ class AlignedAction:
     mode: "two_anchor" or "single_anchor_start" / "single_anchor_end" (which anchor the one
         scene point took).
     alignment: the two-anchor result (lengths, mismatch, end error, degenerate), None for a
-        single anchor. length_mismatch_m / end_error_m: copied from it (None for a single anchor).
+        single anchor. length_mismatch_m: copied from it (None for a single anchor); end_error_m:
+        how far Xe lands from the terminal point, after the stretch when there is one.
+    stretch_ratio: the factor the part beyond the apply point was scaled by along the anchors'
+        horizontal direction (1.0: placed rigidly).
     T_world_levelled: the placement of the levelled start frame (yaw and translation only).
     notes: in words, what was assumed (a vertical anchor direction, a single anchor).
     """
@@ -77,6 +85,8 @@ class AlignedAction:
     alignment: AnchorAlignment | None
     T_world_levelled: np.ndarray
     notes: tuple[str, ...] = ()
+    stretch_ratio: float = 1.0
+    stretched_end_error_m: float | None = None
 
     @property
     def length_mismatch_m(self) -> float | None:
@@ -84,6 +94,8 @@ class AlignedAction:
 
     @property
     def end_error_m(self) -> float | None:
+        if self.stretched_end_error_m is not None:
+            return self.stretched_end_error_m
         return None if self.alignment is None else self.alignment.end_error_m
 
 
@@ -138,6 +150,11 @@ def align_action(
     T_world_start = T_world_lev @ T_lev_start
     T_world_obj = T_world_start[None] @ action.poses
     anchors = np.stack([Xs_lev, Xe_lev]) @ T_world_lev[:3, :3].T + T_world_lev[:3, 3]
+    ratio, stretched_error = 1.0, None
+    if action.stretch and alignment is not None and not alignment.degenerate:
+        T_world_obj, anchors, ratio = stretch_beyond(T_world_obj, anchors, X_term)
+        stretched_error = float(np.linalg.norm(anchors[1] - X_term))
+        notes.append(f"stretched by {ratio:.2f} beyond the apply point to end on the terminal point")
     return AlignedAction(
         action=action,
         T_world_obj=T_world_obj,
@@ -147,7 +164,38 @@ def align_action(
         alignment=alignment,
         T_world_levelled=T_world_lev,
         notes=tuple(notes),
+        stretch_ratio=ratio,
+        stretched_end_error_m=stretched_error,
     )
+
+
+def stretch_beyond(T_world_obj: np.ndarray, anchors_world: np.ndarray,
+                   X_term_world: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """The placed skill (N, 4, 4) and its anchors (2, 3) with the part beyond the apply point
+    stretched: along the horizontal unit direction d from anchors[0] (the apply point) to the
+    terminal point, each pose's origin (and the end anchor) at u = (p - anchors[0]) . d > 0 moves
+    to u * ratio, ratio = (terminal - apply) . d / (anchors[1] - apply) . d clipped to
+    `STRETCH_RANGE`; what lies behind the apply point (a sweep's run-up), across d and in height
+    is kept, and so are the orientations and the timing. The ratio is the third value."""
+    start = np.asarray(anchors_world[0], dtype=np.float64)
+    d = np.asarray(X_term_world, dtype=np.float64) - start
+    d[2] = 0.0
+    scene = float(np.linalg.norm(d))
+    stored = float((np.asarray(anchors_world[1]) - start)[:2] @ (d[:2] / scene)) if scene > 1e-9 else 0.0
+    if scene <= 1e-9 or stored <= 1e-9:
+        return T_world_obj, np.asarray(anchors_world, dtype=np.float64), 1.0
+    d /= scene
+    ratio = float(np.clip(scene / stored, *STRETCH_RANGE))
+
+    def moved(p: np.ndarray) -> np.ndarray:
+        u = (p - start) @ d
+        return p + np.maximum(u, 0.0)[..., None] * (ratio - 1.0) * d
+
+    out = np.array(T_world_obj, dtype=np.float64)
+    out[:, :3, 3] = moved(out[:, :3, 3])
+    anchors = np.array(anchors_world, dtype=np.float64)
+    anchors[1] = moved(anchors[1])
+    return out, anchors, ratio
 
 
 def _free_heading(action: AtomicAction, T_world_lev: np.ndarray, pivot_world: np.ndarray, R_lev_tool: np.ndarray,

@@ -60,7 +60,8 @@ def sweep_demo(T_world_broom: np.ndarray, tip_broom: np.ndarray, debris_world: n
     The contact point is the bristles' centre at their bottom. Xs: the contact point at the
     debris centre (on the table); Xe: at the stroke's end (the pan centre's xy, table height).
     single_anchor "start": one scene point (the debris) takes Xs, the stroke runs along the
-    broom's present heading as it ran in the demonstration.
+    broom's present heading as it ran in the demonstration. Stretched (`AtomicAction.stretch`):
+    with two scene points the stroke beyond the debris ends at the pan however far it lies.
     """
     T_rest = rigid_transform(T_world_broom, "T_world_broom")
     tip = _vec(tip_broom)
@@ -84,7 +85,7 @@ def sweep_demo(T_world_broom: np.ndarray, tip_broom: np.ndarray, debris_world: n
         Keyframe(1.2 + stroke_s, at(pan + 0.05 * UP)),
     ]
     return _action(name, "sweep", "touch down behind the debris and stroke through it into the dustpan at 0.2 m/s, then lift",
-                   frames, rate_hz, debris, pan, "broom", source, "start")
+                   frames, rate_hz, debris, pan, "broom", source, "start", stretch=True)
 
 
 def hammer_demo(T_world_hammer: np.ndarray, tip_hammer: np.ndarray, peg_top_world: np.ndarray, source: str,
@@ -175,7 +176,8 @@ def wok_toss_demo(T_world_wok: np.ndarray, centre_wok: np.ndarray, source: str, 
 
 
 def _action(name: str, category: str, description: str, frames: list[Keyframe], rate_hz: float,
-            Xs_world: np.ndarray, Xe_world: np.ndarray, tool_category: str, source: str, single_anchor: str) -> AtomicAction:
+            Xs_world: np.ndarray, Xe_world: np.ndarray, tool_category: str, source: str, single_anchor: str,
+            stretch: bool = False) -> AtomicAction:
     T_world_tool = smooth_keyframes(frames, rate_hz)
     T_tool0_world = invert(T_world_tool[0])
     return AtomicAction(
@@ -190,6 +192,7 @@ def _action(name: str, category: str, description: str, frames: list[Keyframe], 
         source=source,
         up_tool=T_tool0_world[:3, :3] @ UP,
         single_anchor=single_anchor,
+        stretch=stretch,
     )
 
 

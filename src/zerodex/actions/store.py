@@ -127,6 +127,8 @@ def action_toml(action: AtomicAction) -> str:
     ]
     if action.single_anchor is not None:
         lines.append(f"single_anchor = {_toml_str(action.single_anchor)}")
+    if action.stretch:
+        lines.append("stretch = true")
     return "\n".join(lines) + "\n"
 
 
@@ -155,6 +157,8 @@ def load_action(path: str | os.PathLike[str]) -> AtomicAction:
     for key in ("Xs", "Xe", "up_tool"):
         if key in doc:
             _check_vector(path, key, doc[key])
+    if not isinstance(doc.get("stretch", False), bool):
+        raise ActionFileError(f"{path}: field 'stretch' must be true or false, got {doc['stretch']!r}")
     npz_path = path.parent / str(doc["poses"])
     try:
         with np.load(npz_path, allow_pickle=False) as data:
@@ -178,6 +182,7 @@ def load_action(path: str | os.PathLike[str]) -> AtomicAction:
             source=str(doc.get("source", "")),
             up_tool=doc.get("up_tool", (0.0, 0.0, 1.0)),
             single_anchor=doc.get("single_anchor"),
+            stretch=doc.get("stretch", False),
         )
     except ActionError as exc:
         where = npz_path if "field 'poses'" in str(exc) else path
