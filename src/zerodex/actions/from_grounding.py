@@ -95,6 +95,11 @@ def object_trajectory(
         return NoTrajectory("missing_point:terminal", f"tool mode: the plan's terminal {later[0][0]} point was not grounded")
     if X_term is None and action.single_anchor is None:
         return NoTrajectory("missing_point:terminal", f"action {action.name!r} needs a terminal point after APPLY_ACTION; the plan has none")
+    if CONTACT_SKILLS.get(action.category):
+        # the demonstration's stroke runs on the support: its apply anchor lies on the table top,
+        # while the grounded point is the targets' centre, a few millimetres above it (debris that
+        # small would pass under bristles held that high)
+        X_app = _onto_support(X_app, known_objects)
     clearance = CLEAR_ABOVE_TARGET_M.get(action.category)
     if clearance is not None:
         X_app = _above_objects(X_app, others, clearance)
@@ -171,6 +176,17 @@ def _above_objects(point_world: np.ndarray, others: Sequence[KnownObject], clear
             if lo[0] <= out[0] <= hi[0] and lo[1] <= out[1] <= hi[1]]
     if tops:
         out[2] = max(out[2], max(tops) + clearance_m)
+    return out
+
+
+def _onto_support(point_world: np.ndarray, known_objects: Sequence[KnownObject]) -> np.ndarray:
+    """`point_world` moved down (or up) onto the top of the table under it; unchanged when no
+    table lies under it."""
+    out = np.array(point_world, dtype=np.float64)
+    tops = [float(hi[2]) for lo, hi in (object_bounds_world(o) for o in known_objects if _is_table(o))
+            if lo[0] <= out[0] <= hi[0] and lo[1] <= out[1] <= hi[1]]
+    if tops:
+        out[2] = max(tops)
     return out
 
 
