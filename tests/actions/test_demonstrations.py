@@ -5,8 +5,10 @@ import numpy as np
 import pytest
 
 from zerodex.actions import BUILTIN_CATEGORIES, ActionStore, hammer_demo, pour_demo, sweep_demo, wok_toss_demo
-from zerodex.actions.demonstrations import TOSS_START_HEIGHT_M
+from zerodex.actions.demonstrations import SWEEP_SKIM_M, TOSS_START_HEIGHT_M
 from zerodex.actions.keyframes import pose
+
+from .conftest import yaw
 
 
 def _peaks(action):
@@ -44,6 +46,14 @@ def test_scripts_put_the_anchors_where_they_say():
     assert np.allclose((T0[:3, :3] @ tip + T0[:3, 3]) - pour.Xe, [0, 0, 0.05], atol=1e-9)
     sweep = sweep_demo(T, np.array([0, 0, 0.02]), np.array([0.0, 0.0, 0.0]), np.array([0.0, 0.3, 0.0]), 0.0, "test")
     assert sweep.Xe[1] - sweep.Xs[1] == pytest.approx(0.3)
+    # a broom lying at 40 degrees to a diagonal stroke is turned broadside: the stroke runs along its
+    # y, across the head, and the bristles skim the table
+    lying = pose(yaw(np.radians(40.0)), [0.0, -0.2, 0.0])
+    diagonal = sweep_demo(lying, np.array([0, 0, 0.02]), np.array([0.1, 0.0, 0.0]), np.array([0.3, 0.2, 0.0]), 0.0, "test")
+    stroke = diagonal.Xe - diagonal.Xs
+    assert abs(stroke[0]) < 1e-9 and stroke[1] == pytest.approx(np.hypot(0.2, 0.2))
+    bristles_z = diagonal.poses[:, 2, 3] - diagonal.Xs[2]  # the contact point's height above the table
+    assert bristles_z.min() == pytest.approx(SWEEP_SKIM_M, abs=1e-9)
     hammer = hammer_demo(T, np.array([0, 0.05, 0.015]), np.array([0.1, 0.0, 0.1]), "test")
     # Xs lies 10 cm above the peg top (Xe); the face (+y) points down from the start (the roll is the
     # carry's) and the hammer does not turn during the skill

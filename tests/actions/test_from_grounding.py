@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from zerodex.actions import ActionStore, NoTrajectory, ObjectTrajectory, object_trajectory
+from zerodex.actions.demonstrations import SWEEP_SKIM_M
 from zerodex.grounding import GroundingResult, KeypointResult
 from zerodex.vlm.queries import PlanStep, PointTarget, RolesPlanAnswer
 
@@ -111,14 +112,14 @@ def test_a_sweep_may_touch_the_movable_objects_it_passes_over_not_those_beside_i
 
 @pytest.mark.parametrize("above_table_m", [0.0, 0.006])
 def test_a_sweep_strokes_on_the_table_top_and_ends_at_the_terminal_point(above_table_m):
-    # the grounded debris centre lies a few millimetres up; the stroke presses 2 mm into the table
+    # the grounded debris centre lies a few millimetres up; the stroke skims 2 mm above the table
     # all the same, and the stroke (stretched) ends over the terminal point
     g = _grounding("tool", ["GRASP", "APPLY_ACTION", "WAYPOINT", "RELEASE"],
                    {0: (0, -0.2, 0.1), 1: (-0.2, 0.2, above_table_m), 2: (0.2, 0.25, 0.01)})
     sweep = object_trajectory(g, _scene("broom"))
     a, b = sweep.binding_range
     z = sweep.T_world_obj[a:b, 2, 3]
-    assert z.min() == pytest.approx(-0.002, abs=1e-4)
+    assert z.min() == pytest.approx(SWEEP_SKIM_M, abs=1e-4)
     aligned_end = sweep.T_world_obj[b - 1, :3, 3]
     assert np.allclose(aligned_end[:2], [0.2, 0.25], atol=1e-6)  # over the terminal point after the lift
     assert any("stretched" in n for n in sweep.notes)

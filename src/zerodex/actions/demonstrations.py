@@ -26,6 +26,10 @@ STRIKE_SPEED_M_S = 0.7
 #: overshoot of the quintic), above the board (the peg stands 4.6 to 6.5 cm out of it on hammer
 #: seeds 0 and 100-104).
 HAMMER_FOLLOW_M, HAMMER_FOLLOW_S = 0.025, 0.09
+#: How far above the table the bristles' bottom runs in the sweep's stroke (m): they skim it. The
+#: debris are 8 to 18 mm across, so they are still pushed; pressing 2 mm into the table, as an
+#: earlier version did, levered the broom in the hand of a position-controlled arm until it slipped.
+SWEEP_SKIM_M = 0.002
 
 
 def pour_demo(T_world_kettle: np.ndarray, tip_kettle: np.ndarray, opening_world: np.ndarray, source: str,
@@ -53,8 +57,9 @@ def pour_demo(T_world_kettle: np.ndarray, tip_kettle: np.ndarray, opening_world:
 
 def sweep_demo(T_world_broom: np.ndarray, tip_broom: np.ndarray, debris_world: np.ndarray, pan_world: np.ndarray,
                table_top_z_m: float, source: str, name: str = "sweep", rate_hz: float = DEMO_RATE_HZ) -> AtomicAction:
-    """Sweep: the broom, standing on its bristles as it lies, hovers 4 cm up and 10 cm behind the
-    debris (against the stroke), touches down 8 cm behind it in 0.7 s, strokes through the debris
+    """Sweep: the broom, standing on its bristles as it lies but turned broadside to the stroke (its
+    head across the line from the debris to the pan), hovers 4 cm up and 10 cm behind the
+    debris (against the stroke), comes down to skim the table (SWEEP_SKIM_M) 8 cm behind it in 0.7 s, strokes through the debris
     centre to the dustpan's pan at 0.2 m/s on average, then lifts 5 cm in 0.5 s.
 
     The contact point is the bristles' centre at their bottom. Xs: the contact point at the
@@ -66,12 +71,16 @@ def sweep_demo(T_world_broom: np.ndarray, tip_broom: np.ndarray, debris_world: n
     T_rest = rigid_transform(T_world_broom, "T_world_broom")
     tip = _vec(tip_broom)
     contact_tool = np.array([tip[0], tip[1], 0.0])
-    R = T_rest[:3, :3]
     z_table = float(table_top_z_m)
     debris = np.array([*_vec(debris_world)[:2], z_table])
     pan = np.array([*_vec(pan_world)[:2], z_table])
     d = _horizontal(pan - debris)
-    press = -0.002
+    # broadside: the head's long axis (the broom's x) across the stroke, on the side nearest the
+    # broom's present heading, so that the whole length of the bristles pushes
+    x_now = _horizontal(T_rest[:3, 0])
+    across = np.cross(UP, d)
+    R = _yawed_towards(T_rest[:3, :3], across if across @ x_now >= 0 else -across)
+    skim = SWEEP_SKIM_M
 
     def at(c: np.ndarray) -> np.ndarray:
         return pose(R, c - R @ contact_tool)
@@ -80,8 +89,8 @@ def sweep_demo(T_world_broom: np.ndarray, tip_broom: np.ndarray, debris_world: n
     stroke_s = float(np.linalg.norm(pan - stroke_start)) / 0.2
     frames = [
         Keyframe(0.0, at(debris - 0.10 * d + 0.04 * UP)),
-        Keyframe(0.7, at(stroke_start + press * UP)),
-        Keyframe(0.7 + stroke_s, at(pan + press * UP)),
+        Keyframe(0.7, at(stroke_start + skim * UP)),
+        Keyframe(0.7 + stroke_s, at(pan + skim * UP)),
         Keyframe(1.2 + stroke_s, at(pan + 0.05 * UP)),
     ]
     return _action(name, "sweep", "touch down behind the debris and stroke through it into the dustpan at 0.2 m/s, then lift",

@@ -96,9 +96,9 @@ def object_trajectory(
     if X_term is None and action.single_anchor is None:
         return NoTrajectory("missing_point:terminal", f"action {action.name!r} needs a terminal point after APPLY_ACTION; the plan has none")
     if CONTACT_SKILLS.get(action.category):
-        # the demonstration's stroke runs on the support: its apply anchor lies on the table top,
-        # while the grounded point is the targets' centre, a few millimetres above it (debris that
-        # small would pass under bristles held that high)
+        # the demonstration's stroke runs along the support: its apply anchor lies on the table
+        # top, while the grounded point is the targets' centre, a few millimetres above it (the
+        # bristles would run that much higher, over the smallest debris)
         X_app = _onto_support(X_app, known_objects)
     clearance = CLEAR_ABOVE_TARGET_M.get(action.category)
     if clearance is not None:
