@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from zerodex.actions import BUILTIN_CATEGORIES, ActionStore, hammer_demo, pour_demo, sweep_demo, wok_toss_demo
-from zerodex.actions.demonstrations import SWEEP_SKIM_M, TOSS_START_HEIGHT_M
+from zerodex.actions.demonstrations import HAMMER_PITCH_DEG, HAMMER_STRIKES, SWEEP_SKIM_M, TOSS_START_HEIGHT_M
 from zerodex.actions.keyframes import pose
 
 from .conftest import yaw
@@ -55,13 +55,18 @@ def test_scripts_put_the_anchors_where_they_say():
     bristles_z = diagonal.poses[:, 2, 3] - diagonal.Xs[2]  # the contact point's height above the table
     assert bristles_z.min() == pytest.approx(SWEEP_SKIM_M, abs=1e-9)
     hammer = hammer_demo(T, np.array([0, 0.05, 0.015]), np.array([0.1, 0.0, 0.1]), "test")
-    # Xs lies 10 cm above the peg top (Xe); the face (+y) points down from the start (the roll is the
-    # carry's) and the hammer does not turn during the skill
+    # Xs lies 10 cm above the peg top (Xe); the face (+y) points down from the start, pitched with
+    # the grip end (+x) raised (the turn is the carry's), and the hammer does not turn in the skill
     assert np.allclose(hammer.Xs - hammer.Xe, 0.1 * hammer.up_tool, atol=1e-9)
-    assert np.allclose(hammer.up_tool, [0, -1, 0], atol=1e-9)
+    pitch = np.radians(HAMMER_PITCH_DEG)
+    assert np.allclose(hammer.up_tool, [np.sin(pitch), -np.cos(pitch), 0], atol=1e-9)
     assert np.allclose(hammer.poses[:, :3, :3], np.eye(3), atol=1e-9)
-    # the strike's follow-through stops 2.5 cm past the peg top: never further down
-    assert (hammer.poses[:, :3, 3] @ hammer.up_tool).min() >= (hammer.Xe @ hammer.up_tool) - 0.025 - 1e-9
+    # the strike's follow-through stops 2.5 cm past the peg top: never further down; one dip a strike
+    face = hammer.poses[:, :3, :3] @ np.array([0, 0.05, 0.015]) + hammer.poses[:, :3, 3]
+    height = face @ hammer.up_tool
+    assert height.min() >= (hammer.Xe @ hammer.up_tool) - 0.025 - 1e-9
+    below_top = height < hammer.Xe @ hammer.up_tool
+    assert int(np.sum(below_top[1:] & ~below_top[:-1])) == HAMMER_STRIKES
     wok = wok_toss_demo(T, np.array([0, 0, 0.005]), "test")
     # the toss starts in the air: Xs (the centre where the wok stands) lies the start height below it
     assert np.allclose(wok.Xs, [0, 0, 0.005 - TOSS_START_HEIGHT_M]) and np.allclose(wok.poses[-1], np.eye(4), atol=1e-9)

@@ -18,14 +18,22 @@ from zerodex.geometry.se3 import invert, rigid_transform, transform_points
 #: Sample rate of the scripted demonstrations (Hz): 50 Hz, 20 ms, 4 samples per 80 ms.
 DEMO_RATE_HZ = 50.0
 UP = np.array([0.0, 0.0, 1.0])
-#: Speed of the hammer's face when it reaches its strike keyframe (m/s): the peak of the strike
-#: stays under the xArm7's 1 m/s tool speed.
-STRIKE_SPEED_M_S = 0.7
+#: Speed of the hammer's face when it reaches its strike keyframe (m/s), and how many strikes: the
+#: hammer scenario drives its peg 4 to 9 mm per strike at 0.5 m/s (the full 1.4 cm at 1 m/s): four
+#: strikes at 0.5 m/s drive it 11.7 mm on seed 0 (the `demo_check` with the compliant drive), three
+#: 9.0 mm (its 1 cm missed). At 0.7 m/s the planned follow-through asked 20 to 33
+#: rad/s^2 of the xArm7's joints (limit 20) on most grasps of tuning seeds 100-104.
+STRIKE_SPEED_M_S = 0.5
+HAMMER_STRIKES = 4
 #: The strike's planned follow-through below the peg's top (m) and its duration (s): the face
-#: decelerates from STRIKE_SPEED_M_S at the top to rest 2.5 cm lower (peak about 14 m/s^2, no
+#: decelerates from STRIKE_SPEED_M_S at the top to rest 2.5 cm lower (peak about 7 m/s^2, no
 #: overshoot of the quintic), above the board (the peg stands 4.6 to 6.5 cm out of it on hammer
 #: seeds 0 and 100-104).
-HAMMER_FOLLOW_M, HAMMER_FOLLOW_S = 0.025, 0.09
+HAMMER_FOLLOW_M, HAMMER_FOLLOW_S = 0.025, 0.125
+#: The hammer strikes pitched, its grip end raised this far above level (deg; the face tilted as
+#: much): held level at the peg top's height, the hand and the wrist met the table in the
+#: follow-through (the second cause of rejected hammer grasps on the tuning seeds).
+HAMMER_PITCH_DEG = 15.0
 #: How far above the table the bristles' bottom runs in the sweep's stroke (m): they skim it. The
 #: debris are 8 to 18 mm across, so they are still pushed; pressing 2 mm into the table, as an
 #: earlier version did, levered the broom in the hand of a position-controlled arm until it slipped.
@@ -100,12 +108,13 @@ def sweep_demo(T_world_broom: np.ndarray, tip_broom: np.ndarray, debris_world: n
 def hammer_demo(T_world_hammer: np.ndarray, tip_hammer: np.ndarray, peg_top_world: np.ndarray, source: str,
                 name: str = "hammer", rate_hz: float = DEMO_RATE_HZ) -> AtomicAction:
     """Hammer: the striking face down, 10 cm above the peg top (the hammer rolled 90 degrees about
-    its handle from how it lies: the carry to the skill's start does the roll, re-timed), held
-    0.3 s, then two strikes: down in 0.25 s to the peg top, still moving at STRIKE_SPEED_M_S
-    there, on through HAMMER_FOLLOW_M in HAMMER_FOLLOW_S (the peg stops the head in physics; the
-    plan decelerates at about 14 m/s^2 and stays clear of the board), and back up to 10 cm in 0.5 s.
+    its handle from how it lies and its grip end raised HAMMER_PITCH_DEG: the carry to the skill's
+    start does the turn, re-timed), held 0.3 s, then HAMMER_STRIKES strikes: down in 0.25 s to the
+    peg top, still moving at STRIKE_SPEED_M_S there, on through HAMMER_FOLLOW_M in HAMMER_FOLLOW_S
+    (the peg stops the head in physics; the plan decelerates at about 7 m/s^2 and stays clear of
+    the board), and back up to 10 cm in 0.5 s.
 
-    The roll is not part of the skill: a 90 degree roll at the strike's pace asks more than the
+    The turn is not part of the skill: a 90 degree roll at the strike's pace asks more than the
     xArm7's 180 deg/s of joint 6, and a free carry can roll at its own pace.
 
     tip_hammer: (3,) the striking face centre in the hammer frame (face at +y). Xs: the face centre
@@ -114,7 +123,10 @@ def hammer_demo(T_world_hammer: np.ndarray, tip_hammer: np.ndarray, peg_top_worl
     """
     T_rest = rigid_transform(T_world_hammer, "T_world_hammer")
     tip, top = _vec(tip_hammer), _vec(peg_top_world)
-    R_strike = T_rest[:3, :3] @ rot_x(np.radians(-90.0))
+    R_face_down = T_rest[:3, :3] @ rot_x(np.radians(-90.0))
+    # pitch about the horizontal axis across the handle (hammer x), the grip end (+x) going up
+    handle = _horizontal(R_face_down[:, 0])
+    R_strike = _about(np.cross(UP, handle), -np.radians(HAMMER_PITCH_DEG)) @ R_face_down
 
     def face_at(p: np.ndarray) -> np.ndarray:
         return pose(R_strike, p - R_strike @ tip)
@@ -122,14 +134,15 @@ def hammer_demo(T_world_hammer: np.ndarray, tip_hammer: np.ndarray, peg_top_worl
     above = top + 0.10 * UP
     frames = [Keyframe(0.0, face_at(above)), Keyframe(0.3, face_at(above))]
     t = 0.3
-    for _ in range(2):
+    for _ in range(HAMMER_STRIKES):
         frames += [
             Keyframe(t + 0.25, face_at(top), (0.0, 0.0, -STRIKE_SPEED_M_S)),
             Keyframe(t + 0.25 + HAMMER_FOLLOW_S, face_at(top - HAMMER_FOLLOW_M * UP)),
             Keyframe(t + 0.75 + HAMMER_FOLLOW_S, face_at(above)),
         ]
         t += 0.75 + HAMMER_FOLLOW_S
-    return _action(name, "hammer", f"face down over the peg, strike it twice, {STRIKE_SPEED_M_S} m/s at impact",
+    return _action(name, "hammer", f"face down over the peg, the grip {HAMMER_PITCH_DEG:g} degrees up, strike it "
+                   f"{HAMMER_STRIKES} times, {STRIKE_SPEED_M_S} m/s at impact",
                    frames, rate_hz, above, top, "hammer", source, "end")
 
 
@@ -218,6 +231,13 @@ def _horizontal(v: np.ndarray) -> np.ndarray:
     if n < 1e-9:
         raise ActionError(f"demonstration: direction {np.asarray(v).tolist()} has no horizontal part")
     return h / n
+
+
+def _about(axis: np.ndarray, angle_rad: float) -> np.ndarray:
+    """(3, 3) rotation by `angle_rad` about the unit `axis` (right hand)."""
+    k = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(angle_rad) * K + (1.0 - np.cos(angle_rad)) * (K @ K)
 
 
 def _yawed_towards(R: np.ndarray, heading: np.ndarray) -> np.ndarray:
