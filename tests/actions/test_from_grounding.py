@@ -59,10 +59,15 @@ def test_tool_mode_retrieves_by_recipe_then_by_tool_and_aligns(tmp_path):
     assert object_trajectory(g, _scene("wok"), store).reason == "no_action:wok"
 
 
-def test_tool_mode_with_the_builtins_and_one_point_holds_at_the_end():
+def test_a_tool_is_put_back_where_it_lay_after_its_skill_even_when_the_plan_holds():
     g = _grounding("tool", ["GRASP", "APPLY_ACTION", "HOLD"], {0: (0, -0.2, 0.1), 1: (0.2, 0.2, 0.12)})
-    traj = object_trajectory(g, _scene("kettle"))
-    assert traj.kind == "pour" and not traj.release_at_end and traj.binding_range[1] == traj.n_samples
+    scene = _scene("kettle")
+    traj = object_trajectory(g, scene)
+    assert traj.kind == "pour" and traj.release_at_end and traj.binding_range[1] < traj.n_samples
+    assert traj.phases[-1][0] == "put_down"
+    rest = scene[0].T_world_obj
+    assert np.allclose(traj.T_world_obj[-1][:3, :3], rest[:3, :3], atol=1e-9)  # standing as it stood
+    assert np.allclose(traj.T_world_obj[-1][:3, 3], rest[:3, 3] + [0, 0, 0.01], atol=1e-9)  # 1 cm above its place
     assert any("one scene point" in n for n in traj.notes)
 
 

@@ -56,8 +56,11 @@ def object_trajectory(
     Tool mode: the action retrieved by the plan's recipe (a skill category of the store), else
     the store's action for the tool's category; aligned with the first APPLY_ACTION point as the
     apply point and the next WAYPOINT / APPLY_ACTION point after it, if any, as the terminal
-    point (one point: the action's single-anchor rule); put down and released when the plan's
-    last step is RELEASE, held at the skill's end when it is HOLD. `base_world` (3,): the arm's
+    point (one point: the action's single-anchor rule); the tool is held through the skill and
+    then put back where it lay and released, whether the plan ends in RELEASE or HOLD: a motion
+    plan ends with the hand open and away (`motion.plan_manipulation`), so a tool held at the
+    skill's end would be let go there (a hammer above the peg, a kettle tilted over the cup, a wok
+    in the air over the burner). `base_world` (3,): the arm's
     base; with it, a skill whose heading the points leave free is turned so that the grounded
     grasp point stays nearest the arm (`alignment.Reach`). The carry to the skill clears the objects
     under the tool's way there and back (`transfer.obstacles_under_path`), not every object on the table.
@@ -104,7 +107,6 @@ def object_trajectory(
     if clearance is not None:
         X_app = _above_objects(X_app, others, clearance)
         X_term = None if X_term is None else _above_objects(X_term, others, clearance)
-    last_label = grounding.plan.plan[-1].label if grounding.plan.plan else "RELEASE"
     grasp = grounding.keypoint("GRASP")
     reach = None
     if base_world is not None and grasp is not None and grasp.point_world is not None:
@@ -119,7 +121,7 @@ def object_trajectory(
     start, skill = obj.T_world_obj, aligned.T_world_obj
     under = {o.name: o for o in obstacles_under_path(obj, start, skill[0], others)
              + obstacles_under_path(obj, skill[-1], start, others)}
-    traj = tool_use_trajectory(action, X_app, X_term, obj, list(under.values()), put_down=last_label == "RELEASE",
+    traj = tool_use_trajectory(action, X_app, X_term, obj, list(under.values()), put_down=True,
                                speed_m_s=speed_m_s, aligned=aligned)
     if action.category not in CONTACT_SKILLS:
         return traj
