@@ -116,6 +116,40 @@ def test_a_region_too_small_for_the_generators_falls_back_to_the_grasp_point():
     assert problem.region_source == "grasp_point_neighbourhood" and len(problem.region_points_obj) >= MIN_REGION_POINTS
 
 
+def _box_at(name, centre, size=(0.04, 0.04, 0.04)):
+    T = np.eye(4)
+    T[:3, 3] = centre
+    return KnownObject(name, "box", trimesh.creation.box(size), T)
+
+
+def test_a_grasp_whose_hand_or_wrist_runs_into_a_neighbour_is_not_planned():
+    from dataclasses import replace
+
+    from zerodex.execution.grasp_input import hand_points_world, hull_halfspaces
+
+    prior = _prior()  # the palm of `_grasp` at (0.4, 0, 0.9), facing down, fingers along +x
+    fingers = hand_points_world(prior.palm_world(_grasp(1.0).T_obj_palm), np.zeros(6))
+    assert fingers[:, 0].max() > 0.5  # the open hand reaches 10 cm ahead of the palm
+    at_fingers = _box_at("bottle", (0.50, 0.04, 0.92))
+    behind_wrist = _box_at("cup", (0.28, 0.0, 0.92))
+    far = _box_at("bowl", (0.4, 0.4, 0.92))
+    for neighbour, hit in ((at_fingers, "bottle"), (behind_wrist, "cup"), (far, None)):
+        near = replace(prior, neighbours=((neighbour.name, hull_halfspaces(neighbour.mesh_world())),))
+        assert near.neighbour_hit(_grasp(1.0).T_obj_palm, (np.zeros(6),)) == hit
+        kept = [g for _, g in ranked_candidates(SimpleNamespace(grasps=(_grasp(1.0),)), 5, near)]
+        assert len(kept) == (0 if hit else 1)
+
+
+def test_the_prior_takes_the_other_objects_but_not_the_table_as_neighbours():
+    obj = _box_object()
+    T = np.eye(4)
+    T[:3, 3] = [0, 0, 0.73]
+    table = KnownObject("table", "table", trimesh.creation.box((1.0, 1.0, 0.04)), T, fixed=True)
+    other = _box_at("other", (0.3, 0.0, 0.77))
+    prior = arm_prior(obj, [obj, table, other], np.eye(4))
+    assert [name for name, _ in prior.neighbours] == ["other"]
+
+
 def test_the_prior_takes_the_table_top_from_the_known_table():
     obj = _box_object()
     T = np.eye(4)

@@ -9,7 +9,10 @@ takes easily (approaching from above, fingers pointing away from the base) rank 
 The prior also drops a palm whose wrist the arm cannot bring there at all, at the grasp or at
 any waypoint of the object trajectory the grasp would carry (`reach_excess_m`): a bound on the
 shoulder-to-wrist distance, measured on the planning model, costs microseconds where IK costs
-milliseconds and a failed episode. `ranked_candidates` orders grasps for motion selection.
+milliseconds and a failed episode. It drops, too, a grasp whose hand (open at the grasp pose, as it
+arrives, or closed, as it lifts) or wrist would run into another known object standing beside the
+grasped one (`ArmPrior.neighbour_hit`): a mug's handle turned towards a bottle in a cluttered scene.
+`ranked_candidates` orders grasps for motion selection.
 """
 
 from __future__ import annotations
@@ -51,6 +54,12 @@ SHOULDER_WRIST_RANGE_M = (0.0858, 0.6488)
 WRIST_CENTRE_PALM_M = (-0.162, 0.003, -0.02)
 WRIST_CIRCLE_RADIUS_M = 0.076
 REACH_MARGIN_M = 0.005
+#: How near (m) a hand point may come to another known object's convex hull (`ArmPrior.neighbour_hit`;
+#: the points sample the link meshes `HAND_POINTS_PER_LINK` to a link, a few millimetres apart), and
+#: the samples along the wrist capsule's axis (each stands for a ball of `WRIST_RADIUS_M`).
+NEIGHBOUR_MARGIN_M = 0.005
+HAND_POINTS_PER_LINK = 24
+WRIST_AXIS_SAMPLES = 5
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,7 +180,9 @@ class ArmPrior:
     T_world_obj_traj: (N, 4, 4) the object trajectory the grasp will carry (None: the grasp pose
     alone is checked for reach); check_reach: False leaves the reach test out (the ablation);
     support_top_z_m: the top of the fixed object the object rests on when that is not the table
-    (a stove under a wok), what the grasp's support plane is (None: the table).
+    (a stove under a wok), what the grasp's support plane is (None: the table);
+    neighbours: (name, (F, 4) half-spaces [n, d] of its world convex hull, n . p <= d inside) of the
+    other known objects the hand must not run into at the grasp (`neighbour_hit`).
     """
 
     T_world_obj: np.ndarray
@@ -185,6 +196,7 @@ class ArmPrior:
     T_world_obj_traj: np.ndarray | None = None
     check_reach: bool = True
     support_top_z_m: float | None = None
+    neighbours: tuple[tuple[str, np.ndarray], ...] = ()
 
     def support_plane(self) -> Any:
         """The top of what the object rests on (`support_top_z_m`: a stove under a wok; None: the
@@ -207,6 +219,23 @@ class ArmPrior:
                   and T[2, 3] >= self.table_top_z_m + self.palm_table_clearance_m
                   and self.wrist_lowest_z_m(T_obj_palm) >= self.table_top_z_m + self.wrist_clearance_m)
         return ok and (not self.check_reach or self.reach_excess_m(T_obj_palm) <= REACH_MARGIN_M)
+
+    def neighbour_hit(self, T_obj_palm: np.ndarray, hands_rad: Any) -> str | None:
+        """The first of `neighbours` that the hand, at the palm pose `T_obj_palm` with any of the
+        hand commands `hands_rad` ((6,) each: the open hand it arrives with, the closed one it lifts
+        with), comes within `NEIGHBOUR_MARGIN_M` of, or the wrist capsule runs into; None when clear."""
+        if not self.neighbours:
+            return None
+        T = self.palm_world(T_obj_palm)
+        start = T[:3, :3] @ np.asarray(WRIST_ANCHOR_PALM_M) + T[:3, 3]
+        wrist = start[None] - np.linspace(0.0, WRIST_LENGTH_M, WRIST_AXIS_SAMPLES)[:, None] * T[:3, 0][None]
+        hands = [hand_points_world(T, q) for q in hands_rad if q is not None]
+        for name, planes in self.neighbours:
+            if _near_hull(wrist, planes, WRIST_RADIUS_M + NEIGHBOUR_MARGIN_M):
+                return name
+            if any(_near_hull(points, planes, NEIGHBOUR_MARGIN_M) for points in hands):
+                return name
+        return None
 
     def reach_excess_m(self, T_obj_palm: np.ndarray) -> float:
         """How far (m) the wrist lies beyond the arm's reach (`SHOULDER_WRIST_RANGE_M`) at the
@@ -258,8 +287,9 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
     grasps that failed validation are left out, and so are unvalidated ones whose `gate` term says
     they miss the protocol's touch rule (the thumb and two fingers on the object), which validation
     would fail at once (the optimizer's descents that drift off the object end so); the rest rank
-    by their score plus the prior's weighted score (validated passes keep a lead of 1000). Labels
-    are "<object>/<method>/<rank><label_suffix>"."""
+    by their score plus the prior's weighted score (validated passes keep a lead of 1000), once
+    those whose hand or wrist would run into a neighbouring object are left out (the prior's
+    `neighbour_hit`). Labels are "<object>/<method>/<rank><label_suffix>"."""
     from zerodex.motion import candidate_from_grasp
 
     if limit < 1:
@@ -269,7 +299,8 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
         lead = 1000.0 if g.validation is not None and g.validation.passed else 0.0
         return lead + g.score + (prior.weight * prior.score(g.T_obj_palm) if prior is not None else 0.0)
 
-    usable = [g for g in generation.grasps if (g.validation.passed if g.validation is not None else _may_pass(g))]
+    usable = [g for g in generation.grasps if (g.validation.passed if g.validation is not None else _may_pass(g))
+              and (prior is None or prior.neighbour_hit(g.T_obj_palm, (g.q_pregrasp_rad, g.q_squeeze_rad)) is None)]
     ordered = sorted(usable, key=lambda g: -rank(g))[:limit]
     out = []
     for i, g in enumerate(ordered):
@@ -295,8 +326,50 @@ def arm_prior(obj: KnownObject, known: Any, T_world_base: np.ndarray, T_world_ob
     traj = None if T_world_obj_traj is None else np.asarray(T_world_obj_traj, dtype=np.float64)
     under = support_under(obj.name, list(known))
     support_top = None if under is None or under.name == "table" else float(under.mesh_world().vertices[:, 2].max())
+    # the grasped object's support (the table, a stove) is the support plane's; what rides in it is carried with it
+    from zerodex.execution.support import riders_of
+
+    skip = {obj.name, "table"} | ({under.name} if under is not None else set()) | set(riders_of(obj.name, list(known)))
+    neighbours = tuple((o.name, hull_halfspaces(o.mesh_world())) for o in known if o.name not in skip and o.category != "table")
     return ArmPrior(obj.T_world_obj, np.asarray(T_world_base, dtype=np.float64), top, T_world_obj_traj=traj,
-                    check_reach=check_reach, support_top_z_m=support_top)
+                    check_reach=check_reach, support_top_z_m=support_top, neighbours=neighbours)
+
+
+def hull_halfspaces(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(F, 4) [n, d] of the mesh's convex hull faces (outward unit n): a point p is inside when n . p <= d for all."""
+    hull = mesh.convex_hull
+    n = np.asarray(hull.face_normals, dtype=np.float64)
+    d = np.einsum("fi,fi->f", n, np.asarray(hull.triangles_center, dtype=np.float64))
+    return np.c_[n, d]
+
+
+def _near_hull(points: np.ndarray, planes: np.ndarray, margin_m: float) -> bool:
+    """Whether any of the (P, 3) points lies within `margin_m` of (or inside) the convex hull given
+    by its half-spaces (the hull grown by the margin along its face normals: a slight overestimate
+    at its edges and corners)."""
+    return bool(np.any(np.all(points @ planes[:, :3].T - planes[:, 3] <= margin_m, axis=1)))
+
+
+@lru_cache(maxsize=1)
+def _hand_link_samples() -> tuple[tuple[int, np.ndarray], ...]:
+    """(body id, (k, 3) points in the body's frame) of each hand link: `HAND_POINTS_PER_LINK`
+    farthest-point samples of its collision mesh's vertices."""
+    from zerodex.grasp.hand_model import farthest_point_indices
+
+    hand = _hand_model()
+    rng = np.random.default_rng(0)
+    out = []
+    for body, mesh in sorted(hand.link_meshes.items()):
+        v = np.asarray(mesh.vertices, dtype=np.float64)
+        out.append((int(body), v[farthest_point_indices(v, min(HAND_POINTS_PER_LINK, len(v)), rng)]))
+    return tuple(out)
+
+
+def hand_points_world(T_world_palm: np.ndarray, q6_rad: np.ndarray) -> np.ndarray:
+    """(P, 3) sample points of the hand's link meshes in the world, for a palm pose and a hand command."""
+    hand = _hand_model()
+    d = hand.set_pose(T_world_palm, np.asarray(q6_rad, dtype=np.float64))
+    return np.concatenate([pts @ d.xmat[b].reshape(3, 3).T + d.xpos[b] for b, pts in _hand_link_samples()])
 
 
 @lru_cache(maxsize=1)
