@@ -67,8 +67,9 @@ def sweep_demo(T_world_broom: np.ndarray, tip_broom: np.ndarray, debris_world: n
                table_top_z_m: float, source: str, name: str = "sweep", rate_hz: float = DEMO_RATE_HZ) -> AtomicAction:
     """Sweep: the broom, standing on its bristles as it lies but turned broadside to the stroke (its
     head across the line from the debris to the pan), hovers 4 cm up and 10 cm behind the
-    debris (against the stroke), comes down to skim the table (SWEEP_SKIM_M) 8 cm behind it in 0.7 s, strokes through the debris
-    centre to the dustpan's pan at 0.2 m/s on average, then lifts 5 cm in 0.5 s.
+    debris (against the stroke), comes down to skim the table (SWEEP_SKIM_M) 8 cm behind it in
+    0.7 s, strokes through the debris centre to the dustpan's pan at 0.2 m/s on average, then
+    lifts 5 cm in 0.5 s.
 
     The contact point is the bristles' centre at their bottom. Xs: the contact point at the
     debris centre (on the table); Xe: at the stroke's end (the pan centre's xy, table height).
