@@ -9,9 +9,9 @@ placed with `geometry.align_two_anchors(..., yaw_only=True)`: Xs exactly on the 
 horizontal direction Xs->Xe onto apply->terminal, nothing scaled (the length mismatch is
 reported), except for an action marked `stretch` (a sweep): the part of it beyond the apply point
 is stretched along that direction so that Xe lands on the terminal point (`STRETCH_RANGE`). With
-one scene point, or anchors whose direction is vertical, the yaw is free: by default the tool's present heading (the skill is done the way the tool now points); given where the
-hand holds the tool and where the arm stands (`reach`), the least turn from it that keeps the held
-point within the arm's comfortable reach and the tool clear of the robot's base over the skill, so
+one scene point, or anchors whose direction is vertical, the yaw is free: by default the tool's
+present heading (the skill is done the way the tool now points); given where the hand holds the
+tool and where the arm stands (`reach`), the least turn from it that keeps the held point within the arm's comfortable reach and the tool clear of the robot's base over the skill, so
 that a kettle poured with its handle on the far side is turned round first instead of being held
 out of reach, and a broom is not swept into the robot.
 """
