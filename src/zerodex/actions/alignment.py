@@ -11,9 +11,10 @@ reported), except for an action marked `stretch` (a sweep): the part of it beyon
 is stretched along that direction so that Xe lands on the terminal point (`STRETCH_RANGE`). With
 one scene point, or anchors whose direction is vertical, the yaw is free: by default the tool's
 present heading (the skill is done the way the tool now points); given where the hand holds the
-tool and where the arm stands (`reach`), the least turn from it that keeps the held point within the arm's comfortable reach and the tool clear of the robot's base over the skill, so
-that a kettle poured with its handle on the far side is turned round first instead of being held
-out of reach, and a broom is not swept into the robot.
+tool and where the arm stands (`reach`), the least turn from it that keeps the held point within
+the arm's comfortable reach and the tool clear of the robot's base over the skill, so that a kettle
+poured with its handle on the far side is turned round first instead of being held out of reach,
+and a broom is not swept into the robot.
 """
 
 from __future__ import annotations
