@@ -51,6 +51,13 @@ def test_record_from_an_npz_then_show_and_list(tmp_path):
     again = runner.invoke(app, ["actions", "record", "scrub", "--from", str(tmp_path / "rec.npz"), "--category", "scrub",
                                 "--tool-category", "sponge", "--xe", "0.3,0.25,0.2", "--store", str(store)])
     assert again.exit_code == 2 and "exists" in again.output
+    assert not info["stretch"]
+    stroke = runner.invoke(app, ["actions", "record", "wipe", "--from", str(tmp_path / "rec.npz"), "--category", "wipe",
+                                 "--tool-category", "sponge", "--xe", "0.3,0.25,0.2", "--stretch",
+                                 "--store", str(store), "--json"])
+    assert stroke.exit_code == 0, stroke.output
+    assert json.loads(stroke.stdout)["stretch"]
+    assert json.loads(runner.invoke(app, ["actions", "show", "wipe", "--store", str(store), "--json"]).stdout)["stretch"]
 
 
 def test_record_from_a_bad_npz_is_one_line_naming_the_field(tmp_path):

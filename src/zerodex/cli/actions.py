@@ -94,6 +94,7 @@ def record_cmd(
     xs: str | None = typer.Option(None, "--xs", help="Start anchor 'x,y,z' in the recording's frame (with --from, unless in the file)."),
     xe: str | None = typer.Option(None, "--xe", help="End anchor 'x,y,z' in the recording's frame."),
     single_anchor: str | None = typer.Option(None, "--single-anchor", help="'start' or 'end': the anchor one scene point takes."),
+    stretch: bool = typer.Option(False, "--stretch", help="With two scene points, stretch the part beyond the apply point so that Xe lands on the terminal point (a stroke; default: placed rigidly)."),
     description: str = typer.Option("", "--description", help="The motion in words."),
     store: str | None = typer.Option(None, "--store", help="Store folder to write into (default $ZERODEX_ACTIONS or ./actions)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an action of that name in the store."),
@@ -107,8 +108,11 @@ def record_cmd(
     st = _store(store)
     try:
         if from_file is not None:
-            action = action_from_file(Path(from_file), name, category, tool_category, rate_hz, xs, xe, single_anchor, description)
+            action = action_from_file(Path(from_file), name, category, tool_category, rate_hz, xs, xe, single_anchor, description,
+                                      stretch=stretch)
         else:
+            if stretch:
+                fail("--stretch is for --from: a scripted demonstration says itself whether it stretches")
             action = action_from_sim(from_sim, seed, name, category)
         path = st.add(action, overwrite=overwrite)
     except ZeroDexError as exc:
@@ -191,7 +195,7 @@ def _vec_option(text: str | None, name: str) -> np.ndarray | None:
 
 
 def action_from_file(path: Path, name: str, category: str | None, tool_category: str | None, rate_hz: float | None,
-                     xs: str | None, xe: str | None, single_anchor: str | None, description: str):
+                     xs: str | None, xe: str | None, single_anchor: str | None, description: str, stretch: bool = False):
     """An AtomicAction from an .npz of tool poses in any fixed frame (made relative to the first)."""
     from zerodex.actions import ActionError, ActionFileError, AtomicAction, relative_to_start
     from zerodex.geometry.errors import GeometryError
@@ -231,7 +235,7 @@ def action_from_file(path: Path, name: str, category: str | None, tool_category:
             name=name, category=category, description=description, rate_hz=rate,
             poses=relative_to_start(poses), Xs=transform_points(T0_inv, anchors["Xs"]), Xe=transform_points(T0_inv, anchors["Xe"]),
             tool_category=tool_category, source=f"file:{path.name}", up_tool=T0_inv[:3, :3] @ np.array([0.0, 0.0, 1.0]),
-            single_anchor=single_anchor,
+            single_anchor=single_anchor, stretch=stretch,
         )
     except ActionError as exc:
         raise ActionFileError(f"{path}: {exc}") from None
