@@ -69,6 +69,14 @@ def connected_pieces(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
     return pieces or [mesh]
 
 
+def hull_halfspaces(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(F, 4) [n, d] of the mesh's convex hull faces (outward unit n): a point p is inside when n . p <= d for all."""
+    hull = mesh.convex_hull
+    n = np.asarray(hull.face_normals, dtype=np.float64)
+    d = np.einsum("fi,fi->f", n, np.asarray(hull.triangles_center, dtype=np.float64))
+    return np.c_[n, d]
+
+
 def save_known_objects(objects: list[KnownObject] | tuple[KnownObject, ...], capture_dir: str | os.PathLike[str]) -> Path:
     """Write `objects/objects.json` and one binary PLY per object under `capture_dir`, atomically."""
     folder = Path(capture_dir) / OBJECTS_DIR

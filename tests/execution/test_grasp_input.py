@@ -125,7 +125,8 @@ def _box_at(name, centre, size=(0.04, 0.04, 0.04)):
 def test_a_grasp_whose_hand_or_wrist_runs_into_a_neighbour_is_not_planned():
     from dataclasses import replace
 
-    from zerodex.execution.grasp_input import hand_points_world, hull_halfspaces
+    from zerodex.execution.grasp_input import hand_points_world
+    from zerodex.known_objects import hull_halfspaces
 
     prior = _prior()  # the palm of `_grasp` at (0.4, 0, 0.9), facing down, fingers along +x
     fingers = hand_points_world(prior.palm_world(_grasp(1.0).T_obj_palm), np.zeros(6))

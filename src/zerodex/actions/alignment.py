@@ -27,6 +27,7 @@ from zerodex.actions.action import AtomicAction
 from zerodex.actions.errors import ActionError
 from zerodex.geometry.errors import GeometryError
 from zerodex.geometry.se3 import AnchorAlignment, align_two_anchors, rigid_transform
+from zerodex.known_objects import hull_halfspaces
 
 UP_WORLD = np.array([0.0, 0.0, 1.0])
 #: Headings tried for a free yaw (every 5 degrees).
@@ -270,8 +271,8 @@ def _obstacle_hits(reach: Reach, placed: np.ndarray, pivot_world: np.ndarray, ya
     import trimesh
 
     hull = trimesh.Trimesh(np.asarray(reach.tool_points_obj, dtype=np.float64)).convex_hull
-    normals = np.asarray(hull.face_normals)
-    offsets = np.einsum("fi,fi->f", normals, np.asarray(hull.triangles_center))
+    planes = hull_halfspaces(hull)
+    normals, offsets = planes[:, :3], planes[:, 3]
     verts = np.asarray(hull.vertices)
     grid = np.array([[a, b, c] for a in (0.0, 0.5, 1.0) for b in (0.0, 0.5, 1.0) for c in (0.0, 0.5, 1.0)])
     boxes = [(np.asarray(lo) - OBSTACLE_MARGIN_M, np.asarray(hi) + OBSTACLE_MARGIN_M) for lo, hi in reach.obstacles_world]

@@ -13,7 +13,7 @@ import numpy as np
 from zerodex.actions.action import AtomicAction, relative_to_start
 from zerodex.actions.errors import ActionError
 from zerodex.actions.keyframes import Keyframe, pose, rot_x, rot_y, smooth_keyframes
-from zerodex.geometry.se3 import invert, rigid_transform, transform_points
+from zerodex.geometry.se3 import invert, rigid_transform, rotation_about, transform_points
 
 #: Sample rate of the scripted demonstrations (Hz): 50 Hz, 20 ms, 4 samples per 80 ms.
 DEMO_RATE_HZ = 50.0
@@ -127,7 +127,7 @@ def hammer_demo(T_world_hammer: np.ndarray, tip_hammer: np.ndarray, peg_top_worl
     R_face_down = T_rest[:3, :3] @ rot_x(np.radians(-90.0))
     # pitch about the horizontal axis across the handle (hammer x), the grip end (+x) going up
     handle = _horizontal(R_face_down[:, 0])
-    R_strike = _about(np.cross(UP, handle), -np.radians(HAMMER_PITCH_DEG)) @ R_face_down
+    R_strike = rotation_about(np.cross(UP, handle), -np.radians(HAMMER_PITCH_DEG)) @ R_face_down
 
     def face_at(p: np.ndarray) -> np.ndarray:
         return pose(R_strike, p - R_strike @ tip)
@@ -232,13 +232,6 @@ def _horizontal(v: np.ndarray) -> np.ndarray:
     if n < 1e-9:
         raise ActionError(f"demonstration: direction {np.asarray(v).tolist()} has no horizontal part")
     return h / n
-
-
-def _about(axis: np.ndarray, angle_rad: float) -> np.ndarray:
-    """(3, 3) rotation by `angle_rad` about the unit `axis` (right hand)."""
-    k = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(angle_rad) * K + (1.0 - np.cos(angle_rad)) * (K @ K)
 
 
 def _yawed_towards(R: np.ndarray, heading: np.ndarray) -> np.ndarray:

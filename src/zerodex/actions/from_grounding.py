@@ -166,16 +166,13 @@ def release_floor_z(place_world: np.ndarray, others: Sequence[KnownObject]) -> f
     point's, or the top of any known object under it when that is higher. The planner sees each
     known object as its convex hull, so a bin or a bowl is solid to it: the object is released
     above the rim and falls in, rather than being lowered into a hull the hand cannot enter."""
-    tops = [float(hi[2]) for lo, hi in (object_bounds_world(o) for o in others)
-            if lo[0] <= place_world[0] <= hi[0] and lo[1] <= place_world[1] <= hi[1]]
-    return max([float(place_world[2]), *tops])
+    return max([float(place_world[2]), *_tops_under(place_world, others)])
 
 
 def _above_objects(point_world: np.ndarray, others: Sequence[KnownObject], clearance_m: float) -> np.ndarray:
     """`point_world` raised to `clearance_m` above the top of any known object under it."""
     out = np.array(point_world, dtype=np.float64)
-    tops = [float(hi[2]) for lo, hi in (object_bounds_world(o) for o in others)
-            if lo[0] <= out[0] <= hi[0] and lo[1] <= out[1] <= hi[1]]
+    tops = _tops_under(out, others)
     if tops:
         out[2] = max(out[2], max(tops) + clearance_m)
     return out
@@ -185,11 +182,16 @@ def _onto_support(point_world: np.ndarray, known_objects: Sequence[KnownObject])
     """`point_world` moved down (or up) onto the top of the table under it; unchanged when no
     table lies under it."""
     out = np.array(point_world, dtype=np.float64)
-    tops = [float(hi[2]) for lo, hi in (object_bounds_world(o) for o in known_objects if _is_table(o))
-            if lo[0] <= out[0] <= hi[0] and lo[1] <= out[1] <= hi[1]]
+    tops = _tops_under(out, [o for o in known_objects if _is_table(o)])
     if tops:
         out[2] = max(tops)
     return out
+
+
+def _tops_under(point_world: np.ndarray, objects: Sequence[KnownObject]) -> list[float]:
+    """The top heights of the objects whose bounds seen from above hold the point's xy."""
+    return [float(hi[2]) for lo, hi in (object_bounds_world(o) for o in objects)
+            if lo[0] <= point_world[0] <= hi[0] and lo[1] <= point_world[1] <= hi[1]]
 
 
 def _retrieve(store: ActionStore, recipe: str | None, tool_category: str) -> AtomicAction | NoTrajectory:

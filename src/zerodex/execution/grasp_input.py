@@ -25,7 +25,7 @@ import numpy as np
 import trimesh
 
 from zerodex.execution.errors import ExecutionError
-from zerodex.known_objects import KnownObject, connected_pieces
+from zerodex.known_objects import KnownObject, connected_pieces, hull_halfspaces
 
 #: Radius (m) of the fallback region around the grounded grasp point.
 FALLBACK_REGION_RADIUS_M = 0.04
@@ -227,8 +227,8 @@ class ArmPrior:
         if not self.neighbours:
             return None
         T = self.palm_world(T_obj_palm)
-        start = T[:3, :3] @ np.asarray(WRIST_ANCHOR_PALM_M) + T[:3, 3]
-        wrist = start[None] - np.linspace(0.0, WRIST_LENGTH_M, WRIST_AXIS_SAMPLES)[:, None] * T[:3, 0][None]
+        start, end = _wrist_axis_world(T)
+        wrist = start[None] + np.linspace(0.0, 1.0, WRIST_AXIS_SAMPLES)[:, None] * (end - start)[None]
         hands = [hand_points_world(T, q) for q in hands_rad if q is not None]
         for name, planes in self.neighbours:
             if _near_hull(wrist, planes, WRIST_RADIUS_M + NEIGHBOUR_MARGIN_M):
@@ -246,10 +246,8 @@ class ArmPrior:
 
     def wrist_lowest_z_m(self, T_obj_palm: np.ndarray) -> float:
         """The lowest world height (m) of the wrist capsule for a palm at `T_obj_palm`."""
-        T = self.palm_world(T_obj_palm)
-        start = T[:3, :3] @ np.asarray(WRIST_ANCHOR_PALM_M) + T[:3, 3]
-        back = -T[:3, 0]  # along joint 7's axis, from the hand towards the arm
-        end = start + WRIST_LENGTH_M * back
+        start, end = _wrist_axis_world(self.palm_world(T_obj_palm))
+        back = (end - start) / WRIST_LENGTH_M
         return float(min(start[2], end[2]) - WRIST_RADIUS_M * np.sqrt(max(0.0, 1.0 - back[2] ** 2)))
 
     def score(self, T_obj_palm: np.ndarray) -> float:
@@ -263,6 +261,14 @@ class ArmPrior:
         fingers = T[:2, 0] / max(float(np.linalg.norm(T[:2, 0])), 1e-9)
         approach = T[:2, 2]  # not normalised: a steep approach's horizontal part counts little
         return float(-T[2, 2] + 0.5 * fingers @ away + 0.5 * approach @ away)
+
+
+def _wrist_axis_world(T_world_palm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The wrist capsule's axis in the world, (3,) start and (3,) end: from joint 7's anchor
+    (`WRIST_ANCHOR_PALM_M`) back along joint 7's axis (the palm's -x, from the hand towards the
+    arm) for `WRIST_LENGTH_M`."""
+    start = T_world_palm[:3, :3] @ np.asarray(WRIST_ANCHOR_PALM_M) + T_world_palm[:3, 3]
+    return start, start - WRIST_LENGTH_M * T_world_palm[:3, 0]
 
 
 def reach_excess_m(T_world_palm: np.ndarray, T_world_base: np.ndarray) -> np.ndarray:
@@ -319,7 +325,7 @@ def arm_prior(obj: KnownObject, known: Any, T_world_base: np.ndarray, T_world_ob
               check_reach: bool = True) -> ArmPrior:
     """The `ArmPrior` for `obj` among the known objects (the table's top from the one named 'table',
     else the lowest point of `obj`); `T_world_obj_traj` the trajectory the grasp will carry."""
-    from zerodex.execution.support import support_under
+    from zerodex.execution.support import riders_of, support_under
 
     tables = [o for o in known if o.name == "table"]
     top = float(tables[0].mesh_world().vertices[:, 2].max()) if tables else float(obj.mesh_world().vertices[:, 2].min())
@@ -327,20 +333,10 @@ def arm_prior(obj: KnownObject, known: Any, T_world_base: np.ndarray, T_world_ob
     under = support_under(obj.name, list(known))
     support_top = None if under is None or under.name == "table" else float(under.mesh_world().vertices[:, 2].max())
     # the grasped object's support (the table, a stove) is the support plane's; what rides in it is carried with it
-    from zerodex.execution.support import riders_of
-
     skip = {obj.name, "table"} | ({under.name} if under is not None else set()) | set(riders_of(obj.name, list(known)))
     neighbours = tuple((o.name, hull_halfspaces(o.mesh_world())) for o in known if o.name not in skip and o.category != "table")
     return ArmPrior(obj.T_world_obj, np.asarray(T_world_base, dtype=np.float64), top, T_world_obj_traj=traj,
                     check_reach=check_reach, support_top_z_m=support_top, neighbours=neighbours)
-
-
-def hull_halfspaces(mesh: trimesh.Trimesh) -> np.ndarray:
-    """(F, 4) [n, d] of the mesh's convex hull faces (outward unit n): a point p is inside when n . p <= d for all."""
-    hull = mesh.convex_hull
-    n = np.asarray(hull.face_normals, dtype=np.float64)
-    d = np.einsum("fi,fi->f", n, np.asarray(hull.triangles_center, dtype=np.float64))
-    return np.c_[n, d]
 
 
 def _near_hull(points: np.ndarray, planes: np.ndarray, margin_m: float) -> bool:

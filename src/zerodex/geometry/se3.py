@@ -278,7 +278,7 @@ def align_two_anchors(
         else:
             h_s, h_t = h_s / np.linalg.norm(h_s), h_t / np.linalg.norm(h_t)
             angle = np.arctan2(np.cross(h_s, h_t) @ z, h_s @ h_t)
-            R = _axis_angle(z, angle)
+            R = rotation_about(z, angle)
     else:
         b_s, b_t = z - (z @ a_s) * a_s, z - (z @ a_t) * a_t
         if np.linalg.norm(b_s) < VERTICAL_SIN or np.linalg.norm(b_t) < VERTICAL_SIN:
@@ -304,8 +304,8 @@ def align_two_anchors(
     )
 
 
-def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rodrigues: rotation by `angle` (rad) about the unit `axis`."""
+def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """(3, 3) rotation by `angle` (rad, right hand) about the unit `axis` (Rodrigues)."""
     x, y, z = axis
     K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
@@ -321,8 +321,8 @@ def _shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         # Opposite: half a turn about any axis perpendicular to a.
         helper = np.eye(3)[int(np.argmin(np.abs(a)))]
         perp = np.cross(a, helper)
-        return _axis_angle(perp / np.linalg.norm(perp), np.pi)
-    return _axis_angle(axis / s, float(np.arctan2(s, c)))
+        return rotation_about(perp / np.linalg.norm(perp), np.pi)
+    return rotation_about(axis / s, float(np.arctan2(s, c)))
 
 
 def _transform(T: np.ndarray) -> np.ndarray:
