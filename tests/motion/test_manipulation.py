@@ -179,3 +179,22 @@ def test_the_close_and_the_release_last_long_enough_for_the_fingers_to_follow(pm
         assert np.max(np.abs(seg.hand_end_rad - seg.hand_start_rad)) / duration <= settings.hand_speed_rad_s
     with pytest.raises(MotionError, match="hand_speed_rad_s"):
         ManipulationSettings(hand_speed_rad_s=0.0)
+
+
+def test_a_transit_leaves_a_margin_the_home_hand_starts_inside():
+    from tests.motion.test_robot_model import _renamed, _under_the_hand
+    from zerodex.motion.robot_model import CollisionMode, table_box
+
+    probe = planning_model([table()], clearance_m=0.0)
+    xy, lowest = _under_the_hand(probe, probe.home_q_arm_rad)
+    bin_top = _renamed(table_box(lowest - 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "bin")
+    model = planning_model([table(), CUP, bin_top])
+    assert "bin" in model.first_collision(model.home_q_arm_rad, CollisionMode(model.open_hand_rad)).reason
+    plan = plan_manipulation(model, "cup", top_grasp(), transfer(lift_m=0.08, shift_y_m=0.15), 0.05)
+    assert isinstance(plan, MotionPlan), plan
+    first = plan.segments[0]
+    assert first.kind == "transit" and np.allclose(first.q_rad[0], model.home_q_arm_rad)
+    # the hand never touches the bin on the way out and back (no margin, no penetration)
+    relieved = CollisionMode(model.open_hand_rad, hand_near=frozenset({"bin"}))
+    for seg in (plan.segments[0], plan.segments[-1]):
+        assert check_path_densely(model, seg.q_rad, relieved, 0.01) is None

@@ -314,3 +314,23 @@ def test_the_hand_may_come_as_close_as_touching_to_a_skill_target_but_not_into_i
     into = _renamed(table_box(lowest + 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "pan")
     hit = planning_model([table(), into]).first_collision(q, target)
     assert hit is not None and "pan" in hit.reason and hit.distance_m < 0
+
+
+def test_a_hand_that_starts_inside_a_margin_may_leave_it_but_not_touch():
+    probe = planning_model([table()], clearance_m=0.0)
+    q = probe.home_q_arm_rad
+    xy, lowest = _under_the_hand(probe, q)
+    bin_top = _renamed(table_box(lowest - 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "bin")
+    model = planning_model([table(), bin_top])
+    mode = CollisionMode(model.open_hand_rad)
+    assert "bin" in model.first_collision(q, mode).reason  # 4 mm is inside the 1 cm margin
+    near = model.hand_within_margin(q, mode)
+    assert near == frozenset({"bin"})
+    assert model.first_collision(q, CollisionMode(model.open_hand_rad, hand_near=near)) is None
+    # touching is no start to leave from, and the relief does not let the hand into the object
+    into = planning_model([table(), _renamed(table_box(lowest + 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "bin")])
+    assert into.hand_within_margin(q, mode) == frozenset()
+    hit = into.first_collision(q, CollisionMode(into.open_hand_rad, hand_near=frozenset({"bin"})))
+    assert hit is not None and hit.distance_m < 0
+    # a support is never relieved (it has its own smaller clearance)
+    assert probe.hand_within_margin(q, CollisionMode(probe.open_hand_rad)) == frozenset()

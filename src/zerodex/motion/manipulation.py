@@ -6,7 +6,8 @@ rejection first:
               and the object attached (its first, middle and last waypoints first)
     approach  pregrasp -> grasp along the grasp's approach direction, hand open, the object ignored
     retreat   release pose -> straight back out the same way, hand open, the released object ignored
-    transit   start -> pregrasp (the object checked where it stands)
+    transit   start -> pregrasp (the object checked where it stands; the open hand may come as
+              close as touching an object whose margin it starts inside, `CollisionMode.hand_near`)
     return    retreat end -> start (the object checked where it was placed)
 then times every segment (toppra for free ones; the carry keeps its timing when binding), adds
 the close and release holds, and re-checks every timed segment densely under its own collision
@@ -157,8 +158,13 @@ def plan_manipulation(
     near_tip = replace(near_mode, tip_contact=tips)
     close_tip = replace(closing_mode, tip_contact=tips)
     carry_tip = replace(carry_mode, tip_contact=tips)
+    # Where the robot stands now, the open hand may already be inside the margin of an object
+    # beside it (a bin under the home hand): the transit from there and the return to it may
+    # come as close as touching that object, not closer.
     start_mode = CollisionMode(hand_open)
+    start_mode = replace(start_mode, hand_near=model.hand_within_margin(q_start, start_mode))
     end_mode = CollisionMode(hand_open, placed=((object_name, T_obj[-1]),), ignored=riders)
+    end_mode = replace(end_mode, hand_near=model.hand_within_margin(q_start, end_mode))
 
     stage = time.perf_counter()
     T_palm = T_obj @ grasp.T_obj_palm

@@ -181,6 +181,9 @@ class CollisionMode:
                  keeps the model's `carried_clearance_m` from every other obstacle
     tip_contact  supports the hand's fingertips (distal phalanges) may touch, down to the model's
                  `tip_contact_depth_m`; the rest of the robot keeps its clearance from them
+    hand_near    objects (not supports) the hand is already inside the clearance margin of where
+                 the robot stands (`PlanningModel.hand_within_margin` at a transit's start): the
+                 hand may come as close as touching them, never into them, so that it can leave
     """
 
     hand_rad: np.ndarray
@@ -191,6 +194,7 @@ class CollisionMode:
     carried_may_touch: frozenset[str] = field(default_factory=frozenset)
     carried_rests_on: frozenset[str] | None = None
     tip_contact: frozenset[str] = field(default_factory=frozenset)
+    hand_near: frozenset[str] = field(default_factory=frozenset)
 
     def __post_init__(self) -> None:
         hand = np.array(self.hand_rad, dtype=np.float64)
@@ -205,6 +209,7 @@ class CollisionMode:
         object.__setattr__(self, "ignored", frozenset(self.ignored))
         object.__setattr__(self, "carried_may_touch", frozenset(self.carried_may_touch))
         object.__setattr__(self, "tip_contact", frozenset(self.tip_contact))
+        object.__setattr__(self, "hand_near", frozenset(self.hand_near))
         if self.carried_rests_on is not None:
             object.__setattr__(self, "carried_rests_on", frozenset(self.carried_rests_on))
         object.__setattr__(
@@ -353,6 +358,32 @@ class PlanningModel:
         if self.limits.first_violation(q_arm_rad) is not None:
             return False
         return self.first_collision(q_arm_rad, mode) is None
+
+    def hand_within_margin(self, q_arm_rad: np.ndarray, mode: CollisionMode) -> frozenset[str]:
+        """The obstacles (not supports) that the hand at `q_arm_rad` under `mode` is closer to than
+        the clearance margin without touching them: where a robot stands beside a bin, what a
+        transit from there may name in `CollisionMode.hand_near` to leave. Empty when anything
+        else is wrong there (a touch, the arm inside a margin): such a start stays a collision."""
+        self.set_configuration(q_arm_rad, mode)
+        mujoco.mj_collision(self.model, self.data)
+        m, d = self.model, self.data
+        near: set[str] = set()
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if con.exclude != 0:
+                continue
+            g1, g2 = int(con.geom1), int(con.geom2)
+            threshold = self._threshold(g1, g2, mode)
+            if threshold is None or con.dist >= threshold:
+                continue
+            b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
+            hand, obj = (b1, self._object_of_body.get(b2)) if b1 in self.hand_body_ids else \
+                (b2, self._object_of_body.get(b1))
+            if hand not in self.hand_body_ids or obj is None or obj == mode.attached or \
+                    obj in self.support_clearance_m or con.dist <= 0.0:
+                return frozenset()
+            near.add(obj)
+        return frozenset(near)
 
     def supports(self) -> frozenset[str]:
         """The obstacles checked as supports (the table): what `CollisionMode.tip_contact` may name."""
@@ -531,6 +562,8 @@ class PlanningModel:
                 return -self.tip_contact_depth_m
             if obj in mode.carried_may_touch and robot_body in self.hand_body_ids and obj not in self.support_clearance_m:
                 return 0.0  # the hand works at the skill's targets (over a dustpan's lip): no margin, no penetration
+            if obj in mode.hand_near and robot_body in self.hand_body_ids and obj not in self.support_clearance_m:
+                return 0.0  # the hand starts inside the margin (a bin beside home): it may leave, not touch
             return self.support_clearance_m.get(obj, self.clearance_m)
         if carried is not None and carried in (o1, o2):
             return -self.attached_tolerance_m
