@@ -9,7 +9,7 @@ from zerodex.grasp.closing import limit_squeeze_on_support
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.scene import GraspObject, GraspScene
 from zerodex.grasp.support import DEFAULT_SUPPORT_CLEARANCE_M, SupportPlane
-from zerodex.grasp.pinch import PinchSettings, footprint_axes, is_low_region, sample_pinch_grasps
+from zerodex.grasp.pinch import NEAR_M, PinchSettings, footprint_axes, is_low_region, pinch_centres, sample_pinch_grasps
 from tests.grasp.helpers import CAN_HEIGHT_M, can_object, can_side_region
 
 BOX_M = (0.11, 0.055, 0.008)  # a wrapper-sized slab, 8 mm thick
@@ -30,6 +30,33 @@ def test_a_thin_slab_is_low_and_a_standing_can_is_not():
     assert not is_low_region(p, None)
     long, narrow = footprint_axes(p, table)
     assert abs(long[0]) == pytest.approx(1.0, abs=1e-3) and abs(narrow[1]) == pytest.approx(1.0, abs=1e-3)
+
+
+def test_the_narrow_axis_of_uneven_points_is_the_thinnest_direction_not_a_diagonal():
+    # a wrapper's footprint (11.6 x 6.2 cm) known by its corners and by points crowded at two
+    # opposite corners, as a coarse mesh's region vertices can be: their principal axes lie 18
+    # degrees off the length, the thinnest direction of their outline is the width
+    rng = np.random.default_rng(4)
+    L, W = 0.116, 0.062
+    corners = np.array([(sx * L / 2, sy * W / 2, z) for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, 0.005)])
+    near_a = np.array([-L / 2, -W / 2, 0.0]) + rng.uniform(0, 0.015, (10, 3)) * [1, 1, 0.3]
+    near_b = np.array([L / 2, W / 2, 0.0]) - rng.uniform(0, 0.015, (10, 3)) * [1, 1, -0.3]
+    pts = np.concatenate([corners, near_a, near_b])
+    centred = pts[:, :2] - pts[:, :2].mean(axis=0)
+    principal = np.linalg.eigh(centred.T @ centred)[1][:, 1]
+    assert abs(principal[0]) < 0.97  # the principal axis is off the length
+    long, narrow = footprint_axes(pts, SupportPlane([0.0, 0.0, 1.0], 0.0))
+    assert abs(narrow[1]) > 0.999 and abs(long[0]) > 0.999
+
+
+def test_pinch_centres_lie_midway_across_in_the_central_half():
+    _, table, p, _ = _slab()
+    centres = pinch_centres(p, table, PinchSettings(centres=3))
+    assert len(centres) == 3
+    for c in centres:
+        assert abs(c[1]) < 0.003  # midway across the 5.5 cm width
+        assert abs(c[0]) <= 0.25 * BOX_M[0] + 1e-9 or abs(c[0]) <= NEAR_M  # in the central half of the length
+        assert table.height_m(c[None])[0] == pytest.approx(BOX_M[2] / 2, abs=1e-3)  # half the height
 
 
 def test_a_pinch_of_a_thin_slab_on_the_table_touches_with_the_thumb_and_two_fingers():
