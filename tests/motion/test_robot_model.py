@@ -334,3 +334,57 @@ def test_a_hand_that_starts_inside_a_margin_may_leave_it_but_not_touch():
     assert hit is not None and hit.distance_m < 0
     # a support is never relieved (it has its own smaller clearance)
     assert probe.hand_within_margin(q, CollisionMode(probe.open_hand_rad)) == frozenset()
+
+
+def _ring_of_strips(radius_m: float, strips: int, height_m: float):
+    """A pot-like wall: `strips` boxes round a circle, and a floor disc."""
+    import trimesh
+
+    parts = []
+    for k in range(strips):
+        a = 2 * np.pi * k / strips
+        box = trimesh.creation.box(extents=(0.01, 2 * np.pi * radius_m / strips, height_m))
+        box.apply_transform(trimesh.transformations.rotation_matrix(a, (0, 0, 1)))
+        box.apply_translation((radius_m * np.cos(a), radius_m * np.sin(a), 0.0))
+        parts.append(box)
+    floor = trimesh.creation.cylinder(radius=radius_m, height=0.005, sections=32)
+    floor.apply_translation((0.0, 0.0, -height_m / 2))
+    return trimesh.util.concatenate(parts + [floor])
+
+
+def test_an_object_of_many_pieces_collides_as_groups_that_leave_its_inside_open():
+    import trimesh
+
+    import zerodex.motion.robot_model as rm
+    from zerodex.known_objects import KnownObject, connected_pieces
+
+    mesh = _ring_of_strips(0.2, 40, 0.12)
+    assert len(connected_pieces(mesh)) == 41
+    groups = rm.collision_pieces(mesh)
+    assert len(groups) == rm.MAX_COLLISION_PIECES
+    assert [len(g.vertices) for g in groups] == [len(g.vertices) for g in rm.collision_pieces(mesh)]  # deterministic
+    hulls = [g.convex_hull for g in groups]
+    # conservative: every vertex of the mesh lies in (or on) some group's hull
+    for v in mesh.vertices[::7]:
+        assert any(h.contains([v])[0] or abs(trimesh.proximity.signed_distance(h, [v])[0]) < 1e-6 for h in hulls)
+    # the inside above the floor is open, where one hull of the whole would be solid
+    inside = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.03], [-0.05, 0.08, -0.03]])
+    assert not any(h.contains(inside).any() for h in hulls)
+    assert mesh.convex_hull.contains(inside).all()
+    # and the hand hanging in it is free in the planning model
+    probe = planning_model([table()], clearance_m=0.0)
+    q = probe.home_q_arm_rad
+    (x, y), lowest = _under_the_hand(probe, q)
+    T = np.eye(4)
+    T[:3, 3] = (x, y, lowest + 0.03)
+    pot = KnownObject("pot", "pot", mesh, T, fixed=True)
+    assert planning_model([table(), pot], clearance_m=0.005).first_collision(q) is None
+
+
+def test_group_pieces_rejects_a_count_below_one():
+    import trimesh
+
+    import zerodex.motion.robot_model as rm
+
+    with pytest.raises(MotionError, match="count"):
+        rm.group_pieces([trimesh.creation.box()], 0)

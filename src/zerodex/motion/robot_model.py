@@ -27,7 +27,7 @@ Collision rules (what counts as a hit):
                              a mocap body with a static one
 Meshes collide as their convex hulls (MuJoCo's rule): an object of a few connected pieces (up to
 `MAX_COLLISION_PIECES`: a dustpan, a broom, a stove) as the hulls of its pieces, one of many pieces
-(a bowl, a bin, a pot) as one solid hull.
+(a bowl, a bin, a pot) as the hulls of that many groups of neighbouring pieces.
 """
 
 from __future__ import annotations
@@ -707,17 +707,49 @@ def build_planning_model(
 
 
 MAX_COLLISION_PIECES = 8
-"""A known object whose mesh has at most this many connected pieces collides piece by piece (each
-as its convex hull): a dustpan's floor, lip, walls and handle leave the pan open above its floor.
-One with more (a bin's 85 wall strips, a pot's 55) collides as one convex hull, solid: each piece is
-a mesh geom that every collision query pays for."""
+"""A known object collides as at most this many convex hulls: each piece is a mesh geom that every
+collision query pays for. One of up to this many connected pieces collides piece by piece (a
+dustpan's floor, lip, walls and handle leave the pan open above its floor); one of more (a bin's
+85 wall strips, a pot's 55 pieces) as the hulls of this many groups of neighbouring pieces
+(`group_pieces`), which leave most of a pot's or a bin's inside open where one hull of the whole
+would fill it."""
 
 
 def collision_pieces(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
-    """The meshes a known object collides as in the planning model: its connected pieces when it
-    has 2 to `MAX_COLLISION_PIECES` of them (with 4 vertices or more), else the whole mesh."""
+    """The meshes a known object collides as in the planning model (each as its convex hull): its
+    connected pieces (with 4 vertices or more) when it has 2 to `MAX_COLLISION_PIECES` of them,
+    the groups of `group_pieces` when it has more, else the whole mesh. Each hull holds the pieces
+    it stands for, so the model never leaves out what the mesh has."""
     pieces = connected_pieces(mesh)
-    return pieces if 2 <= len(pieces) <= MAX_COLLISION_PIECES else [mesh]
+    if len(pieces) < 2:
+        return [mesh]
+    if len(pieces) <= MAX_COLLISION_PIECES:
+        return pieces
+    return [trimesh.util.concatenate(g) for g in group_pieces(pieces, MAX_COLLISION_PIECES)]
+
+
+def group_pieces(pieces: Sequence[trimesh.Trimesh], count: int, iterations: int = 20) -> list[list[trimesh.Trimesh]]:
+    """`pieces` in at most `count` groups of neighbours: k-means of the pieces' bounding-box centres
+    (farthest-point start from the first piece, Lloyd iterations), every group non-empty; the same
+    pieces give the same groups."""
+    if count < 1:
+        raise MotionError(f"group_pieces: count must be >= 1, got {count}")
+    centres = np.array([0.5 * (p.bounds[0] + p.bounds[1]) for p in pieces])
+    k = min(count, len(pieces))
+    chosen = [0]
+    gap = np.linalg.norm(centres - centres[0], axis=1)
+    while len(chosen) < k:
+        chosen.append(int(np.argmax(gap)))
+        gap = np.minimum(gap, np.linalg.norm(centres - centres[chosen[-1]], axis=1))
+    means = centres[chosen]
+    label = np.zeros(len(pieces), dtype=int)
+    for _ in range(iterations):
+        label = np.argmin(np.linalg.norm(centres[:, None, :] - means[None], axis=2), axis=1)
+        moved = np.array([centres[label == j].mean(axis=0) if np.any(label == j) else means[j] for j in range(k)])
+        if np.allclose(moved, means):
+            break
+        means = moved
+    return [[pieces[i] for i in np.flatnonzero(label == j)] for j in range(k) if np.any(label == j)]
 
 
 def _world_bounds(obs: Obstacle) -> np.ndarray:
