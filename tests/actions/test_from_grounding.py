@@ -141,3 +141,6 @@ def test_an_object_put_into_a_container_is_dropped_from_higher_above_its_rim():
     assert traj.T_world_obj[-1, 2, 3] == pytest.approx(bin_top + CONTAINER_RELEASE_HEIGHT_M + below)
     on_top = _grounding("pick", ["GRASP", "WAYPOINT", "RELEASE"], {0: (0, -0.2, 0.03), 1: (0.2, 0.2, bin_top)})
     assert object_trajectory(on_top, scene).T_world_obj[-1, 2, 3] == pytest.approx(bin_top + RELEASE_HEIGHT_M + below)
+    # a point 2.5 cm under the top is a plate's dish, not a container: set down 3 cm above the rim
+    dish = _grounding("pick", ["GRASP", "WAYPOINT", "RELEASE"], {0: (0, -0.2, 0.03), 1: (0.2, 0.2, bin_top - 0.025)})
+    assert object_trajectory(dish, scene).T_world_obj[-1, 2, 3] == pytest.approx(bin_top + RELEASE_HEIGHT_M + below)

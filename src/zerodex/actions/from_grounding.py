@@ -36,8 +36,11 @@ CONTACT_SKILLS = {"sweep": True, "hammer": False}
 #: How near (m) the apply or terminal point a known object's bounds must come to be a skill's target.
 TARGET_REACH_M = 0.03
 #: A placement point this far (m) under the top of the known object around it lies inside a
-#: container (a bin's or a basket's opening): the object is dropped from `CONTAINER_RELEASE_HEIGHT_M`.
-INSIDE_CONTAINER_M = 0.02
+#: container (a bin's, a basket's or a bowl's opening, 5 cm deep or more): the object is dropped
+#: from `CONTAINER_RELEASE_HEIGHT_M`. A plate's dish (1.6 to 2.5 cm, and a grounded point a few
+#: millimetres under its floor) is no container: what is put on a plate is set down 3 cm above its
+#: rim (at 2 cm, a mug on cluttered tuning seed 100 fell 10 cm onto the plate and toppled off it).
+INSIDE_CONTAINER_M = 0.035
 
 
 def object_trajectory(
