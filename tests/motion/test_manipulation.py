@@ -182,12 +182,10 @@ def test_the_close_and_the_release_last_long_enough_for_the_fingers_to_follow(pm
 
 
 def test_a_transit_leaves_a_margin_the_home_hand_starts_inside():
-    from tests.motion.test_robot_model import _renamed, _under_the_hand
-    from zerodex.motion.robot_model import CollisionMode, table_box
+    from tests.motion.test_robot_model import _slab_at_home_hand
+    from zerodex.motion.robot_model import CollisionMode
 
-    probe = planning_model([table()], clearance_m=0.0)
-    xy, lowest = _under_the_hand(probe, probe.home_q_arm_rad)
-    bin_top = _renamed(table_box(lowest - 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "bin")
+    _, bin_top = _slab_at_home_hand("bin", 0.004)
     model = planning_model([table(), CUP, bin_top])
     assert "bin" in model.first_collision(model.home_q_arm_rad, CollisionMode(model.open_hand_rad)).reason
     plan = plan_manipulation(model, "cup", top_grasp(), transfer(lift_m=0.08, shift_y_m=0.15), 0.05)

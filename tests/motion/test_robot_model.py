@@ -300,27 +300,30 @@ def test_an_object_of_a_few_pieces_collides_piece_by_piece(monkeypatch):
     assert hit is not None and "walls" in hit.reason
 
 
-def test_the_hand_may_come_as_close_as_touching_to_a_skill_target_but_not_into_it():
+def _slab_at_home_hand(name, top_below_hand_m):
+    """The home configuration and a small slab named `name` whose top lies `top_below_hand_m`
+    under the home hand's lowest point (negative: above it, in the hand)."""
     probe = planning_model([table()], clearance_m=0.0)
     q = probe.home_q_arm_rad
     xy, lowest = _under_the_hand(probe, q)
-    near = _renamed(table_box(lowest - 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "pan")
+    return q, _renamed(table_box(lowest - top_below_hand_m, (0.04, 0.04), 0.02, center_xy_m=xy), name)
+
+
+def test_the_hand_may_come_as_close_as_touching_to_a_skill_target_but_not_into_it():
+    q, near = _slab_at_home_hand("pan", 0.004)
     model = planning_model([table(), near])
     free_hand = CollisionMode(model.open_hand_rad)
     target = CollisionMode(model.open_hand_rad, carried_may_touch=frozenset({"pan"}))
     hit = model.first_collision(q, free_hand)
     assert hit is not None and "pan" in hit.reason  # 4 mm is inside the 1 cm margin
     assert model.first_collision(q, target) is None
-    into = _renamed(table_box(lowest + 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "pan")
+    _, into = _slab_at_home_hand("pan", -0.004)
     hit = planning_model([table(), into]).first_collision(q, target)
     assert hit is not None and "pan" in hit.reason and hit.distance_m < 0
 
 
 def test_a_hand_that_starts_inside_a_margin_may_leave_it_but_not_touch():
-    probe = planning_model([table()], clearance_m=0.0)
-    q = probe.home_q_arm_rad
-    xy, lowest = _under_the_hand(probe, q)
-    bin_top = _renamed(table_box(lowest - 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "bin")
+    q, bin_top = _slab_at_home_hand("bin", 0.004)
     model = planning_model([table(), bin_top])
     mode = CollisionMode(model.open_hand_rad)
     assert "bin" in model.first_collision(q, mode).reason  # 4 mm is inside the 1 cm margin
@@ -328,11 +331,12 @@ def test_a_hand_that_starts_inside_a_margin_may_leave_it_but_not_touch():
     assert near == frozenset({"bin"})
     assert model.first_collision(q, CollisionMode(model.open_hand_rad, hand_near=near)) is None
     # touching is no start to leave from, and the relief does not let the hand into the object
-    into = planning_model([table(), _renamed(table_box(lowest + 0.004, (0.04, 0.04), 0.02, center_xy_m=xy), "bin")])
+    into = planning_model([table(), _slab_at_home_hand("bin", -0.004)[1]])
     assert into.hand_within_margin(q, mode) == frozenset()
     hit = into.first_collision(q, CollisionMode(into.open_hand_rad, hand_near=frozenset({"bin"})))
     assert hit is not None and hit.distance_m < 0
     # a support is never relieved (it has its own smaller clearance)
+    probe = planning_model([table()], clearance_m=0.0)
     assert probe.hand_within_margin(q, CollisionMode(probe.open_hand_rad)) == frozenset()
 
 

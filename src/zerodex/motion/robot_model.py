@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence, Union
+from typing import Any, Iterator, Sequence, Union
 
 import mujoco
 import numpy as np
@@ -366,16 +366,9 @@ class PlanningModel:
         else is wrong there (a touch, the arm inside a margin): such a start stays a collision."""
         self.set_configuration(q_arm_rad, mode)
         mujoco.mj_collision(self.model, self.data)
-        m, d = self.model, self.data
+        m = self.model
         near: set[str] = set()
-        for i in range(d.ncon):
-            con = d.contact[i]
-            if con.exclude != 0:
-                continue
-            g1, g2 = int(con.geom1), int(con.geom2)
-            threshold = self._threshold(g1, g2, mode)
-            if threshold is None or con.dist >= threshold:
-                continue
+        for con, g1, g2, _ in self._hits(mode):
             b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
             hand, obj = (b1, self._object_of_body.get(b2)) if b1 in self.hand_body_ids else \
                 (b2, self._object_of_body.get(b1))
@@ -479,17 +472,22 @@ class PlanningModel:
             m.geom_contype[self._obstacle_geoms[mode.attached]] = 0
             m.geom_conaffinity[self._obstacle_geoms[mode.attached]] = 0
 
-    def _worst_contact(self, mode: CollisionMode) -> Collision | None:
-        m, d = self.model, self.data
-        worst: tuple[float, int, int, float] | None = None
+    def _hits(self, mode: CollisionMode) -> Iterator[tuple[Any, int, int, float]]:
+        """The contacts of the last `mj_collision` closer than their pair's threshold under `mode`:
+        (contact, geom1, geom2, threshold) each."""
+        d = self.data
         for i in range(d.ncon):
             con = d.contact[i]
             if con.exclude != 0:
                 continue
             g1, g2 = int(con.geom1), int(con.geom2)
             threshold = self._threshold(g1, g2, mode)
-            if threshold is None or con.dist >= threshold:
-                continue
+            if threshold is not None and con.dist < threshold:
+                yield con, g1, g2, threshold
+
+    def _worst_contact(self, mode: CollisionMode) -> Collision | None:
+        worst: tuple[float, int, int, float] | None = None
+        for con, g1, g2, threshold in self._hits(mode):
             depth = float(con.dist) - threshold
             if worst is None or depth < worst[0]:
                 worst = (depth, g1, g2, float(con.dist))
