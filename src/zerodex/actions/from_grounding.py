@@ -166,9 +166,9 @@ def swept_objects(tool: KnownObject, T_world_tool_skill: np.ndarray, others: Seq
 
 def release_floor_z(place_world: np.ndarray, others: Sequence[KnownObject]) -> float:
     """The height the placed object's lowest point is released above: the grounded placement
-    point's, or the top of any known object under it when that is higher. The planner sees each
-    known object as its convex hull, so a bin or a bowl is solid to it: the object is released
-    above the rim and falls in, rather than being lowered into a hull the hand cannot enter."""
+    point's, or the top of any known object under it when that is higher: the object is released
+    above a bin's or a bowl's rim and falls in, rather than being lowered past a rim the fingers
+    would meet (the planner's hulls of a bin's pieces, in groups, still close part of its inside)."""
     return max([float(place_world[2]), *_tops_under(place_world, others)])
 
 

@@ -21,8 +21,7 @@ TRANSFER_DT_S = 0.05
 LIFT_CLEARANCE_M = 0.10
 RELEASE_HEIGHT_M = 0.03
 #: Release height above a container's rim (m): an object put into a bin or a basket is dropped from
-#: higher, so that the fingers and the wrist around it stay clear of the rim (the planner sees the
-#: container as its convex hull, solid).
+#: higher, so that the fingers and the wrist around it stay clear of the rim.
 CONTAINER_RELEASE_HEIGHT_M = 0.08
 #: An obstacle is under the carry when its horizontal bounds, grown by this margin (m), meet the
 #: carried object's outline seen from above somewhere on its way.
