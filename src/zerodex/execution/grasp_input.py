@@ -350,7 +350,7 @@ def _near_hull(points: np.ndarray, planes: np.ndarray, margin_m: float) -> bool:
 def _hand_link_samples() -> tuple[tuple[int, np.ndarray], ...]:
     """(body id, (k, 3) points in the body's frame) of each hand link: `HAND_POINTS_PER_LINK`
     farthest-point samples of its collision mesh's vertices."""
-    from zerodex.grasp.hand_model import farthest_point_indices
+    from zerodex.geometry.surface_sampling import farthest_point_indices
 
     hand = _hand_model()
     rng = np.random.default_rng(0)

@@ -1,7 +1,10 @@
-"""Area-weighted samples on a mesh's surface: points with the outward normals of their faces.
+"""Area-weighted samples on a mesh's surface: points with the outward normals of their faces, and
+spread subsets of points (farthest-point sampling).
 
 One sampler for every layer: grounding votes dense samples of the object's surface into the
-affordance region, and the grasp layer draws its region samples with the same function.
+affordance region, and the grasp layer draws its region samples with the same function; the grasp
+layer spreads its candidates and the motion layer groups an object's pieces with the same
+farthest-point sampling.
 """
 
 from __future__ import annotations
@@ -40,3 +43,20 @@ def sample_faces(mesh: trimesh.Trimesh, face_mask: np.ndarray | None, count: int
     p = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
     n = np.asarray(mesh.face_normals)[pick]
     return p, n, pick
+
+
+def farthest_point_indices(points: np.ndarray, k: int, rng: np.random.Generator | None = None,
+                           start: int | None = None) -> np.ndarray:
+    """Indices of `k` of the (N, D) points spread by farthest-point sampling: from `start` when
+    given, else from a point `rng` draws."""
+    if start is None:
+        if rng is None:
+            raise GeometryError("farthest_point_indices: give rng or start")
+        start = int(rng.integers(len(points)))
+    idx = [int(start)]
+    dist = np.linalg.norm(points - points[idx[0]], axis=1)
+    for _ in range(1, k):
+        i = int(np.argmax(dist))
+        idx.append(i)
+        dist = np.minimum(dist, np.linalg.norm(points - points[i], axis=1))
+    return np.array(idx)

@@ -49,9 +49,10 @@ import trimesh
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
+from zerodex.geometry.surface_sampling import farthest_point_indices
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.hand_model import COUPLING_GAIN, COUPLING_OFFSET_RAD, HAND_JOINT_NAMES, HandModel, LinkPoints, \
-    command_limits_rad, farthest_point_indices
+    command_limits_rad
 from zerodex.grasp.scene import GraspObject
 
 #: Contact groups, in the order of every (B, G, ...) array here.

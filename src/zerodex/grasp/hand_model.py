@@ -24,6 +24,7 @@ import trimesh
 
 from zerodex.geometry.errors import GeometryError
 from zerodex.geometry.se3 import compose, invert, quat_wxyz_to_matrix, rigid_transform
+from zerodex.geometry.surface_sampling import farthest_point_indices
 from zerodex.grasp.errors import GraspError
 from zerodex.robot import HAND_DOF_NAMES, HAND_JOINTS, driver_ranges_rad, hand_description
 from zerodex.robot.mjcf import HAND_ROOT_BODY
@@ -334,12 +335,3 @@ def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a * a).sum(axis=1)[:, None] - 2.0 * a @ b.T + (b * b).sum(axis=1)[None]
 
 
-def farthest_point_indices(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-    """Indices of `k` points spread by farthest-point sampling from a random start."""
-    idx = [int(rng.integers(len(points)))]
-    dist = np.linalg.norm(points - points[idx[0]], axis=1)
-    for _ in range(1, k):
-        i = int(np.argmax(dist))
-        idx.append(i)
-        dist = np.minimum(dist, np.linalg.norm(points - points[i], axis=1))
-    return np.array(idx)

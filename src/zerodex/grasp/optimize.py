@@ -33,12 +33,12 @@ from typing import Callable
 
 import numpy as np
 
+from zerodex.geometry.surface_sampling import farthest_point_indices
 from zerodex.grasp.closing import ClosingSettings, close_fingers
 from zerodex.grasp.energy import BatchedHand, EnergyWeights, GraspEnergy, ObjectSDF, exp_so3
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.grasp import Grasp
-from zerodex.grasp.hand_model import FINGER_NAMES, HandModel, command_from_normalized, command_limits_rad, \
-    farthest_point_indices
+from zerodex.grasp.hand_model import FINGER_NAMES, HandModel, command_from_normalized, command_limits_rad
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.support import SupportPlane
 from zerodex.grasp.template import _contacts, _score_terms

@@ -38,7 +38,8 @@ import numpy as np
 from zerodex.grasp.closing import ClosingSettings, LiftSettings, close_with_lift, limit_squeeze_on_support
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.grasp import Grasp
-from zerodex.grasp.hand_model import FINGER_NAMES, command_from_normalized, farthest_point_indices
+from zerodex.geometry.surface_sampling import farthest_point_indices
+from zerodex.grasp.hand_model import FINGER_NAMES, command_from_normalized
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.support import DEFAULT_TIP_DEPTH_M, SupportPlane
 from zerodex.grasp.template import _contacts, _score_terms

@@ -21,7 +21,8 @@ import numpy as np
 from zerodex.grasp.closing import ClosingSettings, close_fingers
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.grasp import Grasp, GraspContact
-from zerodex.grasp.hand_model import FINGER_NAMES, command_from_normalized, farthest_point_indices
+from zerodex.geometry.surface_sampling import farthest_point_indices
+from zerodex.grasp.hand_model import FINGER_NAMES, command_from_normalized
 from zerodex.grasp.quality import epsilon_metric
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.support import SupportPlane

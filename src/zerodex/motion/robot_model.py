@@ -42,6 +42,7 @@ import trimesh
 
 from zerodex.geometry.errors import GeometryError
 from zerodex.geometry.se3 import rigid_transform
+from zerodex.geometry.surface_sampling import farthest_point_indices
 from zerodex.known_objects import KnownObject, connected_pieces
 from zerodex.motion.errors import MotionError
 from zerodex.robot import (
@@ -733,13 +734,8 @@ def group_pieces(pieces: Sequence[trimesh.Trimesh], count: int, iterations: int 
     if count < 1:
         raise MotionError(f"group_pieces: count must be >= 1, got {count}")
     centres = np.array([0.5 * (p.bounds[0] + p.bounds[1]) for p in pieces])
-    k = min(count, len(pieces))
-    chosen = [0]
-    gap = np.linalg.norm(centres - centres[0], axis=1)
-    while len(chosen) < k:
-        chosen.append(int(np.argmax(gap)))
-        gap = np.minimum(gap, np.linalg.norm(centres - centres[chosen[-1]], axis=1))
-    means = centres[chosen]
+    means = centres[farthest_point_indices(centres, min(count, len(pieces)), start=0)]
+    k = len(means)
     label = np.zeros(len(pieces), dtype=int)
     for _ in range(iterations):
         label = np.argmin(np.linalg.norm(centres[:, None, :] - means[None], axis=2), axis=1)
