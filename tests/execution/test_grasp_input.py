@@ -316,7 +316,7 @@ def _two_handled_pot():
     return KnownObject("pot", "pot", trimesh.util.concatenate([body] + handles), T)
 
 
-def test_the_wider_regions_are_the_parts_shaped_like_the_grounded_one_then_the_whole_object():
+def test_the_wider_regions_are_the_parts_shaped_like_the_grounded_one_the_top_then_the_whole_object():
     from zerodex.execution.grasp_input import wider_problems
 
     pot = _two_handled_pot()
@@ -326,15 +326,52 @@ def test_the_wider_regions_are_the_parts_shaped_like_the_grounded_one_then_the_w
     problem = grasp_problem(grounding, pot, dense=False)
     assert problem.region_source == "affordance_region"
     wider = wider_problems(problem, pot)
-    assert [w.region_source for w in wider] == ["similar_parts", "whole_object"]
+    assert [w.region_source for w in wider] == ["similar_parts", "top", "whole_object"]
     other = wider[0].region_points_obj
     assert np.all(other[:, 0] < -0.09) and np.all(np.abs(other[:, 1]) <= 0.041)  # the -x handle, only it
     assert np.allclose(np.linalg.norm(wider[0].region_normals_obj, axis=1), 1.0)
-    everything = wider[1].region_points_obj
+    assert np.allclose(wider[1].region_points_obj[:, 2], 0.05) and np.allclose(wider[1].region_normals_obj, [0, 0, 1])
+    everything = wider[2].region_points_obj
     assert everything[:, 0].min() < -0.1 and everything[:, 0].max() > 0.1 and everything[:, 2].max() > 0.049
     # nothing wider than the whole object; a one-piece object has no parts like the region's
-    assert wider_problems(wider[1], pot) == []
+    assert wider_problems(wider[2], pot) == []
     box = _box_object()
     boxed = grasp_problem(SimpleNamespace(affordance=None, keypoint=lambda label: SimpleNamespace(
         point_world=np.array([0.43, 0.0, 0.8]))), box)
-    assert [w.region_source for w in wider_problems(boxed, box)] == ["whole_object"]
+    assert [w.region_source for w in wider_problems(boxed, box)] == ["top", "whole_object"]
+
+
+def _cup(T_world_obj):
+    """An open cylinder 8 cm across, 10 cm tall, walls 4 mm thick, with a bottom (object frame: z up)."""
+    wall = trimesh.creation.annulus(r_min=0.036, r_max=0.04, height=0.094, sections=32)
+    wall.apply_translation([0.0, 0.0, 0.003])
+    bottom = trimesh.creation.cylinder(radius=0.04, height=0.006, sections=32)
+    bottom.apply_translation([0.0, 0.0, -0.047])
+    return KnownObject("cup", "cup", trimesh.util.concatenate([wall, bottom]), T_world_obj)
+
+
+def test_the_top_region_is_the_rim_of_a_cup_and_follows_the_estimated_tilt():
+    from zerodex.execution.grasp_input import TOP_BAND_M, top_region
+
+    T = np.eye(4)
+    T[:3, 3] = [0.4, 0.0, 0.8]
+    points, normals = top_region(_cup(T))
+    assert len(points) >= 50
+    radial = np.linalg.norm(points[:, :2], axis=1)
+    assert np.all(radial >= 0.036 * np.cos(np.pi / 32) - 1e-6) and np.all(radial <= 0.04 + 1e-6)  # the wall top only
+    assert np.allclose(points[:, 2], 0.05) and np.allclose(normals, [0.0, 0.0, 1.0])
+    # an estimate tilted 60 degrees about x: up is no longer the object's z, the cup's side is on top
+    tilted = T.copy()
+    tilted[:3, :3] = trimesh.transformations.rotation_matrix(np.radians(60.0), [1, 0, 0])[:3, :3]
+    up_obj = tilted[:3, :3].T @ [0.0, 0.0, 1.0]
+    points, normals = top_region(_cup(tilted))
+    heights = points @ up_obj
+    assert np.all(heights >= heights.max() - TOP_BAND_M - 1e-9) and np.all(normals @ up_obj >= 0.8)
+
+
+def test_an_object_without_a_flat_top_has_no_top_region():
+    from zerodex.execution.grasp_input import top_region
+
+    cone = trimesh.creation.cone(radius=0.04, height=0.1)  # its sides face up by 0.37 at most
+    assert top_region(KnownObject("cone", "cone", cone, np.eye(4))) is None
+

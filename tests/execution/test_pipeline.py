@@ -156,7 +156,7 @@ def test_the_grasp_stage_falls_back_to_the_like_parts_when_the_grounded_region_i
     made.clear()
     monkeypatch.setattr(pl, "_generate", _fake_generation(made, {}))
     outcome = pl._grasps(env, grounding, (None, (pot,)), traj, pl.PipelineSettings())
-    assert made == ["affordance_region", "similar_parts", "whole_object"]
+    assert made == ["affordance_region", "similar_parts", "top", "whole_object"]
     assert outcome.failure.reason == "no_grasp" and "whole_object" in outcome.failure.detail
 
 
@@ -205,16 +205,16 @@ def test_the_motion_stage_widens_the_region_when_no_grasp_of_it_is_feasible_for_
     values = {"capture": (None, (pot,)), "grounding": grounding, "trajectory": traj,
               "grasps": pl.RegionGeneration((colliding,), "template", 1, 0.0, 0.0, None)}
     choice, summary = pl._motion(env, values, pl.PipelineSettings(num_validate=0))
-    assert made == ["similar_parts", "whole_object"]
+    assert made == ["similar_parts", "top", "whole_object"]
     assert choice.grasp is whole and summary["grasp"] == "pot/template/0@whole_object" and summary["region"] == "whole_object"
-    assert [r["region"] for r in summary["regions"]] == ["affordance_region", "similar_parts", "whole_object"]
+    assert [r["region"] for r in summary["regions"]] == ["affordance_region", "similar_parts", "top", "whole_object"]
     assert [r["reason"] for r in summary["rejected"]] == ["collision:link5/pot"] * 2
     # a grasp stage that ended on the like parts already: motion goes on with the whole object alone
     made.clear()
     values["grasps"] = pl.RegionGeneration((colliding,), "template", 1, 0.0, 0.0, None, region_source="similar_parts",
                                            regions_tried=(("affordance_region", 0, 0),))
     choice, summary = pl._motion(env, values, pl.PipelineSettings(num_validate=0))
-    assert made == ["whole_object"] and choice.grasp is whole
+    assert made == ["top", "whole_object"] and choice.grasp is whole
 
 
 def test_the_motion_stage_spends_at_most_its_per_region_share_of_validations_before_widening(monkeypatch):

@@ -74,6 +74,12 @@ class GraspProblem:
     region_source: str
 
 
+#: The object's top, a fallback region (`top_region`): the surface whose outward normal points up
+#: (n . world up >= TOP_NORMAL_MIN) within TOP_BAND_M under the object's highest point: the rim of a
+#: mug, a cup or a pot, the lid of a can, the top face of a box, sampled with TOP_SAMPLES points.
+TOP_BAND_M = 0.005
+TOP_NORMAL_MIN = 0.8
+TOP_SAMPLES = 400
 #: A part of the object counts as one the region lies on when it holds this share of the region's points.
 REGION_PART_SHARE = 0.1
 #: Two parts are alike when they have as many vertices and their oriented extents agree this closely (m).
@@ -132,8 +138,9 @@ def grasp_problem(grounding: Any, obj: KnownObject, seed: int = 0, dense: bool =
 def wider_problems(problem: GraspProblem, obj: KnownObject, seed: int = 0) -> list[GraspProblem]:
     """Regions to fall back on, in order, when `problem`'s region gives no grasp the arm can take:
     the object's other parts shaped like the parts the region lies on (`similar_parts`: a pot's
-    other handle, a kettle's handle when the vote took half of it), then the whole object
-    (`whole_object`). Empty for a problem on the whole object already."""
+    other handle, a kettle's handle when the vote took half of it), then the object's top
+    (`top`: `top_region`, a grasp from above on a mug's rim when its handle gives none), then the
+    whole object (`whole_object`). Empty for a problem on the whole object already."""
     if problem.region_source == "whole_object":
         return []
     out = []
@@ -142,10 +149,36 @@ def wider_problems(problem: GraspProblem, obj: KnownObject, seed: int = 0) -> li
         pts, normals = _surface_near(obj.mesh_obj, np.asarray(trimesh.util.concatenate(others).vertices))
         normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
         out.append(GraspProblem(problem.object, pts, normals, "similar_parts"))
+    top = top_region(obj, seed)
+    if top is not None:
+        out.append(GraspProblem(problem.object, *top, "top"))
     pts, normals = _samples(obj.mesh_obj, seed)
     normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
     out.append(GraspProblem(problem.object, pts, normals, "whole_object"))
     return out
+
+
+def top_region(obj: KnownObject, seed: int = 0) -> tuple[np.ndarray, np.ndarray] | None:
+    """The object's top as a grasp region in its frame: (K, 3) points and (K, 3) outward unit normals
+    sampled on the faces that face up (world up at the object's estimated pose, n . up >=
+    `TOP_NORMAL_MIN`) and lie within `TOP_BAND_M` under its highest point; None when fewer than
+    `MIN_REGION_POINTS` samples do (an object whose top is a ridge or a point)."""
+    mesh = obj.mesh_obj
+    up_obj = np.asarray(obj.T_world_obj, dtype=np.float64)[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    heights = np.asarray(mesh.vertices) @ up_obj
+    top = float(heights.max())
+    faces = np.flatnonzero((np.asarray(mesh.face_normals) @ up_obj >= TOP_NORMAL_MIN)
+                           & (heights[np.asarray(mesh.faces)].max(axis=1) >= top - TOP_BAND_M))
+    if len(faces) == 0:
+        return None
+    sub = mesh.submesh([faces], append=True)
+    points, face = trimesh.sample.sample_surface(sub, TOP_SAMPLES, seed=seed)
+    points = np.asarray(points)
+    normals = np.asarray(sub.face_normals[face])
+    keep = points @ up_obj >= top - TOP_BAND_M
+    if keep.sum() < MIN_REGION_POINTS:
+        return None
+    return points[keep], normals[keep]
 
 
 def _parts_like_region(mesh: trimesh.Trimesh, region_obj: np.ndarray) -> list[trimesh.Trimesh]:

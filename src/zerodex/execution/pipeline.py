@@ -281,7 +281,7 @@ def _trajectory(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]],
 @dataclass(frozen=True, eq=False)
 class RegionGeneration(GenerationResult):
     """The grasp stage's value: the `GenerationResult` on the region it ended on, which that
-    region was (`region_source`: affordance_region, grasp_point_neighbourhood, similar_parts,
+    region was (`region_source`: affordance_region, grasp_point_neighbourhood, similar_parts, top,
     whole_object) and the regions tried before it, each with its candidates and how many the arm
     prior and the touch rule left (`regions_tried`: (source, candidates, usable) each)."""
 
