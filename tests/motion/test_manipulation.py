@@ -57,6 +57,27 @@ def test_pick_and_place_plan_has_every_segment_within_limits_and_free(pm):
     assert doc["format"] == "zerodex-motion-plan" and len(doc["segments"]) == len(PICK_AND_PLACE_KINDS)
 
 
+def test_the_carry_keeps_to_its_share_of_the_acceleration_limits_and_an_impossible_share_raises(pm):
+    from dataclasses import replace
+
+    from zerodex.motion.manipulation import ManipulationSettings
+    from zerodex.motion.timing import TimedTrajectory
+
+    plans = {share: plan_manipulation(pm, "cup", top_grasp(), transfer(), 0.05, settings=ManipulationSettings(carry_acceleration_share=share))
+             for share in (1.0, 0.5)}
+    assert all(isinstance(p, MotionPlan) for p in plans.values()), plans
+    gentle = plans[0.5].segment("carry")
+    half = replace(pm.limits, acceleration_rad_s2=pm.limits.acceleration_rad_s2 * 0.5)
+    assert limit_violation(TimedTrajectory(gentle.t_s - gentle.t_s[0], gentle.q_rad, gentle.qd_rad_s), half) is None
+    assert gentle.duration_s > 1.1 * plans[1.0].segment("carry").duration_s
+    # the same path, only slower; the transit (nothing held) keeps its pace
+    assert np.allclose(gentle.q_rad[-1], plans[1.0].segment("carry").q_rad[-1], atol=1e-6)
+    assert plans[0.5].segment("transit").duration_s == pytest.approx(plans[1.0].segment("transit").duration_s)
+    for bad in (0.0, 1.5):
+        with pytest.raises(MotionError, match="carry_acceleration_share"):
+            ManipulationSettings(carry_acceleration_share=bad)
+
+
 def test_the_approach_and_the_retreat_follow_the_grasps_approach_direction(pm):
     """A grasp tilted 30 degrees towards the fingertips: the pregrasp palm stands 10 cm back along
     that direction (drawn back towards the wrist and up), and the retreat leaves the same way."""
@@ -182,17 +203,21 @@ def test_the_close_and_the_release_last_long_enough_for_the_fingers_to_follow(pm
 
 
 def test_a_transit_leaves_a_margin_the_home_hand_starts_inside():
+    from dataclasses import replace
+
     from tests.motion.test_robot_model import _slab_at_home_hand
     from zerodex.motion.robot_model import CollisionMode
 
     _, bin_top = _slab_at_home_hand("bin", 0.004)
     model = planning_model([table(), CUP, bin_top])
     assert "bin" in model.first_collision(model.home_q_arm_rad, CollisionMode(model.open_hand_rad)).reason
-    plan = plan_manipulation(model, "cup", top_grasp(), transfer(lift_m=0.08, shift_y_m=0.15), 0.05)
+    traj = transfer(lift_m=0.08, shift_y_m=0.15)
+    plan = plan_manipulation(model, "cup", top_grasp(), traj, 0.05)
     assert isinstance(plan, MotionPlan), plan
-    first = plan.segments[0]
-    assert first.kind == "transit" and np.allclose(first.q_rad[0], model.home_q_arm_rad)
-    # the hand never touches the bin on the way out and back (no margin, no penetration)
+    first, last = plan.segments[0], plan.segments[-1]
+    assert first.kind == "transit" and np.allclose(first.q_rad[0], model.home_q_arm_rad) and last.kind == "return"
+    # the hand never touches the bin on the way out and back (no margin, no penetration); on the way
+    # back the cup stands where it was put down
     relieved = CollisionMode(model.open_hand_rad, hand_near=frozenset({"bin"}))
-    for seg in (plan.segments[0], plan.segments[-1]):
-        assert check_path_densely(model, seg.q_rad, relieved, 0.01) is None
+    assert check_path_densely(model, first.q_rad, relieved, 0.01) is None
+    assert check_path_densely(model, last.q_rad, replace(relieved, placed=(("cup", traj[-1]),)), 0.01) is None

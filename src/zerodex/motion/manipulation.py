@@ -57,8 +57,11 @@ class ManipulationSettings:
     """approach/retreat distances (m), the least close/release hold times (s; each lasts at least
     its hand's largest driver travel / `hand_speed_rad_s` + `hand_settle_s`), whether the carry's
     timing is binding (a skill) or free (a transfer, re-timed), the IK tolerances, the transit
-    planner's settings, the control rate, the dense re-check resolution (rad), and the share of the
-    joint velocity and acceleration limits the approach and the retreat may use (slow near contact)."""
+    planner's settings, the control rate, the dense re-check resolution (rad), the share of the
+    joint velocity and acceleration limits the approach and the retreat may use (slow near contact),
+    and the share of the acceleration limits the free segments that hold the object (the carry, the
+    put-down) may use: their accelerations load the grasp beyond the object's weight, which is what
+    the validation tests."""
 
     approach_distance_m: float = APPROACH_DISTANCE_M
     retreat_distance_m: float = APPROACH_DISTANCE_M
@@ -71,6 +74,7 @@ class ManipulationSettings:
     dense_step_rad: float = 0.005
     return_to_start: bool = True
     approach_speed_share: float = 0.25
+    carry_acceleration_share: float = 0.5
     tip_approach_m: float = 0.01
     tip_lift_m: float = 0.02
     hand_speed_rad_s: float = HAND_RAMP_SPEED_RAD_S
@@ -79,6 +83,10 @@ class ManipulationSettings:
     def __post_init__(self) -> None:
         if not (np.isfinite(self.hand_speed_rad_s) and self.hand_speed_rad_s > 0):
             raise MotionError(f"manipulation settings: hand_speed_rad_s must be > 0, got {self.hand_speed_rad_s}")
+        for name in ("approach_speed_share", "carry_acceleration_share"):  # shares of the limits
+            v = getattr(self, name)
+            if not (np.isfinite(v) and 0 < v <= 1):
+                raise MotionError(f"manipulation settings: {name} must be in (0, 1], got {v}")
         for name in ("close_duration_s", "release_duration_s", "hand_settle_s"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
@@ -208,9 +216,10 @@ def plan_manipulation(
     share = settings.approach_speed_share
     slow = replace(model.limits, velocity_rad_s=model.limits.velocity_rad_s * share,
                    acceleration_rad_s2=model.limits.acceleration_rad_s2 * share)
+    gentle = replace(model.limits, acceleration_rad_s2=model.limits.acceleration_rad_s2 * settings.carry_acceleration_share)
     held: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = []
     if binding_range is None:
-        held.append(("carry", time_free_path(carry.q_rad, model.limits, rate), hand_closed, hand_closed, carry_tip, "tracking_ik"))
+        held.append(("carry", time_free_path(carry.q_rad, gentle, rate), hand_closed, hand_closed, carry_tip, "tracking_ik"))
     else:
         a, b = binding_range
         skill_kind = "carry" if (a, b) == (0, len(T_obj)) else "skill"
@@ -218,11 +227,11 @@ def plan_manipulation(
         if isinstance(skill, Infeasible):
             return replace(skill, waypoint=None if skill.waypoint is None else skill.waypoint + a).in_segment(skill_kind)
         if a > 0:
-            held.append(("carry", time_free_path(carry.q_rad[:a + 1], model.limits, rate), hand_closed, hand_closed,
+            held.append(("carry", time_free_path(carry.q_rad[:a + 1], gentle, rate), hand_closed, hand_closed,
                          carry_tip, "tracking_ik"))
         held.append((skill_kind, skill, hand_closed, hand_closed, carry_tip if a == 0 else carry_mode, "tracking_ik"))
         if b < len(T_obj):
-            held.append(("put_down", time_free_path(carry.q_rad[b - 1:], model.limits, rate), hand_closed, hand_closed,
+            held.append(("put_down", time_free_path(carry.q_rad[b - 1:], gentle, rate), hand_closed, hand_closed,
                          carry_mode, "tracking_ik"))
     middle: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
         ("approach", time_free_path(approach_q, slow, rate), hand_open, hand_open, near_tip, "tracking_ik"),
