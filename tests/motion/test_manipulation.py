@@ -221,3 +221,19 @@ def test_a_transit_leaves_a_margin_the_home_hand_starts_inside():
     relieved = CollisionMode(model.open_hand_rad, hand_near=frozenset({"bin"}))
     assert check_path_densely(model, first.q_rad, relieved, 0.01) is None
     assert check_path_densely(model, last.q_rad, replace(relieved, placed=(("cup", traj[-1]),)), 0.01) is None
+
+
+def test_an_approach_that_ends_off_the_grasps_configuration_is_refused_not_planned(pm, monkeypatch):
+    import zerodex.motion.manipulation as manipulation
+
+    real = manipulation._track_from
+
+    def elsewhere(model, poses, q_seed, mode, tol):  # another IK branch for the same poses
+        result = real(model, poses, q_seed, mode, tol)
+        result.q_rad[0, 4] += 2.0
+        return result
+
+    monkeypatch.setattr(manipulation, "_track_from", elsewhere)
+    result = plan_manipulation(pm, "cup", top_grasp(), transfer(), 0.05)
+    assert isinstance(result, Infeasible) and result.reason == "singular" and result.segment == "close"
+    assert "rad from where the approach ends" in result.detail

@@ -137,3 +137,24 @@ def test_a_pose_whose_first_solution_collides_is_reached_with_another_elbow():
     # a tracked segment starting there too, rather than being refused at its first waypoint
     result = track_palm_poses(pm, line_of_poses(T, (0.0, 0.0, -0.05), 12), 0.05, q0)
     assert not isinstance(result, Infeasible)
+
+
+def test_a_segment_that_must_start_at_its_seed_starts_there_or_fails_there():
+    import mujoco
+
+    from tests.motion.helpers import box_object, table
+
+    free = planning_model()
+    q0 = free.home_q_arm_rad
+    T = free.T_world_palm(q0)
+    line = line_of_poses(T, (0.0, 0.0, -0.05), 12)
+    clear = track_palm_poses(free, line, 0.05, q0, start_at_seed=True)
+    assert not isinstance(clear, Infeasible) and np.array_equal(clear.q_rad[0], q0)
+    # with the seed's elbow in a lamp, the free start takes another elbow; a fixed start may not
+    elbow = free.data.xpos[mujoco.mj_name2id(free.model, mujoco.mjtObj.mjOBJ_BODY, "robot/link4")].copy()
+    lamp = box_object("lamp", tuple(elbow + [0.0, 0.0, 0.08]), (0.06, 0.06, 0.06), fixed=True)
+    pm = planning_model([table(), lamp])
+    moved = track_palm_poses(pm, line, 0.05, q0)
+    assert not isinstance(moved, Infeasible) and np.max(np.abs(moved.q_rad[0] - q0)) > 0.1
+    fixed = track_palm_poses(pm, line, 0.05, q0, start_at_seed=True)
+    assert isinstance(fixed, Infeasible) and fixed.waypoint == 0 and fixed.reason.startswith("collision:lamp/")

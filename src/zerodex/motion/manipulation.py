@@ -52,6 +52,10 @@ HAND_SETTLE_S = 0.2
 """Added to the close and the release beyond the ramp: the fingers catch up and press (or let go)."""
 
 
+JOIN_TOLERANCE_RAD = 1e-6
+"""Largest joint difference (rad) between a segment's last configuration and the next one's first."""
+
+
 @dataclass(frozen=True)
 class ManipulationSettings:
     """approach/retreat distances (m), the least close/release hold times (s; each lasts at least
@@ -268,6 +272,13 @@ def plan_manipulation(
         pieces.append(("return", time_free_path(back.q_rad, model.limits, rate), hand_open, hand_open, end_mode, back.planner))
     timings["timing_ms"] += _ms(stage)
 
+    # Each segment starts where the one before it ends: a jump between them (another IK branch for
+    # the same palm pose) is a command the servos cannot follow.
+    for (kind_a, a, *_), (kind_b, b, *_) in zip(pieces[:-1], pieces[1:]):
+        jump = float(np.max(np.abs(b.q_rad[0] - a.q_rad[-1])))
+        if jump > JOIN_TOLERANCE_RAD:
+            return Infeasible("singular", 0, kind_b, f"starts {jump:.3f} rad from where the {kind_a} ends")
+
     stage = time.perf_counter()
     for kind, timed, _, _, mode, _ in pieces:
         q = timed.q_rad
@@ -343,8 +354,10 @@ def _held_segment(k: int | None, binding_range: tuple[int, int] | None, n: int) 
 def _track_from(
     model: PlanningModel, T_world_palm: np.ndarray, q_seed: np.ndarray, mode: CollisionMode, tol: TrackingTolerances
 ) -> JointTrajectory | Infeasible:
-    """Track poses whose first one is already reached at `q_seed` (no cold start, no early rejection)."""
-    return track_palm_poses(model, T_world_palm, 1.0, q_seed, mode, tolerances=tol, early_rejection=False)
+    """Track poses whose first one is already reached at `q_seed`, from `q_seed` itself (no cold
+    start, no early rejection, no other branch): the segment joins the one that ends there."""
+    return track_palm_poses(model, T_world_palm, 1.0, q_seed, mode, tolerances=tol, early_rejection=False,
+                            start_at_seed=True)
 
 
 def _hold(q: np.ndarray, duration_s: float, rate_hz: float) -> TimedTrajectory:

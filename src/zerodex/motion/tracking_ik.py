@@ -98,12 +98,16 @@ def track_palm_poses(
     binding: bool | tuple[int, int] = False,
     tolerances: TrackingTolerances = TrackingTolerances(),
     early_rejection: bool = True,
+    start_at_seed: bool = False,
 ) -> JointTrajectory | Infeasible:
     """Track (T, 4, 4) palm poses sampled every `dt_s` seconds, starting the IK at `q_seed_rad` (7,).
 
     `binding`: the segment's timing is the skill's; joint steps faster than the velocity limits
     make it `too_fast` (a free segment is re-timed later, so only its path must exist). A
     (start, stop) pair makes only the steps between samples start..stop-1 binding.
+    `start_at_seed`: the first pose is already reached at `q_seed_rad` and the trajectory must
+    start there (an approach that ends where the grasp's carry begins): no cold solve, no other
+    solution for a colliding first waypoint and no other branch; failing from there is failing.
     Returns the trajectory, or the first failure (the early-rejection waypoints come first).
     """
     targets = _check_poses(T_world_palm_traj)
@@ -120,6 +124,10 @@ def track_palm_poses(
     else:
         bind_lo, bind_hi = (int(v) for v in binding)
 
+    if start_at_seed:
+        pos_err, rot_err = pose_errors(model.T_world_palm(q_seed), targets[0])
+        return _chain(model, solver, targets, dt_s, q_seed, (q_seed.copy(), pos_err, rot_err), mode, tolerances,
+                      bind_lo, bind_hi)
     start_at: tuple[np.ndarray, float, float] | None = None
     if early_rejection and n > 2:
         for k in sorted({0, n // 2, n - 1}):
