@@ -80,3 +80,20 @@ def test_connected_pieces_splits_disjoint_parts_and_falls_back_to_the_whole_mesh
     assert len(connected_pieces(trimesh.util.concatenate([a, b]))) == 2
     sliver = trimesh.Trimesh(vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0]], faces=[[0, 1, 2]], process=False)
     assert connected_pieces(sliver) == [sliver]  # no piece of 4 vertices: the mesh itself
+
+
+def test_hull_half_spaces_of_a_mesh_whose_hull_trimesh_must_rewind():
+    """trimesh's convex_hull repairs an inconsistently wound hull with networkx (fix_winding): without
+    it, the arm prior's neighbour hulls crashed a cluttered episode (seed 12)."""
+    from zerodex.known_objects import hull_halfspaces
+
+    box = trimesh.creation.box((0.1, 0.2, 0.3))
+    faces = np.array(box.faces)
+    faces[::3] = faces[::3, ::-1]  # a third of the faces wound the wrong way
+    broken = trimesh.Trimesh(box.vertices, faces, process=False)
+    trimesh.repair.fix_winding(broken)
+    assert broken.is_winding_consistent
+    planes = hull_halfspaces(trimesh.Trimesh(box.vertices, faces, process=False))
+    inside, outside = np.array([0.0, 0.0, 0.0]), np.array([0.0, 0.0, 0.2])
+    assert np.all(planes[:, :3] @ inside <= planes[:, 3] + 1e-9)
+    assert np.any(planes[:, :3] @ outside > planes[:, 3])
