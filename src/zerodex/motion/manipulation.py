@@ -274,10 +274,10 @@ def plan_manipulation(
 
     # Each segment starts where the one before it ends: a jump between them (another IK branch for
     # the same palm pose) is a command the servos cannot follow.
-    for (kind_a, a, *_), (kind_b, b, *_) in zip(pieces[:-1], pieces[1:]):
-        jump = float(np.max(np.abs(b.q_rad[0] - a.q_rad[-1])))
+    for (kind_before, before, *_), (kind_after, after, *_) in zip(pieces[:-1], pieces[1:]):
+        jump = float(np.max(np.abs(after.q_rad[0] - before.q_rad[-1])))
         if jump > JOIN_TOLERANCE_RAD:
-            return Infeasible("singular", 0, kind_b, f"starts {jump:.3f} rad from where the {kind_a} ends")
+            return Infeasible("singular", 0, kind_after, f"starts {jump:.3f} rad from where the {kind_before} ends")
 
     stage = time.perf_counter()
     for kind, timed, _, _, mode, _ in pieces:
