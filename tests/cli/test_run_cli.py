@@ -41,15 +41,24 @@ def test_run_records_every_stage_it_reaches_and_the_simulators_verdict(episode):
 
 
 @pytest.mark.slow
-def test_resume_takes_the_recorded_stages(episode):
+def test_resume_takes_the_recorded_stages(episode, tmp_path):
+    import shutil
+
     out, first = episode
-    if first["success"]:
-        pytest.skip("the episode completed: nothing to resume")
-    result = runner.invoke(app, ["run", "--resume", str(out), "--json"])
+    run = tmp_path / "resumed"
+    shutil.copytree(out, run)
+    recorded = first["stages_done"]
+    if first["success"]:  # a finished episode: drop what follows the trajectory, so that there is something to resume
+        recorded = list(STAGES[:STAGES.index("trajectory") + 1])
+        for later in STAGES[len(recorded):]:
+            for f in (run / "stages").glob(f"{STAGES.index(later):02d}_{later}.*"):
+                f.unlink()
+    result = runner.invoke(app, ["run", "--resume", str(run), "--json", "--no-video"])
     assert result.exit_code == 0, result.output
     doc = json.loads(result.stdout)
-    assert doc["resumed"] == first["stages_done"]
-    assert doc["wall_s"]["capture"] == 0.0
+    assert doc["resumed"] == recorded
+    assert doc["wall_s"]["capture"] == 0.0 and doc["wall_s"]["grounding"] == 0.0
+    assert doc["stages_done"][:len(recorded)] == recorded
 
 
 @pytest.mark.parametrize("args, message", [
