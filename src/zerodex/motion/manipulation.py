@@ -356,8 +356,7 @@ def _track_from(
 ) -> JointTrajectory | Infeasible:
     """Track poses whose first one is already reached at `q_seed`, from `q_seed` itself (no cold
     start, no early rejection, no other branch): the segment joins the one that ends there."""
-    return track_palm_poses(model, T_world_palm, 1.0, q_seed, mode, tolerances=tol, early_rejection=False,
-                            start_at_seed=True)
+    return track_palm_poses(model, T_world_palm, 1.0, q_seed, mode, tolerances=tol, start_at_seed=True)
 
 
 def _hold(q: np.ndarray, duration_s: float, rate_hz: float) -> TimedTrajectory:

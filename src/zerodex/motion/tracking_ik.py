@@ -107,7 +107,8 @@ def track_palm_poses(
     (start, stop) pair makes only the steps between samples start..stop-1 binding.
     `start_at_seed`: the first pose is already reached at `q_seed_rad` and the trajectory must
     start there (an approach that ends where the grasp's carry begins): no cold solve, no other
-    solution for a colliding first waypoint and no other branch; failing from there is failing.
+    solution for a colliding first waypoint and no other branch (no early rejection either: the
+    first waypoint is known); failing from there is failing.
     Returns the trajectory, or the first failure (the early-rejection waypoints come first).
     """
     targets = _check_poses(T_world_palm_traj)
