@@ -22,6 +22,10 @@ SINGLE_STEP_SCENARIOS = ("throw_away_trash", "place_pot_on_stove", "cluttered_pr
 """The single-step scenarios of the task benchmark (the issue's five, plus the wok_toss and hammer tasks)."""
 
 
+EPISODE_FILE = "episode.json"
+"""The episode's document in its run folder (`zerodex run` and `zerodex bench tasks` write it)."""
+
+
 def run_sim_episode(
     settings: dict[str, Any],
     run_dir: str | Path,
@@ -61,6 +65,7 @@ def run_sim_episode(
         "scenario": settings["scenario"], "seed": int(settings["seed"]), "vlm": label, "simulated_vlm": simulated,
         "grounding_method": settings.get("grounding", "ours"), "views": settings.get("views"),
         "success": success, "failure_key": failure_key, "evaluation": jsonable(evaluation),
+        "grasp_validation": getattr(report.values.get("motion"), "validation", None),
         "build_s": build_s, "wall_s_total": time.perf_counter() - t0,
     })
     execution = report.execution

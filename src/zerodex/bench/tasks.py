@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from zerodex.bench.episode import SINGLE_STEP_SCENARIOS, run_sim_episode
+from zerodex.atomic import write_json_atomic
+from zerodex.bench.episode import EPISODE_FILE, SINGLE_STEP_SCENARIOS, run_sim_episode
 
 #: The arms of the table: (method, views). "ours" is the Grounder's default (multi-view, mesh-aware).
 ARMS = (("ours", 3), ("ours", 5), ("rgbd_stereo", 5))
@@ -130,9 +131,19 @@ def aggregate(episodes: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def report_to_json(report: TaskBenchReport, machine: dict[str, Any]) -> dict[str, Any]:
-    """The benchmark's JSON: machine, VLM label, the frozen hash, the rows."""
+    """The benchmark's JSON: machine, VLM label, the frozen hash, the rows, and one line per episode
+    (`episodes`: scenario, method, views, seed, success, failure_key, the grasp's validation, wall_s)."""
     return {"machine": machine, "vlm": "simulated VLM (sim:default)", "frozen_hash": report.frozen_hash,
-            "wall_s": report.wall_s, "stage_wall_s_mean": report.stage_wall_s, "results": report.results}
+            "wall_s": report.wall_s, "stage_wall_s_mean": report.stage_wall_s, "results": report.results,
+            "episodes": [episode_line(e) for e in report.episodes]}
+
+
+def episode_line(doc: dict[str, Any]) -> dict[str, Any]:
+    """The short record of one episode the benchmark's JSON lists: which one it was and how it ended."""
+    return {"scenario": doc.get("scenario"), "method": doc.get("grounding_method"), "views": doc.get("views"),
+            "seed": doc.get("seed"), "success": bool(doc.get("success")), "failure_key": doc.get("failure_key"),
+            "grasp_validation": doc.get("grasp_validation"),
+            "wall_s": float(doc.get("wall_s_total", 0.0))}
 
 
 def _episode(job: dict[str, Any]) -> dict[str, Any]:
@@ -147,6 +158,10 @@ def _episode(job: dict[str, Any]) -> dict[str, Any]:
                "views": job["views"], "success": False, "failure_key": f"crash:{type(exc).__name__}",
                "detail": str(exc)[:300], "wall_s_total": 0.0, "wall_s": {}}
     doc["run_dir"] = str(run_dir)
+    try:  # the episode's document beside its stages, as `zerodex run` leaves it
+        write_json_atomic(run_dir / EPISODE_FILE, doc)
+    except (OSError, TypeError, ValueError) as exc:  # the figures still reach the table
+        doc["episode_file_error"] = f"{type(exc).__name__}: {exc}"
     return doc
 
 

@@ -19,10 +19,10 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
+from zerodex.bench.episode import EPISODE_FILE
 from zerodex.cli.common import console, err_console, print_json, run_dir_option
 from zerodex.errors import ZeroDexError
 
-EPISODE_FILE = "episode.json"
 RUN_SETTINGS_FILE = "run_settings.json"
 
 
