@@ -16,7 +16,6 @@ def _fake_episode(settings, run_dir, resume=False, progress=None):
     key = None if ok else ("motion_infeasible:collision" if settings["grounding"] == "ours" else "grounding")
     return {"scenario": settings["scenario"], "seed": settings["seed"], "grounding_method": settings["grounding"],
             "views": settings["views"], "success": ok, "failure_key": key, "wall_s_total": 2.0,
-            "grasp_validation": "strict" if ok else None,
             "wall_s": {"grounding": 1.0, "motion": 0.5}, "build_s": 0.5}
 
 
@@ -41,7 +40,7 @@ def test_rows_count_successes_and_break_failures_down_by_stage(fake, tmp_path):
     lines = tasks.report_to_json(report, {"cpu": "test"})["episodes"]
     assert [(e["method"], e["seed"], e["success"]) for e in lines[:4]] == [("ours", s, s % 2 == 0) for s in range(4)]
     assert lines[0] == {"scenario": "throw_away_trash", "method": "ours", "views": 3, "seed": 0, "success": True,
-                        "failure_key": None, "grasp_validation": "strict", "wall_s": 2.0}
+                        "failure_key": None, "wall_s": 2.0}
 
 
 def test_the_frozen_hash_follows_the_scenario_files():

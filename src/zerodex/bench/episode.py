@@ -65,7 +65,6 @@ def run_sim_episode(
         "scenario": settings["scenario"], "seed": int(settings["seed"]), "vlm": label, "simulated_vlm": simulated,
         "grounding_method": settings.get("grounding", "ours"), "views": settings.get("views"),
         "success": success, "failure_key": failure_key, "evaluation": jsonable(evaluation),
-        "grasp_validation": getattr(report.values.get("motion"), "validation", None),
         "build_s": build_s, "wall_s_total": time.perf_counter() - t0,
     })
     execution = report.execution

@@ -132,7 +132,7 @@ def aggregate(episodes: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def report_to_json(report: TaskBenchReport, machine: dict[str, Any]) -> dict[str, Any]:
     """The benchmark's JSON: machine, VLM label, the frozen hash, the rows, and one line per episode
-    (`episodes`: scenario, method, views, seed, success, failure_key, the grasp's validation, wall_s)."""
+    (`episodes`: scenario, method, views, seed, success, failure_key, wall_s)."""
     return {"machine": machine, "vlm": "simulated VLM (sim:default)", "frozen_hash": report.frozen_hash,
             "wall_s": report.wall_s, "stage_wall_s_mean": report.stage_wall_s, "results": report.results,
             "episodes": [episode_line(e) for e in report.episodes]}
@@ -142,7 +142,6 @@ def episode_line(doc: dict[str, Any]) -> dict[str, Any]:
     """The short record of one episode the benchmark's JSON lists: which one it was and how it ended."""
     return {"scenario": doc.get("scenario"), "method": doc.get("grounding_method"), "views": doc.get("views"),
             "seed": doc.get("seed"), "success": bool(doc.get("success")), "failure_key": doc.get("failure_key"),
-            "grasp_validation": doc.get("grasp_validation"),
             "wall_s": float(doc.get("wall_s_total", 0.0))}
 
 
