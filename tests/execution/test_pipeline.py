@@ -244,96 +244,12 @@ def test_the_motion_stage_spends_at_most_its_per_region_share_of_validations_bef
     monkeypatch.setattr(type(other), "with_validation", lambda self, v: self)
     values = {"capture": (None, (pot,)), "grounding": grounding, "trajectory": traj,
               "grasps": pl.RegionGeneration(tuple(grasp_at(-0.11) for _ in range(4)), "template", 4, 0.0, 0.0, None)}
-    choice, summary = pl._motion(env, values, pl.PipelineSettings(num_validate=5, num_validate_per_region=2,
-                                                                  carry_validation=False))
+    choice, summary = pl._motion(env, values, pl.PipelineSettings(num_validate=5, num_validate_per_region=2))
     assert [v["grasp"] for v in summary["validations"]] == ["pot/template/0", "pot/template/1",
                                                             "pot/template/0@similar_parts"]
     assert choice.grasp is other and summary["region"] == "similar_parts" and made == ["similar_parts"]
-    assert summary["validation"] == "six_axis" and summary["carry_validations"] == []
     with pytest.raises(ExecutionError, match="num_validate_per_region"):
         pl.PipelineSettings(num_validate_per_region=0)
-
-
-def test_when_no_grasp_passes_the_six_axes_the_first_that_holds_its_plans_loads_is_executed(monkeypatch):
-    from types import SimpleNamespace
-
-    import numpy as np
-
-    import zerodex.execution.grasp_input as gi
-    import zerodex.grasp as grasp
-    import zerodex.grasp.carry_validation as cv
-    import zerodex.motion as motion
-
-    pot, grounding, env, traj, grasp_at = _pot_case()
-    monkeypatch.setattr(pl, "_generate", _fake_generation([], {}))
-    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base, **kw: None)
-    monkeypatch.setattr(gi, "grasp_scene", lambda problem: None)
-    grasps = tuple(grasp_at(-0.11 + 0.01 * i) for i in range(3))
-    holds = {id(grasps[1].T_obj_palm)}  # the second grasp's grip holds its carry; none passes the six axes
-    carry_calls = []
-
-    def select(cands, *args, **kwargs):  # every grasp is feasible for the arm
-        return SimpleNamespace(feasible=True, grasp=cands[0], rejected=(), plan=f"plan of {cands[0].label}",
-                               out_of_time=False)
-
-    def validate(scene, T_obj_palm, q_grasp, q_squeeze):
-        return SimpleNamespace(passed=False, reason="axis +tx: turned 40.0 deg", failed_axis="+tx", wall_s=0.0)
-
-    def along(scene, T_obj_palm, q_grasp, q_squeeze, T_world_obj, dt_s):
-        carry_calls.append(len(T_world_obj))
-        ok = id(T_obj_palm) in holds
-        return SimpleNamespace(passed=ok, reason=None if ok else "at 0.40 s: turned 20.0 deg", max_translation_m=0.01,
-                               max_rotation_deg=3.0, peak_force_n=5.0, peak_torque_nm=0.1, duration_s=2.0, wall_s=0.0)
-
-    monkeypatch.setattr(motion, "select_grasp", select)
-    monkeypatch.setattr(grasp, "validate_grasp", validate)
-    monkeypatch.setattr(cv, "validate_along_trajectory", along)
-    monkeypatch.setattr(pl, "held_object_trajectory", lambda plan, model, T: (np.tile(np.eye(4), (7, 1, 1)), 0.01))
-    monkeypatch.setattr(type(grasps[0]), "with_validation", lambda self, v: self)
-    values = {"capture": (None, (pot,)), "grounding": grounding, "trajectory": traj,
-              "grasps": pl.RegionGeneration(grasps, "template", 3, 0.0, 0.0, None)}
-    choice, summary = pl._motion(env, values, pl.PipelineSettings(num_validate=3))
-    # all three fail the six axes; the carry test runs until one grasp holds, then no more
-    assert len(summary["validations"]) == 3 and carry_calls == [7, 7]
-    assert choice.grasp is grasps[1] and choice.plan == "plan of pot/template/1" and choice.validation == "carry"
-    assert summary["grasp"] == "pot/template/1" and summary["validation"] == "carry" and summary["feasible"]
-    assert [v["passed"] for v in summary["carry_validations"]] == [False, True]
-    # without it the stage fails as before
-    outcome = pl._motion(env, values, pl.PipelineSettings(num_validate=3, carry_validation=False))
-    assert outcome.failure.reason == "no_grasp" and "3 arm-feasible grasps failed validation" in outcome.failure.detail
-
-
-def test_the_held_object_trajectory_follows_the_palm_through_the_carrying_segments():
-    from types import SimpleNamespace
-
-    import numpy as np
-
-    from zerodex.motion.plan import MotionPlan, Segment
-
-    def seg(kind, t, x):
-        q = np.zeros((len(t), 7))
-        q[:, 0] = x
-        return Segment(kind, np.asarray(t, float), q, np.zeros_like(q), np.zeros(6), np.zeros(6))
-
-    plan = MotionPlan((seg("approach", [0.0, 0.5], [9.0, 9.0]), seg("carry", [0.5, 0.6, 0.7], [0.0, 0.1, 0.2]),
-                       seg("skill", [0.7, 0.8], [0.2, 0.4]), seg("release", [0.8, 1.0], [7.0, 7.0])),
-                      grasp=SimpleNamespace(), object_name="pot")
-    t, q = plan.held_samples()
-    assert np.allclose(t, [0.5, 0.6, 0.7, 0.8]) and np.allclose(q[:, 0], [0.0, 0.1, 0.2, 0.4])
-
-    def palm(qk):  # a palm that moves along world x by joint 1's angle, in metres
-        T = np.eye(4)
-        T[0, 3] = qk[0]
-        return T
-
-    T_obj_palm = np.eye(4)
-    T_obj_palm[2, 3] = 0.1  # the palm 10 cm above the object's origin
-    T_world_obj, dt = pl.held_object_trajectory(plan, SimpleNamespace(T_world_palm=palm), T_obj_palm, 20.0)
-    assert dt == 0.05 and T_world_obj.shape == (7, 4, 4)
-    assert np.allclose(T_world_obj[:, 0, 3], [0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4])
-    assert np.allclose(T_world_obj[:, 2, 3], -0.1)
-    nothing = MotionPlan((seg("approach", [0.0, 0.5], [9.0, 9.0]),), grasp=SimpleNamespace(), object_name="pot")
-    assert pl.held_object_trajectory(nothing, SimpleNamespace(T_world_palm=palm), T_obj_palm)[0].shape == (0, 4, 4)
 
 
 def test_the_motion_stage_stops_when_its_time_budget_is_spent(monkeypatch):

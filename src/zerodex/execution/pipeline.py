@@ -15,8 +15,6 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-import numpy as np
-
 from zerodex.capture import Capture, save_capture
 from zerodex.env import Env, ExecutionReport
 from zerodex.errors import ZeroDexError
@@ -56,11 +54,6 @@ class PipelineSettings:
                       regions before it gives up (None: no limit): a scene in which every grasp
                       fails late in a long skill otherwise takes minutes (hammer tuning seeds:
                       48-85 candidates, 60-120 s); the candidate under way is finished
-    carry_validation  when no grasp passes the six-axis validation, the first arm-feasible one whose
-                      grip holds under its own plan's loads (gravity and the motion's inertia along
-                      the carry, skill and put-down, x1.5: `grasp.carry_validation`) is executed
-                      rather than none; the motion summary's "validation" names the test the chosen
-                      grasp passed ("six_axis" or "carry")
     seed              seeds the grasp sampler and the transit planner
     """
 
@@ -72,7 +65,6 @@ class PipelineSettings:
     num_validate_per_region: int = 6
     max_candidates: int = 48
     motion_budget_s: float | None = 45.0
-    carry_validation: bool = True
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -357,14 +349,11 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
 @dataclass(frozen=True)
 class GraspChoice:
     """The motion stage's value: the selection (plan and rejected candidates) and the physics
-    validation of each grasp that motion found feasible, in the order they were checked;
-    `validation`: the test the chosen grasp passed ("six_axis", or "carry" when none passed that:
-    `PipelineSettings.carry_validation`)."""
+    validation of each grasp that motion found feasible, in the order they were checked."""
 
     selection: Any
     grasp: Any
     validations: tuple[tuple[str, Any], ...]
-    validation: str = "six_axis"
 
     @property
     def plan(self) -> Any:
@@ -379,13 +368,10 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     region is left (each unreachable, colliding, at a joint limit..., or the region's share of
     validations spent) and validations remain, grasps are generated on the wider regions the grasp
     stage did not reach (`grasp_input.wider_problems`: the object's parts like the grounded one,
-    then the whole object) and selected the same way; the summary lists every region tried. When
-    none passes, the first whose grip held under its own plan's loads instead is the choice
-    (`settings.carry_validation`)."""
+    then the whole object) and selected the same way; the summary lists every region tried."""
     from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene, ranked_candidates, wider_problems
     from zerodex.execution.support import riders_of
     from zerodex.grasp import validate_grasp
-    from zerodex.grasp.carry_validation import validate_along_trajectory
     from zerodex.motion import ManipulationSettings, build_planning_model, select_grasp
 
     _, known = values["capture"]
@@ -397,9 +383,6 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     q_start = env.robot_state().q_arm_rad
     rejected: list[dict[str, Any]] = []
     validations: list[tuple[str, Any]] = []
-    carried: list[tuple[Any, Any, str]] = []  # the first grasp that failed the six axes but held its plan's loads
-    carry_checks: list[tuple[str, Any]] = []
-    region_now = [getattr(generation, "region_source", "affordance_region")]
     scene: list[Any] = []
     t0 = time.perf_counter()
     budget = settings.motion_budget_s
@@ -448,14 +431,6 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
                 return selection, grasp.with_validation(outcome)
             rejected.append({"grasp": selection.grasp.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
                              "waypoint": 0, "detail": "feasible for the arm but failed the six-axis validation"})
-            if settings.carry_validation and not carried:
-                T_world_obj, dt = held_object_trajectory(selection.plan, model, grasp.T_obj_palm)
-                if len(T_world_obj):
-                    held = validate_along_trajectory(scene[0], grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad,
-                                                     T_world_obj, dt)
-                    carry_checks.append((selection.grasp.label, held))
-                    if held.passed:
-                        carried.append((selection, grasp, region_now[0]))
             remaining = remaining[at + 1:]
             if len(validations) >= settings.num_validate or \
                     len(validations) - spent_before >= settings.num_validate_per_region:
@@ -487,25 +462,16 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         regions.append({"region": problem.region_source, "candidates": len(pairs), "generated_in": "motion",
                         "generate_s": extra.generate_s})
         all_pairs += len(pairs)
-        region = region_now[0] = problem.region_source
+        region = problem.region_source
         if pairs:
             selection, chosen = select_among(pairs)
-    validation = "six_axis"
-    if chosen is None and carried:
-        selection, chosen, region = carried[0]
-        validation = "carry"
     summary = {"feasible": chosen is not None, "candidates": all_pairs, "riders": sorted(riders),
                "grasp": None if chosen is None else selection.grasp.label,
                "region": None if chosen is None else region, "regions": regions, "rejected": rejected,
                "validations": [{"grasp": label, "passed": v.passed, "reason": v.reason, "failed_axis": v.failed_axis,
                                 "wall_s": v.wall_s} for label, v in validations],
-               "validation": None if chosen is None else validation,
-               "carry_validations": [{"grasp": label, "passed": v.passed, "reason": v.reason,
-                                      "max_translation_m": v.max_translation_m, "max_rotation_deg": v.max_rotation_deg,
-                                      "peak_force_n": v.peak_force_n, "peak_torque_nm": v.peak_torque_nm,
-                                      "duration_s": v.duration_s, "wall_s": v.wall_s} for label, v in carry_checks],
                "select_s": time.perf_counter() - t0, "motion_budget_s": budget, "out_of_time": out_of_time[0]}
-    choice = GraspChoice(selection, chosen, tuple(validations), validation)
+    choice = GraspChoice(selection, chosen, tuple(validations))
     if chosen is None:
         reasons: dict[str, int] = {}
         for r in rejected:
@@ -520,21 +486,6 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         spent = f" (the {budget:.0f} s budget ran out with candidates left)" if out_of_time[0] else ""
         return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} grasps rejected{spent}: {reasons}"))
     return choice, summary
-
-
-def held_object_trajectory(plan: Any, model: Any, T_obj_palm: np.ndarray,
-                           control_rate_hz: float = 100.0) -> tuple[np.ndarray, float]:
-    """The object's planned poses while it is held, (N, 4, 4) `T_world_obj` every 1 / control_rate_hz
-    seconds, and that step: the held samples of `plan` resampled evenly in joint space, each palm pose
-    from `model`'s kinematics times the grasp's `T_obj_palm` inverse. (0, 4, 4) when nothing is held."""
-    t, q = plan.held_samples()
-    dt = 1.0 / control_rate_hz
-    if len(t) == 0:
-        return np.zeros((0, 4, 4)), dt
-    ts = t[0] + np.arange(int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1) * dt
-    qs = np.stack([np.interp(ts, t, q[:, j]) for j in range(q.shape[1])], axis=1)
-    T_palm_obj = np.linalg.inv(np.asarray(T_obj_palm, dtype=np.float64))
-    return np.array([model.T_world_palm(qk) @ T_palm_obj for qk in qs]), dt
 
 
 def _supports(obj: KnownObject, known: Sequence[KnownObject]) -> tuple[str, ...]:

@@ -116,15 +116,30 @@ def validate_grasp(
     mass = scene.mass_kg
     force = protocol.force_n if protocol.force_n is not None else mass * GRAVITY_M_S2
     torque = protocol.torque_nm if protocol.torque_nm is not None else mass * GRAVITY_M_S2 * scene.object.size_m
-    reason, (penetration, touching, dist, steps) = squeezed_or_reason(scene, T_obj_palm, q_grasp_rad, q_squeeze_rad,
-                                                                      protocol)
+    scene.set_grasp(T_obj_palm, q_grasp_rad)
+    dist = scene.distances(distmax=0.05)
+    penetration = max(0.0, -min(dist.values()))
+    touching = tuple(f for f in FINGER_NAMES if dist[f] <= protocol.touch_tolerance_m)
 
     def result(passed: bool, reason: str | None, axes: tuple[AxisOutcome, ...], steps: int) -> ValidationResult:
         return ValidationResult(passed, reason, axes, penetration, touching, dist, force, torque, steps,
                                 time.perf_counter() - t0)
 
-    if reason is not None:
-        return result(False, reason, (), steps)
+    if penetration > protocol.max_penetration_m:
+        worst = min(dist, key=dist.get)
+        return result(False, f"penetration: {worst} {penetration * 1000:.1f} mm", (), 0)
+    fingers = [f for f in touching if f != "thumb"]
+    if "thumb" not in touching or len(fingers) < protocol.min_fingers_touching:
+        return result(False, f"touch: thumb and {protocol.min_fingers_touching} fingers needed, touching "
+                      f"{', '.join(touching) or 'nothing'}", (), 0)
+    scene.set_ctrl(q_squeeze_rad)
+    steps = 0
+    n_squeeze = max(1, int(round(protocol.squeeze_s / m.opt.timestep)))
+    mujoco.mj_step(m, d, n_squeeze)
+    steps += n_squeeze
+    trans, rot = _displacement(scene)
+    if not (trans < protocol.max_translation_m and rot < protocol.max_rotation_deg):
+        return result(False, f"squeeze: moved {trans * 100:.1f} cm, turned {rot:.1f} deg", (), steps)
     squeezed = _save(m, d)
     n_load = max(1, int(round(protocol.duration_s / m.opt.timestep)))
     n_check = max(1, int(round(protocol.check_every_s / m.opt.timestep)))
@@ -156,34 +171,6 @@ def validate_grasp(
             return result(False, f"axis {axis}: {what}", tuple(axes), steps)
     d.xfrc_applied[body] = 0.0
     return result(True, None, tuple(axes), steps)
-
-
-def squeezed_or_reason(
-    scene: GraspScene, T_obj_palm: np.ndarray, q_grasp_rad: np.ndarray, q_squeeze_rad: np.ndarray,
-    protocol: ValidationProtocol,
-) -> tuple[str | None, tuple[float, tuple[str, ...], dict[str, float], int]]:
-    """The protocol's checks before any load: the grasp set, penetration and touch checked, the
-    fingers squeezed. (reason it failed or None, (penetration m, fingers touching, distances m,
-    simulation steps)); on None the scene is left squeezed."""
-    m, d = scene.model, scene.data
-    scene.set_grasp(T_obj_palm, q_grasp_rad)
-    dist = scene.distances(distmax=0.05)
-    penetration = max(0.0, -min(dist.values()))
-    touching = tuple(f for f in FINGER_NAMES if dist[f] <= protocol.touch_tolerance_m)
-    if penetration > protocol.max_penetration_m:
-        worst = min(dist, key=dist.get)
-        return f"penetration: {worst} {penetration * 1000:.1f} mm", (penetration, touching, dist, 0)
-    fingers = [f for f in touching if f != "thumb"]
-    if "thumb" not in touching or len(fingers) < protocol.min_fingers_touching:
-        return (f"touch: thumb and {protocol.min_fingers_touching} fingers needed, touching "
-                f"{', '.join(touching) or 'nothing'}", (penetration, touching, dist, 0))
-    scene.set_ctrl(q_squeeze_rad)
-    n_squeeze = max(1, int(round(protocol.squeeze_s / m.opt.timestep)))
-    mujoco.mj_step(m, d, n_squeeze)
-    trans, rot = _displacement(scene)
-    if not (trans < protocol.max_translation_m and rot < protocol.max_rotation_deg):
-        return (f"squeeze: moved {trans * 100:.1f} cm, turned {rot:.1f} deg", (penetration, touching, dist, n_squeeze))
-    return None, (penetration, touching, dist, n_squeeze)
 
 
 @dataclass(frozen=True)

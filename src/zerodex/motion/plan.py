@@ -164,20 +164,6 @@ class MotionPlan:
             hand.append(seg.hand_at(seg.t_s)[keep])
         return np.concatenate(t), np.concatenate(q), np.concatenate(qd), np.concatenate(hand)
 
-    def held_samples(self) -> tuple[np.ndarray, np.ndarray]:
-        """The samples while the object is held (the carry, skill and put_down segments, joined):
-        t_s (N,) from the plan's start and q_rad (N, 7); empty arrays when none is held."""
-        t, q = [], []
-        for seg in self.segments:
-            if seg.kind not in CARRYING_KINDS:
-                continue
-            keep = slice(1, None) if t and abs(float(seg.t_s[0]) - float(t[-1][-1])) < 1e-9 else slice(None)
-            t.append(np.asarray(seg.t_s)[keep])
-            q.append(np.asarray(seg.q_rad)[keep])
-        if not t:
-            return np.zeros(0), np.zeros((0, 7))
-        return np.concatenate(t), np.concatenate(q)
-
     def robot_trajectory(self):
         """The plan as the environment executes it: a `zerodex.env.RobotTrajectory` at the plan's
         control rate, one span per segment; the carry, skill and put_down spans hold the object."""
