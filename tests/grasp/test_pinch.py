@@ -15,10 +15,10 @@ from tests.grasp.helpers import CAN_HEIGHT_M, can_object, can_side_region
 BOX_M = (0.11, 0.055, 0.008)  # a wrapper-sized slab, 8 mm thick
 
 
-def _slab() -> tuple[GraspObject, SupportPlane, np.ndarray, np.ndarray]:
-    obj = GraspObject.from_mesh("slab", trimesh.creation.box(extents=BOX_M))
+def _slab(extents=BOX_M) -> tuple[GraspObject, SupportPlane, np.ndarray, np.ndarray]:
+    obj = GraspObject.from_mesh("slab", trimesh.creation.box(extents=extents))
     p, n = obj.surface_points(2000, seed=0)
-    return obj, SupportPlane([0.0, 0.0, 1.0], -BOX_M[2] / 2), p, n  # the table under the slab's bottom face
+    return obj, SupportPlane([0.0, 0.0, 1.0], -extents[2] / 2), p, n  # the table under the slab's bottom face
 
 
 def test_a_thin_slab_is_low_and_a_standing_can_is_not():
@@ -60,13 +60,16 @@ def test_pinch_centres_lie_midway_across_in_the_central_half():
 
 
 def test_a_pinch_of_a_thin_slab_on_the_table_touches_with_the_thumb_and_two_fingers():
+    # an 8 mm slab is reached only with the fingertips sunk 1.5 mm into the table and the open
+    # hand arriving on it (not the defaults since the executed tips pressed the table too hard)
     obj, table, p, _ = _slab()
     scene = GraspScene(obj)
-    r = sample_pinch_grasps(scene, p, table, PinchSettings(centres=1, yaws_deg=(0.0,), tilts_deg=(0.0, 25.0)))
+    r = sample_pinch_grasps(scene, p, table, PinchSettings(centres=1, yaws_deg=(0.0,), tilts_deg=(0.0, 25.0),
+                                                           tip_depth_m=0.0015, pregrasp_tip_gap_m=0.0))
     assert r.grasps, "no candidate"
     gated = [g for g in r.grasps if g.energies["gate"] > 0]
     assert gated, f"no candidate meets the touch rule: {[g.label for g in r.grasps]}"
-    tips = table.with_tip_contact()
+    tips = table.with_tip_contact(0.0015)
     for g in r.grasps:  # every candidate keeps to the tip-contact rule, at the grasp and at the squeeze
         for q in (g.q_grasp_rad, g.q_squeeze_rad):
             scene.set_grasp(g.T_obj_palm, q)
@@ -78,6 +81,25 @@ def test_a_pinch_of_a_thin_slab_on_the_table_touches_with_the_thumb_and_two_fing
     d = scene.distances(distmax=0.01)
     assert d["thumb"] <= 0.002 and sum(d[f] <= 0.002 for f in ("index", "middle", "ring", "little")) >= 2
     assert best.T_obj_palm[2, 2] < -0.8  # from above
+
+
+def test_by_default_the_open_hand_arrives_above_the_table_and_the_fingertips_never_sink_into_it():
+    # a 2.5 cm bar (a hammer's handle, a paper ball): the pregrasp tips 2 mm clear, the closed ones on the table at most
+    obj, table, p, _ = _slab((0.11, 0.03, 0.025))
+    scene = GraspScene(obj)
+    settings = PinchSettings(centres=1, yaws_deg=(0.0,), tilts_deg=(0.0,))
+    r = sample_pinch_grasps(scene, p, table, settings)
+    gated = [g for g in r.grasps if g.energies["gate"] > 0]
+    assert gated, f"no candidate meets the touch rule: {[g.label for g in r.grasps]}"
+    for g in r.grasps:
+        scene.set_grasp(g.T_obj_palm, g.q_pregrasp_rad)
+        rest, tip = scene.lowest_heights_m(table)
+        assert tip >= settings.pregrasp_tip_gap_m - 1e-4 and rest >= DEFAULT_SUPPORT_CLEARANCE_M - 1e-6
+        for q in (g.q_grasp_rad, g.q_squeeze_rad):
+            scene.set_grasp(g.T_obj_palm, q)
+            assert scene.lowest_heights_m(table)[1] >= -1e-6
+    with pytest.raises(GraspError, match="pregrasp_tip_gap_m"):
+        PinchSettings(pregrasp_tip_gap_m=-0.001)
 
 
 def test_the_tip_rule_lets_a_fingertip_touch_but_not_the_palm():

@@ -16,6 +16,8 @@ it as they close. `sample_pinch_grasps` does that:
   `yaws_deg` about the normal (both ways), so that the fingers close across the narrow side towards
   the thumb; the palm is placed so that the hand's own pinch point (between the index and middle
   fingertips half closed and the thumb tip) lies on the centre;
+- the open hand is raised until its fingertips are `pregrasp_tip_gap_m` above the lowest the
+  closed ones may go (2 mm above the table by default: the approach ends clear of it);
 - the fingers close with the support in tip contact (`SupportPlane.with_tip_contact`: fingertips may
   touch the table, the palm and proximal links keep the clearance) and slide the hand up as a blocked
   fingertip would (`closing.close_with_lift`);
@@ -65,10 +67,15 @@ class PinchSettings:
     thumb_rotations_01 / thumb_bends_01: the thumb's pregrasp (normalized; bent a little so that
     its tip starts above the table); finger_pregrasp_01: the four fingers' pregrasp;
     drops_m: how far below the centre the pinch point starts (the closing lifts it as needed);
-    tip_depth_m: how deep a fingertip may sink into the support.
+    tip_depth_m: how deep a fingertip may sink into the support (0: it may touch it, no more; the
+    1.5 mm of `DEFAULT_TIP_DEPTH_M` had the executed fingertips press the table with 10 N m at the
+    arm's shoulder, 2.5 times the collision monitor's limit: throw_away_trash tuning seeds 104, 107);
+    pregrasp_tip_gap_m: the open hand arrives with its fingertips at least this far above the
+    lowest the closed ones may go (-tip_depth_m; with the defaults 2 mm above the support), and the
+    closing brings them down.
     """
 
-    max_region_height_m: float = 0.035
+    max_region_height_m: float = 0.07
     centres: int = 3
     central_share: float = 0.5
     yaws_deg: tuple[float, ...] = (0.0, 30.0, -30.0)
@@ -78,11 +85,16 @@ class PinchSettings:
     finger_pregrasp_01: float = 0.0
     drops_m: tuple[float, ...] = (0.0,)
     max_pregrasp_penetration_m: float = 0.001
-    tip_depth_m: float = DEFAULT_TIP_DEPTH_M
+    tip_depth_m: float = 0.0
+    pregrasp_tip_gap_m: float = 0.002
     closing: ClosingSettings = ClosingSettings()
     lift: LiftSettings = LiftSettings()
     protocol: ValidationProtocol = ValidationProtocol()
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.pregrasp_tip_gap_m) and 0.0 <= self.pregrasp_tip_gap_m <= 0.01):
+            raise GraspError(f"pinch settings: pregrasp_tip_gap_m must lie in [0, 0.01] m, got {self.pregrasp_tip_gap_m}")
 
 
 @dataclass(frozen=True)
@@ -235,6 +247,10 @@ def sample_pinch_grasps(scene: GraspScene, points_obj: np.ndarray, support: Supp
     t0 = time.perf_counter()
     p = _points(points_obj)
     tip_support = support.with_tip_contact(settings.tip_depth_m)
+    # the open hand's tips `pregrasp_tip_gap_m` above the lowest the closed ones may go (-tip_depth_m)
+    shift = max(settings.pregrasp_tip_gap_m - settings.tip_depth_m, 0.0)
+    arrive_support = SupportPlane(support.normal_obj, support.offset_m + shift, max(support.clearance_m - shift, 0.0),
+                                  max(settings.tip_depth_m - settings.pregrasp_tip_gap_m, 0.0))
     vertices = np.concatenate([h.vertices for h in scene.object.hulls_obj])
     centre, size = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0)), scene.object.size_m
     grasps: list[Grasp] = []
@@ -243,7 +259,7 @@ def sample_pinch_grasps(scene: GraspScene, points_obj: np.ndarray, support: Supp
     def consider(T: np.ndarray, q_pre: np.ndarray, label: str) -> None:
         nonlocal tried, rejected
         tried += 1
-        T = raise_to_clear(scene, T, q_pre, tip_support)
+        T = raise_to_clear(scene, T, q_pre, arrive_support)
         if T is None or (pose_filter is not None and not pose_filter(T)):
             rejected += 1
             return
