@@ -1,5 +1,4 @@
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -90,19 +89,3 @@ def test_bad_paths_raise():
 def _polyline(pts: np.ndarray, n: int = 400) -> np.ndarray:
     out = [a + (b - a) * s for a, b in zip(pts[:-1], pts[1:]) for s in np.linspace(0, 1, n)]
     return np.array(out)
-
-
-def test_a_path_along_a_joint_limit_is_timed_inside_the_range():
-    # Joint 1 rises to its limit, stays there while joint 2 moves, then leaves: toppra's cubic
-    # overshoots the limit at the corners by a few milliradians, which the timing puts back on it.
-    limits = replace(LIMITS, lower_rad=np.full(7, -2.0), upper_rad=np.full(7, 2.0))
-    path = np.zeros((4, 7))
-    path[1, 0] = path[2, 0] = 2.0
-    path[2, 1] = path[3, 1] = 1.0
-    path[3, 0] = 1.0
-    traj = time_free_path(path, limits)
-    assert traj.q_rad[:, 0].max() == pytest.approx(2.0, abs=1e-12)
-    assert np.sum(traj.q_rad[:, 0] == 2.0) >= 2
-    assert limit_violation(traj, limits) is None
-    # The same path with a range the spline does not reach is left as toppra gives it.
-    assert time_free_path(path, LIMITS).q_rad[:, 0].max() > 2.0 + 1e-3

@@ -214,7 +214,7 @@ def plan_manipulation(
             return Infeasible(hit.reason, 0, kind, "the closed hand hits something besides the object")
 
     # Time the tracked segments before the transits are planned: a timed trajectory that leaves
-    # the joint limits (more than the spline overshoot time_free_path clips) rejects the grasp now.
+    # the joint limits (toppra's spline overshoots a path that hugs one) rejects the grasp now.
     stage = time.perf_counter()
     rate = settings.control_rate_hz
     share = settings.approach_speed_share

@@ -29,11 +29,6 @@ spline through them, so the spline stays within millimetres of the checked segme
 TOPPRA_SHARE = 0.9
 """toppra is given this share of the limits: it meets its constraints on a grid of path points,
 and between them (at the spline's corners) the sampled trajectory can exceed them by a few %."""
-SPLINE_OVERSHOOT_CLIP_RAD = 0.01
-"""A sample of toppra's spline past a joint's range by at most this much is put back on the limit:
-a path that runs along a limit (a put-down at full reach) makes the cubic overshoot it by a few
-milliradians at the corners, where the joint turns and its velocity is near zero. A larger excess
-is left for the caller's range check to reject."""
 LIMIT_SLACK = 1.0
 """Slack on the limits when a timed trajectory is verified (none: the limits themselves)."""
 
@@ -72,8 +67,7 @@ def time_free_path(
 ) -> TimedTrajectory:
     """Time-optimal timing of a piecewise-linear joint path (N, 7) under `limits`, at rest at both
     ends, sampled at `control_rate_hz`. A path of one configuration (or of identical ones) gives
-    a single sample. The spline's overshoot past a joint limit the path runs along is clipped
-    (up to SPLINE_OVERSHOOT_CLIP_RAD)."""
+    a single sample."""
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
@@ -105,7 +99,6 @@ def time_free_path(
         t = np.delete(t, -2)
     q = np.asarray(traj(t), dtype=np.float64)
     qd = np.asarray(traj(t, 1), dtype=np.float64)
-    q = _clip_overshoot(q, limits)
     q[0], q[-1] = path[0], path[-1]
     qd[0], qd[-1] = 0.0, 0.0
     return TimedTrajectory(t, q, qd)
@@ -163,13 +156,6 @@ def limit_violation(traj: TimedTrajectory, limits: ArmLimits, slack: float = LIM
             k, j = np.argwhere(over)[0]
             return f"joint{j + 1} acceleration {abs(qdd[k, j]):.2f} rad/s^2 at t = {traj.t_s[k]:.3f} s"
     return None
-
-
-def _clip_overshoot(q: np.ndarray, limits: ArmLimits) -> np.ndarray:
-    """q (N, 7) with samples at most SPLINE_OVERSHOOT_CLIP_RAD outside the range put on the limit."""
-    lo, hi = limits.lower_rad, limits.upper_rad
-    q = np.where((q < lo) & (q >= lo - SPLINE_OVERSHOOT_CLIP_RAD), lo, q)
-    return np.where((q > hi) & (q <= hi + SPLINE_OVERSHOOT_CLIP_RAD), hi, q)
 
 
 def _densify(path: np.ndarray) -> np.ndarray:
