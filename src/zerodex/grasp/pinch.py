@@ -43,7 +43,7 @@ from zerodex.grasp.grasp import Grasp
 from zerodex.geometry.surface_sampling import farthest_point_indices
 from zerodex.grasp.hand_model import FINGER_NAMES, command_from_normalized
 from zerodex.grasp.scene import GraspScene
-from zerodex.grasp.support import DEFAULT_TIP_DEPTH_M, SupportPlane
+from zerodex.grasp.support import SupportPlane
 from zerodex.grasp.template import _contacts, _score_terms
 from zerodex.grasp.validation import ValidationProtocol
 
@@ -68,7 +68,7 @@ class PinchSettings:
     its tip starts above the table); finger_pregrasp_01: the four fingers' pregrasp;
     drops_m: how far below the centre the pinch point starts (the closing lifts it as needed);
     tip_depth_m: how deep a fingertip may sink into the support (0: it may touch it, no more; the
-    1.5 mm of `DEFAULT_TIP_DEPTH_M` had the executed fingertips press the table with 10 N m at the
+    1.5 mm of `grasp.support.DEFAULT_TIP_DEPTH_M` had the executed fingertips press the table with 10 N m at the
     arm's shoulder, 2.5 times the collision monitor's limit: throw_away_trash tuning seeds 104, 107);
     pregrasp_tip_gap_m: the open hand arrives with its fingertips at least this far above the
     lowest the closed ones may go (-tip_depth_m; with the defaults 2 mm above the support), and the
