@@ -132,14 +132,3 @@ def test_unknown_camera_and_oversized_images_raise_sim_errors(scene):
         renderer.render(data, "nope")
     with pytest.raises(SimError, match="offscreen buffer"):
         Renderer(model, W * 2, H)
-
-
-def test_backend_follows_mujoco_gl_and_defaults_to_egl(monkeypatch):
-    from zerodex.sim.render import gl_backend
-
-    monkeypatch.setenv("MUJOCO_GL", "osmesa")
-    assert gl_backend() == "osmesa"
-    monkeypatch.setenv("MUJOCO_GL", "egl")
-    assert gl_backend() == "egl"
-    monkeypatch.delenv("MUJOCO_GL")
-    assert gl_backend() in ("egl", "osmesa")

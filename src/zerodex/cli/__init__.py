@@ -1,16 +1,21 @@
 """The `zerodex` command: one typer app, a sub-app per noun (rig, sim, vlm, bench)."""
 
-import ctypes.util
 import os
+
+from zerodex.sim.errors import SimError
+from zerodex.sim.gl import gl_backend
 
 
 def _default_headless_gl() -> None:
     """Render offscreen unless the user chose a backend: MuJoCo reads MUJOCO_GL once, when it is first
-    imported, and without it `mujoco.Renderer` (the grasp pictures) finds no OpenGL context. EGL when
-    its library is there, else OSMesa (as `zerodex.sim.render.gl_backend` chooses)."""
+    imported, and without it `mujoco.Renderer` (the grasp pictures) finds no OpenGL context. The
+    backend `gl_backend` picks (EGL when its library is there, else OSMesa); EGL when neither is
+    found, whose renderer then says what to install."""
     if "MUJOCO_GL" not in os.environ:
-        osmesa_only = ctypes.util.find_library("EGL") is None and ctypes.util.find_library("OSMesa") is not None
-        os.environ["MUJOCO_GL"] = "osmesa" if osmesa_only else "egl"
+        try:
+            os.environ["MUJOCO_GL"] = gl_backend()
+        except SimError:
+            os.environ["MUJOCO_GL"] = "egl"
     os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
 

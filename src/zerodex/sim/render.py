@@ -9,7 +9,6 @@ when no EGL library can be loaded; `MUJOCO_GL=osmesa` forces OSMesa.
 from __future__ import annotations
 
 import atexit
-import ctypes.util
 import os
 import weakref
 from dataclasses import dataclass
@@ -18,6 +17,7 @@ import mujoco
 import numpy as np
 
 from zerodex.sim.errors import SimError
+from zerodex.sim.gl import gl_backend
 
 #: Geom groups drawn by default: 0 to 2 (MuJoCo's default); groups 3 to 5 hold collision-only geoms.
 DEFAULT_GEOM_GROUPS = (0, 1, 2)
@@ -213,21 +213,6 @@ def _close_live_renderers() -> None:
             renderer.close()
         except Exception:  # best effort at exit
             pass
-
-
-def gl_backend() -> str:
-    """The OpenGL backend this process renders with: 'egl' or 'osmesa'."""
-    requested = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if requested == "osmesa":
-        return "osmesa"
-    if requested == "egl" or ctypes.util.find_library("EGL") is not None:
-        return "egl"
-    if ctypes.util.find_library("OSMesa") is not None:
-        return "osmesa"
-    raise SimError(
-        "no offscreen OpenGL library found: install libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 "
-        "(EGL) or libosmesa6 (OSMesa), e.g. `apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0`"
-    )
 
 
 def _make_gl_context(width: int, height: int):
