@@ -392,3 +392,29 @@ def test_group_pieces_rejects_a_count_below_one():
 
     with pytest.raises(MotionError, match="count"):
         rm.group_pieces([trimesh.creation.box()], 0)
+
+
+def test_the_carried_objects_prefilter_skips_no_pair_that_is_in_reach(scene):
+    """The bounding-sphere prefilter of the carried object's check answers as checking every
+    (carried geom, other geom) pair by its exact distance would, on poses around the table and the block."""
+    import mujoco
+
+    rng = np.random.default_rng(3)
+    q = scene.home_q_arm_rad
+    T_world_palm = scene.T_world_palm(q)
+    m, d = scene.model, scene.data
+    hits = 0
+    for _ in range(150):
+        T_world_obj = np.eye(4)
+        T_world_obj[:3, :3] = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        if np.linalg.det(T_world_obj[:3, :3]) < 0:
+            T_world_obj[:3, 0] *= -1.0
+        T_world_obj[:3, 3] = [rng.uniform(-0.05, 0.25), rng.uniform(-0.1, 0.1), rng.uniform(0.70, 1.25)]
+        mode = CollisionMode(scene.open_hand_rad, attached="cup", T_palm_obj=np.linalg.inv(T_world_palm) @ T_world_obj)
+        scene.set_configuration(q, mode)
+        carried, others, _, limits = scene._carried_pairs(mode)
+        brute = any(mujoco.mj_geomDistance(m, d, int(g), int(o), 0.01, None) < lim
+                    for g in carried for o, lim in zip(others, limits))
+        assert (scene._carried_hit(mode) is not None) == brute
+        hits += brute
+    assert 10 < hits < 140  # both answers were exercised

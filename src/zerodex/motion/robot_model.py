@@ -509,16 +509,18 @@ class PlanningModel:
         xmat = d.geom_xmat[others].reshape(-1, 3, 3)
         centre, half = self._aabb_centre[others], self._aabb_half[others]
         reach = max(float(limits.max()), 0.0)  # a positive limit is a clearance: look that much farther
-        for g in carried:
-            offset = d.geom_xpos[g][None, :] - d.geom_xpos[others]
-            local = np.einsum("nji,nj->ni", xmat, offset) - centre
-            outside = np.maximum(np.abs(local) - half, 0.0)
-            near = np.flatnonzero(np.einsum("ni,ni->n", outside, outside) <= (self._rbound[g] + reach) ** 2)
-            for k in near.tolist():
-                dist = mujoco.mj_geomDistance(m, d, int(g), int(others[k]), 0.01, None)
-                if dist < limits[k]:
-                    a, b = sorted((mode.attached, labels[k]))
-                    return Collision(a, b, float(dist))
+        # every (carried geom, other geom) pair at once: the carried geom's centre in the other's
+        # box frame, its distance outside the box against the carried geom's bounding sphere
+        offset = d.geom_xpos[carried][:, None, :] - d.geom_xpos[others][None, :, :]  # (C, O, 3)
+        local = np.einsum("nji,cnj->cni", xmat, offset) - centre[None]
+        outside = np.maximum(np.abs(local) - half[None], 0.0)
+        near = np.einsum("cni,cni->cn", outside, outside) <= ((self._rbound[carried] + reach) ** 2)[:, None]
+        for c, k in zip(*np.nonzero(near)):  # row-major: each carried geom's pairs in turn, as listed
+            g = int(carried[c])
+            dist = mujoco.mj_geomDistance(m, d, g, int(others[k]), 0.01, None)
+            if dist < limits[k]:
+                a, b = sorted((mode.attached, labels[k]))
+                return Collision(a, b, float(dist))
         return None
 
     def _carried_pairs(self, mode: CollisionMode) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
