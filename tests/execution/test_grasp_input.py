@@ -375,3 +375,30 @@ def test_an_object_without_a_flat_top_has_no_top_region():
     cone = trimesh.creation.cone(radius=0.04, height=0.1)  # its sides face up by 0.37 at most
     assert top_region(KnownObject("cone", "cone", cone, np.eye(4))) is None
 
+
+
+def test_an_approach_that_runs_into_a_neighbour_is_found_and_ranked_last():
+    from dataclasses import replace
+
+    from zerodex.known_objects import hull_halfspaces
+
+    # the palm of `_grasp` at (0.4, 0, 0.9) facing down, fingers along +x; a box hangs 10-14 cm above
+    # the fingers: clear of the hand at the grasp, in the way of the straight (downward) approach
+    above = _box_at("lamp", (0.45, 0.0, 1.02), size=(0.04, 0.04, 0.04))
+    prior = replace(_prior(), neighbours=((above.name, hull_halfspaces(above.mesh_world())),))
+    straight = _grasp(3.0)
+    assert prior.neighbour_hit(straight.T_obj_palm, (np.zeros(6),)) is None
+    assert prior.approach_hit(straight.T_obj_palm, np.zeros(6), np.array([0.0, 0.0, 1.0])) == "lamp"
+    sideways = np.array([0.0, np.sin(np.radians(60.0)), np.cos(np.radians(60.0))])  # comes in from world +y
+    assert prior.approach_hit(straight.T_obj_palm, np.zeros(6), sideways) is None
+    assert prior.approach_free(straight.T_obj_palm, np.zeros(6), sideways)
+    assert _prior().approach_hit(straight.T_obj_palm, np.zeros(6), np.array([0.0, 0.0, 1.0])) is None  # no neighbours
+    # with the hulls' bounds known (as `arm_prior` gives them) the answers are the same
+    boxed = replace(prior, neighbour_bounds=(np.asarray(above.mesh_world().bounds),))
+    assert boxed.approach_hit(straight.T_obj_palm, np.zeros(6), np.array([0.0, 0.0, 1.0])) == "lamp"
+    assert boxed.approach_hit(straight.T_obj_palm, np.zeros(6), sideways) is None
+    # ranking: the blocked approach goes after a clear one of lower score, and is still kept
+    clear = _grasp(1.0).with_approach(sideways)
+    ranked = [g for _, g in ranked_candidates(SimpleNamespace(grasps=(straight, clear)), 5, prior)]
+    assert ranked == [clear, straight]
+    assert [g for _, g in ranked_candidates(SimpleNamespace(grasps=(straight, clear)), 5, _prior())] == [straight, clear]

@@ -96,3 +96,29 @@ def test_a_candidate_whose_straight_approach_sweeps_through_the_bowl_is_kept_wit
         assert scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, APPROACH_BACKS_M,
                                             g.approach_palm) <= MAX_APPROACH_PENETRATION_M
     assert [g.label for g in kept] == [g.label for g in grasps if g.label in {k.label for k in kept}]  # order kept
+
+
+def test_approach_clear_prefers_a_direction_the_filter_accepts_and_drops_nothing_for_it():
+    from types import SimpleNamespace
+
+    from zerodex.grasp import Grasp
+    from zerodex.grasp.generate import APPROACH_DIRECTIONS_PALM, approach_clear
+
+    every_way_clear = SimpleNamespace(approach_penetration_m=lambda *args, **kw: 0.0)
+    grasps = tuple(Grasp("box", np.eye(4), np.zeros(6), np.zeros(6), np.zeros(6), (), "template", s) for s in (2.0, 1.0))
+    seen = []
+
+    def not_straight(T_obj_palm, q_open_rad, direction_palm):
+        seen.append(tuple(direction_palm))
+        return not np.allclose(direction_palm, (0.0, 0.0, 1.0))
+
+    kept, dropped = approach_clear(every_way_clear, grasps, approach_filter=not_straight)
+    assert dropped == 0 and [g.score for g in kept] == [2.0, 1.0]
+    assert all(np.allclose(g.approach_palm, APPROACH_DIRECTIONS_PALM[1]) for g in kept)  # the first the filter takes
+    assert seen[:2] == [APPROACH_DIRECTIONS_PALM[0], APPROACH_DIRECTIONS_PALM[1]]
+    # a filter that takes no direction changes nothing: the first clear direction is kept
+    kept, dropped = approach_clear(every_way_clear, grasps, approach_filter=lambda *a: False)
+    assert dropped == 0 and all(np.allclose(g.approach_palm, (0.0, 0.0, 1.0)) for g in kept)
+    # without a filter, as before
+    kept, _ = approach_clear(every_way_clear, grasps)
+    assert all(np.allclose(g.approach_palm, (0.0, 0.0, 1.0)) for g in kept)

@@ -17,7 +17,7 @@ grasped one (`ArmPrior.neighbour_hit`): a mug's handle turned towards a bottle i
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
@@ -60,6 +60,16 @@ REACH_MARGIN_M = 0.005
 NEIGHBOUR_MARGIN_M = 0.005
 HAND_POINTS_PER_LINK = 24
 WRIST_AXIS_SAMPLES = 5
+#: Palm back-offs (m) along the approach at which `ArmPrior.approach_hit` checks the open hand: the
+#: motion layer's straight approach is 0.10 m long (`motion.approach.APPROACH_DISTANCE_M`).
+APPROACH_CHECK_BACKS_M = (0.025, 0.05, 0.075, 0.10)
+#: Every this many of the hand's sample points is checked along the approach (the grasp pose
+#: itself is checked with all of them by `ArmPrior.neighbour_hit`).
+APPROACH_POINT_STRIDE = 2
+#: How far (m) from the palm the open hand, the wrist capsule and their approach reach at most
+#: (0.10 m of approach, the wrist's far end 0.17 m behind the palm plus its radius, the fingertips
+#: under 0.2 m ahead), with the neighbour margin: hulls farther off are not checked.
+APPROACH_REACH_M = 0.35
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,7 +225,9 @@ class ArmPrior:
     support_top_z_m: the top of the fixed object the object rests on when that is not the table
     (a stove under a wok), what the grasp's support plane is (None: the table);
     neighbours: (name, (F, 4) half-spaces [n, d] of its world convex hull, n . p <= d inside) of the
-    other known objects the hand must not run into at the grasp (`neighbour_hit`).
+    other known objects the hand must not run into at the grasp (`neighbour_hit`);
+    neighbour_bounds: (2, 3) world lowest and highest corner of each of those hulls, in the same
+    order (empty: not known, every hull is tested), so that `approach_hit` skips the far ones.
     """
 
     T_world_obj: np.ndarray
@@ -230,6 +242,8 @@ class ArmPrior:
     check_reach: bool = True
     support_top_z_m: float | None = None
     neighbours: tuple[tuple[str, np.ndarray], ...] = ()
+    neighbour_bounds: tuple[np.ndarray, ...] = ()
+    _hand_points: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def support_plane(self) -> Any:
         """The top of what the object rests on (`support_top_z_m`: a stove under a wok; None: the
@@ -269,6 +283,55 @@ class ArmPrior:
             if any(_near_hull(points, planes, NEIGHBOUR_MARGIN_M) for points in hands):
                 return name
         return None
+
+    def approach_hit(self, T_obj_palm: np.ndarray, q_open_rad: np.ndarray, direction_palm: np.ndarray) -> str | None:
+        """The first of `neighbours` that the open hand (`q_open_rad`, with the wrist capsule) comes
+        within `NEIGHBOUR_MARGIN_M` of on its straight approach to the palm pose `T_obj_palm` along
+        `direction_palm` (palm frame: the palm travels +direction into the grasp), checked at the
+        palm backed off by `APPROACH_CHECK_BACKS_M` with every `APPROACH_POINT_STRIDE`th hand
+        point; None when clear (the grasp pose itself is `neighbour_hit`'s)."""
+        if not self.neighbours:
+            return None
+        T = self.palm_world(T_obj_palm)
+        # a hull whose nearest face plane lies farther from the palm than the hand, the wrist and
+        # the approach reach cannot be met (the largest n . p - d bounds the distance from below)
+        near = [(i, (name, planes)) for i, (name, planes) in enumerate(self.neighbours)
+                if float(np.max(planes[:, :3] @ T[:3, 3] - planes[:, 3])) <= APPROACH_REACH_M]
+        if not near:
+            return None
+        d = np.asarray(direction_palm, dtype=np.float64)
+        back_world = -(T[:3, :3] @ (d / max(float(np.linalg.norm(d)), 1e-12)))
+        start, end = _wrist_axis_world(T)
+        wrist = start[None] + np.linspace(0.0, 1.0, WRIST_AXIS_SAMPLES)[:, None] * (end - start)[None]
+        key = (T.tobytes(), np.asarray(q_open_rad, dtype=np.float64).tobytes())
+        hand = self._hand_points.get(key)
+        if hand is None:  # the filter asks once per direction for the same grasp
+            self._hand_points.clear()
+            hand = self._hand_points[key] = hand_points_world(T, q_open_rad)[::APPROACH_POINT_STRIDE]
+        shifts = np.asarray(APPROACH_CHECK_BACKS_M)[:, None] * back_world[None]  # (B, 3)
+        hand_path = (hand[None] + shifts[:, None]).reshape(-1, 3)
+        wrist_path = (wrist[None] + shifts[:, None]).reshape(-1, 3)
+        # one ball holding the whole swept hand and wrist: a hull it lies outside of is not met
+        centre = 0.5 * (hand_path.min(axis=0) + hand_path.max(axis=0))
+        radius = max(float(np.linalg.norm(hand_path - centre, axis=1).max()),
+                     float(np.linalg.norm(wrist_path - centre, axis=1).max()) + WRIST_RADIUS_M) + NEIGHBOUR_MARGIN_M
+        grow = WRIST_RADIUS_M + NEIGHBOUR_MARGIN_M
+        lo = np.minimum(hand_path.min(axis=0), wrist_path.min(axis=0) - grow)
+        hi = np.maximum(hand_path.max(axis=0), wrist_path.max(axis=0) + grow)
+        for i, (name, planes) in near:
+            if i < len(self.neighbour_bounds) and (np.any(self.neighbour_bounds[i][0] > hi + NEIGHBOUR_MARGIN_M)
+                                                   or np.any(self.neighbour_bounds[i][1] < lo - NEIGHBOUR_MARGIN_M)):
+                continue
+            if float(np.max(planes[:, :3] @ centre - planes[:, 3])) > radius:
+                continue
+            if _near_hull(wrist_path, planes, WRIST_RADIUS_M + NEIGHBOUR_MARGIN_M) or \
+                    _near_hull(hand_path, planes, NEIGHBOUR_MARGIN_M):
+                return name
+        return None
+
+    def approach_free(self, T_obj_palm: np.ndarray, q_open_rad: np.ndarray, direction_palm: np.ndarray) -> bool:
+        """`approach_hit` is None: the grasp generator's `approach_filter`."""
+        return self.approach_hit(T_obj_palm, q_open_rad, direction_palm) is None
 
     def reach_excess_m(self, T_obj_palm: np.ndarray) -> float:
         """How far (m) the wrist lies beyond the arm's reach (`SHOULDER_WRIST_RANGE_M`) at the
@@ -328,7 +391,8 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
     would fail at once (the optimizer's descents that drift off the object end so); the rest rank
     by their score plus the prior's weighted score (validated passes keep a lead of 1000), once
     those whose hand or wrist would run into a neighbouring object are left out (the prior's
-    `neighbour_hit`). Labels are "<object>/<method>/<rank><label_suffix>"."""
+    `neighbour_hit`), those whose open hand's approach would run into one (`approach_hit`) after
+    all the others. Labels are "<object>/<method>/<rank><label_suffix>"."""
     from zerodex.motion import candidate_from_grasp
 
     if limit < 1:
@@ -340,7 +404,9 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
 
     usable = [g for g in generation.grasps if (g.validation.passed if g.validation is not None else _may_pass(g))
               and (prior is None or prior.neighbour_hit(g.T_obj_palm, (g.q_pregrasp_rad, g.q_squeeze_rad)) is None)]
-    ordered = sorted(usable, key=lambda g: -rank(g))[:limit]
+    blocked = {id(g) for g in usable if prior is not None and
+               prior.approach_hit(g.T_obj_palm, g.q_pregrasp_rad, g.approach_palm) is not None}
+    ordered = sorted(usable, key=lambda g: (id(g) in blocked, -rank(g)))[:limit]
     out = []
     for i, g in enumerate(ordered):
         c = candidate_from_grasp(g, label=f"{g.object_name}/{g.method}/{i}{label_suffix}")
@@ -367,9 +433,13 @@ def arm_prior(obj: KnownObject, known: Any, T_world_base: np.ndarray, T_world_ob
     support_top = None if under is None or under.name == "table" else float(under.mesh_world().vertices[:, 2].max())
     # the grasped object's support (the table, a stove) is the support plane's; what rides in it is carried with it
     skip = {obj.name, "table"} | ({under.name} if under is not None else set()) | set(riders_of(obj.name, list(known)))
-    neighbours = tuple((o.name, hull_halfspaces(o.mesh_world())) for o in known if o.name not in skip and o.category != "table")
+    others = [o.mesh_world() for o in known if o.name not in skip and o.category != "table"]
+    names = [o.name for o in known if o.name not in skip and o.category != "table"]
+    neighbours = tuple((name, hull_halfspaces(mesh)) for name, mesh in zip(names, others))
+    bounds = tuple(np.asarray(mesh.bounds, dtype=np.float64) for mesh in others)
     return ArmPrior(obj.T_world_obj, np.asarray(T_world_base, dtype=np.float64), top, T_world_obj_traj=traj,
-                    check_reach=check_reach, support_top_z_m=support_top, neighbours=neighbours)
+                    check_reach=check_reach, support_top_z_m=support_top, neighbours=neighbours,
+                    neighbour_bounds=bounds)
 
 
 def _near_hull(points: np.ndarray, planes: np.ndarray, margin_m: float) -> bool:

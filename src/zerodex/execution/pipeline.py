@@ -295,7 +295,7 @@ def _generate(problem: Any, prior: Any, settings: PipelineSettings) -> Any:
 
     return generate_grasps(grasp_scene(problem), problem.region_points_obj, problem.region_normals_obj,
                            method=settings.grasp_method, num_validate=0, seed=settings.seed, pose_filter=prior.allows,
-                           support=prior.support_plane())
+                           support=prior.support_plane(), approach_filter=prior.approach_free)
 
 
 def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], traj: Any,

@@ -83,7 +83,8 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
                     method: str = "auto", num_validate: int = 8, seed: int = 0,
                     use_affordance: bool = True, pose_filter: Callable[[np.ndarray], bool] | None = None,
                     template_settings: TemplateSettings | None = None,
-                    support: SupportPlane | None = None) -> GenerationResult:
+                    support: SupportPlane | None = None,
+                    approach_filter: ApproachFilter | None = None) -> GenerationResult:
     """Grasps of `scene`'s object on the region ((N, 3) points and outward normals, object frame).
 
     use_affordance: the optimizer's L_aff on (False: the ablation); the template sampler places
@@ -92,6 +93,8 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     optimizer's output). template_settings: the template's grid (its max_validations and seed are
     set from `num_validate` and `seed`). support: the surface under the object (the table); both
     generators drop candidates whose open or closed hand comes closer to it than its clearance.
+    approach_filter: what else the straight approach must clear (the other objects of a scene,
+    which this scene does not hold): `approach_clear` prefers a direction it accepts.
     """
     if method not in METHODS:
         raise GraspError(f"grasp generation: method must be one of {', '.join(METHODS)}, got {method!r}")
@@ -104,13 +107,13 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
         r = sample_template_grasps(scene, p, n, replace(base, max_validations=num_validate, seed=seed), pose_filter,
                                    support)
         t0 = time.perf_counter()
-        kept, dropped = approach_clear(scene, r.grasps, support=support)
+        kept, dropped = approach_clear(scene, r.grasps, support=support, approach_filter=approach_filter)
         return GenerationResult(kept, "template", len(r.grasps), r.generate_s + time.perf_counter() - t0,
                                 r.validate_s, r.fit, dropped)
     if method == "optimize":
         o = _optimize(scene, p, n, num_validate, seed, use_affordance, pose_filter, support)
         t0 = time.perf_counter()
-        kept, dropped = approach_clear(scene, o.grasps, support=support)
+        kept, dropped = approach_clear(scene, o.grasps, support=support, approach_filter=approach_filter)
         return GenerationResult(kept, "optimize", o.candidates, o.generate_s + time.perf_counter() - t0,
                                 o.validate_s, fit, dropped)
     # auto: the template; the optimizer too when too few template candidates touch as the protocol asks
@@ -118,19 +121,19 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
     base = template_settings or TemplateSettings()
     r = sample_template_grasps(scene, p, n, replace(base, max_validations=0, seed=seed), pose_filter, support)
     t0 = time.perf_counter()
-    grasps, dropped = approach_clear(scene, r.grasps, support=support)
+    grasps, dropped = approach_clear(scene, r.grasps, support=support, approach_filter=approach_filter)
     used, count, generate_s = "template", len(r.grasps), r.generate_s + time.perf_counter() - t0
     if sum(g.energies.get("gate", 0.0) > 0 for g in grasps) < AUTO_ENOUGH and is_low_region(p, support):
         pr = sample_pinch_grasps(scene, p, support, PinchSettings(seed=seed), pose_filter)
         t0 = time.perf_counter()
-        kept, more = approach_clear(scene, pr.grasps, support=support)
+        kept, more = approach_clear(scene, pr.grasps, support=support, approach_filter=approach_filter)
         grasps = tuple(sorted(grasps + kept, key=lambda g: -g.score))
         used, count, dropped = used + "+pinch", count + len(pr.grasps), dropped + more
         generate_s += pr.generate_s + time.perf_counter() - t0
     if sum(g.energies.get("gate", 0.0) > 0 for g in grasps) < AUTO_ENOUGH:
         o = _optimize(scene, p, n, 0, seed, use_affordance, pose_filter, support)
         t0 = time.perf_counter()
-        kept, more = approach_clear(scene, o.grasps, support=support)
+        kept, more = approach_clear(scene, o.grasps, support=support, approach_filter=approach_filter)
         grasps = tuple(sorted(grasps + kept, key=lambda g: -g.score))
         used, count, dropped = used + "+optimize", count + o.candidates, dropped + more
         generate_s += o.generate_s + time.perf_counter() - t0
@@ -144,6 +147,7 @@ def generate_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
 def approach_clear(scene: GraspScene, grasps: tuple[Grasp, ...], backs_m: tuple[float, ...] = APPROACH_BACKS_M,
                    support: SupportPlane | None = None,
                    directions_palm: tuple[tuple[float, float, float], ...] | None = None,
+                   approach_filter: ApproachFilter | None = None,
                    ) -> tuple[tuple[Grasp, ...], int]:
     """The grasps (order kept) whose pregrasp hand clears the object all along a straight approach
     (`GraspScene.approach_penetration_m` at `backs_m`), each carrying the first direction of
@@ -152,22 +156,43 @@ def approach_clear(scene: GraspScene, grasps: tuple[Grasp, ...], backs_m: tuple[
     `support`, a direction must also keep the hand above the support's clearance; when none does,
     the palm's z is kept if it clears the object (the motion layer then judges the table). An opposed
     thumb that passes through a mug on the way to its far side pushes the mug over before the fingers
-    close; the same grasp reached with the fingertips drawn back clears it."""
+    close; the same grasp reached with the fingertips drawn back clears it.
+
+    `approach_filter(T_obj_palm, q_pregrasp_rad, direction_palm)`: False for a direction whose
+    approach meets something outside this scene (a basket beside the object); the first direction
+    that clears the object, the support and it is taken, else the first that clears the object
+    and the support (the motion layer judges the rest: the filter only chooses, it drops nothing)."""
     dirs = APPROACH_DIRECTIONS_PALM if directions_palm is None else tuple(directions_palm)
     kept = []
     for g in grasps:
+        clears: dict[int, bool] = {}  # the scene's check costs ~10 ms a direction: each asked once
         chosen = None
-        for d in dirs:
-            if scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m, np.asarray(d), support) \
-                    <= MAX_APPROACH_PENETRATION_M:
-                chosen = d
-                break
+        if approach_filter is not None:  # the filter is cheaper than the scene's check: it goes first
+            chosen = next((dirs[i] for i in range(len(dirs))
+                           if approach_filter(g.T_obj_palm, g.q_pregrasp_rad, np.asarray(dirs[i]))
+                           and _clears(scene, g, dirs, i, backs_m, support, clears)), None)
+        if chosen is None:
+            chosen = next((dirs[i] for i in range(len(dirs)) if _clears(scene, g, dirs, i, backs_m, support, clears)), None)
         if chosen is None and support is not None and \
                 scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m) <= MAX_APPROACH_PENETRATION_M:
             chosen = (0.0, 0.0, 1.0)
         if chosen is not None:
             kept.append(g if np.allclose(chosen, g.approach_palm) else g.with_approach(np.asarray(chosen)))
     return tuple(kept), len(grasps) - len(kept)
+
+
+def _clears(scene: GraspScene, g: Grasp, dirs: tuple[tuple[float, float, float], ...], i: int,
+            backs_m: tuple[float, ...], support: SupportPlane | None, cache: dict[int, bool]) -> bool:
+    """Whether the pregrasp hand of `g` clears the object (and the support) along `dirs[i]`, cached."""
+    if i not in cache:
+        cache[i] = scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m, np.asarray(dirs[i]),
+                                                support) <= MAX_APPROACH_PENETRATION_M
+    return cache[i]
+
+
+ApproachFilter = Callable[[np.ndarray, np.ndarray, np.ndarray], bool]
+"""(T_obj_palm (4, 4), q_pregrasp_rad (6,), direction_palm (3,)) -> whether that straight approach
+is clear of what the grasp scene does not hold (`approach_clear`)."""
 
 
 def _tilted(degrees: float) -> tuple[tuple[float, float, float], ...]:
