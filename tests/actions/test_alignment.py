@@ -183,3 +183,48 @@ def test_a_free_heading_turns_the_tool_away_from_an_obstacle_in_its_way():
     lo, hi = bottle
     assert not np.any(np.all((tool >= lo) & (tool <= hi), axis=2))
     assert np.allclose(moved.anchors_world[0], X)
+
+
+def test_a_half_turn_symmetric_sweep_puts_its_handle_on_the_arms_side_and_keeps_the_contact_path():
+    from zerodex.actions.alignment import REACH_COMFORT_M, half_turn_in_tool
+
+    # a broom pushed along its y (broadside: its head along x), the bristles' centre at its origin,
+    # the handle (held) 0.15 m along its +x; two scene points along world +y
+    action = straight_action(poses=_along_y(0.3), Xs=np.zeros(3), Xe=np.array([0.0, 0.3, 0.0]),
+                             half_turn_point_tool=np.zeros(3))
+    held_now = np.array([0.15, 0.0, 0.0])
+    X_app, X_term = np.array([0.25, -0.15, 0.0]), np.array([0.25, 0.15, 0.0])
+    demo = align_action(action, X_app, X_term, np.eye(4))  # no reach: as demonstrated, handle at +x
+    # the arm at -x: the demonstrated handle side (+x) is out of comfortable reach; turned, it faces the arm
+    base = np.array([-0.4, 0.0, 0.0])
+    near = align_action(action, X_app, X_term, np.eye(4), Reach(held_now, base))
+    assert "turned half round" in near.notes[-1]
+    assert np.allclose(near.T_world_obj, demo.T_world_obj @ half_turn_in_tool(action), atol=1e-12)
+    assert np.allclose(near.T_world_obj[:, :3, 3], demo.T_world_obj[:, :3, 3], atol=1e-12)  # the contact point's path
+    assert np.allclose(near.T_world_obj[0][:3, :3], yaw(np.pi), atol=1e-12)  # turned about the vertical
+    held = near.T_world_obj[:, :3, :3] @ held_now + near.T_world_obj[:, :3, 3]
+    assert np.all(held[:, 0] < X_app[0]) and np.linalg.norm(held[:, :2] - base[:2], axis=1).max() <= REACH_COMFORT_M
+    assert np.allclose(near.anchors_world, demo.anchors_world)
+    # the arm at +x: the demonstration already holds the handle its way and is kept
+    kept = align_action(action, X_app, X_term, np.eye(4), Reach(held_now, np.array([1.0, 0.0, 0.0])))
+    assert np.allclose(kept.T_world_obj, demo.T_world_obj) and "as demonstrated" in kept.notes[-1]
+
+
+def test_a_half_turn_about_a_point_off_the_origin_keeps_that_point():
+    from zerodex.actions.alignment import half_turn_in_tool
+
+    c = np.array([0.03, -0.01, 0.02])
+    action = straight_action(half_turn_point_tool=c, up_tool=np.array([0.0, 1.0, 0.0]))
+    H = half_turn_in_tool(action)
+    assert np.allclose(H[:3, :3] @ c + H[:3, 3], c) and np.allclose(H @ H, np.eye(4), atol=1e-12)
+    assert np.allclose(H[:3, :3] @ [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]) and np.isclose(np.trace(H[:3, :3]), -1.0)
+    with pytest.raises(ActionError, match="half_turn_point_tool"):
+        half_turn_in_tool(straight_action())
+    with pytest.raises(ActionError, match="half_turn_point_tool"):
+        straight_action(half_turn_point_tool=np.array([0.0, np.nan, 0.0]))
+
+
+def _along_y(length_m, n=31):
+    poses = np.repeat(np.eye(4)[None], n, axis=0)
+    poses[:, 1, 3] = np.linspace(0.0, length_m, n)
+    return poses
