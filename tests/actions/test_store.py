@@ -21,19 +21,12 @@ def test_store_round_trip(tmp_path):
     stretched = straight_action(name="sweep_like", stretch=True)
     store.add(stretched)
     assert store.get("sweep_like").stretch and not store.get("push").stretch
-    turnable = straight_action(name="brush", half_turn_point_tool=np.array([0.01, -0.02, 0.0]))
-    store.add(turnable)
-    assert np.allclose(store.get("brush").half_turn_point_tool, [0.01, -0.02, 0.0])
-    assert store.get("brush").summary() == turnable.summary() and store.get("push").half_turn_point_tool is None
 
 
 def test_the_builtin_sweep_stretches_and_the_others_are_rigid():
     store = ActionStore.builtin()
     assert store.get("sweep").stretch
     assert not any(store.get(name).stretch for name in ("pour", "hammer", "wok_toss"))
-    # only the broadside sweep is the same skill with its tool turned half round
-    assert store.get("sweep").half_turn_point_tool is not None
-    assert all(store.get(name).half_turn_point_tool is None for name in ("pour", "hammer", "wok_toss"))
 
 
 def test_retrieval_by_category_prefers_the_same_tool(tmp_path):
@@ -81,8 +74,6 @@ def _write(tmp_path, **changes):
         ({"name": 'name = "other"'}, "name"),
         ({"single_anchor": 'single_anchor = "middle"'}, "single_anchor"),
         ({"stretch": 'stretch = "yes"'}, "stretch"),
-        ({"half_turn_point_tool": "half_turn_point_tool = [0.0, 0.0]"}, "half_turn_point_tool"),
-        ({"half_turn_point_tool": 'half_turn_point_tool = "centre"'}, "half_turn_point_tool"),
     ],
 )
 def test_bad_toml_fields_are_named_with_the_file(tmp_path, changes, field):

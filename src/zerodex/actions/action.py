@@ -43,12 +43,6 @@ class AtomicAction:
         along the anchors' horizontal direction so that Xe lands on the terminal point (a sweep's
         stroke ends at the pan however far it is); False: placed rigidly, the length mismatch
         reported (`alignment.align_action`).
-    half_turn_point_tool: (3,) a point of the tool in its own frame such that the skill done with
-        the tool turned half round about the up axis (`up_tool`) through it is the same skill (a
-        broadside sweep: the handle on either side of the stroke, the bristles' centre where it
-        was); the alignment may then take the turned variant to keep the held point within the
-        arm's reach. None (the default): the tool's heading in the skill is as demonstrated.
-        Meant for tools that keep their up during the skill.
     """
 
     name: str
@@ -63,7 +57,6 @@ class AtomicAction:
     up_tool: np.ndarray = (0.0, 0.0, 1.0)
     single_anchor: SingleAnchor | None = None
     stretch: bool = False
-    half_turn_point_tool: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not NAME_PATTERN.match(self.name or ""):
@@ -90,13 +83,6 @@ class AtomicAction:
         if not isinstance(self.stretch, (bool, np.bool_)):
             raise ActionError(f"action '{self.name}': field 'stretch' must be true or false, got {self.stretch!r}")
         object.__setattr__(self, "stretch", bool(self.stretch))
-        if self.half_turn_point_tool is not None:
-            v = np.array(self.half_turn_point_tool, dtype=np.float64).reshape(-1)
-            if v.shape != (3,) or not np.all(np.isfinite(v)):
-                raise ActionError(f"action '{self.name}': field 'half_turn_point_tool' must be a finite 3-vector or absent, "
-                                  f"got {np.asarray(self.half_turn_point_tool).tolist()}")
-            v.setflags(write=False)
-            object.__setattr__(self, "half_turn_point_tool", v)
 
     @property
     def dt_s(self) -> float:
@@ -133,8 +119,6 @@ class AtomicAction:
             "up_tool": [round(float(v), 6) for v in self.up_tool],
             "single_anchor": self.single_anchor,
             "stretch": self.stretch,
-            "half_turn_point_tool": None if self.half_turn_point_tool is None else
-            [round(float(v), 6) for v in self.half_turn_point_tool],
         }
 
 

@@ -157,9 +157,6 @@ def align_action(
         T_world_obj, anchors, ratio = stretch_beyond(T_world_obj, anchors, X_term)
         stretched_error = float(np.linalg.norm(anchors[1] - X_term))
         notes.append(f"stretched by {ratio:.2f} beyond the apply point to end on the terminal point")
-    if action.half_turn_point_tool is not None and reach is not None:
-        T_world_obj, note = _half_turn_choice(action, T_world_obj, T_now, reach)
-        notes.append(note)
     return AlignedAction(
         action=action,
         T_world_obj=T_world_obj,
@@ -262,49 +259,6 @@ def _free_heading(action: AtomicAction, T_world_lev: np.ndarray, pivot_world: np
     turn_T[:3, 3] = pivot_world - turn_T[:3, :3] @ pivot_world
     degrees = np.degrees(best_yaw)
     return turn_T @ T_world_lev, f"the heading turned by {degrees if degrees <= 180 else degrees - 360:.0f} deg about the vertical ({how})"
-
-
-def half_turn_in_tool(action: AtomicAction) -> np.ndarray:
-    """(4, 4) the half turn about the up axis (`action.up_tool`) through `action.half_turn_point_tool`,
-    in the tool's frame: poses @ it is the skill with the tool turned half round, that point kept."""
-    if action.half_turn_point_tool is None:
-        raise ActionError(f"action '{action.name}' has no half_turn_point_tool")
-    u = np.asarray(action.up_tool, dtype=np.float64)
-    c = np.asarray(action.half_turn_point_tool, dtype=np.float64)
-    H = np.eye(4)
-    H[:3, :3] = 2.0 * np.outer(u, u) - np.eye(3)
-    H[:3, 3] = c - H[:3, :3] @ c
-    return H
-
-
-def _reach_miss_m(placed: np.ndarray, held_tool: np.ndarray, base: np.ndarray,
-                  tool_points_obj: np.ndarray | None) -> tuple[float, float, float]:
-    """Over the placed skill (N, 4, 4): (miss, far, near): the held point's largest horizontal
-    distance from the base, the tool points' least, and how far (m) they break `REACH_COMFORT_M`
-    and `BASE_KEEPOUT_M` together (0: both kept)."""
-    far = float(np.linalg.norm((placed @ held_tool)[:, :2] - base[:2], axis=1).max())
-    near = np.inf
-    if tool_points_obj is not None and len(tool_points_obj):
-        pts = np.asarray(tool_points_obj, dtype=np.float64)
-        world = pts @ placed[:, :3, :3].transpose(0, 2, 1) + placed[:, None, :3, 3]
-        near = float(np.linalg.norm(world[:, :, :2] - base[:2], axis=2).min())
-    return max(far - REACH_COMFORT_M, 0.0) + max(BASE_KEEPOUT_M - near, 0.0), far, near
-
-
-def _half_turn_choice(action: AtomicAction, T_world_obj: np.ndarray, T_world_tool_now: np.ndarray,
-                      reach: Reach) -> tuple[np.ndarray, str]:
-    """The placed skill as demonstrated, or turned half round (`half_turn_in_tool`) when that
-    breaks the reach rules of `_free_heading` (the held point within `REACH_COMFORT_M` of the
-    base, the tool `BASE_KEEPOUT_M` from it) by less; a note saying which."""
-    held_tool = np.linalg.inv(T_world_tool_now) @ np.append(_point(reach.held_point_world, "held_point_world"), 1.0)
-    base = _point(reach.base_world, "base_world")
-    turned = T_world_obj @ half_turn_in_tool(action)
-    miss0, far0, _ = _reach_miss_m(T_world_obj, held_tool, base, reach.tool_points_obj)
-    miss1, far1, _ = _reach_miss_m(turned, held_tool, base, reach.tool_points_obj)
-    if miss1 < miss0 - 1e-6:
-        return turned, (f"the tool turned half round about its up axis (the held point up to {far1:.2f} m from the "
-                        f"arm's base, {far0:.2f} m as demonstrated)")
-    return T_world_obj, f"the tool's heading as demonstrated (the held point up to {far0:.2f} m from the arm's base)"
 
 
 def _obstacle_hits(reach: Reach, placed: np.ndarray, pivot_world: np.ndarray, yaws: np.ndarray) -> np.ndarray:

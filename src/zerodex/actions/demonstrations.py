@@ -103,7 +103,7 @@ def sweep_demo(T_world_broom: np.ndarray, tip_broom: np.ndarray, debris_world: n
         Keyframe(1.2 + stroke_s, at(pan + 0.05 * UP)),
     ]
     return _action(name, "sweep", "touch down behind the debris and stroke through it into the dustpan at 0.2 m/s, then lift",
-                   frames, rate_hz, debris, pan, "broom", source, "start", stretch=True, half_turn_point_tool=contact_tool)
+                   frames, rate_hz, debris, pan, "broom", source, "start", stretch=True)
 
 
 def hammer_demo(T_world_hammer: np.ndarray, tip_hammer: np.ndarray, peg_top_world: np.ndarray, source: str,
@@ -200,7 +200,7 @@ def wok_toss_demo(T_world_wok: np.ndarray, centre_wok: np.ndarray, source: str, 
 
 def _action(name: str, category: str, description: str, frames: list[Keyframe], rate_hz: float,
             Xs_world: np.ndarray, Xe_world: np.ndarray, tool_category: str, source: str, single_anchor: str,
-            stretch: bool = False, half_turn_point_tool: np.ndarray | None = None) -> AtomicAction:
+            stretch: bool = False) -> AtomicAction:
     T_world_tool = smooth_keyframes(frames, rate_hz)
     T_tool0_world = invert(T_world_tool[0])
     return AtomicAction(
@@ -216,7 +216,6 @@ def _action(name: str, category: str, description: str, frames: list[Keyframe], 
         up_tool=T_tool0_world[:3, :3] @ UP,
         single_anchor=single_anchor,
         stretch=stretch,
-        half_turn_point_tool=half_turn_point_tool,
     )
 
 

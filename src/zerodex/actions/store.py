@@ -129,8 +129,6 @@ def action_toml(action: AtomicAction) -> str:
         lines.append(f"single_anchor = {_toml_str(action.single_anchor)}")
     if action.stretch:
         lines.append("stretch = true")
-    if action.half_turn_point_tool is not None:
-        lines.append(f"half_turn_point_tool = {_toml_vec(action.half_turn_point_tool)}")
     return "\n".join(lines) + "\n"
 
 
@@ -156,7 +154,7 @@ def load_action(path: str | os.PathLike[str]) -> AtomicAction:
     rate = doc["rate_hz"]
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0:
         raise ActionFileError(f"{path}: field 'rate_hz' must be a positive number, got {rate!r}")
-    for key in ("Xs", "Xe", "up_tool", "half_turn_point_tool"):
+    for key in ("Xs", "Xe", "up_tool"):
         if key in doc:
             _check_vector(path, key, doc[key])
     if not isinstance(doc.get("stretch", False), bool):
@@ -185,7 +183,6 @@ def load_action(path: str | os.PathLike[str]) -> AtomicAction:
             up_tool=doc.get("up_tool", (0.0, 0.0, 1.0)),
             single_anchor=doc.get("single_anchor"),
             stretch=doc.get("stretch", False),
-            half_turn_point_tool=doc.get("half_turn_point_tool"),
         )
     except ActionError as exc:
         where = npz_path if "field 'poses'" in str(exc) else path

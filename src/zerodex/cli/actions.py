@@ -165,13 +165,9 @@ SAME_ACTION_TOLERANCE = 1e-6
 
 def same_action(a: Any, b: Any, tol: float = SAME_ACTION_TOLERANCE) -> bool:
     """True when two actions are the same recording up to float noise: same name, category,
-    description, tool, source, rate, anchor rule, stretch, sample count, and poses, anchors, up and
-    half-turn point within `tol`."""
-    fields = ("name", "category", "description", "tool_category", "source", "rate_hz", "single_anchor", "stretch")
+    description, tool, source, rate, anchor rule, sample count, and poses, anchors and up within `tol`."""
+    fields = ("name", "category", "description", "tool_category", "source", "rate_hz", "single_anchor")
     if any(getattr(a, f) != getattr(b, f) for f in fields) or a.poses.shape != b.poses.shape:
-        return False
-    ha, hb = getattr(a, "half_turn_point_tool", None), getattr(b, "half_turn_point_tool", None)
-    if (ha is None) != (hb is None) or (ha is not None and not np.allclose(ha, hb, rtol=0.0, atol=tol)):
         return False
     return all(np.allclose(getattr(a, f), getattr(b, f), rtol=0.0, atol=tol) for f in ("poses", "Xs", "Xe", "up_tool"))
 
