@@ -66,10 +66,6 @@ APPROACH_CHECK_BACKS_M = (0.025, 0.05, 0.075, 0.10)
 #: Every this many of the hand's sample points is checked along the approach (the grasp pose
 #: itself is checked with all of them by `ArmPrior.neighbour_hit`).
 APPROACH_POINT_STRIDE = 2
-#: How far (m) from the palm the open hand, the wrist capsule and their approach reach at most
-#: (0.10 m of approach, the wrist's far end 0.17 m behind the palm plus its radius, the fingertips
-#: under 0.2 m ahead), with the neighbour margin: hulls farther off are not checked.
-APPROACH_REACH_M = 0.35
 
 
 @dataclass(frozen=True, eq=False)
@@ -293,12 +289,6 @@ class ArmPrior:
         if not self.neighbours:
             return None
         T = self.palm_world(T_obj_palm)
-        # a hull whose nearest face plane lies farther from the palm than the hand, the wrist and
-        # the approach reach cannot be met (the largest n . p - d bounds the distance from below)
-        near = [(i, (name, planes)) for i, (name, planes) in enumerate(self.neighbours)
-                if float(np.max(planes[:, :3] @ T[:3, 3] - planes[:, 3])) <= APPROACH_REACH_M]
-        if not near:
-            return None
         d = np.asarray(direction_palm, dtype=np.float64)
         back_world = -(T[:3, :3] @ (d / max(float(np.linalg.norm(d)), 1e-12)))
         start, end = _wrist_axis_world(T)
@@ -311,18 +301,14 @@ class ArmPrior:
         shifts = np.asarray(APPROACH_CHECK_BACKS_M)[:, None] * back_world[None]  # (B, 3)
         hand_path = (hand[None] + shifts[:, None]).reshape(-1, 3)
         wrist_path = (wrist[None] + shifts[:, None]).reshape(-1, 3)
-        # one ball holding the whole swept hand and wrist: a hull it lies outside of is not met
-        centre = 0.5 * (hand_path.min(axis=0) + hand_path.max(axis=0))
-        radius = max(float(np.linalg.norm(hand_path - centre, axis=1).max()),
-                     float(np.linalg.norm(wrist_path - centre, axis=1).max()) + WRIST_RADIUS_M) + NEIGHBOUR_MARGIN_M
+        # the box of the swept hand and wrist (the wrist's balls grown by the margin), grown by the
+        # margin again: a hull whose bounds miss it is not met
         grow = WRIST_RADIUS_M + NEIGHBOUR_MARGIN_M
-        lo = np.minimum(hand_path.min(axis=0), wrist_path.min(axis=0) - grow)
-        hi = np.maximum(hand_path.max(axis=0), wrist_path.max(axis=0) + grow)
-        for i, (name, planes) in near:
-            if i < len(self.neighbour_bounds) and (np.any(self.neighbour_bounds[i][0] > hi + NEIGHBOUR_MARGIN_M)
-                                                   or np.any(self.neighbour_bounds[i][1] < lo - NEIGHBOUR_MARGIN_M)):
-                continue
-            if float(np.max(planes[:, :3] @ centre - planes[:, 3])) > radius:
+        lo = np.minimum(hand_path.min(axis=0), wrist_path.min(axis=0) - grow) - NEIGHBOUR_MARGIN_M
+        hi = np.maximum(hand_path.max(axis=0), wrist_path.max(axis=0) + grow) + NEIGHBOUR_MARGIN_M
+        for i, (name, planes) in enumerate(self.neighbours):
+            if i < len(self.neighbour_bounds) and (np.any(self.neighbour_bounds[i][0] > hi)
+                                                   or np.any(self.neighbour_bounds[i][1] < lo)):
                 continue
             if _near_hull(wrist_path, planes, WRIST_RADIUS_M + NEIGHBOUR_MARGIN_M) or \
                     _near_hull(hand_path, planes, NEIGHBOUR_MARGIN_M):
@@ -433,10 +419,9 @@ def arm_prior(obj: KnownObject, known: Any, T_world_base: np.ndarray, T_world_ob
     support_top = None if under is None or under.name == "table" else float(under.mesh_world().vertices[:, 2].max())
     # the grasped object's support (the table, a stove) is the support plane's; what rides in it is carried with it
     skip = {obj.name, "table"} | ({under.name} if under is not None else set()) | set(riders_of(obj.name, list(known)))
-    others = [o.mesh_world() for o in known if o.name not in skip and o.category != "table"]
-    names = [o.name for o in known if o.name not in skip and o.category != "table"]
-    neighbours = tuple((name, hull_halfspaces(mesh)) for name, mesh in zip(names, others))
-    bounds = tuple(np.asarray(mesh.bounds, dtype=np.float64) for mesh in others)
+    others = [(o.name, o.mesh_world()) for o in known if o.name not in skip and o.category != "table"]
+    neighbours = tuple((name, hull_halfspaces(mesh)) for name, mesh in others)
+    bounds = tuple(np.asarray(mesh.bounds, dtype=np.float64) for _, mesh in others)
     return ArmPrior(obj.T_world_obj, np.asarray(T_world_base, dtype=np.float64), top, T_world_obj_traj=traj,
                     check_reach=check_reach, support_top_z_m=support_top, neighbours=neighbours,
                     neighbour_bounds=bounds)
