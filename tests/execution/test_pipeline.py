@@ -280,3 +280,48 @@ def test_the_motion_stage_stops_when_its_time_budget_is_spent(monkeypatch):
     assert outcome.summary["out_of_time"] is True and outcome.summary["motion_budget_s"] == 0.1
     with pytest.raises(ExecutionError, match="motion_budget_s"):
         pl.PipelineSettings(motion_budget_s=0.0)
+
+
+def test_the_motion_stage_validates_first_and_plans_motion_only_for_grasps_that_pass(monkeypatch):
+    from types import SimpleNamespace
+
+    import zerodex.execution.grasp_input as gi
+    import zerodex.grasp as grasp
+    import zerodex.motion as motion
+
+    pot, grounding, env, traj, grasp_at = _pot_case()
+    monkeypatch.setattr(pl, "_generate", _fake_generation([], {}))
+    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base, **kw: None)
+    monkeypatch.setattr(gi, "grasp_scene", lambda problem: None)
+    grasps = tuple(grasp_at(-0.11) for _ in range(4))
+    holding = {id(grasps[1].T_obj_palm), id(grasps[2].T_obj_palm)}
+    planned: list[list[str]] = []
+
+    def select(cands, *args, **kwargs):  # the arm can take the third grasp, not the second
+        planned.append([c.label for c in cands])
+        ok = cands[0].label == "pot/template/2"
+        why = SimpleNamespace(to_json=lambda: {"reason": "collision:link5/pot", "segment": "carry", "waypoint": 0})
+        return SimpleNamespace(feasible=ok, grasp=cands[0] if ok else None, rejected=() if ok else ((cands[0], why),),
+                               plan=None, out_of_time=False)
+
+    def validate(scene, T_obj_palm, q_grasp, q_squeeze):
+        ok = id(T_obj_palm) in holding
+        return SimpleNamespace(passed=ok, reason=None if ok else "axis +fx: moved 6.0 cm", failed_axis=None, wall_s=0.0)
+
+    monkeypatch.setattr(motion, "select_grasp", select)
+    monkeypatch.setattr(grasp, "validate_grasp", validate)
+    monkeypatch.setattr(type(grasps[0]), "with_validation", lambda self, v: self)
+    values = {"capture": (None, (pot,)), "grounding": grounding, "trajectory": traj,
+              "grasps": pl.RegionGeneration(grasps, "template", 4, 0.0, 0.0, None)}
+    choice, summary = pl._motion(env, values, pl.PipelineSettings())
+    assert planned == [["pot/template/1"], ["pot/template/2"]]  # never for the first, which failed validation
+    assert choice.grasp is grasps[2] and summary["grasp"] == "pot/template/2"
+    assert [v["grasp"] for v in summary["validations"]] == ["pot/template/0", "pot/template/1", "pot/template/2"]
+    assert [r["reason"].split(":")[0] for r in summary["rejected"]] == ["validation", "collision"]
+
+    # none holds: no motion is planned, and the stage says the validation is what failed
+    holding.clear()
+    planned.clear()
+    outcome = pl._motion(env, values, pl.PipelineSettings())
+    assert planned == [] and outcome.failure.reason == "no_grasp"
+    assert "none of the" in outcome.failure.detail and "six-axis validation" in outcome.failure.detail

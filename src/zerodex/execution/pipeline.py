@@ -44,11 +44,12 @@ class PipelineSettings:
                       throw_away_trash and place_pot_on_stove seeds 5-16 (not the benchmark's
                       seeds 0-4): vertices 5 of 24 tasks done, dense 0 of 24, whose rejected
                       grasps mostly put the closed fingers into the table
-    num_validate      most grasps validated in physics per episode: each one motion found
-                      feasible, in rank order, until one passes (0: none, the first feasible runs)
+    num_validate      most grasps validated in physics per episode, in rank order, before motion
+                      is planned for them (a failed validation costs 10-75 ms, a motion plan
+                      0.3-1 s; 0: no validation, the first arm-feasible grasp runs)
     num_validate_per_region  most of them spent on one region before the wider regions get
-                      their turn: a pot whose grounded handle gave 15 arm-feasible grasps that all
-                      failed had a passing one on its other handle (tuning seed 102)
+                      their turn (a pot whose grounded handle gave no passing grasp had one on
+                      its other handle, tuning seed 102)
     max_candidates    grasps handed to motion selection, best first
     motion_budget_s   wall time (s) the motion stage may spend on selection, validation and wider
                       regions before it gives up (None: no limit): a scene in which every grasp
@@ -61,8 +62,8 @@ class PipelineSettings:
     grasp_method: str = "auto"
     grounding_method: str = "ours"
     region_points: str = "vertices"
-    num_validate: int = 12
-    num_validate_per_region: int = 6
+    num_validate: int = 96
+    num_validate_per_region: int = 48
     max_candidates: int = 48
     motion_budget_s: float | None = 45.0
     seed: int = 0
@@ -349,7 +350,7 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
 @dataclass(frozen=True)
 class GraspChoice:
     """The motion stage's value: the selection (plan and rejected candidates) and the physics
-    validation of each grasp that motion found feasible, in the order they were checked."""
+    validation of each grasp checked, in the order they were checked."""
 
     selection: Any
     grasp: Any
@@ -361,14 +362,15 @@ class GraspChoice:
 
 
 def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tuple[Any, dict] | StageFailure:
-    """Grasps in rank order: the first one motion finds feasible over the whole trajectory is
-    validated in physics (six axes); a failed validation drops it and selection goes on with the
-    ones after it, up to `settings.num_validate` validations, at most
-    `settings.num_validate_per_region` of them on one region. When no grasp of the grasp stage's
-    region is left (each unreachable, colliding, at a joint limit..., or the region's share of
-    validations spent) and validations remain, grasps are generated on the wider regions the grasp
-    stage did not reach (`grasp_input.wider_problems`: the object's parts like the grounded one,
-    then the whole object) and selected the same way; the summary lists every region tried."""
+    """Grasps in rank order, each validated in physics (six axes) and, when it passes, planned by
+    motion over the whole trajectory; the first that passes both is chosen. Up to
+    `settings.num_validate` validations, at most `settings.num_validate_per_region` of them on one
+    region. When no grasp of the grasp stage's region is left (each failing the validation or
+    unreachable, colliding, at a joint limit..., or the region's share of validations spent) and
+    validations remain, grasps are generated on the wider regions the grasp stage did not reach
+    (`grasp_input.wider_problems`: the object's parts like the grounded one, then the whole object)
+    and selected the same way; the summary lists every region tried. Validation first because it
+    is the cheaper test by an order of magnitude and most rejected grasps fail it."""
     from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene, ranked_candidates, wider_problems
     from zerodex.execution.support import riders_of
     from zerodex.grasp import validate_grasp
@@ -384,6 +386,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     rejected: list[dict[str, Any]] = []
     validations: list[tuple[str, Any]] = []
     scene: list[Any] = []
+    planned = [0]  # grasps motion was planned for
     t0 = time.perf_counter()
     budget = settings.motion_budget_s
     out_of_time = [False]
@@ -401,41 +404,47 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         return None if budget is None else budget - (time.perf_counter() - t0)
 
     def select_among(pairs: list[tuple[Any, Any]]) -> tuple[Any, Any]:
-        remaining = list(pairs)
-        selection = chosen = None
+        """In rank order, each grasp validated first (a failure costs tens of milliseconds) and
+        motion planned (hundreds) only for one that passed; the first that passes both is chosen."""
+        if settings.num_validate == 0:  # no validation: the first arm-feasible grasp runs
+            selection = select_grasp([c for c, _ in pairs], model, grounding.manipulated_object, traj.T_world_obj,
+                                     traj.dt_s, q_start, ManipulationSettings(), settings.seed,
+                                     binding_range=traj.binding_range, riders=riders,
+                                     tool_contacts=frozenset(getattr(traj, "tool_contacts", ())),
+                                     time_budget_s=time_left())
+            planned[0] += len(selection.rejected) + int(selection.feasible)
+            rejected.extend({"grasp": g.label, **why.to_json()} for g, why in selection.rejected)
+            out_of_time[0] = out_of_time[0] or selection.out_of_time
+            return selection, next((g for c, g in pairs if c is selection.grasp), None) if selection.feasible else None
+        selection = None
         spent_before = len(validations)
-        while remaining:
+        for candidate, grasp in pairs:
             left = time_left()
             if left is not None and left <= 0:
                 out_of_time[0] = True
                 break
-            selection = select_grasp([c for c, _ in remaining], model, grounding.manipulated_object, traj.T_world_obj,
-                                     traj.dt_s, q_start, ManipulationSettings(), settings.seed,
-                                     binding_range=traj.binding_range, riders=riders,
-                                     tool_contacts=frozenset(getattr(traj, "tool_contacts", ())),
-                                     time_budget_s=left)
-            rejected.extend({"grasp": g.label, **why.to_json()} for g, why in selection.rejected)
-            if selection.out_of_time:
-                out_of_time[0] = True
-            if not selection.feasible:
-                break
-            at = next(i for i, (c, _) in enumerate(remaining) if c is selection.grasp)
-            grasp = remaining[at][1]
-            if settings.num_validate == 0:
-                return selection, grasp
-            if not scene:
-                scene.append(grasp_scene(primary()))
-            outcome = validate_grasp(scene[0], grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad)
-            validations.append((selection.grasp.label, outcome))
-            if outcome.passed:
-                return selection, grasp.with_validation(outcome)
-            rejected.append({"grasp": selection.grasp.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
-                             "waypoint": 0, "detail": "feasible for the arm but failed the six-axis validation"})
-            remaining = remaining[at + 1:]
             if len(validations) >= settings.num_validate or \
                     len(validations) - spent_before >= settings.num_validate_per_region:
                 break
-        return selection, chosen
+            if not scene:
+                scene.append(grasp_scene(primary()))
+            outcome = validate_grasp(scene[0], grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad)
+            validations.append((candidate.label, outcome))
+            if not outcome.passed:
+                rejected.append({"grasp": candidate.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
+                                 "waypoint": 0, "detail": "failed the six-axis validation (motion not planned)"})
+                continue
+            attempt = select_grasp([candidate], model, grounding.manipulated_object, traj.T_world_obj,
+                                   traj.dt_s, q_start, ManipulationSettings(), settings.seed,
+                                   binding_range=traj.binding_range, riders=riders,
+                                   tool_contacts=frozenset(getattr(traj, "tool_contacts", ())),
+                                   time_budget_s=time_left())
+            planned[0] += 1
+            rejected.extend({"grasp": g.label, **why.to_json()} for g, why in attempt.rejected)
+            selection = attempt
+            if attempt.feasible:
+                return attempt, grasp.with_validation(outcome)
+        return selection, None
 
     region = getattr(generation, "region_source", "affordance_region")
     before = {r for r, _, _ in getattr(generation, "regions_tried", ())} | {region}
@@ -479,11 +488,13 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             reasons[key] = reasons.get(key, 0) + 1
         if not all_pairs:
             return _Outcome(choice, summary, StageFailure("motion", "no_grasp", "no usable grasp candidate"))
-        if validations and len(validations) >= settings.num_validate:
-            return _Outcome(choice, summary, StageFailure("motion", "no_grasp",
-                                                          f"{len(validations)} arm-feasible grasps failed validation"))
-        reason = max(reasons, key=reasons.get) if reasons else "no_candidates"
         spent = f" (the {budget:.0f} s budget ran out with candidates left)" if out_of_time[0] else ""
+        if validations and not planned[0]:
+            return _Outcome(choice, summary, StageFailure(
+                "motion", "no_grasp", f"none of the {len(validations)} grasps validated passed the six-axis "
+                f"validation{spent}"))
+        motion_reasons = {k: v for k, v in reasons.items() if k != "validation"}
+        reason = max(motion_reasons, key=motion_reasons.get) if motion_reasons else "no_candidates"
         return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} grasps rejected{spent}: {reasons}"))
     return choice, summary
 
