@@ -45,7 +45,7 @@ class PipelineSettings:
                       seeds 0-4): vertices 5 of 24 tasks done, dense 0 of 24, whose rejected
                       grasps mostly put the closed fingers into the table
     num_validate      most grasps validated in physics per episode, in rank order, before motion
-                      is planned for them (a failed validation costs 10-75 ms, a motion plan
+                      is planned for them (a failed validation costs 10-130 ms, a motion plan
                       0.3-1 s; 0: no validation, the first arm-feasible grasp runs)
     num_validate_per_region  most of them spent on one region before the wider regions get
                       their turn (a pot whose grounded handle gave no passing grasp had one on
