@@ -144,3 +144,69 @@ def test_an_object_put_into_a_container_is_dropped_from_higher_above_its_rim():
     # a point 2.5 cm under the top is a plate's dish, not a container: set down 3 cm above the rim
     dish = _grounding("pick", ["GRASP", "WAYPOINT", "RELEASE"], {0: (0, -0.2, 0.03), 1: (0.2, 0.2, bin_top - 0.025)})
     assert object_trajectory(dish, scene).T_world_obj[-1, 2, 3] == pytest.approx(bin_top + RELEASE_HEIGHT_M + below)
+
+
+def _basket_scene(basket_size=(0.30, 0.20, 0.10), occupant_at=(0.2, 0.2, 0.0)):
+    return [box_object("thing", (0.05, 0.05, 0.05), (0.0, -0.2, 0.0)),
+            box_object("table", (1.0, 1.0, 0.01), (0.0, 0.0, -0.01), category="table"),
+            box_object("basket", basket_size, (0.2, 0.2, 0.0), category="basket"),
+            box_object("box_in", (0.08, 0.08, 0.06), occupant_at)]
+
+
+def test_a_place_taken_by_an_object_already_in_the_container_moves_to_the_nearest_free_spot():
+    from zerodex.actions.from_grounding import FREE_SPOT_MARGIN_M, free_spot
+    from zerodex.actions.transfer import object_bounds_world
+
+    scene = _basket_scene()
+    thing, others = scene[0], [o for o in scene[2:]]
+    place = np.array([0.2, 0.2, 0.06])  # grounded on the top of the box already in the basket
+    moved, taken_by = free_spot(place, thing, others)
+    assert taken_by == ("box_in",)
+    # the basket leaves no room across (0.20 wide), so the spot is beside the box along x, on the grid
+    assert abs(moved[0] - 0.2) == pytest.approx(0.08) and moved[1] == pytest.approx(0.2) and moved[2] == place[2]
+    lo, hi = object_bounds_world(others[1])
+    half = 0.025 + FREE_SPOT_MARGIN_M
+    assert moved[0] + half < lo[0] or moved[0] - half > hi[0]  # clear of the box, margin included
+    b_lo, b_hi = object_bounds_world(others[0])
+    assert b_lo[0] + half <= moved[0] <= b_hi[0] - half  # and inside the basket
+    # nothing in the way, or the box elsewhere in the basket: the point stays
+    assert free_spot(place, thing, others[:1])[1] == ()
+    aside = _basket_scene(occupant_at=(0.32, 0.2, 0.0))
+    assert np.allclose(free_spot(place, thing, aside[2:])[0], place)
+    # a basket with no room left: the point stays too (the motion stage and the loop judge the rest)
+    full = _basket_scene(basket_size=(0.12, 0.12, 0.10))
+    same, names = free_spot(place, thing, full[2:])
+    assert names == () and np.allclose(same, place)
+
+
+def test_the_transfer_into_a_taken_place_ends_at_the_free_spot_and_says_so():
+    scene = _basket_scene()
+    g = _grounding("pick", ["GRASP", "WAYPOINT", "RELEASE"], {0: (0, -0.2, 0.03), 1: (0.2, 0.2, 0.06)})
+    traj = object_trajectory(g, scene)
+    end = traj.T_world_obj[-1, :3, 3]
+    assert abs(end[0] - 0.2) == pytest.approx(0.08) and end[1] == pytest.approx(0.2)
+    assert any("taken by box_in" in n for n in traj.notes)
+    # the place on the empty table beside the basket is left alone
+    g = _grounding("pick", ["GRASP", "WAYPOINT", "RELEASE"], {0: (0, -0.2, 0.03), 1: (-0.2, 0.2, 0.0)})
+    traj = object_trajectory(g, scene)
+    assert np.allclose(traj.T_world_obj[-1, :2, 3], [-0.2, 0.2]) and not any("taken" in n for n in traj.notes)
+
+
+def test_the_free_spot_stays_over_the_containers_floor_not_its_handles():
+    import trimesh
+
+    from zerodex.actions.from_grounding import free_spot
+    from zerodex.known_objects import KnownObject
+
+    body = trimesh.creation.box(extents=(0.20, 0.20, 0.10))
+    body.apply_translation([0.0, 0.0, 0.05])
+    handle = trimesh.creation.box(extents=(0.16, 0.04, 0.02))  # sticks out 6 cm beyond the wall at +x
+    handle.apply_translation([0.14, 0.0, 0.07])
+    T = np.eye(4)
+    T[:3, 3] = (0.2, 0.2, 0.0)
+    basket = KnownObject("basket", "basket", trimesh.util.concatenate([body, handle]), T)
+    box_in = box_object("box_in", (0.08, 0.08, 0.06), (0.2, 0.2, 0.0))
+    thing = box_object("thing", (0.05, 0.05, 0.05), (0.0, -0.2, 0.0))
+    # the floor leaves no room beside the box (its outline's bounds, handle included, would: +x)
+    moved, names = free_spot(np.array([0.2, 0.2, 0.06]), thing, [basket, box_in])
+    assert names == () and np.allclose(moved, [0.2, 0.2, 0.06])

@@ -81,10 +81,15 @@ def object_trajectory(
         place = next((p for label, _, p in points if label == "WAYPOINT"), None)
         if place is None:
             return NoTrajectory("missing_point:WAYPOINT", "pick mode: the plan's WAYPOINT (placement) point was not grounded")
+        place, taken_by = free_spot(place, obj, others)
         floor = release_floor_z(place, others)
         into = floor > float(place[2]) + INSIDE_CONTAINER_M  # the place lies inside a bin's or a basket's hull
-        return transfer_trajectory(obj, place[:2], floor, others, speed_m_s, dt_s,
+        traj = transfer_trajectory(obj, place[:2], floor, others, speed_m_s, dt_s,
                                    CONTAINER_RELEASE_HEIGHT_M if into else RELEASE_HEIGHT_M)
+        if taken_by:
+            traj = replace(traj, notes=(*traj.notes, f"the grounded place in the container is taken by "
+                                        f"{', '.join(taken_by)}: moved to the nearest free spot"))
+        return traj
     if grounding.mode != "tool":
         return NoTrajectory(f"unknown_mode:{grounding.mode}", f"mode {grounding.mode!r} is neither pick nor tool")
     store = store or ActionStore.builtin()
@@ -162,6 +167,74 @@ def swept_objects(tool: KnownObject, T_world_tool_skill: np.ndarray, others: Seq
         if any(P[:, 2].min() <= hi[2] + margin_m and outline_meets_box(P[:, :2], lo2, hi2) for P in world):
             out.append(o.name)
     return tuple(out)
+
+
+#: The free spot's search: grid step (m), and how far (m) the placed object's outline keeps from
+#: the objects already in the container and inside the container's outline.
+FREE_SPOT_STEP_M = 0.01
+FREE_SPOT_MARGIN_M = 0.01
+
+
+def free_spot(place_world: np.ndarray, obj: KnownObject, others: Sequence[KnownObject]
+              ) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The placement point, moved within what it is put in or on when an object already there
+    takes it, and the names of those objects (empty: unchanged).
+
+    What it is put in or on is the known object with the largest outline seen from above that
+    holds the point (a basket, not the box already in it on which the point was grounded; a plate);
+    the objects in it are the others whose outline's centre lies inside its outline. The placed object keeps its orientation (the transfer does), so its outline is its
+    present one moved to the point; the spot taken is the nearest point of a grid around the
+    grounded one (`FREE_SPOT_STEP_M`) whose outline, grown by `FREE_SPOT_MARGIN_M`, meets none of theirs and lies in the ellipse
+    inscribed in the container's outline shrunk by the object's half size and the margin (inside
+    a round bin as in a square basket). No such point: unchanged."""
+    place = np.array(place_world, dtype=np.float64)
+    bounds = {o.name: object_bounds_world(o) for o in others}
+
+    def holds(lo: np.ndarray, hi: np.ndarray, p: np.ndarray) -> bool:
+        return bool(lo[0] <= p[0] <= hi[0] and lo[1] <= p[1] <= hi[1])
+
+    containers = [o for o in others if holds(*bounds[o.name], place)]
+    if not containers:
+        return place, ()
+    area = {o.name: float(np.prod(bounds[o.name][1][:2] - bounds[o.name][0][:2])) for o in containers}
+    box = max(containers, key=lambda o: area[o.name])
+    c_lo, c_hi = bounds[box.name]
+    inside = [o for o in others if o.name != box.name and holds(c_lo, c_hi, 0.5 * (bounds[o.name][0] + bounds[o.name][1]))]
+    o_lo, o_hi = object_bounds_world(obj)
+    half = 0.5 * (o_hi[:2] - o_lo[:2]) + FREE_SPOT_MARGIN_M
+
+    def taken(p: np.ndarray) -> list[str]:
+        return [o.name for o in inside if np.all(p[:2] + half >= bounds[o.name][0][:2]) and
+                np.all(p[:2] - half <= bounds[o.name][1][:2])]
+
+    here = taken(place)
+    if not here:
+        return place, ()
+    f_lo, f_hi = _floor_outline(box)  # not the handles' or the rim's: a basket's handles stick out
+    centre, axes = 0.5 * (f_lo + f_hi), 0.5 * (f_hi - f_lo) - half
+    if np.any(axes <= 0):
+        return place, ()
+    n = int(np.ceil(2.0 * float(np.max(c_hi[:2] - c_lo[:2])) / FREE_SPOT_STEP_M))
+    k = np.arange(-n, n + 1) * FREE_SPOT_STEP_M
+    grid = np.stack(np.meshgrid(k, k, indexing="ij"), axis=-1).reshape(-1, 2) + place[:2]  # steps from the place
+    grid = grid[(((grid - centre) / axes) ** 2).sum(axis=1) <= 1.0]
+    for xy in grid[np.argsort(np.linalg.norm(grid - place[:2], axis=1), kind="stable")]:
+        p = np.array([xy[0], xy[1], place[2]])
+        if not taken(p):
+            return p, tuple(here)
+    return place, ()
+
+
+def _floor_outline(obj: KnownObject) -> tuple[np.ndarray, np.ndarray]:
+    """(2,) lowest and highest xy corners of the part of `obj` within FLOOR_BAND_M of its bottom,
+    world frame: a container's floor, which its handles and a flared rim stand out of."""
+    v = obj.mesh_world().vertices
+    low = v[v[:, 2] <= v[:, 2].min() + FLOOR_BAND_M]
+    return low[:, :2].min(axis=0), low[:, :2].max(axis=0)
+
+
+#: Height (m) above an object's lowest point within which its vertices count as its floor.
+FLOOR_BAND_M = 0.01
 
 
 def release_floor_z(place_world: np.ndarray, others: Sequence[KnownObject]) -> float:
