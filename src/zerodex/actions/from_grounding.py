@@ -170,9 +170,11 @@ def swept_objects(tool: KnownObject, T_world_tool_skill: np.ndarray, others: Seq
 
 
 #: The free spot's search: grid step (m), and how far (m) the placed object's outline keeps from
-#: the objects already in the container and inside the container's outline.
+#: the objects already in the container and inside the container's floor; the height (m) above an
+#: object's lowest point within which its vertices count as its floor.
 FREE_SPOT_STEP_M = 0.01
 FREE_SPOT_MARGIN_M = 0.01
+FLOOR_BAND_M = 0.01
 
 
 def free_spot(place_world: np.ndarray, obj: KnownObject, others: Sequence[KnownObject]
@@ -181,12 +183,14 @@ def free_spot(place_world: np.ndarray, obj: KnownObject, others: Sequence[KnownO
     takes it, and the names of those objects (empty: unchanged).
 
     What it is put in or on is the known object with the largest outline seen from above that
-    holds the point (a basket, not the box already in it on which the point was grounded; a plate);
-    the objects in it are the others whose outline's centre lies inside its outline. The placed object keeps its orientation (the transfer does), so its outline is its
-    present one moved to the point; the spot taken is the nearest point of a grid around the
-    grounded one (`FREE_SPOT_STEP_M`) whose outline, grown by `FREE_SPOT_MARGIN_M`, meets none of theirs and lies in the ellipse
-    inscribed in the container's outline shrunk by the object's half size and the margin (inside
-    a round bin as in a square basket). No such point: unchanged."""
+    holds the point (a basket, not the box already in it on which the point was grounded; a
+    plate); the objects in it are the others whose outline's centre lies inside its outline. The
+    placed object keeps its orientation (the transfer does), so its outline is its present one
+    moved to the point. The spot taken is the nearest point of a grid round the grounded one
+    (`FREE_SPOT_STEP_M`) where that outline, grown by `FREE_SPOT_MARGIN_M`, meets none of theirs
+    and lies in the ellipse inscribed in the container's floor (`_floor_outline`: its handles do
+    not count as room) shrunk by the object's half size and the margin, which keeps it inside a
+    round bin as in a square basket. No such point: unchanged."""
     place = np.array(place_world, dtype=np.float64)
     bounds = {o.name: object_bounds_world(o) for o in others}
 
@@ -199,7 +203,8 @@ def free_spot(place_world: np.ndarray, obj: KnownObject, others: Sequence[KnownO
     area = {o.name: float(np.prod(bounds[o.name][1][:2] - bounds[o.name][0][:2])) for o in containers}
     box = max(containers, key=lambda o: area[o.name])
     c_lo, c_hi = bounds[box.name]
-    inside = [o for o in others if o.name != box.name and holds(c_lo, c_hi, 0.5 * (bounds[o.name][0] + bounds[o.name][1]))]
+    inside = [o for o in others
+              if o.name != box.name and holds(c_lo, c_hi, 0.5 * (bounds[o.name][0] + bounds[o.name][1]))]
     o_lo, o_hi = object_bounds_world(obj)
     half = 0.5 * (o_hi[:2] - o_lo[:2]) + FREE_SPOT_MARGIN_M
 
@@ -232,9 +237,6 @@ def _floor_outline(obj: KnownObject) -> tuple[np.ndarray, np.ndarray]:
     low = v[v[:, 2] <= v[:, 2].min() + FLOOR_BAND_M]
     return low[:, :2].min(axis=0), low[:, :2].max(axis=0)
 
-
-#: Height (m) above an object's lowest point within which its vertices count as its floor.
-FLOOR_BAND_M = 0.01
 
 
 def release_floor_z(place_world: np.ndarray, others: Sequence[KnownObject]) -> float:
