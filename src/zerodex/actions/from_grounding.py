@@ -193,18 +193,14 @@ def free_spot(place_world: np.ndarray, obj: KnownObject, others: Sequence[KnownO
     round bin as in a square basket. No such point: unchanged."""
     place = np.array(place_world, dtype=np.float64)
     bounds = {o.name: object_bounds_world(o) for o in others}
-
-    def holds(lo: np.ndarray, hi: np.ndarray, p: np.ndarray) -> bool:
-        return bool(lo[0] <= p[0] <= hi[0] and lo[1] <= p[1] <= hi[1])
-
-    containers = [o for o in others if holds(*bounds[o.name], place)]
+    containers = [o for o in others if _holds_xy(*bounds[o.name], place)]
     if not containers:
         return place, ()
     area = {o.name: float(np.prod(bounds[o.name][1][:2] - bounds[o.name][0][:2])) for o in containers}
     box = max(containers, key=lambda o: area[o.name])
     c_lo, c_hi = bounds[box.name]
     inside = [o for o in others
-              if o.name != box.name and holds(c_lo, c_hi, 0.5 * (bounds[o.name][0] + bounds[o.name][1]))]
+              if o.name != box.name and _holds_xy(c_lo, c_hi, 0.5 * (bounds[o.name][0] + bounds[o.name][1]))]
     o_lo, o_hi = object_bounds_world(obj)
     half = 0.5 * (o_hi[:2] - o_lo[:2]) + FREE_SPOT_MARGIN_M
 
@@ -268,8 +264,12 @@ def _onto_support(point_world: np.ndarray, known_objects: Sequence[KnownObject])
 
 def _tops_under(point_world: np.ndarray, objects: Sequence[KnownObject]) -> list[float]:
     """The top heights of the objects whose bounds seen from above hold the point's xy."""
-    return [float(hi[2]) for lo, hi in (object_bounds_world(o) for o in objects)
-            if lo[0] <= point_world[0] <= hi[0] and lo[1] <= point_world[1] <= hi[1]]
+    return [float(hi[2]) for lo, hi in (object_bounds_world(o) for o in objects) if _holds_xy(lo, hi, point_world)]
+
+
+def _holds_xy(lo: np.ndarray, hi: np.ndarray, point: np.ndarray) -> bool:
+    """Whether the box `lo`..`hi` seen from above holds the point's xy."""
+    return bool(lo[0] <= point[0] <= hi[0] and lo[1] <= point[1] <= hi[1])
 
 
 def _retrieve(store: ActionStore, recipe: str | None, tool_category: str) -> AtomicAction | NoTrajectory:

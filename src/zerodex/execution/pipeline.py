@@ -403,18 +403,23 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     def time_left() -> float | None:
         return None if budget is None else budget - (time.perf_counter() - t0)
 
+    def plan(candidates: list[Any]) -> Any:
+        """`select_grasp` over `candidates` (their rejections recorded), within the time left."""
+        selection = select_grasp(candidates, model, grounding.manipulated_object, traj.T_world_obj,
+                                 traj.dt_s, q_start, ManipulationSettings(), settings.seed,
+                                 binding_range=traj.binding_range, riders=riders,
+                                 tool_contacts=frozenset(getattr(traj, "tool_contacts", ())),
+                                 time_budget_s=time_left())
+        planned[0] += len(selection.rejected) + int(selection.feasible)
+        rejected.extend({"grasp": g.label, **why.to_json()} for g, why in selection.rejected)
+        out_of_time[0] = out_of_time[0] or selection.out_of_time
+        return selection
+
     def select_among(pairs: list[tuple[Any, Any]]) -> tuple[Any, Any]:
         """In rank order, each grasp validated first (a failure costs tens of milliseconds) and
         motion planned (hundreds) only for one that passed; the first that passes both is chosen."""
         if settings.num_validate == 0:  # no validation: the first arm-feasible grasp runs
-            selection = select_grasp([c for c, _ in pairs], model, grounding.manipulated_object, traj.T_world_obj,
-                                     traj.dt_s, q_start, ManipulationSettings(), settings.seed,
-                                     binding_range=traj.binding_range, riders=riders,
-                                     tool_contacts=frozenset(getattr(traj, "tool_contacts", ())),
-                                     time_budget_s=time_left())
-            planned[0] += len(selection.rejected) + int(selection.feasible)
-            rejected.extend({"grasp": g.label, **why.to_json()} for g, why in selection.rejected)
-            out_of_time[0] = out_of_time[0] or selection.out_of_time
+            selection = plan([c for c, _ in pairs])
             return selection, next((g for c, g in pairs if c is selection.grasp), None) if selection.feasible else None
         selection = None
         spent_before = len(validations)
@@ -434,16 +439,9 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
                 rejected.append({"grasp": candidate.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
                                  "waypoint": 0, "detail": "failed the six-axis validation (motion not planned)"})
                 continue
-            attempt = select_grasp([candidate], model, grounding.manipulated_object, traj.T_world_obj,
-                                   traj.dt_s, q_start, ManipulationSettings(), settings.seed,
-                                   binding_range=traj.binding_range, riders=riders,
-                                   tool_contacts=frozenset(getattr(traj, "tool_contacts", ())),
-                                   time_budget_s=time_left())
-            planned[0] += 1
-            rejected.extend({"grasp": g.label, **why.to_json()} for g, why in attempt.rejected)
-            selection = attempt
-            if attempt.feasible:
-                return attempt, grasp.with_validation(outcome)
+            selection = plan([candidate])
+            if selection.feasible:
+                return selection, grasp.with_validation(outcome)
         return selection, None
 
     region = getattr(generation, "region_source", "affordance_region")

@@ -162,32 +162,29 @@ def approach_clear(scene: GraspScene, grasps: tuple[Grasp, ...], backs_m: tuple[
     approach meets something outside this scene (a basket beside the object); the first direction
     that clears the object, the support and it is taken, else the first that clears the object
     and the support (the motion layer judges the rest: the filter only chooses, it drops nothing)."""
-    dirs = APPROACH_DIRECTIONS_PALM if directions_palm is None else tuple(directions_palm)
+    dirs = APPROACH_DIRECTIONS_PALM if directions_palm is None else tuple(tuple(map(float, d)) for d in directions_palm)
     kept = []
     for g in grasps:
-        clears: dict[int, bool] = {}  # the scene's check costs ~10 ms a direction: each asked once
+        clears: dict[tuple[float, float, float], bool] = {}  # the scene's check costs ~10 ms: each direction once
+
+        def clear(d: tuple[float, float, float]) -> bool:
+            if d not in clears:
+                clears[d] = scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m, np.asarray(d),
+                                                         support) <= MAX_APPROACH_PENETRATION_M
+            return clears[d]
+
         chosen = None
         if approach_filter is not None:  # the filter is cheaper than the scene's check: it goes first
-            chosen = next((dirs[i] for i in range(len(dirs))
-                           if approach_filter(g.T_obj_palm, g.q_pregrasp_rad, np.asarray(dirs[i]))
-                           and _clears(scene, g, dirs, i, backs_m, support, clears)), None)
+            chosen = next((d for d in dirs if approach_filter(g.T_obj_palm, g.q_pregrasp_rad, np.asarray(d))
+                           and clear(d)), None)
         if chosen is None:
-            chosen = next((dirs[i] for i in range(len(dirs)) if _clears(scene, g, dirs, i, backs_m, support, clears)), None)
+            chosen = next((d for d in dirs if clear(d)), None)
         if chosen is None and support is not None and \
                 scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m) <= MAX_APPROACH_PENETRATION_M:
             chosen = (0.0, 0.0, 1.0)
         if chosen is not None:
             kept.append(g if np.allclose(chosen, g.approach_palm) else g.with_approach(np.asarray(chosen)))
     return tuple(kept), len(grasps) - len(kept)
-
-
-def _clears(scene: GraspScene, g: Grasp, dirs: tuple[tuple[float, float, float], ...], i: int,
-            backs_m: tuple[float, ...], support: SupportPlane | None, cache: dict[int, bool]) -> bool:
-    """Whether the pregrasp hand of `g` clears the object (and the support) along `dirs[i]`, cached."""
-    if i not in cache:
-        cache[i] = scene.approach_penetration_m(g.T_obj_palm, g.q_pregrasp_rad, backs_m, np.asarray(dirs[i]),
-                                                support) <= MAX_APPROACH_PENETRATION_M
-    return cache[i]
 
 
 ApproachFilter = Callable[[np.ndarray, np.ndarray, np.ndarray], bool]
