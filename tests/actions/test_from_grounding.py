@@ -59,16 +59,23 @@ def test_tool_mode_retrieves_by_recipe_then_by_tool_and_aligns(tmp_path):
     assert object_trajectory(g, _scene("wok"), store).reason == "no_action:wok"
 
 
-def test_a_tool_is_put_back_where_it_lay_after_its_skill_even_when_the_plan_holds():
+def test_a_pour_ends_held_at_its_last_pose_and_a_tool_whose_action_does_not_is_put_back(tmp_path):
+    from dataclasses import replace
+
     g = _grounding("tool", ["GRASP", "APPLY_ACTION", "HOLD"], {0: (0, -0.2, 0.1), 1: (0.2, 0.2, 0.12)})
     scene = _scene("kettle")
-    traj = object_trajectory(g, scene)
+    traj = object_trajectory(g, scene)  # the built-in pour ends held: its effect is the tilted kettle
+    assert traj.kind == "pour" and not traj.release_at_end and traj.binding_range[1] == traj.n_samples
+    assert traj.phases[-1][0] == "skill"
+    assert any("one scene point" in n for n in traj.notes)
+    store = ActionStore(tmp_path)
+    store.add(replace(ActionStore.builtin().get("pour"), ends_held=False))
+    traj = object_trajectory(g, scene, store)
     assert traj.kind == "pour" and traj.release_at_end and traj.binding_range[1] < traj.n_samples
     assert traj.phases[-1][0] == "put_down"
     rest = scene[0].T_world_obj
     assert np.allclose(traj.T_world_obj[-1][:3, :3], rest[:3, :3], atol=1e-9)  # standing as it stood
     assert np.allclose(traj.T_world_obj[-1][:3, 3], rest[:3, 3] + [0, 0, 0.01], atol=1e-9)  # 1 cm above its place
-    assert any("one scene point" in n for n in traj.notes)
 
 
 def test_release_and_pour_points_rise_above_the_object_under_them():

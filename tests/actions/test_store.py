@@ -29,6 +29,15 @@ def test_the_builtin_sweep_stretches_and_the_others_are_rigid():
     assert not any(store.get(name).stretch for name in ("pour", "hammer", "wok_toss"))
 
 
+def test_only_the_builtin_pour_ends_held(tmp_path):
+    store = ActionStore.builtin()
+    assert store.get("pour").ends_held
+    assert not any(store.get(name).ends_held for name in ("sweep", "hammer", "wok_toss"))
+    user = ActionStore(tmp_path)
+    user.add(straight_action(name="tilt", ends_held=True))
+    assert user.get("tilt").ends_held and "ends_held = true" in (tmp_path / "tilt.toml").read_text()
+
+
 def test_retrieval_by_category_prefers_the_same_tool(tmp_path):
     store = ActionStore(tmp_path)
     store.add(straight_action(name="a_push", category="push", tool_category="box"))
@@ -74,6 +83,7 @@ def _write(tmp_path, **changes):
         ({"name": 'name = "other"'}, "name"),
         ({"single_anchor": 'single_anchor = "middle"'}, "single_anchor"),
         ({"stretch": 'stretch = "yes"'}, "stretch"),
+        ({"ends_held": "ends_held = 1"}, "ends_held"),
     ],
 )
 def test_bad_toml_fields_are_named_with_the_file(tmp_path, changes, field):

@@ -58,6 +58,13 @@ def test_record_from_an_npz_then_show_and_list(tmp_path):
     assert stroke.exit_code == 0, stroke.output
     assert json.loads(stroke.stdout)["stretch"]
     assert json.loads(runner.invoke(app, ["actions", "show", "wipe", "--store", str(store), "--json"]).stdout)["stretch"]
+    assert not info["ends_held"]
+    tilt = runner.invoke(app, ["actions", "record", "tilt", "--from", str(tmp_path / "rec.npz"), "--category", "tilt",
+                               "--tool-category", "kettle", "--xe", "0.3,0.25,0.2", "--ends-held",
+                               "--store", str(store), "--json"])
+    assert tilt.exit_code == 0, tilt.output
+    assert json.loads(tilt.stdout)["ends_held"]
+    assert json.loads(runner.invoke(app, ["actions", "show", "tilt", "--store", str(store), "--json"]).stdout)["ends_held"]
 
 
 def test_record_from_a_bad_npz_is_one_line_naming_the_field(tmp_path):

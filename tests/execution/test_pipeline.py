@@ -121,7 +121,7 @@ def _pot_case():
     T_base = np.eye(4)
     T_base[:3, 3] = [-0.45, 0.0, 0.75]
     env = SimpleNamespace(T_world_base=lambda: T_base, robot_state=lambda: SimpleNamespace(q_arm_rad=np.zeros(7)))
-    traj = SimpleNamespace(T_world_obj=pot.T_world_obj[None], dt_s=0.05, binding_range=None)
+    traj = SimpleNamespace(T_world_obj=pot.T_world_obj[None], dt_s=0.05, binding_range=None, release_at_end=True)
 
     def grasp_at(x):
         g = _grasp(1.0)
@@ -325,3 +325,64 @@ def test_the_motion_stage_validates_first_and_plans_motion_only_for_grasps_that_
     outcome = pl._motion(env, values, pl.PipelineSettings())
     assert planned == [] and outcome.failure.reason == "no_grasp"
     assert "none of the" in outcome.failure.detail and "six-axis validation" in outcome.failure.detail
+
+
+def test_when_no_grasp_passes_the_six_axes_those_failing_under_a_load_get_the_carry_check(monkeypatch):
+    from types import SimpleNamespace
+
+    import zerodex.execution.grasp_input as gi
+    import zerodex.grasp as grasp
+    import zerodex.grasp.carry as carry
+    import zerodex.motion as motion
+
+    pot, grounding, env, traj, grasp_at = _pot_case()
+    monkeypatch.setattr(pl, "_generate", _fake_generation([], {}))
+    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base, **kw: None)
+    monkeypatch.setattr(gi, "grasp_scene", lambda problem: None)
+    grasps = tuple(grasp_at(-0.11) for _ in range(4))
+    # the first fails the touch check (no load), the others fail under a load; the third and fourth carry
+    axis = {id(g.T_obj_palm): None if i == 0 else "+fy" for i, g in enumerate(grasps)}
+    carries = {id(grasps[2].T_obj_palm), id(grasps[3].T_obj_palm)}
+    planned: list[list[str]] = []
+    carried: list[int] = []
+
+    def select(cands, *args, **kwargs):
+        planned.append([c.label for c in cands])
+        return SimpleNamespace(feasible=True, grasp=cands[0], rejected=(), plan=None, out_of_time=False)
+
+    def validate(scene, T_obj_palm, q_grasp, q_squeeze):
+        a = axis[id(T_obj_palm)]
+        return SimpleNamespace(passed=False, reason="touch: thumb" if a is None else f"axis {a}: moved 9.0 cm",
+                               failed_axis=a, wall_s=0.0)
+
+    def validate_carry(scene, T_obj_palm, q_grasp, q_squeeze, T_world_obj, dt_s):
+        assert T_world_obj is traj.T_world_obj and dt_s == traj.dt_s
+        carried.append(id(T_obj_palm))
+        ok = id(T_obj_palm) in carries
+        return SimpleNamespace(passed=ok, reason=None if ok else "carry: moved 6.0 cm at waypoint 3 of 9",
+                               failed_axis=None if ok else "carry", wall_s=0.0)
+
+    monkeypatch.setattr(motion, "select_grasp", select)
+    monkeypatch.setattr(grasp, "validate_grasp", validate)
+    monkeypatch.setattr(carry, "validate_carry", validate_carry)
+    monkeypatch.setattr(type(grasps[0]), "with_validation", lambda self, v: self)
+    values = {"capture": (None, (pot,)), "grounding": grounding, "trajectory": traj,
+              "grasps": pl.RegionGeneration(grasps, "template", 4, 0.0, 0.0, None)}
+    choice, summary = pl._motion(env, values, pl.PipelineSettings())
+    # the touch failure is never carried; the second fails the carry; the third holds and is planned
+    assert carried == [id(grasps[1].T_obj_palm), id(grasps[2].T_obj_palm)]
+    assert planned == [["pot/template/2"]] and choice.grasp is grasps[2]
+    assert [(v["grasp"], v["check"]) for v in summary["validations"]][-2:] == \
+        [("pot/template/1", "carry"), ("pot/template/2", "carry")]
+    assert summary["carry_validations"] == 2
+
+    # without the fallback the stage fails as before, naming the six-axis validation
+    carried.clear()
+    outcome = pl._motion(env, values, pl.PipelineSettings(num_carry_validate=0))
+    assert carried == [] and outcome.failure.reason == "no_grasp" and "six-axis" in outcome.failure.detail
+    # with it and nothing carrying, the detail says both checks failed
+    carries.clear()
+    outcome = pl._motion(env, values, pl.PipelineSettings())
+    assert len(carried) == 3 and "carry validation" in outcome.failure.detail
+    with pytest.raises(ExecutionError, match="num_carry_validate"):
+        pl.PipelineSettings(num_carry_validate=-1)

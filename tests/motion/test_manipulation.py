@@ -156,6 +156,21 @@ def test_binding_range_gives_a_free_carry_a_binding_skill_and_a_free_put_down(pm
     assert spans["transit"].holding is None and spans["skill"].binding
 
 
+def test_a_plan_that_does_not_release_ends_holding_at_the_last_pose(pm):
+    from zerodex.motion.manipulation import ManipulationSettings
+
+    traj, dt, (a, _) = skill_trajectory(n_post=1)  # the skill runs to the end: nothing is put down
+    plan = plan_manipulation(pm, "cup", top_grasp(), traj, dt, binding_range=(a, len(traj)),
+                             settings=ManipulationSettings(release_at_end=False))
+    assert isinstance(plan, MotionPlan), plan
+    assert tuple(s.kind for s in plan.segments) == ("transit", "approach", "close", "carry", "skill")
+    last = plan.segments[-1]
+    assert np.allclose(last.hand_end_rad, top_grasp().hand_closed_rad)  # still closed
+    T_palm = pm.T_world_palm(last.q_rad[-1])
+    assert np.linalg.norm(T_palm[:3, 3] - (traj[-1] @ top_grasp().T_obj_palm)[:3, 3]) <= 0.005
+    assert plan.robot_trajectory().spans[-1].holding == "cup"
+
+
 def test_a_skill_too_fast_for_the_arm_is_too_fast_in_the_skill_segment(pm):
     traj, dt, rng = skill_trajectory(amplitude_m=0.10, skill_s=0.25)
     result = plan_manipulation(pm, "cup", top_grasp(), traj, dt, binding_range=rng)

@@ -43,6 +43,9 @@ class AtomicAction:
         along the anchors' horizontal direction so that Xe lands on the terminal point (a sweep's
         stroke ends at the pan however far it is); False: placed rigidly, the length mismatch
         reported (`alignment.align_action`).
+    ends_held: the skill's effect is its last pose (a pour ends tilted over the opening), so a
+        task's trajectory ends there with the tool still held; False: the tool is put back down
+        where it lay and released (`tool_use.tool_use_trajectory`'s put_down).
     """
 
     name: str
@@ -57,6 +60,7 @@ class AtomicAction:
     up_tool: np.ndarray = (0.0, 0.0, 1.0)
     single_anchor: SingleAnchor | None = None
     stretch: bool = False
+    ends_held: bool = False
 
     def __post_init__(self) -> None:
         if not NAME_PATTERN.match(self.name or ""):
@@ -83,6 +87,9 @@ class AtomicAction:
         if not isinstance(self.stretch, (bool, np.bool_)):
             raise ActionError(f"action '{self.name}': field 'stretch' must be true or false, got {self.stretch!r}")
         object.__setattr__(self, "stretch", bool(self.stretch))
+        if not isinstance(self.ends_held, (bool, np.bool_)):
+            raise ActionError(f"action '{self.name}': field 'ends_held' must be true or false, got {self.ends_held!r}")
+        object.__setattr__(self, "ends_held", bool(self.ends_held))
 
     @property
     def dt_s(self) -> float:
@@ -119,6 +126,7 @@ class AtomicAction:
             "up_tool": [round(float(v), 6) for v in self.up_tool],
             "single_anchor": self.single_anchor,
             "stretch": self.stretch,
+            "ends_held": self.ends_held,
         }
 
 

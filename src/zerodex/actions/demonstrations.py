@@ -44,7 +44,9 @@ def pour_demo(T_world_kettle: np.ndarray, tip_kettle: np.ndarray, opening_world:
               name: str = "pour", rate_hz: float = DEMO_RATE_HZ) -> AtomicAction:
     """Pour: the kettle, upright, its spout tip 6 cm short of the opening (towards the kettle) and
     10 cm above it, tilts about its own y axis by 55 degrees in 2.0 s while the tip moves to 5 cm
-    above the opening centre, and holds the pour for 1.0 s (it ends tilted: a HOLD plan keeps it so).
+    above the opening centre, and holds the pour for 1.0 s. It ends tilted and held (`ends_held`):
+    the pour is the tilted kettle over the opening, which is what the scene judges (no liquid is
+    simulated).
 
     T_world_kettle: the kettle as it stands (its +x, the spout side, is turned towards the opening);
     tip_kettle: (3,) the spout tip in the kettle frame. Xs: the spout tip at the start; Xe: the
@@ -60,7 +62,7 @@ def pour_demo(T_world_kettle: np.ndarray, tip_kettle: np.ndarray, opening_world:
     K1 = pose(R1, opening + 0.05 * UP - R1 @ tip)
     frames = [Keyframe(0.0, K0), Keyframe(2.0, K1), Keyframe(3.0, K1)]
     return _action(name, "pour", "tilt the kettle 55 degrees over the opening in 2.0 s and hold the pour for 1.0 s",
-                   frames, rate_hz, tip0, opening, "kettle", source, "end")
+                   frames, rate_hz, tip0, opening, "kettle", source, "end", ends_held=True)
 
 
 def sweep_demo(T_world_broom: np.ndarray, tip_broom: np.ndarray, debris_world: np.ndarray, pan_world: np.ndarray,
@@ -200,7 +202,7 @@ def wok_toss_demo(T_world_wok: np.ndarray, centre_wok: np.ndarray, source: str, 
 
 def _action(name: str, category: str, description: str, frames: list[Keyframe], rate_hz: float,
             Xs_world: np.ndarray, Xe_world: np.ndarray, tool_category: str, source: str, single_anchor: str,
-            stretch: bool = False) -> AtomicAction:
+            stretch: bool = False, ends_held: bool = False) -> AtomicAction:
     T_world_tool = smooth_keyframes(frames, rate_hz)
     T_tool0_world = invert(T_world_tool[0])
     return AtomicAction(
@@ -216,6 +218,7 @@ def _action(name: str, category: str, description: str, frames: list[Keyframe], 
         up_tool=T_tool0_world[:3, :3] @ UP,
         single_anchor=single_anchor,
         stretch=stretch,
+        ends_held=ends_held,
     )
 
 

@@ -129,7 +129,7 @@ def object_trajectory(
     start, skill = obj.T_world_obj, aligned.T_world_obj
     under = {o.name: o for o in obstacles_under_path(obj, start, skill[0], others)
              + obstacles_under_path(obj, skill[-1], start, others)}
-    traj = tool_use_trajectory(action, X_app, X_term, obj, list(under.values()), put_down=True,
+    traj = tool_use_trajectory(action, X_app, X_term, obj, list(under.values()), put_down=not action.ends_held,
                                speed_m_s=speed_m_s, aligned=aligned)
     if action.category not in CONTACT_SKILLS:
         return traj

@@ -129,6 +129,8 @@ def action_toml(action: AtomicAction) -> str:
         lines.append(f"single_anchor = {_toml_str(action.single_anchor)}")
     if action.stretch:
         lines.append("stretch = true")
+    if action.ends_held:
+        lines.append("ends_held = true")
     return "\n".join(lines) + "\n"
 
 
@@ -157,8 +159,9 @@ def load_action(path: str | os.PathLike[str]) -> AtomicAction:
     for key in ("Xs", "Xe", "up_tool"):
         if key in doc:
             _check_vector(path, key, doc[key])
-    if not isinstance(doc.get("stretch", False), bool):
-        raise ActionFileError(f"{path}: field 'stretch' must be true or false, got {doc['stretch']!r}")
+    for key in ("stretch", "ends_held"):
+        if not isinstance(doc.get(key, False), bool):
+            raise ActionFileError(f"{path}: field '{key}' must be true or false, got {doc[key]!r}")
     npz_path = path.parent / str(doc["poses"])
     try:
         with np.load(npz_path, allow_pickle=False) as data:
@@ -183,6 +186,7 @@ def load_action(path: str | os.PathLike[str]) -> AtomicAction:
             up_tool=doc.get("up_tool", (0.0, 0.0, 1.0)),
             single_anchor=doc.get("single_anchor"),
             stretch=doc.get("stretch", False),
+            ends_held=doc.get("ends_held", False),
         )
     except ActionError as exc:
         where = npz_path if "field 'poses'" in str(exc) else path

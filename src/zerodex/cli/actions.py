@@ -95,6 +95,7 @@ def record_cmd(
     xe: str | None = typer.Option(None, "--xe", help="End anchor 'x,y,z' in the recording's frame."),
     single_anchor: str | None = typer.Option(None, "--single-anchor", help="'start' or 'end': the anchor one scene point takes."),
     stretch: bool = typer.Option(False, "--stretch", help="With two scene points, stretch the part beyond the apply point so that Xe lands on the terminal point (a stroke; default: placed rigidly)."),
+    ends_held: bool = typer.Option(False, "--ends-held", help="The skill's effect is its last pose (a pour): a task ends there with the tool held (default: the tool is put back down and released)."),
     description: str = typer.Option("", "--description", help="The motion in words."),
     store: str | None = typer.Option(None, "--store", help="Store folder to write into (default $ZERODEX_ACTIONS or ./actions)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an action of that name in the store."),
@@ -109,10 +110,11 @@ def record_cmd(
     try:
         if from_file is not None:
             action = action_from_file(Path(from_file), name, category, tool_category, rate_hz, xs, xe, single_anchor, description,
-                                      stretch=stretch)
+                                      stretch=stretch, ends_held=ends_held)
         else:
-            if stretch:
-                fail("--stretch is for --from: a scripted demonstration says itself whether it stretches")
+            if stretch or ends_held:
+                fail("--stretch and --ends-held are for --from: a scripted demonstration says itself whether it "
+                     "stretches and how it ends")
             action = action_from_sim(from_sim, seed, name, category)
         path = st.add(action, overwrite=overwrite)
     except ZeroDexError as exc:
@@ -195,7 +197,8 @@ def _vec_option(text: str | None, name: str) -> np.ndarray | None:
 
 
 def action_from_file(path: Path, name: str, category: str | None, tool_category: str | None, rate_hz: float | None,
-                     xs: str | None, xe: str | None, single_anchor: str | None, description: str, stretch: bool = False):
+                     xs: str | None, xe: str | None, single_anchor: str | None, description: str, stretch: bool = False,
+                     ends_held: bool = False):
     """An AtomicAction from an .npz of tool poses in any fixed frame (made relative to the first)."""
     from zerodex.actions import ActionError, ActionFileError, AtomicAction, relative_to_start
     from zerodex.geometry.errors import GeometryError
@@ -235,7 +238,7 @@ def action_from_file(path: Path, name: str, category: str | None, tool_category:
             name=name, category=category, description=description, rate_hz=rate,
             poses=relative_to_start(poses), Xs=transform_points(T0_inv, anchors["Xs"]), Xe=transform_points(T0_inv, anchors["Xe"]),
             tool_category=tool_category, source=f"file:{path.name}", up_tool=T0_inv[:3, :3] @ np.array([0.0, 0.0, 1.0]),
-            single_anchor=single_anchor, stretch=stretch,
+            single_anchor=single_anchor, stretch=stretch, ends_held=ends_held,
         )
     except ActionError as exc:
         raise ActionFileError(f"{path}: {exc}") from None

@@ -50,6 +50,11 @@ class PipelineSettings:
     num_validate_per_region  most of them spent on one region before the wider regions get
                       their turn (a pot whose grounded handle gave no passing grasp had one on
                       its other handle, tuning seed 102)
+    num_carry_validate  when no grasp passed both the six-axis validation and motion, most grasps
+                      that failed the six-axis validation under a load (not the touch,
+                      penetration or squeeze checks) then checked against the loads of the
+                      object's own trajectory (`grasp.carry.validate_carry`), each planned by
+                      motion when it holds (0: no such fallback)
     max_candidates    grasps handed to motion selection, best first
     motion_budget_s   wall time (s) the motion stage may spend on selection, validation and wider
                       regions before it gives up (None: no limit): a scene in which every grasp
@@ -64,6 +69,7 @@ class PipelineSettings:
     region_points: str = "vertices"
     num_validate: int = 96
     num_validate_per_region: int = 48
+    num_carry_validate: int = 24
     max_candidates: int = 48
     motion_budget_s: float | None = 45.0
     seed: int = 0
@@ -75,8 +81,10 @@ class PipelineSettings:
             raise ExecutionError(f"pipeline: grounding_method must be ours or rgbd_stereo, got {self.grounding_method!r}")
         if self.region_points not in ("dense", "vertices"):
             raise ExecutionError(f"pipeline: region_points must be dense or vertices, got {self.region_points!r}")
-        if self.num_validate < 0 or self.max_candidates < 1 or self.num_validate_per_region < 1:
-            raise ExecutionError("pipeline: num_validate must be >= 0, num_validate_per_region and max_candidates >= 1")
+        if self.num_validate < 0 or self.max_candidates < 1 or self.num_validate_per_region < 1 or \
+                self.num_carry_validate < 0:
+            raise ExecutionError("pipeline: num_validate and num_carry_validate must be >= 0, num_validate_per_region "
+                                 "and max_candidates >= 1")
         if self.motion_budget_s is not None and not self.motion_budget_s > 0:
             raise ExecutionError(f"pipeline: motion_budget_s must be positive or None, got {self.motion_budget_s}")
 
@@ -370,10 +378,17 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     validations remain, grasps are generated on the wider regions the grasp stage did not reach
     (`grasp_input.wider_problems`: the object's parts like the grounded one, then the whole object)
     and selected the same way; the summary lists every region tried. Validation first because it
-    is the cheaper test by an order of magnitude and most rejected grasps fail it."""
+    is the cheaper test by an order of magnitude and most rejected grasps fail it.
+
+    When no grasp passed both, the grasps that failed the six-axis validation under one of its
+    loads are checked, in the order they were validated, against the loads of the object's own
+    trajectory (`grasp.carry.validate_carry`, up to `settings.num_carry_validate`), and motion is
+    planned for each that holds: a tool held by its handle far from its centre of mass may not
+    resist its weight pushed sideways and still carry through every load its task puts on it."""
     from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene, ranked_candidates, wider_problems
     from zerodex.execution.support import riders_of
     from zerodex.grasp import validate_grasp
+    from zerodex.grasp.carry import validate_carry
     from zerodex.motion import ManipulationSettings, build_planning_model, select_grasp
 
     _, known = values["capture"]
@@ -385,6 +400,8 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     q_start = env.robot_state().q_arm_rad
     rejected: list[dict[str, Any]] = []
     validations: list[tuple[str, Any]] = []
+    checks: list[str] = []  # "six_axis" or "carry", one per validation
+    loaded: list[tuple[Any, Any, str]] = []  # (candidate, grasp, region) that failed the six axes under a load
     scene: list[Any] = []
     planned = [0]  # grasps motion was planned for
     t0 = time.perf_counter()
@@ -406,7 +423,8 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     def plan(candidates: list[Any]) -> Any:
         """`select_grasp` over `candidates` (their rejections recorded), within the time left."""
         selection = select_grasp(candidates, model, grounding.manipulated_object, traj.T_world_obj,
-                                 traj.dt_s, q_start, ManipulationSettings(), settings.seed,
+                                 traj.dt_s, q_start, ManipulationSettings(release_at_end=traj.release_at_end),
+                                 settings.seed,
                                  binding_range=traj.binding_range, riders=riders,
                                  tool_contacts=frozenset(getattr(traj, "tool_contacts", ())),
                                  time_budget_s=time_left())
@@ -415,7 +433,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         out_of_time[0] = out_of_time[0] or selection.out_of_time
         return selection
 
-    def select_among(pairs: list[tuple[Any, Any]]) -> tuple[Any, Any]:
+    def select_among(pairs: list[tuple[Any, Any]], region: str) -> tuple[Any, Any]:
         """In rank order, each grasp validated first (a failure costs tens of milliseconds) and
         motion planned (hundreds) only for one that passed; the first that passes both is chosen."""
         if settings.num_validate == 0:  # no validation: the first arm-feasible grasp runs
@@ -435,9 +453,12 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
                 scene.append(grasp_scene(primary()))
             outcome = validate_grasp(scene[0], grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad)
             validations.append((candidate.label, outcome))
+            checks.append("six_axis")
             if not outcome.passed:
                 rejected.append({"grasp": candidate.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
                                  "waypoint": 0, "detail": "failed the six-axis validation (motion not planned)"})
+                if outcome.failed_axis is not None:
+                    loaded.append((candidate, grasp, region))
                 continue
             selection = plan([candidate])
             if selection.feasible:
@@ -449,7 +470,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     pairs = ranked_candidates(generation, settings.max_candidates, prior)
     regions = [{"region": region, "candidates": len(pairs), "generated_in": "grasps"}]
     all_pairs = len(pairs)
-    selection, chosen = select_among(pairs)
+    selection, chosen = select_among(pairs, region)
     wider: list[Any] | None = None
     while chosen is None and not (settings.num_validate and len(validations) >= settings.num_validate):
         if out_of_time[0] or (time_left() is not None and time_left() <= 0):
@@ -471,12 +492,34 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         all_pairs += len(pairs)
         region = problem.region_source
         if pairs:
-            selection, chosen = select_among(pairs)
+            selection, chosen = select_among(pairs, problem.region_source)
+    carried = 0
+    if chosen is None and settings.num_validate:
+        for candidate, grasp, where in loaded[:settings.num_carry_validate]:
+            left = time_left()
+            if left is not None and left <= 0:
+                out_of_time[0] = True
+                break
+            outcome = validate_carry(scene[0], grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad,
+                                     traj.T_world_obj, traj.dt_s)
+            validations.append((candidate.label, outcome))
+            checks.append("carry")
+            carried += 1
+            if not outcome.passed:
+                rejected.append({"grasp": candidate.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
+                                 "waypoint": 0, "detail": "failed the carry validation (motion not planned)"})
+                continue
+            selection = plan([candidate])
+            if selection.feasible:
+                chosen, region = grasp.with_validation(outcome), where
+                break
     summary = {"feasible": chosen is not None, "candidates": all_pairs, "riders": sorted(riders),
                "grasp": None if chosen is None else selection.grasp.label,
                "region": None if chosen is None else region, "regions": regions, "rejected": rejected,
-               "validations": [{"grasp": label, "passed": v.passed, "reason": v.reason, "failed_axis": v.failed_axis,
-                                "wall_s": v.wall_s} for label, v in validations],
+               "validations": [{"grasp": label, "check": check, "passed": v.passed, "reason": v.reason,
+                                "failed_axis": v.failed_axis, "wall_s": v.wall_s}
+                               for (label, v), check in zip(validations, checks)],
+               "carry_validations": carried,
                "select_s": time.perf_counter() - t0, "motion_budget_s": budget, "out_of_time": out_of_time[0]}
     choice = GraspChoice(selection, chosen, tuple(validations))
     if chosen is None:
@@ -488,9 +531,10 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             return _Outcome(choice, summary, StageFailure("motion", "no_grasp", "no usable grasp candidate"))
         spent = f" (the {budget:.0f} s budget ran out with candidates left)" if out_of_time[0] else ""
         if validations and not planned[0]:
+            also = f" nor, of the {carried} checked, the carry validation" if carried else ""
             return _Outcome(choice, summary, StageFailure(
-                "motion", "no_grasp", f"none of the {len(validations)} grasps validated passed the six-axis "
-                f"validation{spent}"))
+                "motion", "no_grasp", f"none of the {len(validations) - carried} grasps validated passed the six-axis "
+                f"validation{also}{spent}"))
         motion_reasons = {k: v for k, v in reasons.items() if k != "validation"}
         reason = max(motion_reasons, key=motion_reasons.get) if motion_reasons else "no_candidates"
         return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} grasps rejected{spent}: {reasons}"))

@@ -65,7 +65,9 @@ class ManipulationSettings:
     joint velocity and acceleration limits the approach and the retreat may use (slow near contact),
     and the share of the acceleration limits the free segments that hold the object (the carry, the
     put-down) may use: their accelerations load the grasp beyond the object's weight, which is what
-    the validation tests."""
+    the validation tests. release_at_end False: the plan ends holding the object at the
+    trajectory's last pose (a pour whose effect is the tilted kettle over the mug): no release,
+    retreat or return."""
 
     approach_distance_m: float = APPROACH_DISTANCE_M
     retreat_distance_m: float = APPROACH_DISTANCE_M
@@ -77,6 +79,7 @@ class ManipulationSettings:
     control_rate_hz: float = CONTROL_RATE_HZ
     dense_step_rad: float = 0.005
     return_to_start: bool = True
+    release_at_end: bool = True
     approach_speed_share: float = 0.25
     carry_acceleration_share: float = 0.5
     tip_approach_m: float = 0.01
@@ -203,12 +206,15 @@ def plan_manipulation(
         hit = model.first_collision(approach_q[k], near_mode)
         if hit is not None:
             return Infeasible(hit.reason, k, "approach", "farther than the approach's last centimetre, the open hand hits something")
-    retreat_path = retreat_poses(T_palm[-1], settings.retreat_distance_m, direction_palm=grasp.approach_palm)
-    retreat = _track_from(model, retreat_path, q_release, near_mode, tol)
-    if isinstance(retreat, Infeasible):
-        return retreat.in_segment("retreat")
+    retreat = None
+    if settings.release_at_end:
+        retreat_path = retreat_poses(T_palm[-1], settings.retreat_distance_m, direction_palm=grasp.approach_palm)
+        retreat = _track_from(model, retreat_path, q_release, near_mode, tol)
+        if isinstance(retreat, Infeasible):
+            return retreat.in_segment("retreat")
     timings["approach_retreat_ms"] = _ms(stage)
-    for kind, q, mode in (("close", q_grasp, close_tip), ("release", q_release, closing_mode)):
+    holds = (("close", q_grasp, close_tip),) + ((("release", q_release, closing_mode),) if settings.release_at_end else ())
+    for kind, q, mode in holds:
         hit = model.first_collision(q, mode)
         if hit is not None:
             return Infeasible(hit.reason, 0, kind, "the closed hand hits something besides the object")
@@ -242,10 +248,13 @@ def plan_manipulation(
         ("close", _hold(q_grasp, settings.hand_ramp_s(hand_open, hand_closed, settings.close_duration_s), rate),
          hand_open, hand_closed, close_tip, "hold"),
         *held,
-        ("release", _hold(q_release, settings.hand_ramp_s(hand_closed, hand_open, settings.release_duration_s), rate),
-         hand_closed, hand_open, closing_mode, "hold"),
-        ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
     ]
+    if retreat is not None:
+        middle += [
+            ("release", _hold(q_release, settings.hand_ramp_s(hand_closed, hand_open, settings.release_duration_s), rate),
+             hand_closed, hand_open, closing_mode, "hold"),
+            ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
+        ]
     for kind, timed, _, _, _, _ in middle:
         bad = _first_limit_violation(model, timed.q_rad)
         if bad is not None:
@@ -257,7 +266,7 @@ def plan_manipulation(
     if isinstance(transit, Infeasible):
         return transit.in_segment("transit")
     back = None
-    if settings.return_to_start:
+    if settings.return_to_start and retreat is not None:
         back = plan_transit(model, retreat.q_rad[-1], q_start, end_mode, settings.transit, seed)
         if isinstance(back, Infeasible):
             return back.in_segment("return")
