@@ -40,10 +40,10 @@ class PipelineSettings:
     grasp_method      template, optimize or auto
     region_points     the grasp region from the affordance vote: "vertices" (the joined mesh
                       vertices, each with the normal of the nearest surface point; the default)
-                      or "dense" (its surface samples with their normals). Measured on
-                      throw_away_trash and place_pot_on_stove seeds 5-16 (not the benchmark's
-                      seeds 0-4): vertices 5 of 24 tasks done, dense 0 of 24, whose rejected
-                      grasps mostly put the closed fingers into the table
+                      or "dense" (its surface samples with their normals). Measured again on
+                      the task benchmark's tuning seeds 100-119 (2026-12-18, docs/tasks.md):
+                      the pick scenarios 27 of 60 with the vertices, 24 with dense samples;
+                      pour_kettle 2 and 4 of 20
     num_validate      most grasps validated in physics per episode, in rank order, before motion
                       is planned for them (a failed validation costs 10-130 ms, a motion plan
                       0.3-1 s; 0: no validation, the first arm-feasible grasp runs)
