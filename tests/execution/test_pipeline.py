@@ -7,6 +7,7 @@ from zerodex.execution import pipeline as pl
 from zerodex.execution.errors import ExecutionError
 from zerodex.execution.stage_store import StageStore
 from zerodex.execution.stages import STAGES, StageFailure
+from zerodex.grasp.errors import GraspError
 
 
 @pytest.fixture
@@ -384,5 +385,14 @@ def test_when_no_grasp_passes_the_six_axes_those_failing_under_a_load_get_the_ca
     carries.clear()
     outcome = pl._motion(env, values, pl.PipelineSettings())
     assert len(carried) == 3 and "carry validation" in outcome.failure.detail
+
+    # a trajectory the check refuses ends the fallback with a typed failure, not an exception
+    def refuse(*args, **kwargs):
+        raise GraspError("carry validation: the trajectory lasts 90.0 s, more than max_duration_s 60.0 s")
+
+    monkeypatch.setattr(carry, "validate_carry", refuse)
+    outcome = pl._motion(env, values, pl.PipelineSettings())
+    assert outcome.failure.reason == "no_grasp"
+    assert outcome.summary["rejected"][-1]["reason"] == "validation:carry refused"
     with pytest.raises(ExecutionError, match="num_carry_validate"):
         pl.PipelineSettings(num_carry_validate=-1)

@@ -500,8 +500,13 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             if left is not None and left <= 0:
                 out_of_time[0] = True
                 break
-            outcome = validate_carry(scene[0], grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad,
-                                     traj.T_world_obj, traj.dt_s)
+            try:
+                outcome = validate_carry(scene[0], grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad,
+                                         traj.T_world_obj, traj.dt_s)
+            except GraspError as exc:  # a trajectory the check refuses (too long to simulate) ends the fallback
+                rejected.append({"grasp": candidate.label, "reason": "validation:carry refused", "segment": "grasp",
+                                 "waypoint": 0, "detail": str(exc)})
+                break
             validations.append((candidate.label, outcome))
             checks.append("carry")
             carried += 1
