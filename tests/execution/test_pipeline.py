@@ -341,8 +341,10 @@ def test_when_no_grasp_passes_the_six_axes_those_failing_under_a_load_get_the_ca
     monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base, **kw: None)
     monkeypatch.setattr(gi, "grasp_scene", lambda problem: None)
     grasps = tuple(grasp_at(-0.11) for _ in range(4))
-    # the first fails the touch check (no load), the others fail under a load; the third and fourth carry
-    axis = {id(g.T_obj_palm): None if i == 0 else "+fy" for i, g in enumerate(grasps)}
+    # the first fails the touch check (no load), the others under a load: the second at the first
+    # axis (+fx), the third and fourth at the third (+fy); the third and fourth carry
+    axis = {id(g.T_obj_palm): (None, "+fx", "+fy", "+fy")[i] for i, g in enumerate(grasps)}
+    held_axes = {None: 0, "+fx": 1, "+fy": 3}
     carries = {id(grasps[2].T_obj_palm), id(grasps[3].T_obj_palm)}
     planned: list[list[str]] = []
     carried: list[int] = []
@@ -354,7 +356,7 @@ def test_when_no_grasp_passes_the_six_axes_those_failing_under_a_load_get_the_ca
     def validate(scene, T_obj_palm, q_grasp, q_squeeze):
         a = axis[id(T_obj_palm)]
         return SimpleNamespace(passed=False, reason="touch: thumb" if a is None else f"axis {a}: moved 9.0 cm",
-                               failed_axis=a, wall_s=0.0)
+                               failed_axis=a, wall_s=0.0, axes=tuple(range(held_axes[a])))
 
     def validate_carry(scene, T_obj_palm, q_grasp, q_squeeze, T_world_obj, dt_s):
         assert T_world_obj is traj.T_world_obj and dt_s == traj.dt_s
@@ -370,12 +372,11 @@ def test_when_no_grasp_passes_the_six_axes_those_failing_under_a_load_get_the_ca
     values = {"capture": (None, (pot,)), "grounding": grounding, "trajectory": traj,
               "grasps": pl.RegionGeneration(grasps, "template", 4, 0.0, 0.0, None)}
     choice, summary = pl._motion(env, values, pl.PipelineSettings())
-    # the touch failure is never carried; the second fails the carry; the third holds and is planned
-    assert carried == [id(grasps[1].T_obj_palm), id(grasps[2].T_obj_palm)]
+    # the touch failure is never carried; those that held under more loads go first: the third holds
+    assert carried == [id(grasps[2].T_obj_palm)]
     assert planned == [["pot/template/2"]] and choice.grasp is grasps[2]
-    assert [(v["grasp"], v["check"]) for v in summary["validations"]][-2:] == \
-        [("pot/template/1", "carry"), ("pot/template/2", "carry")]
-    assert summary["carry_validations"] == 2
+    assert [(v["grasp"], v["check"]) for v in summary["validations"]][-1:] == [("pot/template/2", "carry")]
+    assert summary["carry_validations"] == 1
 
     # without the fallback the stage fails as before, naming the six-axis validation
     carried.clear()
@@ -383,8 +384,9 @@ def test_when_no_grasp_passes_the_six_axes_those_failing_under_a_load_get_the_ca
     assert carried == [] and outcome.failure.reason == "no_grasp" and "six-axis" in outcome.failure.detail
     # with it and nothing carrying, the detail says both checks failed
     carries.clear()
+    carried.clear()
     outcome = pl._motion(env, values, pl.PipelineSettings())
-    assert len(carried) == 3 and "carry validation" in outcome.failure.detail
+    assert carried == [id(grasps[i].T_obj_palm) for i in (2, 3, 1)] and "carry validation" in outcome.failure.detail
 
     # a trajectory the check refuses ends the fallback with a typed failure, not an exception
     def refuse(*args, **kwargs):
@@ -396,3 +398,31 @@ def test_when_no_grasp_passes_the_six_axes_those_failing_under_a_load_get_the_ca
     assert outcome.summary["rejected"][-1]["reason"] == "validation:carry refused"
     with pytest.raises(ExecutionError, match="num_carry_validate"):
         pl.PipelineSettings(num_carry_validate=-1)
+
+
+def test_the_votes_dense_samples_are_a_wider_region_only_when_the_grasps_took_its_vertices():
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from zerodex.execution.grasp_input import grasp_problem
+
+    obj, grounding, _, _, _ = _pot_case()
+    primary = grasp_problem(grounding, obj, 0, dense=False)
+    # a vote without surface samples: the dense problem would be the same vertices
+    assert pl._dense_problem(grounding, obj, primary, pl.PipelineSettings()) is None
+    on = grounding.affordance.region.points_world
+    rng = np.random.default_rng(0)
+    samples = on + rng.normal(0.0, 1e-3, on.shape)
+    normals = np.tile([1.0, 0.0, 0.0], (len(on), 1))
+    region = SimpleNamespace(points_world=on, samples_world=samples, sample_normals_world=normals)
+    voted = SimpleNamespace(affordance=SimpleNamespace(region=region, object_name="pot"),
+                            keypoint=lambda label: None, manipulated_object="pot")
+    primary = grasp_problem(voted, obj, 0, dense=False)
+    dense = pl._dense_problem(voted, obj, primary, pl.PipelineSettings())
+    assert dense is not None and dense.region_source == "affordance_dense"
+    assert np.allclose(dense.region_points_obj, samples - obj.T_world_obj[:3, 3])
+    # the grasp stage took the samples already, or the region was not the vote's: nothing to add
+    assert pl._dense_problem(voted, obj, primary, pl.PipelineSettings(region_points="dense")) is None
+    assert pl._dense_problem(voted, obj, replace(primary, region_source="whole_object"), pl.PipelineSettings()) is None

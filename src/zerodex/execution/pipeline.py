@@ -15,6 +15,8 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+import numpy as np
+
 from zerodex.capture import Capture, save_capture
 from zerodex.env import Env, ExecutionReport
 from zerodex.errors import ZeroDexError
@@ -401,7 +403,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     rejected: list[dict[str, Any]] = []
     validations: list[tuple[str, Any]] = []
     checks: list[str] = []  # "six_axis" or "carry", one per validation
-    loaded: list[tuple[Any, Any, str]] = []  # (candidate, grasp, region) that failed the six axes under a load
+    loaded: list[tuple[Any, Any, str, int]] = []  # (candidate, grasp, region, axes held) failing under a load
     scene: list[Any] = []
     planned = [0]  # grasps motion was planned for
     t0 = time.perf_counter()
@@ -458,7 +460,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
                 rejected.append({"grasp": candidate.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
                                  "waypoint": 0, "detail": "failed the six-axis validation (motion not planned)"})
                 if outcome.failed_axis is not None:
-                    loaded.append((candidate, grasp, region))
+                    loaded.append((candidate, grasp, region, len(outcome.axes) - 1))
                 continue
             selection = plan([candidate])
             if selection.feasible:
@@ -478,6 +480,10 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             break
         if wider is None:
             wider = [w for w in wider_problems(primary(), obj, settings.seed) if w.region_source not in before]
+            dense = _dense_problem(grounding, obj, primary(), settings)
+            if dense is not None:  # before the whole object: the grounded region's faces, not its vertices
+                at = next((i for i, w in enumerate(wider) if w.region_source == "whole_object"), len(wider))
+                wider.insert(at, dense)
         if not wider:
             break
         problem = wider.pop(0)
@@ -495,7 +501,10 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             selection, chosen = select_among(pairs, problem.region_source)
     carried = 0
     if chosen is None and settings.num_validate:
-        for candidate, grasp, where in loaded[:settings.num_carry_validate]:
+        # the grasps that held under more of the six loads first (a kettle's wrap that failed at +fy,
+        # the third, before a grasp that slid out at +fx, the first); ties in validation order
+        loaded.sort(key=lambda item: -item[3])
+        for candidate, grasp, where, _ in loaded[:settings.num_carry_validate]:
             left = time_left()
             if left is not None and left <= 0:
                 out_of_time[0] = True
@@ -544,6 +553,21 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         reason = max(motion_reasons, key=motion_reasons.get) if motion_reasons else "no_candidates"
         return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} grasps rejected{spent}: {reasons}"))
     return choice, summary
+
+
+def _dense_problem(grounding: Any, obj: KnownObject, primary: Any, settings: PipelineSettings) -> Any:
+    """The grounded region as the vote's dense surface samples (`affordance_dense`) when the grasp
+    stage took its vertices and the vote has samples, else None."""
+    from zerodex.execution.grasp_input import GraspProblem, grasp_problem
+
+    if settings.region_points != "vertices" or primary.region_source != "affordance_region":
+        return None
+    dense = grasp_problem(grounding, obj, settings.seed, dense=True)
+    if dense.region_source != "affordance_region" or (
+            len(dense.region_points_obj) == len(primary.region_points_obj)
+            and np.allclose(dense.region_points_obj, primary.region_points_obj)):
+        return None  # no samples: the same vertices
+    return GraspProblem(dense.object, dense.region_points_obj, dense.region_normals_obj, "affordance_dense")
 
 
 def _supports(obj: KnownObject, known: Sequence[KnownObject]) -> tuple[str, ...]:
