@@ -283,18 +283,26 @@ def test_the_motion_stage_stops_when_its_time_budget_is_spent(monkeypatch):
         pl.PipelineSettings(motion_budget_s=0.0)
 
 
-def test_the_motion_stage_validates_first_and_plans_motion_only_for_grasps_that_pass(monkeypatch):
-    from types import SimpleNamespace
-
+def _stubbed_motion_stage(monkeypatch):
+    """`_pot_case` with the motion stage's generation, planning model and grasp scene stubbed, and
+    four grasps at the same palm pose (told apart by identity)."""
     import zerodex.execution.grasp_input as gi
-    import zerodex.grasp as grasp
     import zerodex.motion as motion
 
     pot, grounding, env, traj, grasp_at = _pot_case()
     monkeypatch.setattr(pl, "_generate", _fake_generation([], {}))
     monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base, **kw: None)
     monkeypatch.setattr(gi, "grasp_scene", lambda problem: None)
-    grasps = tuple(grasp_at(-0.11) for _ in range(4))
+    return pot, grounding, env, traj, tuple(grasp_at(-0.11) for _ in range(4))
+
+
+def test_the_motion_stage_validates_first_and_plans_motion_only_for_grasps_that_pass(monkeypatch):
+    from types import SimpleNamespace
+
+    import zerodex.grasp as grasp
+    import zerodex.motion as motion
+
+    pot, grounding, env, traj, grasps = _stubbed_motion_stage(monkeypatch)
     holding = {id(grasps[1].T_obj_palm), id(grasps[2].T_obj_palm)}
     planned: list[list[str]] = []
 
@@ -331,16 +339,11 @@ def test_the_motion_stage_validates_first_and_plans_motion_only_for_grasps_that_
 def test_when_no_grasp_passes_the_six_axes_those_failing_under_a_load_get_the_carry_check(monkeypatch):
     from types import SimpleNamespace
 
-    import zerodex.execution.grasp_input as gi
     import zerodex.grasp as grasp
     import zerodex.grasp.carry as carry
     import zerodex.motion as motion
 
-    pot, grounding, env, traj, grasp_at = _pot_case()
-    monkeypatch.setattr(pl, "_generate", _fake_generation([], {}))
-    monkeypatch.setattr(motion, "build_planning_model", lambda known, T_base, **kw: None)
-    monkeypatch.setattr(gi, "grasp_scene", lambda problem: None)
-    grasps = tuple(grasp_at(-0.11) for _ in range(4))
+    pot, grounding, env, traj, grasps = _stubbed_motion_stage(monkeypatch)
     # the first fails the touch check (no load), the others under a load: the second at the first
     # axis (+fx), the third and fourth at the third (+fy); the third and fourth carry
     axis = {id(g.T_obj_palm): (None, "+fx", "+fy", "+fy")[i] for i, g in enumerate(grasps)}

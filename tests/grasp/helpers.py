@@ -33,3 +33,12 @@ def wrap_pose(angle_deg: float = 60.0, offset_m: float = 0.01) -> np.ndarray:
     T[:3, 0], T[:3, 1], T[:3, 2] = x, np.cross(z, x), z
     T[:3, 3] = (CAN_RADIUS_M + offset_m) * n
     return T
+
+
+def closed_can_wrap(scene) -> tuple[np.ndarray, object]:
+    """The wrap at `wrap_pose()` with its fingers closed on the can in `scene` (pose, `ClosingResult`)."""
+    from zerodex.grasp.closing import close_fingers
+    from zerodex.grasp.hand_model import command_from_normalized
+
+    T = wrap_pose(60.0, 0.01)
+    return T, close_fingers(scene, T, command_from_normalized(np.array([0, 0, 0, 0, 0, 0.3])))

@@ -1,11 +1,10 @@
 import numpy as np
 import pytest
 
-from tests.grasp.helpers import can_object, wrap_pose
+from tests.grasp.helpers import can_object, closed_can_wrap
 from zerodex.grasp.carry import CARRY_AXIS, CarryProtocol, carry_loads, validate_carry
-from zerodex.grasp.closing import close_fingers
 from zerodex.grasp.errors import GraspError
-from zerodex.grasp.hand_model import HandModel, command_from_normalized
+from zerodex.grasp.hand_model import HandModel
 from zerodex.grasp.scene import GraspScene
 
 
@@ -83,9 +82,7 @@ def scene():
 
 @pytest.fixture(scope="module")
 def wrap(scene):
-    T = wrap_pose(60.0, 0.01)
-    closed = close_fingers(scene, T, command_from_normalized(np.array([0, 0, 0, 0, 0, 0.3])))
-    return T, closed
+    return closed_can_wrap(scene)
 
 
 def _lift_and_tilt(n: int = 50) -> np.ndarray:

@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
 
-from tests.grasp.helpers import can_object, wrap_pose
-from zerodex.grasp.closing import close_fingers
+from tests.grasp.helpers import can_object, closed_can_wrap
 from zerodex.grasp.errors import GraspError
-from zerodex.grasp.hand_model import HandModel, command_from_normalized
+from zerodex.grasp.hand_model import HandModel
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.validation import AXES, ValidationProtocol, validate_grasp
 
@@ -18,9 +17,7 @@ def scene():
 
 @pytest.fixture(scope="module")
 def wrap(scene):
-    T = wrap_pose(60.0, 0.01)
-    closed = close_fingers(scene, T, command_from_normalized(np.array([0, 0, 0, 0, 0, 0.3])))
-    return T, closed
+    return closed_can_wrap(scene)
 
 
 def test_a_wrap_around_the_can_holds_under_all_twelve_loads(scene, wrap):

@@ -33,9 +33,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from zerodex.grasp.errors import GraspError
-from zerodex.grasp.hand_model import FINGER_NAMES
 from zerodex.grasp.scene import GRAVITY_M_S2, GraspScene
-from zerodex.grasp.validation import AxisOutcome, ValidationProtocol, ValidationResult, _displacement
+from zerodex.grasp.validation import AxisOutcome, ValidationProtocol, ValidationResult, _displacement, pre_load
 
 CARRY_AXIS = "carry"
 """The `AxisOutcome.axis` of the carry check's single outcome."""
@@ -128,29 +127,16 @@ def validate_carry(scene: GraspScene, T_obj_palm: np.ndarray, q_grasp_rad: np.nd
     torque *= settings.load_factor
     peak_f = float(np.linalg.norm(force, axis=1).max())
     peak_t = float(np.linalg.norm(torque, axis=1).max())
-    scene.set_grasp(T_obj_palm, q_grasp_rad)
-    dist = scene.distances(distmax=0.05)
-    penetration = max(0.0, -min(dist.values()))
-    touching = tuple(f for f in FINGER_NAMES if dist[f] <= protocol.touch_tolerance_m)
+    pre = pre_load(scene, T_obj_palm, q_grasp_rad, q_squeeze_rad, protocol)
     worst = [0.0, 0.0]
 
     def result(passed: bool, reason: str | None, axes: tuple[AxisOutcome, ...], steps: int) -> ValidationResult:
-        return ValidationResult(passed, reason, axes, penetration, touching, dist, peak_f, peak_t, steps,
-                                time.perf_counter() - t0)
+        return ValidationResult(passed, reason, axes, pre.penetration_m, pre.touching, pre.distances_m, peak_f, peak_t,
+                                steps, time.perf_counter() - t0)
 
-    if penetration > protocol.max_penetration_m:
-        finger = min(dist, key=dist.get)
-        return result(False, f"penetration: {finger} {penetration * 1000:.1f} mm", (), 0)
-    fingers = [f for f in touching if f != "thumb"]
-    if "thumb" not in touching or len(fingers) < protocol.min_fingers_touching:
-        return result(False, f"touch: thumb and {protocol.min_fingers_touching} fingers needed, touching "
-                      f"{', '.join(touching) or 'nothing'}", (), 0)
-    scene.set_ctrl(q_squeeze_rad)
-    steps = max(1, int(round(protocol.squeeze_s / m.opt.timestep)))
-    mujoco.mj_step(m, d, steps)
-    trans, rot = _displacement(scene)
-    if not (trans < protocol.max_translation_m and rot < protocol.max_rotation_deg):
-        return result(False, f"squeeze: moved {trans * 100:.1f} cm, turned {rot:.1f} deg", (), steps)
+    if pre.reason is not None:
+        return result(False, pre.reason, (), pre.steps)
+    steps = pre.steps
     n_per = max(1, int(round(dt_s / m.opt.timestep)))
     n_ramp = max(1, int(round(settings.ramp_s / m.opt.timestep)))
     n_hold = int(round(settings.hold_s / m.opt.timestep))

@@ -116,30 +116,15 @@ def validate_grasp(
     mass = scene.mass_kg
     force = protocol.force_n if protocol.force_n is not None else mass * GRAVITY_M_S2
     torque = protocol.torque_nm if protocol.torque_nm is not None else mass * GRAVITY_M_S2 * scene.object.size_m
-    scene.set_grasp(T_obj_palm, q_grasp_rad)
-    dist = scene.distances(distmax=0.05)
-    penetration = max(0.0, -min(dist.values()))
-    touching = tuple(f for f in FINGER_NAMES if dist[f] <= protocol.touch_tolerance_m)
+    pre = pre_load(scene, T_obj_palm, q_grasp_rad, q_squeeze_rad, protocol)
 
     def result(passed: bool, reason: str | None, axes: tuple[AxisOutcome, ...], steps: int) -> ValidationResult:
-        return ValidationResult(passed, reason, axes, penetration, touching, dist, force, torque, steps,
-                                time.perf_counter() - t0)
+        return ValidationResult(passed, reason, axes, pre.penetration_m, pre.touching, pre.distances_m, force, torque,
+                                steps, time.perf_counter() - t0)
 
-    if penetration > protocol.max_penetration_m:
-        worst = min(dist, key=dist.get)
-        return result(False, f"penetration: {worst} {penetration * 1000:.1f} mm", (), 0)
-    fingers = [f for f in touching if f != "thumb"]
-    if "thumb" not in touching or len(fingers) < protocol.min_fingers_touching:
-        return result(False, f"touch: thumb and {protocol.min_fingers_touching} fingers needed, touching "
-                      f"{', '.join(touching) or 'nothing'}", (), 0)
-    scene.set_ctrl(q_squeeze_rad)
-    steps = 0
-    n_squeeze = max(1, int(round(protocol.squeeze_s / m.opt.timestep)))
-    mujoco.mj_step(m, d, n_squeeze)
-    steps += n_squeeze
-    trans, rot = _displacement(scene)
-    if not (trans < protocol.max_translation_m and rot < protocol.max_rotation_deg):
-        return result(False, f"squeeze: moved {trans * 100:.1f} cm, turned {rot:.1f} deg", (), steps)
+    if pre.reason is not None:
+        return result(False, pre.reason, (), pre.steps)
+    steps = pre.steps
     squeezed = _save(m, d)
     n_load = max(1, int(round(protocol.duration_s / m.opt.timestep)))
     n_check = max(1, int(round(protocol.check_every_s / m.opt.timestep)))
@@ -171,6 +156,45 @@ def validate_grasp(
             return result(False, f"axis {axis}: {what}", tuple(axes), steps)
     d.xfrc_applied[body] = 0.0
     return result(True, None, tuple(axes), steps)
+
+
+@dataclass(frozen=True)
+class PreLoad:
+    """The protocol's steps before any load (`pre_load`): the distances at the grasp (m, per finger
+    and the palm), the deepest penetration (m), the fingers touching, the simulated steps, and why
+    the grasp failed before a load (None: squeezed and ready for one)."""
+
+    distances_m: dict[str, float]
+    penetration_m: float
+    touching: tuple[str, ...]
+    steps: int
+    reason: str | None
+
+
+def pre_load(scene: GraspScene, T_obj_palm: np.ndarray, q_grasp_rad: np.ndarray, q_squeeze_rad: np.ndarray,
+             protocol: ValidationProtocol) -> PreLoad:
+    """Reset `scene` to the grasp, check the penetration and the touch rule, and squeeze (the object
+    must stay within the displacement limits); the state is left squeezed. Shared by the six-axis
+    validation and the carry validation (`carry.validate_carry`)."""
+    m, d = scene.model, scene.data
+    scene.set_grasp(T_obj_palm, q_grasp_rad)
+    dist = scene.distances(distmax=0.05)
+    penetration = max(0.0, -min(dist.values()))
+    touching = tuple(f for f in FINGER_NAMES if dist[f] <= protocol.touch_tolerance_m)
+    if penetration > protocol.max_penetration_m:
+        worst = min(dist, key=dist.get)
+        return PreLoad(dist, penetration, touching, 0, f"penetration: {worst} {penetration * 1000:.1f} mm")
+    fingers = [f for f in touching if f != "thumb"]
+    if "thumb" not in touching or len(fingers) < protocol.min_fingers_touching:
+        return PreLoad(dist, penetration, touching, 0, f"touch: thumb and {protocol.min_fingers_touching} fingers "
+                       f"needed, touching {', '.join(touching) or 'nothing'}")
+    scene.set_ctrl(q_squeeze_rad)
+    steps = max(1, int(round(protocol.squeeze_s / m.opt.timestep)))
+    mujoco.mj_step(m, d, steps)
+    trans, rot = _displacement(scene)
+    if not (trans < protocol.max_translation_m and rot < protocol.max_rotation_deg):
+        return PreLoad(dist, penetration, touching, steps, f"squeeze: moved {trans * 100:.1f} cm, turned {rot:.1f} deg")
+    return PreLoad(dist, penetration, touching, steps, None)
 
 
 @dataclass(frozen=True)
