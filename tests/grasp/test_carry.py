@@ -1,11 +1,9 @@
 import numpy as np
 import pytest
 
-from tests.grasp.helpers import can_object, closed_can_wrap
+from tests.grasp.test_validation import scene, wrap  # noqa: F401 (the can's scene and wrap, module fixtures)
 from zerodex.grasp.carry import CARRY_AXIS, CarryProtocol, carry_loads, validate_carry
 from zerodex.grasp.errors import GraspError
-from zerodex.grasp.hand_model import HandModel
-from zerodex.grasp.scene import GraspScene
 
 
 def _poses(R: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -73,16 +71,6 @@ def test_protocol_rejects_non_positive_settings():
         CarryProtocol(load_factor=0.0)
     with pytest.raises(GraspError, match="hold_s"):
         CarryProtocol(hold_s=-1.0)
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return GraspScene(can_object(), HandModel.load())
-
-
-@pytest.fixture(scope="module")
-def wrap(scene):
-    return closed_can_wrap(scene)
 
 
 def _lift_and_tilt(n: int = 50) -> np.ndarray:
