@@ -234,7 +234,6 @@ def _floor_outline(obj: KnownObject) -> tuple[np.ndarray, np.ndarray]:
     return low[:, :2].min(axis=0), low[:, :2].max(axis=0)
 
 
-
 def release_floor_z(place_world: np.ndarray, others: Sequence[KnownObject]) -> float:
     """The height the placed object's lowest point is released above: the grounded placement
     point's, or the top of any known object under it when that is higher: the object is released

@@ -383,8 +383,8 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
     is the cheaper test by an order of magnitude and most rejected grasps fail it.
 
     When no grasp passed both, the grasps that failed the six-axis validation under one of its
-    loads are checked, in the order they were validated, against the loads of the object's own
-    trajectory (`grasp.carry.validate_carry`, up to `settings.num_carry_validate`), and motion is
+    loads are checked, those that held under more of its loads first, against the loads of the
+    object's own trajectory (`grasp.carry.validate_carry`, up to `settings.num_carry_validate`), and motion is
     planned for each that holds: a tool held by its handle far from its centre of mass may not
     resist its weight pushed sideways and still carry through every load its task puts on it."""
     from zerodex.execution.grasp_input import arm_prior, grasp_problem, grasp_scene, ranked_candidates, wider_problems
@@ -435,6 +435,17 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         out_of_time[0] = out_of_time[0] or selection.out_of_time
         return selection
 
+    def passes(candidate: Any, outcome: Any, check: str) -> bool:
+        """Record `candidate`'s validation (`check`: six_axis or carry) and, when it failed, its
+        rejection; whether it passed."""
+        validations.append((candidate.label, outcome))
+        checks.append(check)
+        if not outcome.passed:
+            what = "six-axis" if check == "six_axis" else check
+            rejected.append({"grasp": candidate.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
+                             "waypoint": 0, "detail": f"failed the {what} validation (motion not planned)"})
+        return outcome.passed
+
     def select_among(pairs: list[tuple[Any, Any]], region: str) -> tuple[Any, Any]:
         """In rank order, each grasp validated first (a failure costs tens of milliseconds) and
         motion planned (hundreds) only for one that passed; the first that passes both is chosen."""
@@ -454,11 +465,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
             if not scene:
                 scene.append(grasp_scene(primary()))
             outcome = validate_grasp(scene[0], grasp.T_obj_palm, grasp.q_grasp_rad, grasp.q_squeeze_rad)
-            validations.append((candidate.label, outcome))
-            checks.append("six_axis")
-            if not outcome.passed:
-                rejected.append({"grasp": candidate.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
-                                 "waypoint": 0, "detail": "failed the six-axis validation (motion not planned)"})
+            if not passes(candidate, outcome, "six_axis"):
                 if outcome.failed_axis is not None:
                     loaded.append((candidate, grasp, region, len(outcome.axes) - 1))
                 continue
@@ -499,7 +506,6 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         region = problem.region_source
         if pairs:
             selection, chosen = select_among(pairs, problem.region_source)
-    carried = 0
     if chosen is None and settings.num_validate:
         # the grasps that held under more of the six loads first (a kettle's wrap that failed at +fy,
         # the third, before a grasp that slid out at +fx, the first); ties in validation order
@@ -516,17 +522,13 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
                 rejected.append({"grasp": candidate.label, "reason": "validation:carry refused", "segment": "grasp",
                                  "waypoint": 0, "detail": str(exc)})
                 break
-            validations.append((candidate.label, outcome))
-            checks.append("carry")
-            carried += 1
-            if not outcome.passed:
-                rejected.append({"grasp": candidate.label, "reason": f"validation:{outcome.reason}", "segment": "grasp",
-                                 "waypoint": 0, "detail": "failed the carry validation (motion not planned)"})
+            if not passes(candidate, outcome, "carry"):
                 continue
             selection = plan([candidate])
             if selection.feasible:
                 chosen, region = grasp.with_validation(outcome), where
                 break
+    carried = checks.count("carry")
     summary = {"feasible": chosen is not None, "candidates": all_pairs, "riders": sorted(riders),
                "grasp": None if chosen is None else selection.grasp.label,
                "region": None if chosen is None else region, "regions": regions, "rejected": rejected,
