@@ -137,6 +137,28 @@ def test_ignored_object_is_not_checked(scene):
     assert pm.first_collision(q, CollisionMode(pm.open_hand_rad, ignored=frozenset({"cup"}))) is None
 
 
+def test_an_object_only_the_hand_may_touch_still_collides_with_the_forearm():
+    probe = planning_model([table()])
+    q = probe.home_q_arm_rad
+    probe.set_configuration(q, CollisionMode(probe.open_hand_rad))
+    link5 = next(b for b in range(probe.model.nbody) if probe.model.body(b).name.endswith("link5"))
+    T_world_palm = probe.T_world_palm(q)
+    around_hand = box_object("kettle", tuple(T_world_palm[:3, 3]), (0.06, 0.06, 0.06))
+    around_forearm = box_object("kettle", tuple(probe.data.xpos[link5]), (0.06, 0.06, 0.06))
+    grasped = CollisionMode(probe.open_hand_rad, hand_only=frozenset({"kettle"}))
+    pm = planning_model([table(), around_hand])
+    assert pm.first_collision(q) is not None
+    assert pm.first_collision(q, grasped) is None  # the hand may be in what it closes on
+    assert pm.min_clearance_m(q, grasped) > 0  # and the arm behind the hand is clear of it
+    pm = planning_model([table(), around_forearm])
+    hit = pm.first_collision(q, grasped)
+    assert hit is not None and hit.reason in ("collision:kettle/link5", "collision:kettle/link6")  # the arm, not the hand
+    assert pm.first_collision(q, CollisionMode(pm.open_hand_rad, ignored=frozenset({"kettle"}))) is None
+    assert pm.min_clearance_m(q, grasped) < 0
+    with pytest.raises(MotionError, match="hand_only"):
+        CollisionMode(pm.open_hand_rad, attached="kettle", T_palm_obj=np.eye(4), hand_only=frozenset({"kettle"}))
+
+
 def test_bad_inputs_raise_motion_errors(scene):
     with pytest.raises(MotionError, match="half extents"):
         BoxObstacle("b", np.eye(4), np.array([0.1, -0.1, 0.1]))

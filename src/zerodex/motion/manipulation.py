@@ -4,8 +4,10 @@
 rejection first:
     carry     tracking IK of T_world_palm(t) = T_world_obj(t) @ T_obj_palm with the hand closed
               and the object attached (its first, middle and last waypoints first)
-    approach  pregrasp -> grasp along the grasp's approach direction, hand open, the object ignored
-    retreat   release pose -> straight back out the same way, hand open, the released object ignored
+    approach  pregrasp -> grasp along the grasp's approach direction, hand open; the hand may touch
+              the object, the arm behind it may not (`CollisionMode.hand_only`)
+    retreat   release pose -> straight back out the same way, hand open; the released object where
+              it was put, the same way
     transit   start -> pregrasp (the object checked where it stands; the open hand may come as
               close as touching an object whose margin it starts inside, `CollisionMode.hand_near`)
     return    retreat end -> start (the object checked where it was placed)
@@ -166,12 +168,16 @@ def plan_manipulation(
     carry_mode = CollisionMode(hand_closed, attached=object_name, T_palm_obj=np.linalg.inv(grasp.T_obj_palm),
                                ignored=riders, carried_may_touch=frozenset(tool_contacts),
                                carried_rests_on=model.resting_on(object_name, T_obj))
-    near_mode = CollisionMode(hand_open, ignored=frozenset({object_name}) | riders)
-    closing_mode = CollisionMode(hand_closed, ignored=frozenset({object_name}) | riders)
+    # Approaching, closing and releasing, the hand may touch the object; the arm behind it may not.
+    near_mode = CollisionMode(hand_open, ignored=riders, hand_only=frozenset({object_name}))
+    closing_mode = CollisionMode(hand_closed, ignored=riders, hand_only=frozenset({object_name}))
     # near the pick, the fingertips may rest on the table top (see the module's docstring)
     tips = model.supports()
     near_tip = replace(near_mode, tip_contact=tips)
     close_tip = replace(closing_mode, tip_contact=tips)
+    # releasing and backing out, the object is where the trajectory put it
+    released = ((object_name, T_obj[-1]),)
+    release_mode, retreat_mode = replace(closing_mode, placed=released), replace(near_mode, placed=released)
     carry_tip = replace(carry_mode, tip_contact=tips)
     # Where the robot stands now, the open hand may already be inside the margin of an object
     # beside it (a bin under the home hand): the transit from there and the return to it may
@@ -209,11 +215,11 @@ def plan_manipulation(
     retreat = None
     if settings.release_at_end:
         retreat_path = retreat_poses(T_palm[-1], settings.retreat_distance_m, direction_palm=grasp.approach_palm)
-        retreat = _track_from(model, retreat_path, q_release, near_mode, tol)
+        retreat = _track_from(model, retreat_path, q_release, retreat_mode, tol)
         if isinstance(retreat, Infeasible):
             return retreat.in_segment("retreat")
     timings["approach_retreat_ms"] = _ms(stage)
-    holds = (("close", q_grasp, close_tip),) + ((("release", q_release, closing_mode),) if settings.release_at_end else ())
+    holds = (("close", q_grasp, close_tip),) + ((("release", q_release, release_mode),) if settings.release_at_end else ())
     for kind, q, mode in holds:
         hit = model.first_collision(q, mode)
         if hit is not None:
@@ -252,8 +258,8 @@ def plan_manipulation(
     if retreat is not None:
         middle += [
             ("release", _hold(q_release, settings.hand_ramp_s(hand_closed, hand_open, settings.release_duration_s), rate),
-             hand_closed, hand_open, closing_mode, "hold"),
-            ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, near_mode, "tracking_ik"),
+             hand_closed, hand_open, release_mode, "hold"),
+            ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, retreat_mode, "tracking_ik"),
         ]
     for kind, timed, _, _, _, _ in middle:
         bad = _first_limit_violation(model, timed.q_rad)

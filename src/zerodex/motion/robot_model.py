@@ -171,7 +171,10 @@ class CollisionMode:
     attached     name of the known object carried in the palm, or None
     T_palm_obj   (4, 4) pose of the carried object in the palm frame (inverse of the grasp's
                  T_obj_palm); required when `attached` is set
-    ignored      objects not checked at all (the one the hand is closing on)
+    ignored      objects not checked at all (objects riding in the carried one)
+    hand_only    objects the hand (palm, fingers and the flange) may touch and enter, and the rest
+                 of the arm may not (the one the hand is closing on: a forearm through it is a
+                 collision, checked without the clearance margin)
     placed       (name, T_world_obj) of movable objects that are no longer where the model has
                  them (an object after it was carried and released)
     carried_may_touch  objects the carried object may touch (a skill's targets: the peg a hammer
@@ -191,6 +194,7 @@ class CollisionMode:
     attached: str | None = None
     T_palm_obj: np.ndarray | None = None
     ignored: frozenset[str] = field(default_factory=frozenset)
+    hand_only: frozenset[str] = field(default_factory=frozenset)
     placed: tuple[tuple[str, np.ndarray], ...] = ()
     carried_may_touch: frozenset[str] = field(default_factory=frozenset)
     carried_rests_on: frozenset[str] | None = None
@@ -208,6 +212,9 @@ class CollisionMode:
                 raise MotionError(f"collision mode: carrying '{self.attached}' needs T_palm_obj")
             object.__setattr__(self, "T_palm_obj", _check_transform(self.T_palm_obj, "T_palm_obj"))
         object.__setattr__(self, "ignored", frozenset(self.ignored))
+        object.__setattr__(self, "hand_only", frozenset(self.hand_only))
+        if self.attached is not None and self.attached in self.hand_only:
+            raise MotionError(f"collision mode: '{self.attached}' is carried; hand_only names what the hand closes on")
         object.__setattr__(self, "carried_may_touch", frozenset(self.carried_may_touch))
         object.__setattr__(self, "tip_contact", frozenset(self.tip_contact))
         object.__setattr__(self, "hand_near", frozenset(self.hand_near))
@@ -398,8 +405,10 @@ class PlanningModel:
         for name in self.obstacle_names:
             if name == mode.attached or name in mode.ignored:
                 continue
+            near = [g for g in movers if int(self.model.geom_bodyid[g]) not in self.hand_body_ids] \
+                if name in mode.hand_only else movers
             for g_obs in self._obstacle_geoms[name]:
-                for g in movers:
+                for g in near:
                     d = mujoco.mj_geomDistance(self.model, self.data, int(g), int(g_obs), best, None)
                     best = min(best, float(d))
         return best
@@ -557,7 +566,7 @@ class PlanningModel:
         carried = mode.attached
         if r1 or r2:
             robot_body, obj = (b1, o2) if r1 else (b2, o1)
-            if obj == carried:
+            if obj == carried or obj in mode.hand_only:
                 return None if robot_body in self.hand_body_ids else 0.0
             if obj in mode.tip_contact and robot_body in self.distal_body_ids and obj in self.support_clearance_m:
                 return -self.tip_contact_depth_m
