@@ -23,7 +23,7 @@ def fake_stages(monkeypatch):
         return run
 
     def install(fail=None):
-        monkeypatch.setattr(pl, "_capture", lambda env, root, folder="capture": stage("observation" if folder != "capture" else "capture", fail)())
+        monkeypatch.setattr(pl, "_capture", lambda env, root, folder="capture", level=False: stage("observation" if folder != "capture" else "capture", fail)())
         for name in ("ground", "trajectory", "grasps", "motion", "execute"):
             monkeypatch.setattr(pl, f"_{name}", stage({"ground": "grounding", "execute": "execution"}.get(name, name), fail))
         return calls

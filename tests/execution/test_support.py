@@ -1,7 +1,9 @@
-"""Estimated poses settle on their supports: only the height changes, and only for resting contact."""
+"""Estimated poses settle on their supports, levelled on the face they rest on, and only for resting contact."""
 
 import numpy as np
 import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from zerodex.execution.support import settle_on_supports
 from zerodex.known_objects import KnownObject
@@ -32,9 +34,18 @@ def test_resting_objects_touch_their_support_and_others_stay():
     known, moved = settle_on_supports(_scene(can_z=0.75 + 0.05 - 0.003, tilt_deg=2.0))
     by = {o.name: o for o in known}
     assert abs(_lowest(by["can"]) - 0.75) < 1e-9 and abs(_lowest(by["pan"]) - 0.80) < 1e-9
+    assert np.allclose(by["can"].T_world_obj[:3, :3], _scene(0.797, 2.0)[2].T_world_obj[:3, :3])  # tilt kept
+    assert all(m.tilt_deg == 0.0 for m in moved)
+
+
+def test_levelled_resting_objects_stand_on_their_face_and_touch_their_support():
+    known, moved = settle_on_supports(_scene(can_z=0.75 + 0.05 - 0.003, tilt_deg=2.0), level=True)
+    by = {o.name: o for o in known}
+    assert abs(_lowest(by["can"]) - 0.75) < 1e-9 and abs(_lowest(by["pan"]) - 0.80) < 1e-9
     assert {m.name: m.support for m in moved} == {"can": "table", "pan": "stove"}
     assert np.allclose(by["far"].T_world_obj, _scene(0.797)[4].T_world_obj)  # 3 cm gap: not resting
-    assert np.allclose(by["can"].T_world_obj[:3, :3], _scene(0.797, 2.0)[2].T_world_obj[:3, :3])  # tilt kept
+    assert np.allclose(by["can"].T_world_obj[:3, :3], np.eye(3))  # the 2 degree tilt is gone: it stands on its base
+    assert {m.name: round(m.tilt_deg, 6) for m in moved} == {"can": 2.0, "pan": 0.0}
     assert by["table"] is known[0] and by["stove"].fixed
 
 
@@ -84,3 +95,44 @@ def test_support_under_names_the_fixed_object_an_object_rests_on():
     to_world = lambda obj, plane: obj.T_world_obj[2, 3] + plane.offset_m  # noqa: E731  (frames are upright)
     assert abs(to_world(by["pan"], pan_plane) - 0.80) < 1e-9
     assert abs(to_world(by["can"], can_plane) - 0.75) < 1e-9
+
+
+def _rot(axis, deg):
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    a = np.radians(deg)
+    return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * K @ K
+
+
+@settings(max_examples=25, deadline=None)
+@given(yaw=st.floats(-180, 180), axis=st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda v: np.linalg.norm(v) > 0.1),
+       error_deg=st.floats(0.0, 4.0))
+def test_levelling_removes_the_tilt_of_an_estimate_and_keeps_its_heading(yaw, axis, error_deg):
+    from zerodex.execution.support import level_on_resting_face
+
+    broom_like = trimesh.creation.box((0.30, 0.05, 0.03))
+    R_true = _rot((0, 0, 1), yaw)
+    T = np.eye(4)
+    T[:3, :3] = _rot(axis, error_deg) @ R_true  # the estimate: turned by the error about any axis
+    T[:3, 3] = (0.1, 0.0, 0.765)
+    T_level, tilt = level_on_resting_face(KnownObject("broom", "broom", broom_like, T))
+    R = T_level[:3, :3]
+    assert np.allclose(R[:, 2], (0, 0, 1), atol=1e-9)  # its bottom face is horizontal again
+    residual = R @ R_true.T  # what is left of the error: a turn about the vertical only
+    assert np.allclose(residual[:, 2], (0, 0, 1), atol=1e-9)
+    assert np.degrees(np.arccos(np.clip((np.trace(residual) - 1) / 2, -1, 1))) <= error_deg + 1e-6
+    assert tilt <= error_deg + 1e-6
+
+
+def test_round_and_leaning_objects_are_not_levelled():
+    from zerodex.execution.support import level_on_resting_face
+
+    T = np.eye(4)
+    T[:3, :3] = _rot((1, 1, 0), 3.0)
+    T[:3, 3] = (0.0, 0.0, 0.79)
+    ball = KnownObject("apple", "apple", trimesh.creation.icosphere(subdivisions=3, radius=0.04), T)
+    assert np.array_equal(level_on_resting_face(ball)[0], T)  # no face big enough to stand on
+    T[:3, :3] = _rot((1, 0, 0), 20.0)
+    leaning = KnownObject("book", "book", trimesh.creation.box((0.2, 0.15, 0.03)), T)
+    T_out, tilt = level_on_resting_face(leaning)
+    assert tilt == 0.0 and np.array_equal(T_out, T)  # 20 degrees is not an estimate's error

@@ -62,6 +62,11 @@ class PipelineSettings:
                       regions before it gives up (None: no limit): a scene in which every grasp
                       fails late in a long skill otherwise takes minutes (hammer tuning seeds:
                       48-85 candidates, 60-120 s); the candidate under way is finished
+    level_resting     level each resting object's estimate on the face it rests on before it is
+                      settled on its support (`support.settle_on_supports(level=True)`): the
+                      flat-based objects' vertex heights come out exact, but the task
+                      benchmark's tuning seeds 100-109 went from 24 to 20 of 70 (2026-12-18,
+                      docs/tasks.md), so it is off
     seed              seeds the grasp sampler and the transit planner
     """
 
@@ -74,6 +79,7 @@ class PipelineSettings:
     num_carry_validate: int = 24
     max_candidates: int = 48
     motion_budget_s: float | None = 45.0
+    level_resting: bool = False
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -163,13 +169,13 @@ def run_single_step(
                              "moved since, so the run cannot be resumed from there (start a new run)")
 
     runners: dict[str, Callable[[], Any]] = {
-        "capture": lambda: _capture(env, root),
+        "capture": lambda: _capture(env, root, level=settings.level_resting),
         "grounding": lambda: _ground(backend, values["capture"], instruction, settings, root),
         "trajectory": lambda: _trajectory(values["grounding"], values["capture"], action_store, env),
         "grasps": lambda: _grasps(env, values["grounding"], values["capture"], values.get("trajectory"), settings),
         "motion": lambda: _motion(env, values, settings),
         "execution": lambda: _execute(env, values["motion"], root),
-        "observation": lambda: _capture(env, root, folder="capture_after"),
+        "observation": lambda: _capture(env, root, folder="capture_after", level=settings.level_resting),
     }
     failure: StageFailure | None = None
     failed_value: Any = None
@@ -206,7 +212,7 @@ class _Outcome:
 
 
 # ------------------------------------------------------------------------------------ the stages
-def _capture(env: Env, root: Path, folder: str = "capture") -> tuple[Capture, dict] | StageFailure:
+def _capture(env: Env, root: Path, folder: str = "capture", level: bool = False) -> tuple[Capture, dict] | StageFailure:
     try:
         cap = env.capture()
     except Exception as exc:  # a camera that does not answer is a failed stage, not a crash
@@ -216,9 +222,10 @@ def _capture(env: Env, root: Path, folder: str = "capture") -> tuple[Capture, di
     known = env.known_objects()
     save_capture(cap, root / folder, remove_stale=False)
     save_known_objects(known, root / folder)  # as estimated
-    known, settled = settle_on_supports(known)
+    known, settled = settle_on_supports(known, level=level)
     summary = {"folder": folder, "views": list(cap.rig.names), "known_objects": [o.name for o in known],
-               "settled_on_supports": [{"object": m.name, "support": m.support, "shift_m": m.shift_m} for m in settled]}
+               "settled_on_supports": [{"object": m.name, "support": m.support, "shift_m": m.shift_m,
+                                         "tilt_deg": m.tilt_deg} for m in settled]}
     return (cap, tuple(known)), summary
 
 
