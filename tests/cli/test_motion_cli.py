@@ -89,3 +89,19 @@ def test_a_grasps_json_carries_each_grasps_approach_direction_and_a_bad_one_name
     with pytest.raises(SystemExit) as exc:
         candidates_from_grasps_json(path, "pot")
     assert exc.value.code == 2 and "grasps[1]" in capsys.readouterr().err
+
+
+def test_slide_drags_the_wrapper_along_the_table_in_physics(tmp_path):
+    out = tmp_path / "slide"
+    result = runner.invoke(app, ["motion", "slide", "--seed", "1", "--distance", "0.08", "--out", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["object"] == "trash" and summary["category"] == "wrapper" and summary["feasible"]
+    assert summary["execution"]["completed"], summary["execution"]
+    assert summary["sim_only"]["along_m"] > 0.06 and summary["sim_only"]["across_m"] < 0.02  # it came along
+    assert json.loads((out / "slide.json").read_text())["sim_only"] == summary["sim_only"]
+
+
+def test_slide_names_a_bad_direction():
+    result = runner.invoke(app, ["motion", "slide", "--direction", "0,0", "--json"])
+    assert result.exit_code == 2 and "--direction" in json.loads(result.stdout)["error"]["message"]

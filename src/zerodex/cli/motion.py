@@ -1,4 +1,6 @@
 """`zerodex motion plan`: plan a scenario's pick-and-place for the xArm7 + Inspire and picture it.
+`zerodex motion slide`: press an object's top with the fingertips and drag it along the table, in
+physics (`motion.press_slide`).
 
 The planner sees only the scene's known objects (meshes and poses, the table as its slab); the
 simulator is used to draw the scene and, afterwards, to replay the plan kinematically for the
@@ -15,7 +17,8 @@ import typer
 
 from zerodex.cli.common import console, err_console, fail, print_json, run_dir_option
 
-app = typer.Typer(help="Arm-hand motion: plan a scenario's pick-and-place and picture it.", no_args_is_help=True)
+app = typer.Typer(help="Arm-hand motion: plan a scenario's pick-and-place and picture it; slide a flat object.",
+                  no_args_is_help=True)
 
 PLAN_FILE = "plan.json"
 REPLAY_FILE = "replay.mp4"
@@ -98,6 +101,106 @@ def plan_cmd(
         return
     _print_human(summary)
     console.print(str(folder))
+
+
+SLIDE_FILE = "slide.json"
+
+
+@app.command("slide")
+def slide_cmd(
+    scenario: str = typer.Option("throw_away_trash", "--scenario", help="Scenario name (see `zerodex sim list`)."),
+    seed: int = typer.Option(1, "--seed", help="Scene seed (throw_away_trash seed 1: a snack wrapper)."),
+    obj: str | None = typer.Option(None, "--object", help="Known object to slide (default: the scenario's target)."),
+    direction: str = typer.Option("0,-1", "--direction", help="Horizontal world direction x,y of the drag "
+                                                              "(default 0,-1: towards the table edge on the robot's right)."),
+    distance: float = typer.Option(0.12, "--distance", min=0.01, max=0.5, help="How far to drag it (m)."),
+    fingers: str = typer.Option("1,0", "--fingers", help="Horizontal world direction x,y the fingers point "
+                                                         "(default 1,0: away from the robot)."),
+    out: str | None = typer.Option(None, "--out", help="Run directory (default runs/slide-<scenario>-<seed>)."),
+    force: bool = typer.Option(False, "--force", help="Write into a non-empty folder another command wrote."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+    video: bool = typer.Option(False, "--video", help="Also record the execution's MP4 and key frames."),
+) -> None:
+    """Press the object's top with three fingertips and drag it along the table in physics: plan
+    the press and the drag (the plan ends pressing), execute it in the simulator and report how far
+    the object came (simulator truth). Writes slide.json."""
+    from zerodex.atomic import write_json_atomic
+    from zerodex.errors import ZeroDexError
+    from zerodex.execution.support import settle_on_supports
+    from zerodex.grasp.hand_model import HandModel
+    from zerodex.motion import Infeasible, ManipulationSettings, build_planning_model, plan_manipulation
+    from zerodex.motion.press_slide import SLIDE_DT_S, press_candidate, slide_trajectory
+    from zerodex.run_folder import RunFolder
+    from zerodex.sim.env import SimEnv
+    from zerodex.sim.scenarios import list_scenarios
+
+    if scenario not in list_scenarios():
+        fail(f"unknown scenario {scenario!r}; known: {', '.join(list_scenarios())}")
+    d_world, f_world = _xy(direction, "--direction"), _xy(fingers, "--fingers")
+    folder = run_dir_option(out, Path("runs") / f"slide-{scenario}-{seed}")
+    t0 = time.perf_counter()
+    with RunFolder.open(folder, "motion slide", force=force):
+        env = SimEnv(scenario, seed, views=1, record_video=folder / "video" if video else None)
+        try:
+            known, _ = settle_on_supports(env.known_objects())
+            roles = env.scene.roles
+            name = obj or next(iter(roles.get("target", ()) or roles.get("tool", ())), None)
+            target = next((k for k in known if k.name == name and not k.fixed), None)
+            if target is None:
+                fail(f"{scenario} seed {seed}: no movable known object {name!r} "
+                     f"(movable: {', '.join(k.name for k in known if not k.fixed)})")
+            candidate = press_candidate(HandModel.load(), target, f_world)
+            T_traj = slide_trajectory(target.T_world_obj, d_world, distance)
+            model = build_planning_model(list(known), env.T_world_base(), supports=("table",))
+            plan = plan_manipulation(model, target.name, candidate, T_traj, SLIDE_DT_S, env.robot_state().q_arm_rad,
+                                     ManipulationSettings(release_at_end=False), seed)
+            summary = {"scenario": scenario, "seed": seed, "object": target.name, "category": target.category,
+                       "direction": [float(v) for v in d_world], "distance_m": distance,
+                       "press_command_rad": [float(v) for v in candidate.hand_closed_rad],
+                       "feasible": not isinstance(plan, Infeasible)}
+            if isinstance(plan, Infeasible):
+                summary["infeasible"] = plan.to_json()
+            else:
+                T0 = env.scene.world.T_world_obj(target.name).copy()
+                report = env.execute(plan.robot_trajectory())
+                moved = env.scene.world.T_world_obj(target.name)[:3, 3] - T0[:3, 3]
+                u = np.array([*d_world, 0.0]) / np.linalg.norm(d_world)
+                summary.update({
+                    "execution": {"completed": report.completed, "reason": report.reason, "detail": report.detail},
+                    "sim_only": {"moved_m": [float(v) for v in moved], "along_m": float(moved @ u),
+                                 "across_m": float(np.linalg.norm(moved - (moved @ u) * u)),
+                                 "fraction_of_distance": float(moved @ u) / distance},
+                    "artefacts": dict(report.artefacts)})
+        except ZeroDexError as exc:
+            fail(str(exc))
+        finally:
+            env.close()
+        summary["wall_s"] = time.perf_counter() - t0
+        write_json_atomic(folder / SLIDE_FILE, summary)
+    summary["run_dir"] = str(folder)
+    if json_out:
+        print_json(summary)
+        return
+    if not summary["feasible"]:
+        console.print(f"{summary['object']}: no plan ({summary['infeasible']['reason']}, segment "
+                      f"{summary['infeasible'].get('segment')})", markup=False)
+    else:
+        sim, ex = summary["sim_only"], summary["execution"]
+        console.print(f"{summary['object']} dragged {sim['along_m'] * 100:.1f} of {distance * 100:.1f} cm "
+                      f"({sim['across_m'] * 1000:.0f} mm off the line; simulator truth); execution: "
+                      f"{'completed' if ex['completed'] else ex['reason']}: {ex['detail']}", markup=False)
+    console.print(str(folder))
+
+
+def _xy(text: str, option: str) -> tuple[float, float]:
+    """A horizontal direction "x,y" from an option, or a user error naming it."""
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        fail(f"{option} must be two numbers x,y, got {text!r}")
+    if not (np.isfinite(x) and np.isfinite(y)) or x * x + y * y < 1e-12:
+        fail(f"{option} must be a non-zero direction x,y, got {text!r}")
+    return x, y
 
 
 def _print_human(summary: dict) -> None:

@@ -14,6 +14,7 @@ from zerodex.motion.plan import (
     Segment,
     candidate_from_grasp,
 )
+from zerodex.motion.press_slide import press_candidate, slide_trajectory
 from zerodex.motion.robot_model import (
     SUPPORT_CLEARANCE_M,
     SUPPORT_NAMES,
@@ -69,6 +70,8 @@ __all__ = [
     "check_path_densely",
     "limit_violation",
     "plan_manipulation",
+    "press_candidate",
+    "slide_trajectory",
     "plan_transit",
     "retreat_poses",
     "select_grasp",
