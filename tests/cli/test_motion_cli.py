@@ -98,6 +98,7 @@ def test_slide_drags_the_wrapper_along_the_table_in_physics(tmp_path):
     summary = json.loads(result.stdout)
     assert summary["object"] == "trash" and summary["category"] == "wrapper" and summary["feasible"]
     assert summary["execution"]["completed"], summary["execution"]
+    assert [g["kind"] for g in summary["segments"]] == ["transit", "approach", "close", "carry", "release", "retreat", "return"]
     assert summary["sim_only"]["along_m"] > 0.06 and summary["sim_only"]["across_m"] < 0.02  # it came along
     assert json.loads((out / "slide.json").read_text())["sim_only"] == summary["sim_only"]
 

@@ -78,3 +78,23 @@ def test_bad_inputs_are_motion_errors(hand):
         press_candidate(hand, _slab(), (1, 0), pitch_deg=95.0)
     with pytest.raises(MotionError, match="fingertips reach"):
         press_candidate(hand, _slab(), (1, 0), lower_m=0.0, depth_m=0.2)
+
+
+def test_a_press_on_the_table_is_let_go_only_with_tips_at_release(hand):
+    from zerodex.execution.support import settle_on_supports
+    from zerodex.motion import Infeasible, ManipulationSettings, build_planning_model, plan_manipulation
+    from zerodex.motion.press_slide import SLIDE_DT_S
+    from zerodex.sim.env import SimEnv
+
+    with SimEnv("throw_away_trash", 1, views=1) as env:
+        known, _ = settle_on_supports(env.known_objects())
+        q0, T_base = env.robot_state().q_arm_rad, env.T_world_base()
+    wrapper = next(k for k in known if k.name == "trash")
+    candidate = press_candidate(hand, wrapper, (1, 0))
+    traj = slide_trajectory(wrapper.T_world_obj, (0, -1), 0.06)
+    model = build_planning_model(list(known), T_base, supports=("table",))
+    strict = plan_manipulation(model, "trash", candidate, traj, SLIDE_DT_S, q0, ManipulationSettings())
+    assert isinstance(strict, Infeasible) and strict.segment == "release" and "table" in strict.reason
+    plan = plan_manipulation(model, "trash", candidate, traj, SLIDE_DT_S, q0, ManipulationSettings(tips_at_release=True))
+    assert not isinstance(plan, Infeasible), plan
+    assert [s.kind for s in plan.segments][-3:] == ["release", "retreat", "return"]

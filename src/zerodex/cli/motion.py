@@ -122,8 +122,8 @@ def slide_cmd(
     video: bool = typer.Option(False, "--video", help="Also record the execution's MP4 and key frames."),
 ) -> None:
     """Press the object's top with three fingertips and drag it along the table in physics: plan
-    the press and the drag (the plan ends pressing), execute it in the simulator and report how far
-    the object came (simulator truth). Writes slide.json."""
+    the press, the drag, the release and the way back, execute it in the simulator and report how
+    far the object came (simulator truth). Writes slide.json."""
     from zerodex.atomic import write_json_atomic
     from zerodex.errors import ZeroDexError
     from zerodex.execution.support import settle_on_supports
@@ -153,7 +153,7 @@ def slide_cmd(
             T_traj = slide_trajectory(target.T_world_obj, d_world, distance)
             model = build_planning_model(list(known), env.T_world_base(), supports=("table",))
             plan = plan_manipulation(model, target.name, candidate, T_traj, SLIDE_DT_S, env.robot_state().q_arm_rad,
-                                     ManipulationSettings(release_at_end=False), seed)
+                                     ManipulationSettings(tips_at_release=True), seed)
             summary = {"scenario": scenario, "seed": seed, "object": target.name, "category": target.category,
                        "direction": [float(v) for v in d_world], "distance_m": distance,
                        "press_command_rad": [float(v) for v in candidate.hand_closed_rad],
@@ -161,6 +161,7 @@ def slide_cmd(
             if isinstance(plan, Infeasible):
                 summary["infeasible"] = plan.to_json()
             else:
+                summary["segments"] = [{"kind": g.kind, "planner": g.planner, "duration_s": g.duration_s} for g in plan.segments]
                 T0 = env.scene.world.T_world_obj(target.name).copy()
                 report = env.execute(plan.robot_trajectory())
                 moved = env.scene.world.T_world_obj(target.name)[:3, 3] - T0[:3, 3]

@@ -20,8 +20,9 @@ table top beside it (`grasp.pinch`). The hand's distal phalanges may therefore t
 (`CollisionMode.tip_contact`, at most `PlanningModel.tip_contact_depth_m` deep) only near the pick:
 in the approach's last `ManipulationSettings.tip_approach_m` (1 cm) of palm travel, in the close,
 and in the carry's first waypoints until the palm has risen `tip_lift_m` (2 cm) above where it
-grasped. Everything else (transit, the rest of the approach and the carry, the release, the retreat,
-the return) keeps the strict support clearance, and the carry's and the approach's waypoints outside
+grasped (`ManipulationSettings.tips_at_release` adds the release and the retreat's first
+`tip_approach_m`, for a press that ends on the table). Everything else (transit, the rest of the
+approach and the carry, the release, the retreat, the return) keeps the strict support clearance, and the carry's and the approach's waypoints outside
 those stretches are re-checked under the strict mode. Obstacles are compiled into `model` (see `build_planning_model`), since compiling a MuJoCo
 model costs about a second and a scene serves every grasp.
 """
@@ -69,7 +70,10 @@ class ManipulationSettings:
     put-down) may use: their accelerations load the grasp beyond the object's weight, which is what
     the validation tests. release_at_end False: the plan ends holding the object at the
     trajectory's last pose (a pour whose effect is the tilted kettle over the mug): no release,
-    retreat or return."""
+    retreat or return. tips_at_release: the release, and the retreat until the palm has backed off
+    `tip_approach_m`, may have the fingertips on the supports as the close and the approach's last
+    stretch may (a press that drags a wrapper along the table ends with them there); else those
+    keep the strict support clearance."""
 
     approach_distance_m: float = APPROACH_DISTANCE_M
     retreat_distance_m: float = APPROACH_DISTANCE_M
@@ -86,6 +90,7 @@ class ManipulationSettings:
     carry_acceleration_share: float = 0.5
     tip_approach_m: float = 0.01
     tip_lift_m: float = 0.02
+    tips_at_release: bool = False
     hand_speed_rad_s: float = HAND_RAMP_SPEED_RAD_S
     hand_settle_s: float = HAND_SETTLE_S
 
@@ -178,6 +183,8 @@ def plan_manipulation(
     # releasing and backing out, the object is where the trajectory put it
     released = ((object_name, T_obj[-1]),)
     release_mode, retreat_mode = replace(closing_mode, placed=released), replace(near_mode, placed=released)
+    release_hold = replace(release_mode, tip_contact=tips) if settings.tips_at_release else release_mode
+    retreat_tip = replace(retreat_mode, tip_contact=tips) if settings.tips_at_release else retreat_mode
     carry_tip = replace(carry_mode, tip_contact=tips)
     # Where the robot stands now, the open hand may already be inside the margin of an object
     # beside it (a bin under the home hand): the transit from there and the return to it may
@@ -215,11 +222,17 @@ def plan_manipulation(
     retreat = None
     if settings.release_at_end:
         retreat_path = retreat_poses(T_palm[-1], settings.retreat_distance_m, direction_palm=grasp.approach_palm)
-        retreat = _track_from(model, retreat_path, q_release, retreat_mode, tol)
+        retreat = _track_from(model, retreat_path, q_release, retreat_tip, tol)
         if isinstance(retreat, Infeasible):
             return retreat.in_segment("retreat")
+        if retreat_tip is not retreat_mode:
+            near = _near_count(model, retreat.q_rad, T_palm[-1][:3, 3], settings.tip_approach_m)
+            for k in range(near, len(retreat.q_rad)):
+                hit = model.first_collision(retreat.q_rad[k], retreat_mode)
+                if hit is not None:
+                    return Infeasible(hit.reason, k, "retreat", "past the retreat's first centimetre, the open hand hits something")
     timings["approach_retreat_ms"] = _ms(stage)
-    holds = (("close", q_grasp, close_tip),) + ((("release", q_release, release_mode),) if settings.release_at_end else ())
+    holds = (("close", q_grasp, close_tip),) + ((("release", q_release, release_hold),) if settings.release_at_end else ())
     for kind, q, mode in holds:
         hit = model.first_collision(q, mode)
         if hit is not None:
@@ -258,8 +271,8 @@ def plan_manipulation(
     if retreat is not None:
         middle += [
             ("release", _hold(q_release, settings.hand_ramp_s(hand_closed, hand_open, settings.release_duration_s), rate),
-             hand_closed, hand_open, release_mode, "hold"),
-            ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, retreat_mode, "tracking_ik"),
+             hand_closed, hand_open, release_hold, "hold"),
+            ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, retreat_tip, "tracking_ik"),
         ]
     for kind, timed, _, _, _, _ in middle:
         bad = _first_limit_violation(model, timed.q_rad)
@@ -300,6 +313,9 @@ def plan_manipulation(
         if mode is near_tip:  # the approach: strict until its last stretch, where the fingertips may touch
             cut = _far_from(model, q, T_palm[0][:3, 3], settings.tip_approach_m)
             parts = ((near_mode, 0, q[:cut]), (near_tip, max(cut - 1, 0), q[max(cut - 1, 0):]))
+        elif mode is retreat_tip and retreat_tip is not retreat_mode:  # its first stretch as the release, strict after
+            cut = _near_count(model, q, T_palm[-1][:3, 3], settings.tip_approach_m)
+            parts = ((retreat_tip, 0, q[:cut + 1]), (retreat_mode, cut, q[cut:]))
         elif mode is carry_tip:  # the carry: the fingertips may touch while it lifts, strict after
             cut = _lift_end(model, q, settings.tip_lift_m)
             parts = ((carry_tip, 0, q[:cut + 1]), (carry_mode, cut, q[cut:]))
@@ -344,6 +360,15 @@ def _far_from(model: PlanningModel, q_rad: np.ndarray, p_grasp_world: np.ndarray
     than `distance_m` from the grasp's palm position (the rest is the approach's last stretch)."""
     for k in range(len(q_rad)):
         if np.linalg.norm(model.T_world_palm(q_rad[k])[:3, 3] - p_grasp_world) <= distance_m:
+            return k
+    return len(q_rad)
+
+
+def _near_count(model: PlanningModel, q_rad: np.ndarray, p_release_world: np.ndarray, distance_m: float) -> int:
+    """For a retreat starting at the release: the number of leading configurations whose palm is
+    within `distance_m` of the release's palm position (its first stretch)."""
+    for k in range(len(q_rad)):
+        if np.linalg.norm(model.T_world_palm(q_rad[k])[:3, 3] - p_release_world) > distance_m:
             return k
     return len(q_rad)
 

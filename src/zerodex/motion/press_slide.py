@@ -14,11 +14,12 @@ drives are its holding check).
     candidate = press_candidate(HandModel.load(), wrapper, fingers_world=(1, 0))
     T_traj = slide_trajectory(wrapper.T_world_obj, direction_world=(0, -1), distance_m=0.12)
     plan = plan_manipulation(model, "trash", candidate, T_traj, SLIDE_DT_S,
-                             settings=ManipulationSettings(release_at_end=False))
+                             settings=ManipulationSettings(tips_at_release=True))
 
-The plan ends pressing (`release_at_end=False`): the planner lets the fingertips near the table
-only around a pick, so the release and the retreat of a press on the table are refused. Sliding a
-wrapper over the table's edge and pinching the overhang is what this is for (docs/motion.md).
+`tips_at_release`: the release and the retreat's first centimetre may have the fingertips on the
+table, as the pick's close and approach may; without it the planner refuses to let go of a press.
+Sliding a wrapper over the table's edge and pinching the overhang is what this is for
+(docs/motion.md).
 """
 
 from __future__ import annotations
