@@ -22,9 +22,10 @@ in the approach's last `ManipulationSettings.tip_approach_m` (1 cm) of palm trav
 and in the carry's first waypoints until the palm has risen `tip_lift_m` (2 cm) above where it
 grasped (`ManipulationSettings.tips_at_release` adds the release and the retreat's first
 `tip_approach_m`, for a press that ends on the table). Everything else (transit, the rest of the
-approach and the carry, the release, the retreat, the return) keeps the strict support clearance, and the carry's and the approach's waypoints outside
-those stretches are re-checked under the strict mode. Obstacles are compiled into `model` (see `build_planning_model`), since compiling a MuJoCo
-model costs about a second and a scene serves every grasp.
+approach and the carry, the release, the retreat, the return) keeps the strict support clearance,
+and the waypoints outside those stretches are re-checked under the strict mode. Obstacles are
+compiled into `model` (see `build_planning_model`), since compiling a MuJoCo model costs about a
+second and a scene serves every grasp.
 """
 
 from __future__ import annotations
