@@ -96,11 +96,18 @@ def test_slide_drags_the_wrapper_along_the_table_in_physics(tmp_path):
     result = runner.invoke(app, ["motion", "slide", "--seed", "1", "--distance", "0.08", "--out", str(out), "--json"])
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
-    assert summary["object"] == "trash" and summary["category"] == "wrapper" and summary["feasible"]
-    assert summary["execution"]["completed"], summary["execution"]
-    assert [g["kind"] for g in summary["segments"]] == ["transit", "approach", "close", "carry", "release", "retreat", "return"]
+    assert summary["object"] == "trash" and summary["done"] and summary["drags_executed"] == 1
+    assert summary["attempts"][0]["execution"]["completed"], summary["attempts"]
     assert summary["sim_only"]["along_m"] > 0.06 and summary["sim_only"]["across_m"] < 0.02  # it came along
     assert json.loads((out / "slide.json").read_text())["sim_only"] == summary["sim_only"]
+
+
+def test_slide_to_the_edge_leaves_the_wrapper_over_it(tmp_path):
+    result = runner.invoke(app, ["motion", "slide", "--seed", "1", "--to-edge", "--out", str(tmp_path / "edge")])
+    assert result.exit_code == 0, result.output
+    assert "trash: at the edge" in result.output and "in the simulator" in result.output
+    summary = json.loads((tmp_path / "edge" / "slide.json").read_text())
+    assert summary["done"] and 0.02 < summary["sim_only"]["past_edge_m"] < 0.04 and summary["sim_only"]["on_table"]
 
 
 def test_slide_names_a_bad_direction():

@@ -120,16 +120,16 @@ def slide_cmd(
     force: bool = typer.Option(False, "--force", help="Write into a non-empty folder another command wrote."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
     video: bool = typer.Option(False, "--video", help="Also record the execution's MP4 and key frames."),
+    to_edge: bool = typer.Option(False, "--to-edge", help="Drag it to a long edge of the table instead, 3 cm over it: "
+                                                          "the shortest drag the arm can plan (--direction and "
+                                                          "--distance unused)."),
 ) -> None:
     """Press the object's top with three fingertips and drag it along the table in physics: plan
     the press, the drag, the release and the way back, execute it in the simulator and report how
     far the object came (simulator truth). Writes slide.json."""
     from zerodex.atomic import write_json_atomic
     from zerodex.errors import ZeroDexError
-    from zerodex.execution.support import settle_on_supports
-    from zerodex.grasp.hand_model import HandModel
-    from zerodex.motion import Infeasible, ManipulationSettings, build_planning_model, plan_manipulation
-    from zerodex.motion.press_slide import SLIDE_DT_S, press_candidate, slide_trajectory
+    from zerodex.execution.slide import slide_object, slide_to_edge
     from zerodex.run_folder import RunFolder
     from zerodex.sim.env import SimEnv
     from zerodex.sim.scenarios import list_scenarios
@@ -142,36 +142,29 @@ def slide_cmd(
     with RunFolder.open(folder, "motion slide", force=force):
         env = SimEnv(scenario, seed, views=1, record_video=folder / "video" if video else None)
         try:
-            known, _ = settle_on_supports(env.known_objects())
             roles = env.scene.roles
             name = obj or next(iter(roles.get("target", ()) or roles.get("tool", ())), None)
-            target = next((k for k in known if k.name == name and not k.fixed), None)
-            if target is None:
-                fail(f"{scenario} seed {seed}: no movable known object {name!r} "
-                     f"(movable: {', '.join(k.name for k in known if not k.fixed)})")
-            candidate = press_candidate(HandModel.load(), target, f_world)
-            T_traj = slide_trajectory(target.T_world_obj, d_world, distance)
-            model = build_planning_model(list(known), env.T_world_base(), supports=("table",))
-            plan = plan_manipulation(model, target.name, candidate, T_traj, SLIDE_DT_S, env.robot_state().q_arm_rad,
-                                     ManipulationSettings(tips_at_release=True), seed)
-            summary = {"scenario": scenario, "seed": seed, "object": target.name, "category": target.category,
-                       "direction": [float(v) for v in d_world], "distance_m": distance,
-                       "press_command_rad": [float(v) for v in candidate.hand_closed_rad],
-                       "feasible": not isinstance(plan, Infeasible)}
-            if isinstance(plan, Infeasible):
-                summary["infeasible"] = plan.to_json()
+            T0 = env.scene.world.T_world_obj(name).copy() if name in env.scene.world.objects else None
+            if to_edge:
+                result = slide_to_edge(env, name, f_world, seed=seed)
             else:
-                summary["segments"] = [{"kind": g.kind, "planner": g.planner, "duration_s": g.duration_s} for g in plan.segments]
-                T0 = env.scene.world.T_world_obj(target.name).copy()
-                report = env.execute(plan.robot_trajectory())
-                moved = env.scene.world.T_world_obj(target.name)[:3, 3] - T0[:3, 3]
-                u = np.array([*d_world, 0.0]) / np.linalg.norm(d_world)
-                summary.update({
-                    "execution": {"completed": report.completed, "reason": report.reason, "detail": report.detail},
-                    "sim_only": {"moved_m": [float(v) for v in moved], "along_m": float(moved @ u),
-                                 "across_m": float(np.linalg.norm(moved - (moved @ u) * u)),
-                                 "fraction_of_distance": float(moved @ u) / distance},
-                    "artefacts": dict(report.artefacts)})
+                result = slide_object(env, name, d_world, distance, f_world, seed=seed)
+            summary = {"scenario": scenario, "seed": seed, "to_edge": to_edge, **result.to_json(),
+                       "drags_executed": len(result.executed)}
+            if T0 is not None:  # what happened to it, from the simulator (a real robot has only its estimate)
+                T1 = env.scene.world.T_world_obj(name)
+                moved = T1[:3, 3] - T0[:3, 3]
+                sim: dict = {"moved_m": [float(v) for v in moved]}
+                if not to_edge:
+                    u = np.array([*d_world, 0.0]) / np.linalg.norm(d_world)
+                    sim.update(along_m=float(moved @ u), across_m=float(np.linalg.norm(moved - (moved @ u) * u)))
+                elif result.edge_y_m is not None:
+                    mesh = next(k for k in env.known_objects() if k.name == name).mesh_obj  # exact; its pose is not
+                    V = mesh.vertices @ T1[:3, :3].T + T1[:3, 3]
+                    below = result.edge_y_m < 0
+                    sim["past_edge_m"] = float(result.edge_y_m - V[:, 1].min()) if below else float(V[:, 1].max() - result.edge_y_m)
+                    sim["on_table"] = bool(T1[2, 3] > T0[2, 3] - 0.01)
+                summary["sim_only"] = sim
         except ZeroDexError as exc:
             fail(str(exc))
         finally:
@@ -182,14 +175,20 @@ def slide_cmd(
     if json_out:
         print_json(summary)
         return
-    if not summary["feasible"]:
-        console.print(f"{summary['object']}: no plan ({summary['infeasible']['reason']}, segment "
-                      f"{summary['infeasible'].get('segment')})", markup=False)
-    else:
-        sim, ex = summary["sim_only"], summary["execution"]
+    for a in summary["attempts"]:
+        ex = a["execution"]
+        what = f"refused: {a['refused']}" if ex is None else ("completed" if ex["completed"] else f"{ex['reason']}: {ex['detail']}")
+        console.print(f"drag {a['distance_m'] * 100:.1f} cm towards ({a['direction'][0]:.2f}, {a['direction'][1]:.2f}): {what}",
+                      markup=False)
+    sim = summary.get("sim_only", {})
+    if to_edge:
+        est = summary["past_edge_m"]
+        console.print(f"{summary['object']}: {'at' if summary['done'] else 'not at'} the edge; estimated "
+                      f"{'-' if est is None else f'{est * 100:.1f} cm'} past it, "
+                      f"{sim.get('past_edge_m', float('nan')) * 100:.1f} cm in the simulator", markup=False)
+    elif "along_m" in sim:
         console.print(f"{summary['object']} dragged {sim['along_m'] * 100:.1f} of {distance * 100:.1f} cm "
-                      f"({sim['across_m'] * 1000:.0f} mm off the line; simulator truth); execution: "
-                      f"{'completed' if ex['completed'] else ex['reason']}: {ex['detail']}", markup=False)
+                      f"({sim['across_m'] * 1000:.0f} mm off the line; simulator truth)", markup=False)
     console.print(str(folder))
 
 

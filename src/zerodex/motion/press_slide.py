@@ -126,6 +126,44 @@ def slide_trajectory(T_world_obj: np.ndarray, direction_world: Sequence[float], 
     return out
 
 
+#: How far (m) past a table edge a drag to it leaves the object (its outermost point): a pinch of
+#: the part that overhangs needs room for the thumb under it; at most a third of the object's
+#: width across the edge, so that its centre of mass stays over the table.
+EDGE_OVERHANG_M = 0.03
+#: Where along an edge the drags may end: the object's x plus these offsets (m), kept this far
+#: inside the table's ends.
+EDGE_X_OFFSETS_M = (-0.35, -0.3, -0.25, -0.2, -0.15, -0.1, -0.05, 0.0)
+EDGE_END_MARGIN_M = 0.1
+
+
+def edge_drags(obj: KnownObject, table: KnownObject, overhang_m: float = EDGE_OVERHANG_M,
+               x_offsets_m: Sequence[float] = EDGE_X_OFFSETS_M) -> list[tuple[np.ndarray, float]]:
+    """Drags (horizontal unit direction (2,), distance m) that leave `obj` overhanging one of the
+    table's two long edges (the sides along x, y = min and max of its top) by `overhang_m` (at
+    most a third of its extent across the edge), ending at its x plus each of `x_offsets_m`;
+    shortest first. The planner decides which the arm can do and which meet another object."""
+    if overhang_m <= 0:
+        raise MotionError(f"edge_drags: overhang_m must be positive, got {overhang_m}")
+    V = obj.mesh_world().vertices
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    c = 0.5 * (lo + hi)
+    tlo, thi = table.mesh_world().vertices.min(axis=0), table.mesh_world().vertices.max(axis=0)
+    out: list[tuple[np.ndarray, float]] = []
+    for side in (-1.0, 1.0):
+        edge_y = tlo[1] if side < 0 else thi[1]
+        reach_y = (c[1] - lo[1]) if side < 0 else (hi[1] - c[1])  # centre to its outermost point
+        over = min(overhang_m, (hi[1] - lo[1]) / 3.0)
+        y_end = edge_y + side * (over - reach_y)
+        for dx in x_offsets_m:
+            x_end = float(np.clip(c[0] + dx, tlo[0] + EDGE_END_MARGIN_M, thi[0] - EDGE_END_MARGIN_M))
+            move = np.array([x_end - c[0], y_end - c[1]])
+            dist = float(np.linalg.norm(move))
+            if dist > 1e-3:
+                out.append((move / dist, dist))
+    out.sort(key=lambda item: item[1])
+    return out
+
+
 def _rot_y(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
