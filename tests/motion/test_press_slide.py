@@ -98,3 +98,23 @@ def test_a_press_on_the_table_is_let_go_only_with_tips_at_release(hand):
     plan = plan_manipulation(model, "trash", candidate, traj, SLIDE_DT_S, q0, ManipulationSettings(tips_at_release=True))
     assert not isinstance(plan, Infeasible), plan
     assert [s.kind for s in plan.segments][-3:] == ["release", "retreat", "return"]
+
+
+def test_edge_drags_end_past_an_edge_shortest_or_nearest_a_point_first():
+    from zerodex.motion.press_slide import EDGE_OVERHANG_M, edge_drags
+
+    T = np.eye(4)
+    T[:3, 3] = (0.0, 0.0, 0.73)
+    table = KnownObject("table", "table", trimesh.creation.box((1.2, 0.9, 0.04)), T, fixed=True)  # y edges at +-0.45
+    slab = _slab(yaw_deg=0.0)  # centred at (0.15, -0.2), 6 cm across y
+    drags = edge_drags(slab, table)
+    assert [round(float(d[1]), 6) for d in drags] == sorted(round(float(d[1]), 6) for d in drags)
+    direction, distance = drags[0]
+    assert np.allclose(direction, (0, -1)) and distance == pytest.approx(0.45 - 0.2 - 0.03 + min(EDGE_OVERHANG_M, 0.02))
+    ends = [slab.T_world_obj[:2, 3] + d * s for d, s in drags]
+    assert all(abs(abs(e[1]) - (0.45 - 0.03 + 0.02)) < 1e-9 for e in ends)  # every end 2 cm over an edge
+    base = (-0.40, 0.0)
+    near = edge_drags(slab, table, toward_xy=base)
+    first_end = slab.T_world_obj[:2, 3] + near[0][0] * near[0][1]
+    assert np.linalg.norm(first_end - base) == pytest.approx(min(np.linalg.norm(e - base) for e in ends))
+    assert first_end[0] < 0.15 - 0.3  # the drag that ends nearest the base, along the edge towards it

@@ -123,6 +123,8 @@ def slide_cmd(
     to_edge: bool = typer.Option(False, "--to-edge", help="Drag it to a long edge of the table instead, 3 cm over it: "
                                                           "the shortest drag the arm can plan (--direction and "
                                                           "--distance unused)."),
+    near_arm: bool = typer.Option(False, "--near-arm", help="With --to-edge: the drags that end nearest the arm's "
+                                                            "base first (where a pinch of the overhang is in reach)."),
 ) -> None:
     """Press the object's top with three fingertips and drag it along the table in physics: plan
     the press, the drag, the release and the way back, execute it in the simulator and report how
@@ -146,10 +148,10 @@ def slide_cmd(
             name = obj or next(iter(roles.get("target", ()) or roles.get("tool", ())), None)
             T0 = env.scene.world.T_world_obj(name).copy() if name in env.scene.world.objects else None
             if to_edge:
-                result = slide_to_edge(env, name, f_world, seed=seed)
+                result = slide_to_edge(env, name, f_world, seed=seed, near_arm=near_arm)
             else:
                 result = slide_object(env, name, d_world, distance, f_world, seed=seed)
-            summary = {"scenario": scenario, "seed": seed, "to_edge": to_edge, **result.to_json(),
+            summary = {"scenario": scenario, "seed": seed, "to_edge": to_edge, "near_arm": near_arm, **result.to_json(),
                        "drags_executed": len(result.executed)}
             if T0 is not None:  # what happened to it, from the simulator (a real robot has only its estimate)
                 T1 = env.scene.world.T_world_obj(name)

@@ -137,11 +137,13 @@ EDGE_END_MARGIN_M = 0.1
 
 
 def edge_drags(obj: KnownObject, table: KnownObject, overhang_m: float = EDGE_OVERHANG_M,
-               x_offsets_m: Sequence[float] = EDGE_X_OFFSETS_M) -> list[tuple[np.ndarray, float]]:
+               x_offsets_m: Sequence[float] = EDGE_X_OFFSETS_M,
+               toward_xy: Sequence[float] | None = None) -> list[tuple[np.ndarray, float]]:
     """Drags (horizontal unit direction (2,), distance m) that leave `obj` overhanging one of the
     table's two long edges (the sides along x, y = min and max of its top) by `overhang_m` (at
     most a third of its extent across the edge), ending at its x plus each of `x_offsets_m`;
-    shortest first. The planner decides which the arm can do and which meet another object."""
+    shortest first, or with `toward_xy` (a point, e.g. the arm's base) those ending nearest it
+    first. The planner decides which the arm can do and which meet another object."""
     if overhang_m <= 0:
         raise MotionError(f"edge_drags: overhang_m must be positive, got {overhang_m}")
     V = obj.mesh_world().vertices
@@ -160,7 +162,11 @@ def edge_drags(obj: KnownObject, table: KnownObject, overhang_m: float = EDGE_OV
             dist = float(np.linalg.norm(move))
             if dist > 1e-3:
                 out.append((move / dist, dist))
-    out.sort(key=lambda item: item[1])
+    if toward_xy is None:
+        out.sort(key=lambda item: item[1])
+    else:
+        p = np.asarray(toward_xy, dtype=np.float64)[:2]
+        out.sort(key=lambda item: (float(np.linalg.norm(c[:2] + item[0] * item[1] - p)), item[1]))
     return out
 
 
