@@ -84,12 +84,11 @@ class AtomicAction:
             raise ActionError(f"action '{self.name}': field 'single_anchor' must be 'start', 'end' or absent, got {self.single_anchor!r}")
         if not self.tool_category:
             raise ActionError(f"action '{self.name}': field 'tool_category' must be non-empty")
-        if not isinstance(self.stretch, (bool, np.bool_)):
-            raise ActionError(f"action '{self.name}': field 'stretch' must be true or false, got {self.stretch!r}")
-        object.__setattr__(self, "stretch", bool(self.stretch))
-        if not isinstance(self.ends_held, (bool, np.bool_)):
-            raise ActionError(f"action '{self.name}': field 'ends_held' must be true or false, got {self.ends_held!r}")
-        object.__setattr__(self, "ends_held", bool(self.ends_held))
+        for flag in ("stretch", "ends_held"):
+            value = getattr(self, flag)
+            if not isinstance(value, (bool, np.bool_)):
+                raise ActionError(f"action '{self.name}': field '{flag}' must be true or false, got {value!r}")
+            object.__setattr__(self, flag, bool(value))
 
     @property
     def dt_s(self) -> float:

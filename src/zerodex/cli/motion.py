@@ -131,7 +131,8 @@ def slide_cmd(
     far the object came (simulator truth). Writes slide.json."""
     from zerodex.atomic import write_json_atomic
     from zerodex.errors import ZeroDexError
-    from zerodex.execution.slide import slide_object, slide_to_edge
+    from zerodex.execution.slide import past_edge_m, slide_object, slide_to_edge
+    from zerodex.known_objects import KnownObject
     from zerodex.run_folder import RunFolder
     from zerodex.sim.env import SimEnv
     from zerodex.sim.scenarios import list_scenarios
@@ -161,10 +162,9 @@ def slide_cmd(
                     u = np.array([*d_world, 0.0]) / np.linalg.norm(d_world)
                     sim.update(along_m=float(moved @ u), across_m=float(np.linalg.norm(moved - (moved @ u) * u)))
                 elif result.edge_y_m is not None:
-                    mesh = next(k for k in env.known_objects() if k.name == name).mesh_obj  # exact; its pose is not
-                    V = mesh.vertices @ T1[:3, :3].T + T1[:3, 3]
-                    below = result.edge_y_m < 0
-                    sim["past_edge_m"] = float(result.edge_y_m - V[:, 1].min()) if below else float(V[:, 1].max() - result.edge_y_m)
+                    est = next(k for k in env.known_objects() if k.name == name)  # its mesh is exact, its pose not
+                    side = result.executed[-1].direction[1] if result.executed else result.edge_y_m
+                    sim["past_edge_m"] = past_edge_m(KnownObject(name, est.category, est.mesh_obj, T1), result.edge_y_m, side)
                     sim["on_table"] = bool(T1[2, 3] > T0[2, 3] - 0.01)
                 summary["sim_only"] = sim
         except ZeroDexError as exc:

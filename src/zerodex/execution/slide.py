@@ -155,14 +155,18 @@ def _drag(env: Any, known: Sequence[KnownObject], target: KnownObject, drags: Se
     return out
 
 
+def past_edge_m(obj: KnownObject, edge_y_m: float, side: float) -> float:
+    """How far `obj`'s outermost point lies past the table edge at y = `edge_y_m` (m; negative:
+    short of it); `side` < 0 for the edge at the table's least y, else its greatest."""
+    y = obj.mesh_world().vertices[:, 1]
+    return edge_y_m - float(y.min()) if side < 0 else float(y.max()) - edge_y_m
+
+
 def _past_edge(obj: KnownObject, table: KnownObject, side: float) -> tuple[float, float]:
-    """(the edge's y, how far the object's outermost point lies past it (m; negative: short of it))."""
-    V, T = obj.mesh_world().vertices, table.mesh_world().vertices
-    if side < 0:
-        edge = float(T[:, 1].min())
-        return edge, edge - float(V[:, 1].min())
-    edge = float(T[:, 1].max())
-    return edge, float(V[:, 1].max()) - edge
+    """(the edge's y, how far the object's outermost point lies past it (m))."""
+    T = table.mesh_world().vertices
+    edge = float(T[:, 1].min()) if side < 0 else float(T[:, 1].max())
+    return edge, past_edge_m(obj, edge, side)
 
 
 def _width_across(obj: KnownObject) -> float:

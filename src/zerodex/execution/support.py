@@ -25,6 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
+from zerodex.geometry.se3 import shortest_arc
 from zerodex.known_objects import KnownObject
 
 #: Largest vertical correction (m): a gap or overlap bigger than this is not resting contact.
@@ -112,21 +113,17 @@ def level_on_resting_face(obj: KnownObject, max_deg: float = LEVEL_MAX_DEG,
     g = best[1]
     n = (areas[g, None] * normals[g]).sum(axis=0)
     n /= np.linalg.norm(n)
-    down = np.array([0.0, 0.0, -1.0])
-    axis = np.cross(n, down)
-    sin, cos = float(np.linalg.norm(axis)), float(n @ down)
-    if sin < 1e-12:
+    off_down = float(np.hypot(n[0], n[1]))  # sine of the face's tilt
+    if off_down < 1e-12:
         return T, 0.0
-    angle = float(np.arctan2(sin, cos))
-    k = axis / sin
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    R_fix = np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+    R_fix = shortest_arc(n, np.array([0.0, 0.0, -1.0]))
+    angle = float(np.degrees(np.arctan2(off_down, -n[2])))
     face_vertices = np.unique(hull.faces[g].ravel())
     pivot = (hull.vertices[face_vertices] @ R.T + T[:3, 3]).mean(axis=0)
     out = np.eye(4)
     out[:3, :3] = R_fix @ R
     out[:3, 3] = R_fix @ (T[:3, 3] - pivot) + pivot
-    return out, float(np.degrees(angle))
+    return out, angle
 
 
 def support_under(name: str, known: Sequence[KnownObject], snap_m: float = SNAP_M) -> KnownObject | None:

@@ -282,7 +282,7 @@ def align_two_anchors(
     else:
         b_s, b_t = z - (z @ a_s) * a_s, z - (z @ a_t) * a_t
         if np.linalg.norm(b_s) < VERTICAL_SIN or np.linalg.norm(b_t) < VERTICAL_SIN:
-            R, degenerate = _shortest_arc(a_s, a_t), True
+            R, degenerate = shortest_arc(a_s, a_t), True
         else:
             b_s, b_t = b_s / np.linalg.norm(b_s), b_t / np.linalg.norm(b_t)
             B_s = np.stack([a_s, b_s, np.cross(a_s, b_s)], axis=1)
@@ -311,8 +311,8 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
 
 
-def _shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The rotation of least angle taking unit vector a onto unit vector b."""
+def shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation of least angle taking the unit vector a onto the unit vector b."""
     axis = np.cross(a, b)
     s, c = float(np.linalg.norm(axis)), float(a @ b)
     if s < 1e-12:

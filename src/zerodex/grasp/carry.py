@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.scene import GRAVITY_M_S2, GraspScene
-from zerodex.grasp.validation import AxisOutcome, ValidationProtocol, ValidationResult, _displacement, pre_load
+from zerodex.grasp.validation import AxisOutcome, ValidationProtocol, ValidationResult, _displacement, beyond_limits, pre_load
 
 CARRY_AXIS = "carry"
 """The `AxisOutcome.axis` of the carry check's single outcome."""
@@ -156,16 +156,15 @@ def validate_carry(scene: GraspScene, T_obj_palm: np.ndarray, q_grasp_rad: np.nd
                 since_check = 0
                 trans, rot = _displacement(scene)
                 worst[0], worst[1] = max(worst[0], trans), max(worst[1], rot)
-                if not (trans < protocol.max_translation_m and rot < protocol.max_rotation_deg):
+                what = beyond_limits(trans, rot, protocol)
+                if what is not None:
                     d.xfrc_applied[body] = 0.0
-                    what = (f"moved {trans * 100:.1f} cm" if trans >= protocol.max_translation_m
-                            else f"turned {rot:.1f} deg")
                     return result(False, f"{CARRY_AXIS}: {what} at waypoint {k} of {len(force)}",
                                   (AxisOutcome(CARRY_AXIS, False, trans, rot),), steps)
     d.xfrc_applied[body] = 0.0
     trans, rot = _displacement(scene)
     worst[0], worst[1] = max(worst[0], trans), max(worst[1], rot)
-    if not (trans < protocol.max_translation_m and rot < protocol.max_rotation_deg):
-        what = f"moved {trans * 100:.1f} cm" if trans >= protocol.max_translation_m else f"turned {rot:.1f} deg"
+    what = beyond_limits(trans, rot, protocol)
+    if what is not None:
         return result(False, f"{CARRY_AXIS}: {what} at the end", (AxisOutcome(CARRY_AXIS, False, trans, rot),), steps)
     return result(True, None, (AxisOutcome(CARRY_AXIS, True, worst[0], worst[1]),), steps)

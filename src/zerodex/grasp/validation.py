@@ -141,7 +141,7 @@ def validate_grasp(
             mujoco.mj_step(m, d, n)
             done += n
             trans, rot = _displacement(scene)
-            if not (trans < protocol.max_translation_m and rot < protocol.max_rotation_deg):
+            if beyond_limits(trans, rot, protocol) is not None:
                 outcome = AxisOutcome(axis, False, trans, rot)
                 break
         steps += done
@@ -150,12 +150,21 @@ def validate_grasp(
             outcome = AxisOutcome(axis, True, trans, rot)
         axes.append(outcome)
         if not outcome.passed:
-            what = (f"moved {outcome.translation_m * 100:.1f} cm" if outcome.translation_m >= protocol.max_translation_m
-                    else f"turned {outcome.rotation_deg:.1f} deg")
+            what = beyond_limits(outcome.translation_m, outcome.rotation_deg, protocol)
             d.xfrc_applied[body] = 0.0
             return result(False, f"axis {axis}: {what}", tuple(axes), steps)
     d.xfrc_applied[body] = 0.0
     return result(True, None, tuple(axes), steps)
+
+
+def beyond_limits(translation_m: float, rotation_deg: float, protocol: ValidationProtocol) -> str | None:
+    """How a displacement exceeds the protocol's limits, "moved 6.1 cm" or "turned 21.4 deg" (the
+    translation named first), or None within them."""
+    if translation_m >= protocol.max_translation_m:
+        return f"moved {translation_m * 100:.1f} cm"
+    if rotation_deg >= protocol.max_rotation_deg:
+        return f"turned {rotation_deg:.1f} deg"
+    return None
 
 
 @dataclass(frozen=True)

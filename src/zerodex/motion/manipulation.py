@@ -215,7 +215,7 @@ def plan_manipulation(
     if isinstance(approach, Infeasible):
         return approach.in_segment("approach")
     approach_q = approach.q_rad[::-1]
-    far = _far_from(model, approach_q, T_palm[0][:3, 3], settings.tip_approach_m)
+    far = _leading(model, approach_q, T_palm[0][:3, 3], settings.tip_approach_m, within=False)
     for k in range(far):
         hit = model.first_collision(approach_q[k], near_mode)
         if hit is not None:
@@ -227,7 +227,7 @@ def plan_manipulation(
         if isinstance(retreat, Infeasible):
             return retreat.in_segment("retreat")
         if retreat_tip is not retreat_mode:
-            near = _near_count(model, retreat.q_rad, T_palm[-1][:3, 3], settings.tip_approach_m)
+            near = _leading(model, retreat.q_rad, T_palm[-1][:3, 3], settings.tip_approach_m, within=True)
             for k in range(near, len(retreat.q_rad)):
                 hit = model.first_collision(retreat.q_rad[k], retreat_mode)
                 if hit is not None:
@@ -312,10 +312,10 @@ def plan_manipulation(
     for kind, timed, _, _, mode, _ in pieces:
         q = timed.q_rad
         if mode is near_tip:  # the approach: strict until its last stretch, where the fingertips may touch
-            cut = _far_from(model, q, T_palm[0][:3, 3], settings.tip_approach_m)
+            cut = _leading(model, q, T_palm[0][:3, 3], settings.tip_approach_m, within=False)
             parts = ((near_mode, 0, q[:cut]), (near_tip, max(cut - 1, 0), q[max(cut - 1, 0):]))
         elif mode is retreat_tip and retreat_tip is not retreat_mode:  # its first stretch as the release, strict after
-            cut = _near_count(model, q, T_palm[-1][:3, 3], settings.tip_approach_m)
+            cut = _leading(model, q, T_palm[-1][:3, 3], settings.tip_approach_m, within=True)
             parts = ((retreat_tip, 0, q[:cut + 1]), (retreat_mode, cut, q[cut:]))
         elif mode is carry_tip:  # the carry: the fingertips may touch while it lifts, strict after
             cut = _lift_end(model, q, settings.tip_lift_m)
@@ -356,20 +356,12 @@ def _lift_end(model: PlanningModel, q_rad: np.ndarray, height_m: float) -> int:
     return len(q_rad)
 
 
-def _far_from(model: PlanningModel, q_rad: np.ndarray, p_grasp_world: np.ndarray, distance_m: float) -> int:
-    """For an approach ending at the grasp: the number of leading configurations whose palm is more
-    than `distance_m` from the grasp's palm position (the rest is the approach's last stretch)."""
+def _leading(model: PlanningModel, q_rad: np.ndarray, p_world: np.ndarray, distance_m: float, within: bool) -> int:
+    """The number of leading configurations whose palm lies within `distance_m` of `p_world`
+    (`within`; a retreat's first stretch from the release) or farther from it (an approach's
+    stretch before its last, ending at the grasp)."""
     for k in range(len(q_rad)):
-        if np.linalg.norm(model.T_world_palm(q_rad[k])[:3, 3] - p_grasp_world) <= distance_m:
-            return k
-    return len(q_rad)
-
-
-def _near_count(model: PlanningModel, q_rad: np.ndarray, p_release_world: np.ndarray, distance_m: float) -> int:
-    """For a retreat starting at the release: the number of leading configurations whose palm is
-    within `distance_m` of the release's palm position (its first stretch)."""
-    for k in range(len(q_rad)):
-        if np.linalg.norm(model.T_world_palm(q_rad[k])[:3, 3] - p_release_world) > distance_m:
+        if (np.linalg.norm(model.T_world_palm(q_rad[k])[:3, 3] - p_world) <= distance_m) != within:
             return k
     return len(q_rad)
 

@@ -28,6 +28,7 @@ from typing import Sequence
 
 import numpy as np
 
+from zerodex.geometry.se3 import rotation_about
 from zerodex.known_objects import KnownObject
 from zerodex.motion.errors import MotionError
 from zerodex.motion.plan import GraspCandidate
@@ -78,7 +79,8 @@ def press_candidate(hand, obj: KnownObject, fingers_world: Sequence[float] = (1.
     centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
     depth = max(min(depth_m, top - bottom - PRESS_TABLE_MARGIN_M), PRESS_MIN_DEPTH_M)
     down = np.array([0.0, 0.0, -1.0])
-    R = np.column_stack([fx, np.cross(down, fx), down]) @ _rot_y(-np.radians(pitch_deg))
+    pitch = rotation_about(np.array([0.0, 1.0, 0.0]), -np.radians(pitch_deg))  # the fingers tilt down
+    R = np.column_stack([fx, np.cross(down, fx), down]) @ pitch
 
     def tips_palm(f: float) -> np.ndarray:
         return hand.fingertips_world(np.eye(4), np.array([f] * 4 + [0.0, 0.0]))[:4]
@@ -149,7 +151,8 @@ def edge_drags(obj: KnownObject, table: KnownObject, overhang_m: float = EDGE_OV
     V = obj.mesh_world().vertices
     lo, hi = V.min(axis=0), V.max(axis=0)
     c = 0.5 * (lo + hi)
-    tlo, thi = table.mesh_world().vertices.min(axis=0), table.mesh_world().vertices.max(axis=0)
+    TV = table.mesh_world().vertices
+    tlo, thi = TV.min(axis=0), TV.max(axis=0)
     out: list[tuple[np.ndarray, float]] = []
     for side in (-1.0, 1.0):
         edge_y = tlo[1] if side < 0 else thi[1]
@@ -168,8 +171,3 @@ def edge_drags(obj: KnownObject, table: KnownObject, overhang_m: float = EDGE_OV
         p = np.asarray(toward_xy, dtype=np.float64)[:2]
         out.sort(key=lambda item: (float(np.linalg.norm(c[:2] + item[0] * item[1] - p)), item[1]))
     return out
-
-
-def _rot_y(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
