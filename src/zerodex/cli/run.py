@@ -179,6 +179,16 @@ def stage_table(doc: dict[str, Any], title: str) -> Table:
     for col in ("stage", "status", "wall (s)"):
         table.add_column(col)
     failure = doc.get("failure")
+    prep = doc.get("preparation")
+    if prep:  # a flat object no grasp held: slid to the table's edge, the subtask run again (edge_pinch/)
+        first = prep.get("first_failure")
+        table.add_row("first attempt", escape(f"failed: {first['code']}" if first else "-"),
+                      "-" if not prep.get("first_wall_s") else f"{sum(prep['first_wall_s'].values()):.1f}")
+        slid = prep.get("slide") or {}
+        past = slid.get("past_edge_m")
+        table.add_row("slide to the edge", escape(("done" if slid.get("done") else "not there") +
+                                                  ("" if past is None else f", {100 * past:.1f} cm past it")),
+                      "-" if prep.get("slide_wall_s") is None else f"{prep['slide_wall_s']:.1f}")
     for stage in STAGES:
         if stage in doc["stages_done"]:
             state = "resumed" if stage in doc["resumed"] else "done"

@@ -39,7 +39,9 @@ class PipelineSettings:
     grounding_method  "ours" (the Grounder on every view) or "rgbd_stereo" (the single-view RGB-D
                       baseline: the Grounder on the stereo pair's left camera alone, its points
                       lifted with StereoSGBM depth from the pair, free points, not mesh-aware)
-    grasp_method      template, optimize or auto
+    grasp_method      template, optimize, auto, or edge_pinch (`grasp.edge_pinch`: a flat object
+                      overhanging the table's edge, pinched across its thickness; what the retry
+                      after a slide uses)
     region_points     the grasp region from the affordance vote: "vertices" (the joined mesh
                       vertices, each with the normal of the nearest surface point; the default)
                       or "dense" (its surface samples with their normals). Measured again on
@@ -67,6 +69,12 @@ class PipelineSettings:
                       flat-based objects' vertex heights come out exact, but the task
                       benchmark's tuning seeds 100-109 went from 24 to 20 of 70 (2026-12-18,
                       docs/tasks.md), so it is off
+    slide_flat_objects  when no grasp of a flat object lying on the table (at most
+                      `FLAT_THICKNESS_M` thick) can be taken, drag it under the fingertips until it
+                      overhangs the table's edge (`execution.slide.slide_to_edge`, the drags ending
+                      nearest the arm's base) and run the subtask again from a new capture with
+                      the edge pinch (the first attempt's grounding kept: the object's estimate is
+                      new, what the VLM chose is not), in the run directory's `edge_pinch/`
     seed              seeds the grasp sampler and the transit planner
     """
 
@@ -80,11 +88,13 @@ class PipelineSettings:
     max_candidates: int = 48
     motion_budget_s: float | None = 45.0
     level_resting: bool = False
+    slide_flat_objects: bool = True
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.grasp_method not in ("template", "optimize", "auto"):
-            raise ExecutionError(f"pipeline: grasp_method must be template, optimize or auto, got {self.grasp_method!r}")
+        if self.grasp_method not in ("template", "optimize", "auto", "edge_pinch"):
+            raise ExecutionError("pipeline: grasp_method must be template, optimize, auto or edge_pinch, got "
+                                 f"{self.grasp_method!r}")
         if self.grounding_method not in ("ours", "rgbd_stereo"):
             raise ExecutionError(f"pipeline: grounding_method must be ours or rgbd_stereo, got {self.grounding_method!r}")
         if self.region_points not in ("dense", "vertices"):
@@ -109,6 +119,10 @@ class EpisodeReport:
                 execution report of a dropped object), or None
     resumed     the stages taken from an earlier run of the same directory
     wall_s      stage -> wall-clock seconds spent in this run (resumed stages: 0)
+    preparation  None, or when a flat object was slid to the table's edge and the subtask run again
+                (`PipelineSettings.slide_flat_objects`): the first attempt's failure, the slide
+                (`SlideResult.to_json()`), its wall time and the retry's folder; the report's
+                stages are then the retry's
     """
 
     instruction: str | None
@@ -117,6 +131,7 @@ class EpisodeReport:
     resumed: tuple[str, ...]
     wall_s: dict[str, float] = field(default_factory=dict)
     failed_value: Any = None
+    preparation: dict[str, Any] | None = None
 
     @property
     def completed(self) -> bool:
@@ -136,6 +151,7 @@ class EpisodeReport:
             "resumed": list(self.resumed),
             "failure": None if self.failure is None else self.failure.to_json(),
             "wall_s": dict(self.wall_s),
+            "preparation": self.preparation,
         }
 
 
@@ -148,18 +164,28 @@ def run_single_step(
     resume: bool = False,
     progress: Progress | None = None,
     action_store: Any = None,
+    given: dict[str, Any] | None = None,
 ) -> EpisodeReport:
     """Run one subtask on `env` with the VLM `backend`, writing every stage under `run_dir`.
 
     resume: take the stages already recorded in `run_dir` and continue after the last one (the
     environment must be in the state that stage left it in: a fresh simulated scene for anything
-    before execution)."""
+    before execution). given: stage -> value taken as that stage's result instead of running it
+    (recorded as such; the retry after a slide keeps the first attempt's grounding)."""
     root = Path(run_dir)
+    retry_dir = root / EDGE_PINCH_DIR
+    if resume and (retry_dir / SLIDE_FILE).exists():
+        return _resume_after_slide(env, backend, root, instruction, settings, progress, action_store)
     store = StageStore(root)
     done = store.completed() if resume else ()
     if not resume:
         store.clear_from(STAGES[0])
+        _remove_tree(retry_dir)
     values: dict[str, Any] = {s: store.load(s) for s in done}
+    for stage, value in (given or {}).items():
+        if stage not in values:
+            values[stage] = value
+            store.save(stage, value, {"given": True})
     wall: dict[str, float] = {s: 0.0 for s in done}
     say = progress or (lambda stage, status: None)
     for s in done:
@@ -201,7 +227,103 @@ def run_single_step(
         values[stage] = outcome.value
         store.save(stage, outcome.value, {**outcome.summary, "wall_s": wall[stage]})
         say(stage, "done")
-    return EpisodeReport(instruction, values, failure, tuple(done), wall, failed_value)
+    report = EpisodeReport(instruction, values, failure, tuple(done), wall, failed_value)
+    flat = _flat_object_without_grasp(report, settings)
+    if flat is not None:
+        return _slide_and_pinch(env, root, flat, report, settings, progress, action_store)
+    return report
+
+
+# ------------------------------------------------------------------- a flat object: slide, then pinch
+#: An object at most this thick (m, its estimate's vertical extent) lying on the table is flat: no
+#: grasp of the generators holds it there, the edge pinch does once it overhangs the edge.
+FLAT_THICKNESS_M = 0.015
+#: The retry's folder in the run directory, and the slide's record in it.
+EDGE_PINCH_DIR = "edge_pinch"
+SLIDE_FILE = "slide.json"
+
+
+def _flat_object_without_grasp(report: EpisodeReport, settings: PipelineSettings) -> KnownObject | None:
+    """The manipulated object when the episode ended without a grasp the arm can take
+    (`no_grasp` at the grasp or motion stage), it is flat and lies on the table, and sliding is on."""
+    from zerodex.execution.support import support_under
+
+    failure = report.failure
+    if (not settings.slide_flat_objects or settings.grasp_method == "edge_pinch" or failure is None
+            or failure.code != "no_grasp" or failure.stage not in ("grasps", "motion")
+            or "grounding" not in report.values or "trajectory" not in report.values):
+        return None
+    captured, name = report.values["capture"], getattr(report.values["grounding"], "manipulated_object", None)
+    if not (isinstance(captured, tuple) and len(captured) == 2) or name is None:
+        return None
+    known = captured[1]
+    obj = next((o for o in known if isinstance(o, KnownObject) and o.name == name), None)
+    if obj is None or obj.fixed:
+        return None
+    z = obj.mesh_world().vertices[:, 2]
+    under = support_under(obj.name, list(known))
+    if float(z.max() - z.min()) > FLAT_THICKNESS_M or under is None or under.name != "table":
+        return None
+    return obj
+
+
+def _slide_and_pinch(env: Env, root: Path, obj: KnownObject, first: EpisodeReport, settings: PipelineSettings,
+                     progress: Progress | None, action_store: Any) -> EpisodeReport:
+    """Drag `obj` to the table's edge; when it overhangs it, run the subtask again in `edge_pinch/`
+    from a new capture with the first attempt's grounding and the edge pinch."""
+    from zerodex.atomic import write_json_atomic
+    from zerodex.execution.slide import slide_to_edge
+
+    say = progress or (lambda stage, status: None)
+    retry_dir = root / EDGE_PINCH_DIR
+    say("slide to the edge", "start")
+    t0 = time.perf_counter()
+    try:
+        slide = slide_to_edge(env, obj.name, near_arm=True, seed=settings.seed)
+        slide_doc: dict[str, Any] = slide.to_json()
+    except ZeroDexError as exc:  # a slide the planner or the estimate refuses leaves the first failure
+        slide, slide_doc = None, {"object": obj.name, "done": False, "error": f"{type(exc).__name__}: {exc}"}
+    wall = time.perf_counter() - t0
+    write_json_atomic(retry_dir / SLIDE_FILE, {**slide_doc, "wall_s": wall})
+    prep = {"first_failure": first.failure.to_json() if first.failure else None, "slide": slide_doc,
+            "slide_wall_s": wall, "run_dir": EDGE_PINCH_DIR, "first_wall_s": dict(first.wall_s)}
+    if slide is None or not slide.done:
+        say("slide to the edge", "failed")
+        why = slide_doc.get("error") or f"it ends {100 * (slide.past_edge_m or 0.0):.1f} cm past the edge"
+        failure = StageFailure(first.failure.stage, first.failure.code,
+                               f"{first.failure.detail}; slid towards the table's edge for an edge pinch: not there ({why})")
+        return replace(first, failure=failure, preparation=prep)
+    say("slide to the edge", "done")
+    retry = run_single_step(env, None, retry_dir, first.instruction, replace(settings, grasp_method="edge_pinch"),
+                            progress=progress, action_store=action_store,
+                            given={"grounding": first.values["grounding"]})
+    walls = {s: first.wall_s.get(s, 0.0) + retry.wall_s.get(s, 0.0) for s in STAGES if s in first.wall_s or s in retry.wall_s}
+    return replace(retry, resumed=first.resumed, preparation=prep, wall_s={**walls, "slide": wall})
+
+
+def _resume_after_slide(env: Env, backend: Any, root: Path, instruction: str | None, settings: PipelineSettings,
+                        progress: Progress | None, action_store: Any) -> EpisodeReport:
+    """`resume` of a run whose flat object was slid: only a finished retry can be taken up (the
+    slide moved the robot and the object; the environment no longer matches the first attempt)."""
+    import json
+
+    retry_dir = root / EDGE_PINCH_DIR
+    retry_store = StageStore(retry_dir)
+    if "observation" not in retry_store.completed():
+        raise ExecutionError(f"{root}: the object was slid to the table's edge ({retry_dir / SLIDE_FILE}) and the retry "
+                             "did not finish; the robot has moved since, so the run cannot be resumed (start a new run)")
+    retry = run_single_step(env, backend, retry_dir, instruction, replace(settings, grasp_method="edge_pinch"),
+                            resume=True, progress=progress, action_store=action_store)
+    slide_doc = json.loads((retry_dir / SLIDE_FILE).read_text())
+    return replace(retry, preparation={"first_failure": None, "slide": slide_doc, "slide_wall_s": slide_doc.get("wall_s"),
+                                       "run_dir": EDGE_PINCH_DIR, "resumed": True})
+
+
+def _remove_tree(path: Path) -> None:
+    import shutil
+
+    if path.exists():
+        shutil.rmtree(path)
 
 
 @dataclass(frozen=True)
@@ -325,6 +447,8 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
 
     _, known = captured
     obj = _known(known, grounding.manipulated_object)
+    if settings.grasp_method == "edge_pinch":
+        return _edge_pinch_grasps(env, obj, known)
     problem = grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense")
     prior = arm_prior(obj, known, env.T_world_base(), None if traj is None else traj.T_world_obj)
     support = prior.support_plane()
@@ -361,6 +485,31 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
             why += f"; {result.approach_rejected} dropped: the open hand's approach sweeps through the object"
         return _Outcome(value, summary, StageFailure("grasps", "no_grasp", "no grasp candidate the arm can take on any region "
                                                      f"({', '.join(r for r, _, _ in tried)}){why}"))
+    return value, summary
+
+
+def _edge_pinch_grasps(env: Env, obj: KnownObject, known: Sequence[KnownObject]) -> tuple[Any, dict] | StageFailure:
+    """The edge pinches of `obj` (`grasp.edge_pinch`) on the table edge it overhangs the farther."""
+    from zerodex.execution.grasp_input import _hand_model, grasp_object_from_known
+    from zerodex.grasp.edge_pinch import MIN_OVERHANG_M, edge_overhang, edge_pinch_grasps
+    from zerodex.grasp.scene import GraspScene
+
+    table = next((k for k in known if k.name == "table"), None)
+    if table is None:
+        return StageFailure("grasps", "no_grasp", "edge pinch: the known objects have no 'table'")
+    t0 = time.perf_counter()
+    edge = edge_overhang(obj.mesh_world(), table.mesh_world())
+    scene = GraspScene(grasp_object_from_known(obj), hand=_hand_model())
+    grasps = edge_pinch_grasps(scene, obj.T_world_obj, edge, env.T_world_base()[:2, 3])
+    value = RegionGeneration(tuple(grasps), "edge_pinch", len(grasps), time.perf_counter() - t0, 0.0, None,
+                             region_source="edge_overhang")
+    summary = {"object": obj.name, "region": "edge_overhang", "method_used": "edge_pinch", "candidates": len(grasps),
+               "edge_y_m": edge.edge_y_m, "past_edge_m": edge.past_m, "generate_s": value.generate_s,
+               "grasps": [g.label for g in grasps]}
+    if not grasps:
+        return _Outcome(value, summary, StageFailure(
+            "grasps", "no_grasp", f"edge pinch: {obj.name!r} overhangs the table's edge by {100 * edge.past_m:.1f} cm; no "
+            f"column of it by {100 * MIN_OVERHANG_M:.1f} cm where the thumb and a finger close on it"))
     return value, summary
 
 
@@ -481,6 +630,9 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
                 return selection, grasp.with_validation(outcome)
         return selection, None
 
+    if generation.method_used == "edge_pinch":
+        return _edge_pinch_motion(generation, plan, rejected, summary_base={"candidates": len(generation.grasps)},
+                                  t0=t0, budget=budget, out_of_time=out_of_time)
     region = getattr(generation, "region_source", "affordance_region")
     before = {r for r, _, _ in getattr(generation, "regions_tried", ())} | {region}
     pairs = ranked_candidates(generation, settings.max_candidates, prior)
@@ -561,6 +713,33 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         motion_reasons = {k: v for k, v in reasons.items() if k != "validation"}
         reason = max(motion_reasons, key=motion_reasons.get) if motion_reasons else "no_candidates"
         return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} grasps rejected{spent}: {reasons}"))
+    return choice, summary
+
+
+def _edge_pinch_motion(generation: Any, plan: Callable[[list[Any]], Any], rejected: list[dict[str, Any]],
+                       summary_base: dict[str, Any], t0: float, budget: float | None,
+                       out_of_time: list[bool]) -> tuple[Any, dict] | _Outcome:
+    """Motion for the edge pinches in rank order, without the six-axis validation: its scene has
+    no table and no gravity, and there the squeeze turns a wrapper that the same pinch lifts off the
+    table in physics (`grasp.edge_pinch`)."""
+    from zerodex.execution.grasp_input import ranked_candidates
+
+    pairs = ranked_candidates(generation, len(generation.grasps), None)
+    selection = plan([c for c, _ in pairs])
+    chosen = next((g for c, g in pairs if c is selection.grasp), None) if selection.feasible else None
+    summary = {**summary_base, "feasible": chosen is not None, "riders": [], "validations": [], "carry_validations": 0,
+               "grasp": None if chosen is None else selection.grasp.label, "region": "edge_overhang" if chosen else None,
+               "regions": [{"region": "edge_overhang", "candidates": len(pairs), "generated_in": "grasps"}],
+               "rejected": rejected, "select_s": time.perf_counter() - t0, "motion_budget_s": budget,
+               "out_of_time": out_of_time[0], "validation": "skipped: edge pinch"}
+    choice = GraspChoice(selection, chosen, ())
+    if chosen is None:
+        reasons: dict[str, int] = {}
+        for r in rejected:
+            key = r["reason"].split(":")[0]
+            reasons[key] = reasons.get(key, 0) + 1
+        reason = max(reasons, key=reasons.get) if reasons else "no_grasp"
+        return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} edge pinches rejected: {reasons}"))
     return choice, summary
 
 
