@@ -429,3 +429,108 @@ def test_the_votes_dense_samples_are_a_wider_region_only_when_the_grasps_took_it
     # the grasp stage took the samples already, or the region was not the vote's: nothing to add
     assert pl._dense_problem(voted, obj, primary, pl.PipelineSettings(region_points="dense")) is None
     assert pl._dense_problem(voted, obj, replace(primary, region_source="whole_object"), pl.PipelineSettings()) is None
+
+
+# ------------------------------------------------------------------ a flat object: slide, then pinch
+def _slide_result(done):
+    from zerodex.execution.slide import SlideResult
+
+    return SlideResult("trash", (), done, 0.027 if done else -0.05, -0.45)
+
+
+@pytest.fixture
+def flat_object(monkeypatch, fake_stages):
+    """The first attempt finds no grasp of a flat object; the slide (faked) and the retry's stages
+    (the fakes, the edge pinch succeeding) are recorded."""
+    import zerodex.execution.slide as slide_mod
+
+    calls = fake_stages()
+    slides = []
+
+    def grasps(env, grounding, captured, traj, settings):
+        calls.append(f"grasps:{settings.grasp_method}")
+        if settings.grasp_method != "edge_pinch":
+            return StageFailure("grasps", "no_grasp", "no grasp candidate the arm can take")
+        return {"value": "pinch"}, {"summary": "pinch"}
+
+    def install(done=True):
+        monkeypatch.setattr(pl, "_grasps", grasps)
+        monkeypatch.setattr(pl, "_flat_object_without_grasp", lambda report, settings: _Wrapper()
+                            if report.failure is not None and settings.grasp_method != "edge_pinch" else None)
+        monkeypatch.setattr(slide_mod, "slide_to_edge",
+                            lambda env, name, **kw: slides.append((name, kw)) or _slide_result(done))
+        return calls, slides
+
+    return install
+
+
+class _Wrapper:
+    name = "trash"
+
+
+def test_a_flat_object_without_a_grasp_is_slid_to_the_edge_and_the_subtask_run_again(tmp_path, flat_object):
+    calls, slides = flat_object(done=True)
+    seen = []
+    report = pl.run_single_step(object(), object(), tmp_path, progress=lambda s, st: seen.append((s, st)))
+    # the first attempt, the slide with the drags ending nearest the arm, then the retry from a new
+    # capture with the first grounding kept (not asked again) and the edge pinch
+    assert calls == ["capture", "grounding", "trajectory", "grasps:auto",
+                     "capture", "trajectory", "grasps:edge_pinch", "motion", "execution", "observation"]
+    assert slides and slides[0][1]["near_arm"] is True
+    assert report.completed and report.preparation["first_failure"]["code"] == "no_grasp"
+    assert report.preparation["slide"]["done"] and report.preparation["run_dir"] == pl.EDGE_PINCH_DIR
+    assert ("slide to the edge", "done") in seen and "slide" in report.wall_s
+    retry = StageStore(tmp_path / pl.EDGE_PINCH_DIR)
+    assert retry.completed() == STAGES and retry.summary("grounding")["given"] is True
+    assert (tmp_path / pl.EDGE_PINCH_DIR / pl.SLIDE_FILE).is_file()
+    assert report.to_json()["preparation"]["slide"]["past_edge_m"] == pytest.approx(0.027)
+
+
+def test_a_slide_that_does_not_reach_the_edge_keeps_the_first_failure_and_says_so(tmp_path, flat_object):
+    calls, _ = flat_object(done=False)
+    report = pl.run_single_step(object(), object(), tmp_path)
+    assert calls == ["capture", "grounding", "trajectory", "grasps:auto"]
+    assert report.failure.code == "no_grasp" and "not there" in report.failure.detail
+    assert report.preparation["slide"]["done"] is False and not (tmp_path / pl.EDGE_PINCH_DIR / "stages").exists()
+
+
+def test_a_run_whose_object_was_slid_resumes_only_a_finished_retry(tmp_path, flat_object):
+    flat_object(done=True)
+    pl.run_single_step(object(), object(), tmp_path)
+    again = pl.run_single_step(object(), object(), tmp_path, resume=True)
+    assert again.completed and again.resumed == STAGES and again.preparation["slide"]["done"]
+    StageStore(tmp_path / pl.EDGE_PINCH_DIR).clear_from("execution")
+    with pytest.raises(ExecutionError, match="slid to the table's edge"):
+        pl.run_single_step(object(), object(), tmp_path, resume=True)
+
+
+def test_sliding_is_a_setting_and_only_flat_objects_on_the_table_are_slid():
+    import numpy as np
+    import trimesh
+
+    from zerodex.known_objects import KnownObject
+
+    def at(name, mesh, z, fixed=False):
+        T = np.eye(4)
+        T[2, 3] = z
+        return KnownObject(name, name, mesh, T, fixed=fixed)
+
+    table = at("table", trimesh.creation.box((1.0, 1.0, 0.04)), 0.73, fixed=True)
+    wrapper = at("trash", trimesh.creation.box((0.1, 0.13, 0.006)), 0.753)
+    can = at("can", trimesh.creation.cylinder(radius=0.03, height=0.1), 0.80)
+
+    class G:
+        def __init__(self, name):
+            self.manipulated_object = name
+
+    def report(name, code="no_grasp", stage="grasps"):
+        values = {"capture": (None, (table, wrapper, can)), "grounding": G(name), "trajectory": object()}
+        return pl.EpisodeReport(None, values, StageFailure(stage, code, "x"), ())
+
+    flat = pl._flat_object_without_grasp
+    assert flat(report("trash"), pl.PipelineSettings()) is wrapper
+    assert flat(report("trash", stage="motion"), pl.PipelineSettings()) is wrapper
+    assert flat(report("can"), pl.PipelineSettings()) is None  # 10 cm tall
+    assert flat(report("trash", code="collision", stage="motion"), pl.PipelineSettings()) is None
+    assert flat(report("trash"), pl.PipelineSettings(slide_flat_objects=False)) is None
+    assert flat(report("trash"), pl.PipelineSettings(grasp_method="edge_pinch")) is None

@@ -5,12 +5,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from zerodex.grasp.edge_pinch import (
-    INSET_M,
-    MIN_OVERHANG_M,
-    edge_overhang,
-    edge_pinch_grasps,
-)
+from zerodex.grasp.edge_pinch import MIN_OVERHANG_M, EdgePinchSettings, edge_overhang, edge_pinch_grasps
 from zerodex.grasp.errors import GraspError
 from zerodex.grasp.scene import GraspObject, GraspScene
 
@@ -73,7 +68,7 @@ def test_pinches_hold_the_overhang_thumb_under_and_a_finger_over_with_the_wrist_
         assert np.all(g.q_squeeze_rad >= g.q_grasp_rad - 1e-12)
         # the thumb touches the slab past the edge, clear of the table's side
         thumb_world = T_world_obj[:3, :3] @ np.array(by["thumb"].p_obj) + T_world_obj[:3, 3]
-        assert thumb_world[1] < EDGE_Y - INSET_M / 2
+        assert thumb_world[1] < EDGE_Y - EdgePinchSettings().inset_m / 2
 
 
 def test_too_little_overhang_gives_no_pinch(scene):
@@ -82,10 +77,13 @@ def test_too_little_overhang_gives_no_pinch(scene):
     assert edge_pinch_grasps(scene, T_world_obj, edge, BASE_XY) == []
 
 
-def test_bad_arguments_are_grasp_errors(scene):
-    T = _slab_pose(0.027)
-    edge = edge_overhang(_world(trimesh.creation.box(SIZE), T), _table())
+def test_bad_settings_are_grasp_errors():
     with pytest.raises(GraspError, match="pitch_deg"):
-        edge_pinch_grasps(scene, T, edge, BASE_XY, pitch_deg=95.0)
+        EdgePinchSettings(pitch_deg=95.0)
     with pytest.raises(GraspError, match="inset_m"):
-        edge_pinch_grasps(scene, T, edge, BASE_XY, inset_m=MIN_OVERHANG_M)
+        EdgePinchSettings(inset_m=MIN_OVERHANG_M)
+    with pytest.raises(GraspError, match="yaws_deg"):
+        EdgePinchSettings(yaws_deg=())
+    with pytest.raises(GraspError, match="squeeze_rad"):
+        EdgePinchSettings(squeeze_rad=-0.1)
+    assert EdgePinchSettings(squeeze_rad=0.2).closing.squeeze_margin_rad[:5] == (0.2,) * 5

@@ -222,3 +222,39 @@ def motion(
 from zerodex.cli import bench_grasp as _bench_grasp  # noqa: E402,F401  (registers `zerodex bench grasp`)
 from zerodex.cli import bench_tasks as _bench_tasks  # noqa: E402,F401  (registers `zerodex bench tasks`)
 from zerodex.cli import bench_long_horizon as _bench_long_horizon  # noqa: E402,F401  (registers `zerodex bench long-horizon`)
+
+
+@app.command("edge-pinch")
+def edge_pinch(
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+    seed: int = typer.Option(101, "--seed", min=0, help="throw_away_trash seed whose wrapper is put over the edge "
+                             "(101: a tuning seed; the figures in docs/grasp.md)."),
+    pitch_deg: float = typer.Option(25.0, "--pitch", help="Palm pitch from palm-down, fingers up (deg)."),
+    squeeze_rad: float = typer.Option(0.1, "--squeeze", help="Squeeze past contact on every DoF that touched (rad)."),
+    placements: int = typer.Option(6, "--placements", min=1, max=6, help="How many of the six poses to run, in order."),
+) -> None:
+    """The edge pinch in physics: the wrapper put over the table's edge at up to six poses, the pipeline's
+    edge pinch on each (simulated VLM), in the bin or not by the simulator."""
+    from rich.progress import Progress
+
+    from zerodex.bench.edge_pinch import PLACEMENTS, report_table, report_to_json, run_edge_pinch_bench
+    from zerodex.bench.machine import machine_info, machine_line
+    from zerodex.cli.common import console, err_console, fail, print_json
+    from zerodex.grasp.edge_pinch import EdgePinchSettings
+    from zerodex.grasp.errors import GraspError
+
+    try:
+        pinch = EdgePinchSettings(pitch_deg=pitch_deg, squeeze_rad=squeeze_rad)
+    except GraspError as exc:
+        fail(str(exc))
+    with Progress(console=err_console, transient=True) as bar:
+        task = bar.add_task("edge pinches in physics", total=None)
+        report = run_edge_pinch_bench(seed=seed, pinch=pinch, placements=PLACEMENTS[:placements],
+                                      progress=lambda done, total: bar.update(task, completed=done, total=total))
+    machine = machine_info()
+    if json_out:
+        print_json(report_to_json(report, machine))
+        return
+    console.print(report_table(report))
+    console.print(f"{report.successes} of {len(report.episodes)} in the bin; {report.wall_s:.0f} s", highlight=False)
+    console.print(machine_line(machine), highlight=False)

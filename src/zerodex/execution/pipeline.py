@@ -69,6 +69,7 @@ class PipelineSettings:
                       flat-based objects' vertex heights come out exact, but the task
                       benchmark's tuning seeds 100-109 went from 24 to 20 of 70 (2026-12-18,
                       docs/tasks.md), so it is off
+    edge_pinch        a `grasp.edge_pinch.EdgePinchSettings` for the edge pinch (None: its defaults)
     slide_flat_objects  when no grasp of a flat object lying on the table (at most
                       `FLAT_THICKNESS_M` thick) can be taken, drag it under the fingertips until it
                       overhangs the table's edge (`execution.slide.slide_to_edge`, the drags ending
@@ -88,6 +89,7 @@ class PipelineSettings:
     max_candidates: int = 48
     motion_budget_s: float | None = 45.0
     level_resting: bool = False
+    edge_pinch: Any = None
     slide_flat_objects: bool = True
     seed: int = 0
 
@@ -448,7 +450,7 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
     _, known = captured
     obj = _known(known, grounding.manipulated_object)
     if settings.grasp_method == "edge_pinch":
-        return _edge_pinch_grasps(env, obj, known)
+        return _edge_pinch_grasps(env, obj, known, settings.edge_pinch)
     problem = grasp_problem(grounding, obj, settings.seed, dense=settings.region_points == "dense")
     prior = arm_prior(obj, known, env.T_world_base(), None if traj is None else traj.T_world_obj)
     support = prior.support_plane()
@@ -488,10 +490,11 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
     return value, summary
 
 
-def _edge_pinch_grasps(env: Env, obj: KnownObject, known: Sequence[KnownObject]) -> tuple[Any, dict] | StageFailure:
+def _edge_pinch_grasps(env: Env, obj: KnownObject, known: Sequence[KnownObject],
+                       pinch_settings: Any = None) -> tuple[Any, dict] | StageFailure:
     """The edge pinches of `obj` (`grasp.edge_pinch`) on the table edge it overhangs the farther."""
     from zerodex.execution.grasp_input import _hand_model, grasp_object_from_known
-    from zerodex.grasp.edge_pinch import MIN_OVERHANG_M, edge_overhang, edge_pinch_grasps
+    from zerodex.grasp.edge_pinch import MIN_OVERHANG_M, EdgePinchSettings, edge_overhang, edge_pinch_grasps
     from zerodex.grasp.scene import GraspScene
 
     table = next((k for k in known if k.name == "table"), None)
@@ -500,7 +503,8 @@ def _edge_pinch_grasps(env: Env, obj: KnownObject, known: Sequence[KnownObject])
     t0 = time.perf_counter()
     edge = edge_overhang(obj.mesh_world(), table.mesh_world())
     scene = GraspScene(grasp_object_from_known(obj), hand=_hand_model())
-    grasps = edge_pinch_grasps(scene, obj.T_world_obj, edge, env.T_world_base()[:2, 3])
+    grasps = edge_pinch_grasps(scene, obj.T_world_obj, edge, env.T_world_base()[:2, 3],
+                               pinch_settings or EdgePinchSettings())
     value = RegionGeneration(tuple(grasps), "edge_pinch", len(grasps), time.perf_counter() - t0, 0.0, None,
                              region_source="edge_overhang")
     summary = {"object": obj.name, "region": "edge_overhang", "method_used": "edge_pinch", "candidates": len(grasps),

@@ -11,9 +11,9 @@ rotated to `THUMB_ROTATION_RAD` (its tip between the index's and the middle's), 
 `REFERENCE_FINGER_RAD` and the thumb bend at `REFERENCE_THUMB_BEND_RAD` close along the line between
 their tips (within about 20 degrees), which runs 37 degrees from the palm's normal towards the
 wrist. The palm therefore faces down with its fingers pointing into the table, pitched
-`PITCH_DEG` fingers-up so that the line is nearer the vertical (the object's normal), and turned
-about the vertical by one of `YAWS_DEG`, the wrist towards the arm's base (the arm reaches the
-table's long edges only so). The pinch point is `INSET_M` past the edge (the thumb's tip clear of the
+fingers-up so that the line is nearer the vertical (the object's normal), and turned about the
+vertical, the wrist towards the arm's base (the arm reaches the table's long edges only so;
+`EdgePinchSettings`). The pinch point lies a little past the edge (the thumb's tip clear of the
 table's side) at mid-thickness of the object's column there, in the columns along the edge where
 the object overhangs it by at least `MIN_OVERHANG_M`. The fingers then close onto the object (held
 still, kinematics: `closing.close_fingers`, fine steps so that the thumb cannot step over a thin
@@ -45,12 +45,7 @@ THUMB_ROTATION_RAD = 1.308
 #: The reference pinch (index and middle, thumb bend) whose tips' midpoint is placed on the object.
 REFERENCE_FINGER_RAD = 0.6
 REFERENCE_THUMB_BEND_RAD = 0.25
-#: The palm's pitch from palm-down, fingers up (deg).
-PITCH_DEG = 20.0
-#: Turns of the palm about the vertical (deg), the wrist towards the arm's base.
-YAWS_DEG = (50.0, 60.0, 40.0, 70.0)
-#: How far past the edge (m) the pinch point lies, and how far the object must overhang there.
-INSET_M = 0.012
+#: How far the object must overhang the edge (m) at a pinch column.
 MIN_OVERHANG_M = 0.018
 #: Columns along the edge tried, those that overhang it the most first, and the spacing of the
 #: search for them (m).
@@ -58,8 +53,39 @@ COLUMNS = 3
 COLUMN_STEP_M = 0.002
 #: The open hand: index and middle at this command, ring and little as well, the thumb unbent.
 PREGRASP_FINGER_RAD = 0.35
-#: Closing steps over each DoF's range (a 4 mm strip must not fall between two steps).
-CLOSING = ClosingSettings(coarse_steps=48)
+#: Closing steps over each DoF's range: a 4 mm strip must not fall between two steps.
+CLOSING_STEPS = 48
+
+
+@dataclass(frozen=True)
+class EdgePinchSettings:
+    """pitch_deg: the palm's pitch from palm-down, fingers up (at 30 the arm reaches none of tuning
+    seed 101's pinches; 20 and 25 both reach, 25 holds more often); yaws_deg: turns about the
+    vertical, the wrist towards the arm's base, in the order tried; inset_m: how far past the edge
+    the pinch point lies (the thumb's tip clear of the table's side); squeeze_rad: past contact on
+    every DoF that touched (a harder squeeze pushes the 3 g strip out along the fingertips, 0.25:
+    never held; a softer one lets the drives reach their command, 0.05: the monitor's "no longer
+    press"; docs/grasp.md)."""
+
+    pitch_deg: float = 25.0
+    yaws_deg: tuple[float, ...] = (50.0, 60.0, 40.0, 70.0)
+    inset_m: float = 0.012
+    squeeze_rad: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.pitch_deg < 90.0:
+            raise GraspError(f"edge pinch: pitch_deg must be in [0, 90), got {self.pitch_deg}")
+        if not 0.0 < self.inset_m < MIN_OVERHANG_M:
+            raise GraspError(f"edge pinch: inset_m must lie in (0, {MIN_OVERHANG_M}), got {self.inset_m}")
+        if not self.yaws_deg or not all(0.0 <= abs(y) < 90.0 for y in self.yaws_deg):
+            raise GraspError(f"edge pinch: yaws_deg must be turns in (-90, 90), got {self.yaws_deg}")
+        if not 0.0 <= self.squeeze_rad <= 0.5:
+            raise GraspError(f"edge pinch: squeeze_rad must lie in [0, 0.5], got {self.squeeze_rad}")
+
+    @property
+    def closing(self) -> ClosingSettings:
+        m = self.squeeze_rad
+        return ClosingSettings(coarse_steps=CLOSING_STEPS, squeeze_margin_rad=(m, m, m, m, m, 0.0))
 
 
 @dataclass(frozen=True)
@@ -83,15 +109,11 @@ def edge_overhang(mesh_world: trimesh.Trimesh, table_mesh_world: trimesh.Trimesh
 
 
 def edge_pinch_grasps(scene: GraspScene, T_world_obj: np.ndarray, edge: EdgeOverhang, base_xy: np.ndarray,
-                      yaws_deg: tuple[float, ...] = YAWS_DEG, pitch_deg: float = PITCH_DEG,
-                      inset_m: float = INSET_M) -> list[Grasp]:
+                      settings: EdgePinchSettings = EdgePinchSettings()) -> list[Grasp]:
     """Edge pinches of the scene's object (its estimate at `T_world_obj`) overhanging `edge`, the
-    arm's base at `base_xy` (x, y), best first: the columns that overhang the most, then `yaws_deg`
-    in order. Empty when no column overhangs by `MIN_OVERHANG_M`."""
-    if not 0.0 <= pitch_deg < 90.0:
-        raise GraspError(f"edge pinch: pitch_deg must be in [0, 90), got {pitch_deg}")
-    if inset_m <= 0 or inset_m >= MIN_OVERHANG_M:
-        raise GraspError(f"edge pinch: inset_m must lie in (0, {MIN_OVERHANG_M}), got {inset_m}")
+    arm's base at `base_xy` (x, y), best first: the columns that overhang the most, then the
+    settings' yaws in order. Empty when no column overhangs by `MIN_OVERHANG_M`."""
+    yaws_deg, pitch_deg, inset_m = settings.yaws_deg, settings.pitch_deg, settings.inset_m
     T_world_obj = np.asarray(T_world_obj, dtype=np.float64)
     mesh = trimesh.util.concatenate(list(scene.object.hulls_obj))
     mesh.apply_transform(T_world_obj)
@@ -117,7 +139,7 @@ def edge_pinch_grasps(scene: GraspScene, T_world_obj: np.ndarray, edge: EdgeOver
             T_world_palm = np.eye(4)
             T_world_palm[:3, :3], T_world_palm[:3, 3] = R, p_world - R @ pinch_palm
             T_obj_palm = T_obj_world @ T_world_palm
-            closed = close_fingers(scene, T_obj_palm, q_pre, CLOSING)
+            closed = close_fingers(scene, T_obj_palm, q_pre, settings.closing)
             if "thumb" not in closed.touched or not {"index", "middle"} & set(closed.touched):
                 continue
             scene.set_grasp(T_obj_palm, closed.q_grasp_rad)
