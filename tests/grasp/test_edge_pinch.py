@@ -78,12 +78,15 @@ def test_too_little_overhang_gives_no_pinch(scene):
 
 
 def test_bad_settings_are_grasp_errors():
-    with pytest.raises(GraspError, match="pitch_deg"):
-        EdgePinchSettings(pitch_deg=95.0)
+    with pytest.raises(GraspError, match="pitches_deg"):
+        EdgePinchSettings(pitches_deg=(25.0, 95.0))
     with pytest.raises(GraspError, match="inset_m"):
         EdgePinchSettings(inset_m=MIN_OVERHANG_M)
     with pytest.raises(GraspError, match="yaws_deg"):
         EdgePinchSettings(yaws_deg=())
     with pytest.raises(GraspError, match="squeeze_rad"):
         EdgePinchSettings(squeeze_rad=-0.1)
+    with pytest.raises(GraspError, match="thumb_squeeze_rad"):
+        EdgePinchSettings(thumb_squeeze_rad=0.7)
     assert EdgePinchSettings(squeeze_rad=0.2).closing.squeeze_margin_rad[:5] == (0.2,) * 5
+    assert EdgePinchSettings(squeeze_rad=0.2, thumb_squeeze_rad=0.1).closing.squeeze_margin_rad[3:5] == (0.2, 0.1)

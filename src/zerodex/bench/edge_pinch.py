@@ -97,8 +97,9 @@ def run_edge_pinch_bench(scenario: str = "throw_away_trash", seed: int = 101,
                                     time.perf_counter() - t1))
         if progress:
             progress(i + 1, len(placements))
-    return EdgePinchReport(scenario, seed, {"pitch_deg": pinch.pitch_deg, "yaws_deg": list(pinch.yaws_deg),
-                                            "inset_m": pinch.inset_m, "squeeze_rad": pinch.squeeze_rad},
+    return EdgePinchReport(scenario, seed, {"pitches_deg": list(pinch.pitches_deg), "yaws_deg": list(pinch.yaws_deg),
+                                            "inset_m": pinch.inset_m, "squeeze_rad": pinch.squeeze_rad,
+                                            "thumb_squeeze_rad": pinch.thumb_squeeze_rad},
                            tuple(out), time.perf_counter() - t0)
 
 

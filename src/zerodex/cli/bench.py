@@ -229,8 +229,11 @@ def edge_pinch(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
     seed: int = typer.Option(101, "--seed", min=0, help="throw_away_trash seed whose wrapper is put over the edge "
                              "(101: a tuning seed; the figures in docs/grasp.md)."),
-    pitch_deg: float = typer.Option(25.0, "--pitch", help="Palm pitch from palm-down, fingers up (deg)."),
+    pitches: str = typer.Option("25,20", "--pitches", help="Palm pitches from palm-down, fingers up, in the order "
+                                "tried (deg, a comma list)."),
     squeeze_rad: float = typer.Option(0.1, "--squeeze", help="Squeeze past contact on every DoF that touched (rad)."),
+    thumb_squeeze_rad: float = typer.Option(-1.0, "--thumb-squeeze", help="The thumb bend's squeeze when it differs "
+                                            "(rad; default: --squeeze)."),
     placements: int = typer.Option(6, "--placements", min=1, max=6, help="How many of the six poses to run, in order."),
 ) -> None:
     """The edge pinch in physics: the wrapper put over the table's edge at up to six poses, the pipeline's
@@ -244,7 +247,12 @@ def edge_pinch(
     from zerodex.grasp.errors import GraspError
 
     try:
-        pinch = EdgePinchSettings(pitch_deg=pitch_deg, squeeze_rad=squeeze_rad)
+        pitches_deg = tuple(float(v) for v in pitches.split(",") if v.strip())
+    except ValueError:
+        fail(f"--pitches: expected a comma list of numbers, got {pitches!r}")
+    try:
+        pinch = EdgePinchSettings(pitches_deg=pitches_deg, squeeze_rad=squeeze_rad,
+                                  thumb_squeeze_rad=None if thumb_squeeze_rad < 0 else thumb_squeeze_rad)
     except GraspError as exc:
         fail(str(exc))
     with Progress(console=err_console, transient=True) as bar:

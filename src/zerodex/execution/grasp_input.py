@@ -470,6 +470,13 @@ def grasp_scene(problem: GraspProblem) -> Any:
     return GraspScene(problem.object, hand=_hand_model())
 
 
+def known_object_scene(obj: KnownObject) -> Any:
+    """The grasp stage's physics scene for a known object, no region needed (the edge pinch)."""
+    from zerodex.grasp import GraspScene
+
+    return GraspScene(grasp_object_from_known(obj), hand=_hand_model())
+
+
 def _to_obj(T_obj_world: np.ndarray, points_world: np.ndarray) -> np.ndarray:
     return points_world @ T_obj_world[:3, :3].T + T_obj_world[:3, 3]
 

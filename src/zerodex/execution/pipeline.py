@@ -493,17 +493,15 @@ def _grasps(env: Env, grounding: Any, captured: tuple[Capture, Sequence[KnownObj
 def _edge_pinch_grasps(env: Env, obj: KnownObject, known: Sequence[KnownObject],
                        pinch_settings: Any = None) -> tuple[Any, dict] | StageFailure:
     """The edge pinches of `obj` (`grasp.edge_pinch`) on the table edge it overhangs the farther."""
-    from zerodex.execution.grasp_input import _hand_model, grasp_object_from_known
+    from zerodex.execution.grasp_input import known_object_scene
     from zerodex.grasp.edge_pinch import MIN_OVERHANG_M, EdgePinchSettings, edge_overhang, edge_pinch_grasps
-    from zerodex.grasp.scene import GraspScene
 
     table = next((k for k in known if k.name == "table"), None)
     if table is None:
         return StageFailure("grasps", "no_grasp", "edge pinch: the known objects have no 'table'")
     t0 = time.perf_counter()
     edge = edge_overhang(obj.mesh_world(), table.mesh_world())
-    scene = GraspScene(grasp_object_from_known(obj), hand=_hand_model())
-    grasps = edge_pinch_grasps(scene, obj.T_world_obj, edge, env.T_world_base()[:2, 3],
+    grasps = edge_pinch_grasps(known_object_scene(obj), obj.T_world_obj, edge, env.T_world_base()[:2, 3],
                                pinch_settings or EdgePinchSettings())
     value = RegionGeneration(tuple(grasps), "edge_pinch", len(grasps), time.perf_counter() - t0, 0.0, None,
                              region_source="edge_overhang")
@@ -635,8 +633,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         return selection, None
 
     if generation.method_used == "edge_pinch":
-        return _edge_pinch_motion(generation, plan, rejected, summary_base={"candidates": len(generation.grasps)},
-                                  t0=t0, budget=budget, out_of_time=out_of_time)
+        return _edge_pinch_motion(generation, plan, rejected, t0, budget, out_of_time)
     region = getattr(generation, "region_source", "affordance_region")
     before = {r for r, _, _ in getattr(generation, "regions_tried", ())} | {region}
     pairs = ranked_candidates(generation, settings.max_candidates, prior)
@@ -702,10 +699,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
                "select_s": time.perf_counter() - t0, "motion_budget_s": budget, "out_of_time": out_of_time[0]}
     choice = GraspChoice(selection, chosen, tuple(validations))
     if chosen is None:
-        reasons: dict[str, int] = {}
-        for r in rejected:
-            key = r["reason"].split(":")[0]
-            reasons[key] = reasons.get(key, 0) + 1
+        reasons = _reason_counts(rejected)
         if not all_pairs:
             return _Outcome(choice, summary, StageFailure("motion", "no_grasp", "no usable grasp candidate"))
         spent = f" (the {budget:.0f} s budget ran out with candidates left)" if out_of_time[0] else ""
@@ -721,30 +715,36 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
 
 
 def _edge_pinch_motion(generation: Any, plan: Callable[[list[Any]], Any], rejected: list[dict[str, Any]],
-                       summary_base: dict[str, Any], t0: float, budget: float | None,
-                       out_of_time: list[bool]) -> tuple[Any, dict] | _Outcome:
+                       t0: float, budget: float | None, out_of_time: list[bool]) -> tuple[Any, dict] | _Outcome:
     """Motion for the edge pinches in rank order, without the six-axis validation: its scene has
     no table and no gravity, and there the squeeze turns a wrapper that the same pinch lifts off the
-    table in physics (`grasp.edge_pinch`)."""
+    table in physics (`grasp.edge_pinch`). `plan` records the rejections in `rejected` and sets
+    `out_of_time[0]` when the budget ran out."""
     from zerodex.execution.grasp_input import ranked_candidates
 
     pairs = ranked_candidates(generation, len(generation.grasps), None)
     selection = plan([c for c, _ in pairs])
     chosen = next((g for c, g in pairs if c is selection.grasp), None) if selection.feasible else None
-    summary = {**summary_base, "feasible": chosen is not None, "riders": [], "validations": [], "carry_validations": 0,
-               "grasp": None if chosen is None else selection.grasp.label, "region": "edge_overhang" if chosen else None,
+    summary = {"candidates": len(generation.grasps), "feasible": chosen is not None, "riders": [], "validations": [],
+               "carry_validations": 0, "grasp": None if chosen is None else selection.grasp.label, "region": "edge_overhang" if chosen else None,
                "regions": [{"region": "edge_overhang", "candidates": len(pairs), "generated_in": "grasps"}],
                "rejected": rejected, "select_s": time.perf_counter() - t0, "motion_budget_s": budget,
                "out_of_time": out_of_time[0], "validation": "skipped: edge pinch"}
     choice = GraspChoice(selection, chosen, ())
     if chosen is None:
-        reasons: dict[str, int] = {}
-        for r in rejected:
-            key = r["reason"].split(":")[0]
-            reasons[key] = reasons.get(key, 0) + 1
+        reasons = _reason_counts(rejected)
         reason = max(reasons, key=reasons.get) if reasons else "no_grasp"
         return _Outcome(choice, summary, StageFailure("motion", reason, f"{len(rejected)} edge pinches rejected: {reasons}"))
     return choice, summary
+
+
+def _reason_counts(rejected: Sequence[dict[str, Any]]) -> dict[str, int]:
+    """How many rejections of each reason ("collision:link5/kettle" counts as "collision")."""
+    counts: dict[str, int] = {}
+    for r in rejected:
+        key = r["reason"].split(":")[0]
+        counts[key] = counts.get(key, 0) + 1
+    return counts
 
 
 def _dense_problem(grounding: Any, obj: KnownObject, primary: Any, settings: PipelineSettings) -> Any:

@@ -59,33 +59,39 @@ CLOSING_STEPS = 48
 
 @dataclass(frozen=True)
 class EdgePinchSettings:
-    """pitch_deg: the palm's pitch from palm-down, fingers up (at 30 the arm reaches none of tuning
-    seed 101's pinches; 20 and 25 both reach, 25 holds more often); yaws_deg: turns about the
-    vertical, the wrist towards the arm's base, in the order tried; inset_m: how far past the edge
+    """pitches_deg: the palm's pitches from palm-down, fingers up, in the order tried (25 held tuning
+    seed 101's wrapper at 6 of 6 poses, 20 at 5; the arm reaches 25 along x = -0.30..0 m of the
+    table's -y edge and 20 along -0.40..+0.05, 30 nowhere; docs/grasp.md); yaws_deg: turns about
+    the vertical, the wrist towards the arm's base, in the order tried (at 50-65 the arm reaches the
+    edge; 40 nowhere, 70 with the forearm on the table); inset_m: how far past the edge
     the pinch point lies (the thumb's tip clear of the table's side); squeeze_rad: past contact on
     every DoF that touched (a harder squeeze pushes the 3 g strip out along the fingertips, 0.25:
     never held; a softer one lets the drives reach their command, 0.05: the monitor's "no longer
-    press"; docs/grasp.md)."""
+    press"; docs/grasp.md); thumb_squeeze_rad: the thumb bend's, when it differs (None: the same)."""
 
-    pitch_deg: float = 25.0
-    yaws_deg: tuple[float, ...] = (50.0, 60.0, 40.0, 70.0)
+    pitches_deg: tuple[float, ...] = (25.0, 20.0)
+    yaws_deg: tuple[float, ...] = (60.0, 55.0, 65.0, 50.0)
     inset_m: float = 0.012
     squeeze_rad: float = 0.1
+    thumb_squeeze_rad: float | None = None
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.pitch_deg < 90.0:
-            raise GraspError(f"edge pinch: pitch_deg must be in [0, 90), got {self.pitch_deg}")
+        if not self.pitches_deg or not all(0.0 <= p < 90.0 for p in self.pitches_deg):
+            raise GraspError(f"edge pinch: pitches_deg must be pitches in [0, 90), got {self.pitches_deg}")
         if not 0.0 < self.inset_m < MIN_OVERHANG_M:
             raise GraspError(f"edge pinch: inset_m must lie in (0, {MIN_OVERHANG_M}), got {self.inset_m}")
         if not self.yaws_deg or not all(0.0 <= abs(y) < 90.0 for y in self.yaws_deg):
             raise GraspError(f"edge pinch: yaws_deg must be turns in (-90, 90), got {self.yaws_deg}")
-        if not 0.0 <= self.squeeze_rad <= 0.5:
-            raise GraspError(f"edge pinch: squeeze_rad must lie in [0, 0.5], got {self.squeeze_rad}")
+        for name in ("squeeze_rad", "thumb_squeeze_rad"):
+            value = getattr(self, name)
+            if value is not None and not 0.0 <= value <= 0.5:
+                raise GraspError(f"edge pinch: {name} must lie in [0, 0.5], got {value}")
 
     @property
     def closing(self) -> ClosingSettings:
         m = self.squeeze_rad
-        return ClosingSettings(coarse_steps=CLOSING_STEPS, squeeze_margin_rad=(m, m, m, m, m, 0.0))
+        t = m if self.thumb_squeeze_rad is None else self.thumb_squeeze_rad
+        return ClosingSettings(coarse_steps=CLOSING_STEPS, squeeze_margin_rad=(m, m, m, m, t, 0.0))
 
 
 @dataclass(frozen=True)
@@ -111,9 +117,10 @@ def edge_overhang(mesh_world: trimesh.Trimesh, table_mesh_world: trimesh.Trimesh
 def edge_pinch_grasps(scene: GraspScene, T_world_obj: np.ndarray, edge: EdgeOverhang, base_xy: np.ndarray,
                       settings: EdgePinchSettings = EdgePinchSettings()) -> list[Grasp]:
     """Edge pinches of the scene's object (its estimate at `T_world_obj`) overhanging `edge`, the
-    arm's base at `base_xy` (x, y), best first: the columns that overhang the most, then the
-    settings' yaws in order. Empty when no column overhangs by `MIN_OVERHANG_M`."""
-    yaws_deg, pitch_deg, inset_m = settings.yaws_deg, settings.pitch_deg, settings.inset_m
+    arm's base at `base_xy` (x, y), best first: the settings' pitches in order, for each the columns
+    that overhang the most first, then the yaws in order. Empty when no column overhangs by
+    `MIN_OVERHANG_M`."""
+    inset_m = settings.inset_m
     T_world_obj = np.asarray(T_world_obj, dtype=np.float64)
     mesh = trimesh.util.concatenate(list(scene.object.hulls_obj))
     mesh.apply_transform(T_world_obj)
@@ -127,27 +134,27 @@ def edge_pinch_grasps(scene: GraspScene, T_world_obj: np.ndarray, edge: EdgeOver
     pinch_palm = 0.5 * (0.5 * (tips[2] + tips[3]) + tips[4])  # midway between index-middle and thumb
     inward = np.array([0.0, -edge.side, 0.0])
     down = np.array([0.0, 0.0, -1.0])
-    pitch = rotation_about(np.array([0.0, 1.0, 0.0]), np.radians(pitch_deg))
     q_pre = np.array([PREGRASP_FINGER_RAD] * 4 + [0.0, THUMB_ROTATION_RAD])
     T_obj_world = np.linalg.inv(T_world_obj)
     out: list[Grasp] = []
-    for rank_c, (x, overhang, z_mid) in enumerate(columns):
+    tries = [(p, c, y) for p in settings.pitches_deg for c in columns for y in settings.yaws_deg]
+    for rank, (pitch_deg, (x, _, z_mid), yaw) in enumerate(tries):
         p_world = np.array([x, edge.edge_y_m + edge.side * inset_m, z_mid])
         to_base = np.asarray(base_xy, dtype=np.float64)[:2] - p_world[:2]
-        for rank_y, yaw in enumerate(yaws_deg):
-            R = _palm_rotation(inward, down, yaw, to_base) @ pitch
-            T_world_palm = np.eye(4)
-            T_world_palm[:3, :3], T_world_palm[:3, 3] = R, p_world - R @ pinch_palm
-            T_obj_palm = T_obj_world @ T_world_palm
-            closed = close_fingers(scene, T_obj_palm, q_pre, settings.closing)
-            if "thumb" not in closed.touched or not {"index", "middle"} & set(closed.touched):
-                continue
-            scene.set_grasp(T_obj_palm, closed.q_grasp_rad)
-            dist = {f: scene.finger_distance(f, distmax=0.01) for f in scene.finger_geoms}
-            out.append(Grasp(scene.object.name, T_obj_palm, q_pre, closed.q_grasp_rad, closed.q_squeeze_rad,
-                             tuple(_contacts(scene, dist)), "edge_pinch",
-                             score=float(overhang) - 0.001 * (rank_c * len(yaws_deg) + rank_y),
-                             label=f"edge_pinch x{x:+.3f} yaw{yaw:.0f}"))
+        pitch = rotation_about(np.array([0.0, 1.0, 0.0]), np.radians(pitch_deg))
+        R = _palm_rotation(inward, down, yaw, to_base) @ pitch
+        T_world_palm = np.eye(4)
+        T_world_palm[:3, :3], T_world_palm[:3, 3] = R, p_world - R @ pinch_palm
+        T_obj_palm = T_obj_world @ T_world_palm
+        closed = close_fingers(scene, T_obj_palm, q_pre, settings.closing)
+        if "thumb" not in closed.touched or not {"index", "middle"} & set(closed.touched):
+            continue
+        scene.set_grasp(T_obj_palm, closed.q_grasp_rad)
+        dist = {f: scene.finger_distance(f, distmax=0.01) for f in scene.finger_geoms}
+        out.append(Grasp(scene.object.name, T_obj_palm, q_pre, closed.q_grasp_rad, closed.q_squeeze_rad,
+                         tuple(_contacts(scene, dist)), "edge_pinch",
+                         score=-float(rank),
+                         label=f"edge_pinch x{x:+.3f} pitch{pitch_deg:.0f} yaw{yaw:.0f}"))
     return out
 
 
