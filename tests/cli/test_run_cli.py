@@ -77,3 +77,19 @@ def test_resume_of_a_folder_run_did_not_write_is_refused(tmp_path):
     (tmp_path / "x").mkdir()
     result = runner.invoke(app, ["run", "--resume", str(tmp_path / "x")])
     assert result.exit_code == 2 and "run_settings.json" in result.output
+
+
+def test_the_stage_table_shows_the_first_attempt_and_the_slide_of_a_flat_object():
+    from rich.console import Console
+
+    from zerodex.cli.run import stage_table
+
+    doc = {"stages_done": list(STAGES), "resumed": [], "failure": None, "wall_s": {s: 1.0 for s in STAGES},
+           "preparation": {"first_failure": {"stage": "motion", "code": "no_grasp", "detail": "x"},
+                           "first_wall_s": {"capture": 0.5, "grasps": 2.0}, "slide_wall_s": 16.5,
+                           "slide": {"done": True, "past_edge_m": 0.027}}}
+    console = Console(width=120, record=True)
+    console.print(stage_table(doc, "run"))
+    text = console.export_text()
+    assert "first attempt" in text and "failed: no_grasp" in text and "2.5" in text
+    assert "slide to the edge" in text and "done, 2.7 cm past it" in text and "16.5" in text

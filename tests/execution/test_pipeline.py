@@ -468,15 +468,28 @@ class _Wrapper:
     name = "trash"
 
 
+class _Env:
+    """The arm's base at x = -0.4 m, as in the simulated scenes."""
+
+    @staticmethod
+    def T_world_base():
+        import numpy as np
+
+        T = np.eye(4)
+        T[0, 3] = -0.4
+        return T
+
+
 def test_a_flat_object_without_a_grasp_is_slid_to_the_edge_and_the_subtask_run_again(tmp_path, flat_object):
     calls, slides = flat_object(done=True)
     seen = []
-    report = pl.run_single_step(object(), object(), tmp_path, progress=lambda s, st: seen.append((s, st)))
+    report = pl.run_single_step(_Env(), object(), tmp_path, progress=lambda s, st: seen.append((s, st)))
     # the first attempt, the slide with the drags ending nearest the arm, then the retry from a new
     # capture with the first grounding kept (not asked again) and the edge pinch
     assert calls == ["capture", "grounding", "trajectory", "grasps:auto",
                      "capture", "trajectory", "grasps:edge_pinch", "motion", "execution", "observation"]
     assert slides and slides[0][1]["near_arm"] is True
+    assert slides[0][1]["end_x_m"] == pytest.approx((-0.3, 0.0))  # where the arm reaches the pinch
     assert report.completed and report.preparation["first_failure"]["code"] == "no_grasp"
     assert report.preparation["slide"]["done"] and report.preparation["run_dir"] == pl.EDGE_PINCH_DIR
     assert ("slide to the edge", "done") in seen and "slide" in report.wall_s
@@ -488,7 +501,7 @@ def test_a_flat_object_without_a_grasp_is_slid_to_the_edge_and_the_subtask_run_a
 
 def test_a_slide_that_does_not_reach_the_edge_keeps_the_first_failure_and_says_so(tmp_path, flat_object):
     calls, _ = flat_object(done=False)
-    report = pl.run_single_step(object(), object(), tmp_path)
+    report = pl.run_single_step(_Env(), object(), tmp_path)
     assert calls == ["capture", "grounding", "trajectory", "grasps:auto"]
     assert report.failure.code == "no_grasp" and "not there" in report.failure.detail
     assert report.preparation["slide"]["done"] is False and not (tmp_path / pl.EDGE_PINCH_DIR / "stages").exists()
@@ -496,12 +509,12 @@ def test_a_slide_that_does_not_reach_the_edge_keeps_the_first_failure_and_says_s
 
 def test_a_run_whose_object_was_slid_resumes_only_a_finished_retry(tmp_path, flat_object):
     flat_object(done=True)
-    pl.run_single_step(object(), object(), tmp_path)
-    again = pl.run_single_step(object(), object(), tmp_path, resume=True)
+    pl.run_single_step(_Env(), object(), tmp_path)
+    again = pl.run_single_step(_Env(), object(), tmp_path, resume=True)
     assert again.completed and again.resumed == STAGES and again.preparation["slide"]["done"]
     StageStore(tmp_path / pl.EDGE_PINCH_DIR).clear_from("execution")
     with pytest.raises(ExecutionError, match="slid to the table's edge"):
-        pl.run_single_step(object(), object(), tmp_path, resume=True)
+        pl.run_single_step(_Env(), object(), tmp_path, resume=True)
 
 
 def test_sliding_is_a_setting_and_only_flat_objects_on_the_table_are_slid():

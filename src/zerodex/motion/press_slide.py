@@ -140,12 +140,14 @@ EDGE_END_MARGIN_M = 0.1
 
 def edge_drags(obj: KnownObject, table: KnownObject, overhang_m: float = EDGE_OVERHANG_M,
                x_offsets_m: Sequence[float] = EDGE_X_OFFSETS_M,
-               toward_xy: Sequence[float] | None = None) -> list[tuple[np.ndarray, float]]:
+               toward_xy: Sequence[float] | None = None,
+               end_x_m: tuple[float, float] | None = None) -> list[tuple[np.ndarray, float]]:
     """Drags (horizontal unit direction (2,), distance m) that leave `obj` overhanging one of the
     table's two long edges (the sides along x, y = min and max of its top) by `overhang_m` (at
     most a third of its extent across the edge), ending at its x plus each of `x_offsets_m`;
     shortest first, or with `toward_xy` (a point, e.g. the arm's base) those ending nearest it
-    first. The planner decides which the arm can do and which meet another object."""
+    first; with `end_x_m` (lo, hi), those whose end's x lies in it before all others (where the arm
+    reaches what comes after the drag: the edge pinch). The planner decides which the arm can do and which meet another object."""
     if overhang_m <= 0:
         raise MotionError(f"edge_drags: overhang_m must be positive, got {overhang_m}")
     V = obj.mesh_world().vertices
@@ -170,4 +172,7 @@ def edge_drags(obj: KnownObject, table: KnownObject, overhang_m: float = EDGE_OV
     else:
         p = np.asarray(toward_xy, dtype=np.float64)[:2]
         out.sort(key=lambda item: (float(np.linalg.norm(c[:2] + item[0] * item[1] - p)), item[1]))
+    if end_x_m is not None:
+        lo, hi = end_x_m
+        out.sort(key=lambda item: not lo - 1e-9 <= c[0] + item[0][0] * item[1] <= hi + 1e-9)  # stable: order kept within
     return out
