@@ -37,12 +37,14 @@ def test_free_path_is_timed_within_the_limits_at_the_control_rate():
     assert d.max() < 0.01
 
 
-def test_a_path_along_a_joint_limit_is_timed_without_crossing_it():
-    # joint 2 at its upper limit for two waypoints: toppra's spline overshot it by up to 5 mrad
-    # between them, and the executor refuses such a sample (a slide of throw_away_trash seed 16)
+def test_a_transit_along_a_joint_limit_is_timed_without_crossing_it():
+    # joint 2 at its upper limit for two waypoints: toppra's spline overshoots it by up to 5 mrad
+    # between them, and the executor refuses such a sample (a slide's return, throw_away_trash seed 16);
+    # the transits are clipped, the tracked segments checked by the planner (their overshoot rejects a grasp)
     limits = ArmLimits(lower_rad=np.array([-6.28, -2.059, -6.28, -0.19198, -6.28, -1.69297, -6.28]),
                        upper_rad=np.array([6.28, 2.0944, 6.28, 3.927, 6.28, 3.14159, 6.28]),
                        velocity_rad_s=LIMITS.velocity_rad_s, acceleration_rad_s2=LIMITS.acceleration_rad_s2)
+    overshoot = 0.0
     for trial in range(30):
         rng = np.random.default_rng(trial)
         n = int(rng.integers(3, 12))
@@ -50,9 +52,11 @@ def test_a_path_along_a_joint_limit_is_timed_without_crossing_it():
         k = int(rng.integers(1, n - 1))
         path[k:k + 2, 1] = limits.upper_rad[1]
         path[k - 1, 1] = limits.upper_rad[1] - rng.uniform(0.0, 0.5)
-        traj = time_free_path(path, limits)
+        traj = time_free_path(path, limits, clip_to_limits=True)
         assert np.all(traj.q_rad <= limits.upper_rad) and np.all(traj.q_rad >= limits.lower_rad)
         assert np.allclose(traj.q_rad[[0, -1]], path[[0, -1]])
+        overshoot = max(overshoot, float((time_free_path(path, limits).q_rad - limits.upper_rad).max()))
+    assert overshoot > 1e-4  # unclipped, the spline does cross it
 
 
 def test_a_single_configuration_gives_one_sample():

@@ -294,11 +294,13 @@ def plan_manipulation(
 
     stage = time.perf_counter()
     pieces: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
-        ("transit", time_free_path(transit.q_rad, model.limits, rate), hand_open, hand_open, start_mode, transit.planner),
+        ("transit", time_free_path(transit.q_rad, model.limits, rate, clip_to_limits=True), hand_open, hand_open,
+         start_mode, transit.planner),
         *middle,
     ]
     if back is not None:
-        pieces.append(("return", time_free_path(back.q_rad, model.limits, rate), hand_open, hand_open, end_mode, back.planner))
+        pieces.append(("return", time_free_path(back.q_rad, model.limits, rate, clip_to_limits=True), hand_open, hand_open,
+                       end_mode, back.planner))
     timings["timing_ms"] += _ms(stage)
 
     # Each segment starts where the one before it ends: a jump between them (another IK branch for

@@ -63,11 +63,15 @@ class TimedTrajectory:
 
 
 def time_free_path(
-    q_path_rad: np.ndarray, limits: ArmLimits, control_rate_hz: float = CONTROL_RATE_HZ
+    q_path_rad: np.ndarray, limits: ArmLimits, control_rate_hz: float = CONTROL_RATE_HZ,
+    clip_to_limits: bool = False,
 ) -> TimedTrajectory:
     """Time-optimal timing of a piecewise-linear joint path (N, 7) under `limits`, at rest at both
-    ends, sampled at `control_rate_hz`, every sample within the position limits. A path of one
-    configuration (or of identical ones) gives a single sample."""
+    ends, sampled at `control_rate_hz`. A path of one configuration (or of identical ones) gives
+    a single sample. The cubic spline through a path that runs along a joint limit overshoots it
+    between waypoints (up to 5 mrad); `clip_to_limits` holds such samples at the limit (the
+    transits: the executor refuses a sample past a limit), else the caller checks them (the
+    tracked segments: a grasp whose carry runs along a limit is rejected, docs/motion.md)."""
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
@@ -99,9 +103,8 @@ def time_free_path(
         t = np.delete(t, -2)
     q = np.asarray(traj(t), dtype=np.float64)
     qd = np.asarray(traj(t, 1), dtype=np.float64)
-    # the spline through the path overshoots a joint limit between two waypoints that lie on it
-    # (up to 5 mrad measured; the arm's executor refuses a sample past a limit): held at the limit
-    q = np.clip(q, limits.lower_rad, limits.upper_rad)
+    if clip_to_limits:
+        q = np.clip(q, limits.lower_rad, limits.upper_rad)
     q[0], q[-1] = path[0], path[-1]
     qd[0], qd[-1] = 0.0, 0.0
     return TimedTrajectory(t, q, qd)
