@@ -489,7 +489,6 @@ def test_a_flat_object_without_a_grasp_is_slid_to_the_edge_and_the_subtask_run_a
     assert calls == ["capture", "grounding", "trajectory", "grasps:auto",
                      "capture", "trajectory", "grasps:edge_pinch", "motion", "execution", "observation"]
     assert slides and slides[0][1]["near_arm"] is True
-    assert slides[0][1]["end_x_m"] == pytest.approx((-0.3, 0.0))  # where the arm reaches the pinch
     assert report.completed and report.preparation["first_failure"]["code"] == "no_grasp"
     assert report.preparation["slide"]["done"] and report.preparation["run_dir"] == pl.EDGE_PINCH_DIR
     assert ("slide to the edge", "done") in seen and "slide" in report.wall_s

@@ -118,12 +118,3 @@ def test_edge_drags_end_past_an_edge_shortest_or_nearest_a_point_first():
     first_end = slab.T_world_obj[:2, 3] + near[0][0] * near[0][1]
     assert np.linalg.norm(first_end - base) == pytest.approx(min(np.linalg.norm(e - base) for e in ends))
     assert first_end[0] < 0.15 - 0.3  # the drag that ends nearest the base, along the edge towards it
-    # ends inside a window of x first (where the arm reaches the edge pinch), nearest the base among them
-    window = edge_drags(slab, table, toward_xy=base, end_x_m=(-0.10, 0.05))
-    xs = [float(slab.T_world_obj[0, 3] + d[0] * s) for d, s in window]
-    inside = [-0.10 - 1e-9 <= x <= 0.05 + 1e-9 for x in xs]
-    assert inside[0] and inside == sorted(inside, reverse=True) and sum(inside) < len(inside)
-    # and ends across the window are offered even where the object's own offsets miss it
-    beyond = edge_drags(slab, table, toward_xy=base, end_x_m=(0.20, 0.30))
-    ends = [float(slab.T_world_obj[0, 3] + d[0] * s) for d, s in beyond]
-    assert min(abs(ends[0] - x) for x in (0.20, 0.25, 0.30)) < 1e-9 and len(beyond) > len(near)

@@ -73,7 +73,7 @@ class PipelineSettings:
     slide_flat_objects  when no grasp of a flat object lying on the table (at most
                       `FLAT_THICKNESS_M` thick) can be taken, drag it under the fingertips until it
                       overhangs the table's edge (`execution.slide.slide_to_edge`, the drags ending
-                      where the arm reaches the edge pinch first, then nearest the base) and run the subtask again from a new capture with
+                      nearest the arm's base first) and run the subtask again from a new capture with
                       the edge pinch (the first attempt's grounding kept: the object's estimate is
                       new, what the VLM chose is not), in the run directory's `edge_pinch/`
     seed              seeds the grasp sampler and the transit planner
@@ -275,16 +275,13 @@ def _slide_and_pinch(env: Env, root: Path, obj: KnownObject, first: EpisodeRepor
     from a new capture with the first attempt's grounding and the edge pinch."""
     from zerodex.atomic import write_json_atomic
     from zerodex.execution.slide import slide_to_edge
-    from zerodex.grasp.edge_pinch import REACH_FROM_BASE_X_M
 
     say = progress or (lambda stage, status: None)
-    base_x = float(env.T_world_base()[0, 3])
     retry_dir = root / EDGE_PINCH_DIR
     say("slide to the edge", "start")
     t0 = time.perf_counter()
     try:
-        slide = slide_to_edge(env, obj.name, near_arm=True, seed=settings.seed,
-                              end_x_m=(base_x + REACH_FROM_BASE_X_M[0], base_x + REACH_FROM_BASE_X_M[1]))
+        slide = slide_to_edge(env, obj.name, near_arm=True, seed=settings.seed)
         slide_doc: dict[str, Any] = slide.to_json()
     except ZeroDexError as exc:  # a slide the planner or the estimate refuses leaves the first failure
         slide, slide_doc = None, {"object": obj.name, "done": False, "error": f"{type(exc).__name__}: {exc}"}

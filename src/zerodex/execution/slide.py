@@ -84,13 +84,11 @@ def slide_object(env: Any, name: str, direction: Sequence[float], distance_m: fl
 
 
 def slide_to_edge(env: Any, name: str, fingers_world: Sequence[float] = (1.0, 0.0), overhang_m: float | None = None,
-                  rounds: int = EDGE_ROUNDS, seed: int = 0, near_arm: bool = False,
-                  end_x_m: tuple[float, float] | None = None) -> SlideResult:
+                  rounds: int = EDGE_ROUNDS, seed: int = 0, near_arm: bool = False) -> SlideResult:
     """Drag the known object `name` until its estimate overhangs one of the table's long edges by
     `overhang_m` (default `press_slide.EDGE_OVERHANG_M`), re-estimating it before every round.
     near_arm: the drags that end nearest the arm's base first (a pinch of the overhang from
-    outside the table needs the arm's reach there), else the shortest; end_x_m (lo, hi): the drags
-    whose end's x lies in it before all others (`press_slide.edge_drags`)."""
+    outside the table needs the arm's reach there), else the shortest."""
     from zerodex.motion.press_slide import EDGE_OVERHANG_M, edge_drags
 
     if rounds < 1:
@@ -101,8 +99,7 @@ def slide_to_edge(env: Any, name: str, fingers_world: Sequence[float] = (1.0, 0.
     past = edge_y = None
     for _ in range(rounds):
         known, target, table = _estimate(env, name)
-        drags = edge_drags(target, table, overhang, toward_xy=env.T_world_base()[:2, 3] if near_arm else None,
-                           end_x_m=end_x_m)
+        drags = edge_drags(target, table, overhang, toward_xy=env.T_world_base()[:2, 3] if near_arm else None)
         near = float(np.sign(drags[0][0][1])) if drags else -1.0
         # the nearer edge's shortest drags first, then the other edge's; after a drag, that edge's only
         by_side = [[d for d in drags if np.sign(d[0][1]) == sgn][:EDGE_TRIES] for sgn in (near, -near)]

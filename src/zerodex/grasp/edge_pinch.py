@@ -53,11 +53,6 @@ COLUMNS = 3
 COLUMN_STEP_M = 0.002
 #: The open hand: index and middle at this command, ring and little as well, the thumb unbent.
 PREGRASP_FINGER_RAD = 0.35
-#: Where along the table's long edges the arm reaches the pinch at its first pitch (25 degrees), as
-#: offsets (m) of the pinch's x from the arm base's x: -0.30..0 m with the base at x = -0.40 m (the
-#: tracking IK from home, the table the only obstacle; docs/grasp.md). A slide to the edge ends
-#: there when it can.
-REACH_FROM_BASE_X_M = (0.10, 0.40)
 #: Closing steps over each DoF's range: a 4 mm strip must not fall between two steps.
 CLOSING_STEPS = 48
 

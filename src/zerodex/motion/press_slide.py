@@ -136,22 +136,16 @@ EDGE_OVERHANG_M = 0.03
 #: inside the table's ends.
 EDGE_X_OFFSETS_M = (-0.35, -0.3, -0.25, -0.2, -0.15, -0.1, -0.05, 0.0)
 EDGE_END_MARGIN_M = 0.1
-#: With a window of end x (`edge_drags(end_x_m=...)`), ends offered across it this far apart (m).
-EDGE_WINDOW_STEP_M = 0.05
 
 
 def edge_drags(obj: KnownObject, table: KnownObject, overhang_m: float = EDGE_OVERHANG_M,
                x_offsets_m: Sequence[float] = EDGE_X_OFFSETS_M,
-               toward_xy: Sequence[float] | None = None,
-               end_x_m: tuple[float, float] | None = None) -> list[tuple[np.ndarray, float]]:
+               toward_xy: Sequence[float] | None = None) -> list[tuple[np.ndarray, float]]:
     """Drags (horizontal unit direction (2,), distance m) that leave `obj` overhanging one of the
     table's two long edges (the sides along x, y = min and max of its top) by `overhang_m` (at
     most a third of its extent across the edge), ending at its x plus each of `x_offsets_m`;
     shortest first, or with `toward_xy` (a point, e.g. the arm's base) those ending nearest it
-    first; with `end_x_m` (lo, hi), drags that end every `EDGE_WINDOW_STEP_M` across that window
-    of x are offered too, and those whose end's x lies in it come before all others (where the arm
-    reaches what comes after the drag: the edge pinch). The planner decides which the arm can do and
-    which meet another object."""
+    first. The planner decides which the arm can do and which meet another object."""
     if overhang_m <= 0:
         raise MotionError(f"edge_drags: overhang_m must be positive, got {overhang_m}")
     V = obj.mesh_world().vertices
@@ -159,17 +153,13 @@ def edge_drags(obj: KnownObject, table: KnownObject, overhang_m: float = EDGE_OV
     c = 0.5 * (lo + hi)
     TV = table.mesh_world().vertices
     tlo, thi = TV.min(axis=0), TV.max(axis=0)
-    offsets = list(x_offsets_m)
-    if end_x_m is not None:
-        offsets += [float(x - c[0]) for x in np.arange(end_x_m[0], end_x_m[1] + 1e-9, EDGE_WINDOW_STEP_M)]
-        offsets = list(dict.fromkeys(round(d, 6) for d in offsets))  # once each
     out: list[tuple[np.ndarray, float]] = []
     for side in (-1.0, 1.0):
         edge_y = tlo[1] if side < 0 else thi[1]
         reach_y = (c[1] - lo[1]) if side < 0 else (hi[1] - c[1])  # centre to its outermost point
         over = min(overhang_m, (hi[1] - lo[1]) / 3.0)
         y_end = edge_y + side * (over - reach_y)
-        for dx in offsets:
+        for dx in x_offsets_m:
             x_end = float(np.clip(c[0] + dx, tlo[0] + EDGE_END_MARGIN_M, thi[0] - EDGE_END_MARGIN_M))
             move = np.array([x_end - c[0], y_end - c[1]])
             dist = float(np.linalg.norm(move))
@@ -180,7 +170,4 @@ def edge_drags(obj: KnownObject, table: KnownObject, overhang_m: float = EDGE_OV
     else:
         p = np.asarray(toward_xy, dtype=np.float64)[:2]
         out.sort(key=lambda item: (float(np.linalg.norm(c[:2] + item[0] * item[1] - p)), item[1]))
-    if end_x_m is not None:
-        lo, hi = end_x_m
-        out.sort(key=lambda item: not lo - 1e-9 <= c[0] + item[0][0] * item[1] <= hi + 1e-9)  # stable: order kept within
     return out
