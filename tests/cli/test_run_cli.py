@@ -61,6 +61,23 @@ def test_resume_takes_the_recorded_stages(episode, tmp_path):
     assert doc["stages_done"][:len(recorded)] == recorded
 
 
+@pytest.mark.slow
+def test_resuming_a_finished_run_keeps_the_simulators_recorded_verdict(episode, tmp_path):
+    import shutil
+
+    out, first = episode
+    if first["stages_done"] != list(STAGES):
+        pytest.skip("the default episode did not run to the end on this machine")
+    run = tmp_path / "again"
+    shutil.copytree(out, run)
+    result = runner.invoke(app, ["run", "--resume", str(run), "--json", "--no-video"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    # nothing was executed now, so the fresh scene is not judged: the verdict recorded when it ran is kept
+    assert doc["resumed"] == list(STAGES) and doc["evaluation_recorded"] is True
+    assert doc["success"] == first["success"] and doc["evaluation"] == first["evaluation"]
+
+
 @pytest.mark.parametrize("args, message", [
     (["--scenario", "nope"], "unknown scenario"),
     (["--grounding", "lidar"], "--grounding"),

@@ -50,9 +50,13 @@ def run_sim_episode(
     pipeline = PipelineSettings(grasp_method=settings.get("grasp_method", "auto"), seed=int(settings["seed"]),
                                 grounding_method=settings.get("grounding", "ours"),
                                 region_points=settings.get("region_points", "vertices"))
+    recorded = _recorded_evaluation(run_dir) if resume else None
     try:
         report = run_single_step(env, backend, run_dir, settings.get("instruction"), pipeline, resume=resume, progress=progress)
-        evaluation = env.evaluate()
+        # a run resumed after its execution executed nothing now: the fresh scene says nothing of it,
+        # the simulator's verdict recorded when it ran does
+        reused = "execution" in report.resumed and recorded is not None
+        evaluation = recorded if reused else env.evaluate()
     finally:
         env.close()
     success = bool(evaluation.get("success")) and report.completed
@@ -65,6 +69,7 @@ def run_sim_episode(
         "scenario": settings["scenario"], "seed": int(settings["seed"]), "vlm": label, "simulated_vlm": simulated,
         "grounding_method": settings.get("grounding", "ours"), "views": settings.get("views"),
         "success": success, "failure_key": failure_key, "evaluation": jsonable(evaluation),
+        "evaluation_recorded": reused,
         "build_s": build_s, "wall_s_total": time.perf_counter() - t0,
     })
     execution = report.execution
@@ -74,6 +79,18 @@ def run_sim_episode(
         doc["artefacts"] = dict(execution.artefacts)
         doc["execution_sim_only"] = jsonable({k: v for k, v in execution.sim_only.items() if k != "pose_history"})
     return doc
+
+
+def _recorded_evaluation(run_dir: Path) -> dict[str, Any] | None:
+    """The simulator's evaluation recorded in the run's episode document, if there is one."""
+    import json
+
+    try:
+        doc = json.loads((Path(run_dir) / EPISODE_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+    evaluation = doc.get("evaluation") if isinstance(doc, dict) else None
+    return evaluation if isinstance(evaluation, dict) and "success" in evaluation else None
 
 
 def _backend(settings: dict[str, Any], env: Any, call_log: Any) -> Any:

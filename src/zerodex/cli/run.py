@@ -209,7 +209,8 @@ def _print_human(doc: dict[str, Any]) -> None:
     verdict = "SUCCESS" if doc["success"] else "not achieved"
     conditions = "; ".join(f"{c.get('description', c.get('kind'))}: {'yes' if c.get('satisfied') else 'no'}"
                            for c in doc["evaluation"].get("conditions", []))
-    console.print(f"task {verdict} ({conditions}) [{doc['vlm']}], {doc['wall_s_total']:.0f} s", markup=False)
+    recorded = " (nothing executed now: the verdict recorded when it ran)" if doc.get("evaluation_recorded") else ""
+    console.print(f"task {verdict}{recorded} ({conditions}) [{doc['vlm']}], {doc['wall_s_total']:.0f} s", markup=False)
     if doc.get("artefacts"):
         console.print("video: " + ", ".join(f"{k} {v}" for k, v in doc["artefacts"].items()), markup=False)
 
