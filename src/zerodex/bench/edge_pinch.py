@@ -21,7 +21,6 @@ from zerodex.bench.episode import SIM_LABEL
 #: puts the wrapper at, around where seed 101's slide leaves it (2.7 cm past, x = -0.03 m).
 PLACEMENTS: tuple[tuple[float, float], ...] = (
     (0.027, -0.03), (0.027, -0.025), (0.03, -0.03), (0.027, -0.05), (0.025, -0.03), (0.03, 0.0))
-EDGE_Y_M = -0.45
 
 
 @dataclass(frozen=True)
@@ -55,11 +54,12 @@ def place_over_edge(env: Any, name: str, past_m: float, x_m: float) -> None:
     """Set-up: put the object `name` `past_m` over the table's -y edge with its centre at x = `x_m`
     (measured on its estimate's mesh), keep its orientation, and let it settle."""
     world = env.scene.world
-    estimate = next(k for k in env.known_objects() if k.name == name)
-    V = estimate.mesh_world().vertices
+    known = {k.name: k for k in env.known_objects()}
+    V = known[name].mesh_world().vertices
+    edge_y = float(known["table"].mesh_world().vertices[:, 1].min())
     T = world.T_world_obj(name).copy()
     T[0, 3] += x_m - 0.5 * (V[:, 0].min() + V[:, 0].max())
-    T[1, 3] += (EDGE_Y_M - past_m) - V[:, 1].min()
+    T[1, 3] += (edge_y - past_m) - V[:, 1].min()
     world.set_object_pose(name, T)
     world.settle()
 

@@ -232,8 +232,8 @@ def edge_pinch(
     pitches: str = typer.Option("25,20", "--pitches", help="Palm pitches from palm-down, fingers up, in the order "
                                 "tried (deg, a comma list)."),
     squeeze_rad: float = typer.Option(0.1, "--squeeze", help="Squeeze past contact on every DoF that touched (rad)."),
-    thumb_squeeze_rad: float = typer.Option(-1.0, "--thumb-squeeze", help="The thumb bend's squeeze when it differs "
-                                            "(rad; default: --squeeze)."),
+    thumb_squeeze_rad: float | None = typer.Option(None, "--thumb-squeeze", help="The thumb bend's squeeze when it "
+                                                   "differs (rad; default: --squeeze)."),
     placements: int = typer.Option(6, "--placements", min=1, max=6, help="How many of the six poses to run, in order."),
 ) -> None:
     """The edge pinch in physics: the wrapper put over the table's edge at up to six poses, the pipeline's
@@ -252,7 +252,7 @@ def edge_pinch(
         fail(f"--pitches: expected a comma list of numbers, got {pitches!r}")
     try:
         pinch = EdgePinchSettings(pitches_deg=pitches_deg, squeeze_rad=squeeze_rad,
-                                  thumb_squeeze_rad=None if thumb_squeeze_rad < 0 else thumb_squeeze_rad)
+                                  thumb_squeeze_rad=thumb_squeeze_rad)
     except GraspError as exc:
         fail(str(exc))
     with Progress(console=err_console, transient=True) as bar:

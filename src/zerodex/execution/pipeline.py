@@ -287,7 +287,7 @@ def _slide_and_pinch(env: Env, root: Path, obj: KnownObject, first: EpisodeRepor
         slide, slide_doc = None, {"object": obj.name, "done": False, "error": f"{type(exc).__name__}: {exc}"}
     wall = time.perf_counter() - t0
     write_json_atomic(retry_dir / SLIDE_FILE, {**slide_doc, "wall_s": wall})
-    prep = {"first_failure": first.failure.to_json() if first.failure else None, "slide": slide_doc,
+    prep = {"first_failure": first.failure.to_json(), "slide": slide_doc,
             "slide_wall_s": wall, "run_dir": EDGE_PINCH_DIR, "first_wall_s": dict(first.wall_s)}
     if slide is None or not slide.done:
         say("slide to the edge", "failed")

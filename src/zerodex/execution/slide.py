@@ -158,8 +158,9 @@ def _drag(env: Any, known: Sequence[KnownObject], target: KnownObject, drags: Se
 def past_edge_m(obj: KnownObject, edge_y_m: float, side: float) -> float:
     """How far `obj`'s outermost point lies past the table edge at y = `edge_y_m` (m; negative:
     short of it); `side` < 0 for the edge at the table's least y, else its greatest."""
-    y = obj.mesh_world().vertices[:, 1]
-    return edge_y_m - float(y.min()) if side < 0 else float(y.max()) - edge_y_m
+    from zerodex.grasp.edge_pinch import past_edge_m as mesh_past_edge_m
+
+    return mesh_past_edge_m(obj.mesh_world(), edge_y_m, side)
 
 
 def _past_edge(obj: KnownObject, table: KnownObject, side: float) -> tuple[float, float]:

@@ -107,11 +107,17 @@ class EdgeOverhang:
 
 def edge_overhang(mesh_world: trimesh.Trimesh, table_mesh_world: trimesh.Trimesh) -> EdgeOverhang:
     """The long edge (along x) of the table top that the object overhangs the farther."""
-    y = np.asarray(mesh_world.vertices)[:, 1]
     ty = np.asarray(table_mesh_world.vertices)[:, 1]
     low, high = float(ty.min()), float(ty.max())
-    past_low, past_high = low - float(y.min()), float(y.max()) - high
+    past_low, past_high = past_edge_m(mesh_world, low, -1.0), past_edge_m(mesh_world, high, 1.0)
     return EdgeOverhang(low, -1.0, past_low) if past_low >= past_high else EdgeOverhang(high, 1.0, past_high)
+
+
+def past_edge_m(mesh_world: trimesh.Trimesh, edge_y_m: float, side: float) -> float:
+    """How far the mesh's outermost point lies past the table edge at y = `edge_y_m` (m; negative:
+    short of it); `side` < 0 for the edge at the table's least y, else its greatest."""
+    y = np.asarray(mesh_world.vertices)[:, 1]
+    return edge_y_m - float(y.min()) if side < 0 else float(y.max()) - edge_y_m
 
 
 def edge_pinch_grasps(scene: GraspScene, T_world_obj: np.ndarray, edge: EdgeOverhang, base_xy: np.ndarray,
