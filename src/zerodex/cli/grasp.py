@@ -289,17 +289,14 @@ def _obstacle_clearances(inp: GraspInput, grasps: list) -> list[dict[str, float]
     from zerodex.grasp import HandModel
 
     hand = HandModel.load()
-    proxy = hand.proxy
     out = []
     for g in grasps:
-        d = hand.set_pose(inp.T_world_obj @ g.T_obj_palm, g.q_squeeze_rad)
-        R = d.xmat[proxy.body_ids].reshape(-1, 3, 3)
-        centres = d.xpos[proxy.body_ids] + np.einsum("sij,sj->si", R, proxy.centers_body)
+        centres, radii = hand.proxy_world(inp.T_world_obj @ g.T_obj_palm, g.q_squeeze_rad)
         per = {}
         for name, mesh in inp.obstacles_world.items():
             _, dist, _ = trimesh.proximity.closest_point(mesh, centres)
             inside = mesh.contains(centres) if mesh.is_watertight else np.zeros(len(centres), dtype=bool)
-            per[name] = float((np.where(inside, -dist, dist) - proxy.radii_m).min())
+            per[name] = float((np.where(inside, -dist, dist) - radii).min())
         out.append(per)
     return out
 

@@ -180,6 +180,8 @@ def slide_cmd(
     for a in summary["attempts"]:
         ex = a["execution"]
         what = f"refused: {a['refused']}" if ex is None else ("completed" if ex["completed"] else f"{ex['reason']}: {ex['detail']}")
+        if "recovery" in a:
+            what += "; back home" if a["recovery"]["done"] else f"; not back home ({a['recovery']['detail']})"
         console.print(f"drag {a['distance_m'] * 100:.1f} cm towards ({a['direction'][0]:.2f}, {a['direction'][1]:.2f}): {what}",
                       markup=False)
     sim = summary.get("sim_only", {})

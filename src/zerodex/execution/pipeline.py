@@ -76,6 +76,9 @@ class PipelineSettings:
                       nearest the arm's base first) and run the subtask again from a new capture with
                       the edge pinch (the first attempt's grounding kept: the object's estimate is
                       new, what the VLM chose is not), in the run directory's `edge_pinch/`
+    recover_after_failure  when the execution stops part-way, open the hand, lift it and go home
+                      (`execution.recovery.recover`; the stage's summary keeps its outcome), so that
+                      the next attempt plans from home and not from where the failure left the arm
     seed              seeds the grasp sampler and the transit planner
     """
 
@@ -91,6 +94,7 @@ class PipelineSettings:
     level_resting: bool = False
     edge_pinch: Any = None
     slide_flat_objects: bool = True
+    recover_after_failure: bool = True
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -202,7 +206,7 @@ def run_single_step(
         "trajectory": lambda: _trajectory(values["grounding"], values["capture"], action_store, env),
         "grasps": lambda: _grasps(env, values["grounding"], values["capture"], values.get("trajectory"), settings),
         "motion": lambda: _motion(env, values, settings),
-        "execution": lambda: _execute(env, values["motion"], root),
+        "execution": lambda: _execute(env, values["motion"], root, settings),
         "observation": lambda: _capture(env, root, folder="capture_after", level=settings.level_resting),
     }
     failure: StageFailure | None = None
@@ -773,8 +777,10 @@ def _supports(obj: KnownObject, known: Sequence[KnownObject]) -> tuple[str, ...]
     return SUPPORT_NAMES if under is None or under.name in SUPPORT_NAMES else (*SUPPORT_NAMES, under.name)
 
 
-def _execute(env: Env, choice: GraspChoice, root: Path) -> tuple[ExecutionReport, dict] | StageFailure:
+def _execute(env: Env, choice: GraspChoice, root: Path,
+             settings: PipelineSettings) -> tuple[ExecutionReport, dict] | StageFailure:
     from zerodex.atomic import write_json_atomic
+    from zerodex.execution.recovery import recover
 
     write_json_atomic(root / "motion_plan.json", choice.plan.to_json())
     report = env.execute(choice.plan.robot_trajectory())
@@ -784,6 +790,8 @@ def _execute(env: Env, choice: GraspChoice, root: Path) -> tuple[ExecutionReport
                "hand_fully_closed": report.hand_fully_closed, "duration_s": report.duration_s, "wall_s": report.wall_s,
                "artefacts": dict(report.artefacts)}
     if not report.completed:
+        if settings.recover_after_failure:
+            summary["recovery"] = recover(env, choice.plan.object_name, settings.seed).to_json()
         return _Outcome(report, summary, StageFailure("execution", report.reason or "unknown", report.detail))
     return report, summary
 

@@ -7,7 +7,9 @@ fingertips let go on the table) from the environment's known objects and execute
 settled on the table as the task pipeline does), and while the estimate overhangs the table's
 nearest long edge by less than `overhang_m - EDGE_TOLERANCE_M`, plans the shortest drag to that
 edge the arm can do and executes it, at most `rounds` times. The drag lags the hand by about a
-tenth (the fingertips slip on the object), which the next round makes up.
+tenth (the fingertips slip on the object), which the next round makes up. A drag that stops
+part-way (the press lost) is followed by `execution.recovery.recover`: the hand opened, lifted and
+taken home, so that the next plan starts there and not with the fingertips on the table.
 
 Everything here is what a real robot knows (known objects, its state, what `execute` reports);
 simulator truth is the caller's (`zerodex motion slide` reports it as such).
@@ -21,6 +23,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from zerodex.execution.errors import ExecutionError
+from zerodex.execution.recovery import recover
 from zerodex.execution.support import settle_on_supports
 from zerodex.known_objects import KnownObject
 
@@ -43,12 +46,18 @@ class SlideAttempt:
     refused: str | None
     execution: Any = None
     past_edge_before_m: float | None = None
+    recovery: Any = None
+    """After a drag that stopped part-way: the `execution.recovery.Recovery` that took the robot
+    home (or says why it could not); None after a drag that ran to its end or was refused."""
 
     def to_json(self) -> dict[str, Any]:
         ex = self.execution
-        return {"direction": list(self.direction), "distance_m": self.distance_m, "refused": self.refused,
-                "past_edge_before_m": self.past_edge_before_m,
-                "execution": None if ex is None else {"completed": ex.completed, "reason": ex.reason, "detail": ex.detail}}
+        doc = {"direction": list(self.direction), "distance_m": self.distance_m, "refused": self.refused,
+               "past_edge_before_m": self.past_edge_before_m,
+               "execution": None if ex is None else {"completed": ex.completed, "reason": ex.reason, "detail": ex.detail}}
+        if self.recovery is not None:
+            doc["recovery"] = self.recovery.to_json()
+        return doc
 
 
 @dataclass(frozen=True)
@@ -148,7 +157,9 @@ def _drag(env: Any, known: Sequence[KnownObject], target: KnownObject, drags: Se
         if isinstance(plan, Infeasible):
             out.append(SlideAttempt(d, float(distance), f"{plan.reason} ({plan.segment})", None, past))
             continue
-        out.append(SlideAttempt(d, float(distance), None, env.execute(plan.robot_trajectory()), past))
+        report = env.execute(plan.robot_trajectory())
+        back = None if report.completed else recover(env, target.name, seed)
+        out.append(SlideAttempt(d, float(distance), None, report, past, recovery=back))
         break
     if not out:
         out.append(SlideAttempt((0.0, 0.0), 0.0, "no drag to try", None, past))

@@ -193,6 +193,12 @@ class HandModel:
         d = self.set_pose(T_world_palm, q6_rad)
         return d.site_xpos[self._tip_sites].copy()
 
+    def proxy_world(self, T_world_palm: np.ndarray, q6_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(S, 3) centres in the world frame and (S,) radii (m) of the collision proxy's spheres."""
+        d = self.set_pose(T_world_palm, q6_rad)
+        R = d.xmat[self.proxy.body_ids].reshape(-1, 3, 3)
+        return d.xpos[self.proxy.body_ids] + np.einsum("sij,sj->si", R, self.proxy.centers_body), self.proxy.radii_m.copy()
+
     def point_jacobian(self, T_world_palm: np.ndarray, q6_rad: np.ndarray, points: LinkPoints) -> np.ndarray:
         """(N, 3, 12): d p_world / d (v_palm, w_palm, q6) for each point.
 
