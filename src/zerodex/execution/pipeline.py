@@ -790,9 +790,12 @@ def _execute(env: Env, choice: GraspChoice, root: Path,
                "hand_fully_closed": report.hand_fully_closed, "duration_s": report.duration_s, "wall_s": report.wall_s,
                "artefacts": dict(report.artefacts)}
     if not report.completed:
+        detail = report.detail
         if settings.recover_after_failure:
-            summary["recovery"] = recover(env, choice.plan.object_name, settings.seed).to_json()
-        return _Outcome(report, summary, StageFailure("execution", report.reason or "unknown", report.detail))
+            back = recover(env, choice.plan.object_name, settings.seed)
+            summary["recovery"] = back.to_json()
+            detail += "; then back home" if back.done else f"; not back home ({back.detail})"
+        return _Outcome(report, summary, StageFailure("execution", report.reason or "unknown", detail))
     return report, summary
 
 
