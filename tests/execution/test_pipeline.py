@@ -546,3 +546,31 @@ def test_sliding_is_a_setting_and_only_flat_objects_on_the_table_are_slid():
     assert flat(report("trash", code="collision", stage="motion"), pl.PipelineSettings()) is None
     assert flat(report("trash"), pl.PipelineSettings(slide_flat_objects=False)) is None
     assert flat(report("trash"), pl.PipelineSettings(grasp_method="edge_pinch")) is None
+
+
+@pytest.mark.parametrize("recover_on", [True, False])
+def test_an_execution_that_stops_part_way_backs_the_robot_out_home(tmp_path, monkeypatch, recover_on):
+    from types import SimpleNamespace
+
+    import zerodex.execution.recovery as recovery
+    from zerodex.env import ExecutionReport, RobotState
+    import numpy as np
+
+    state = RobotState(np.zeros(7), np.zeros(6), np.zeros(6))
+    stopped = ExecutionReport(False, "grasp_lost", "carry", 1.2, "the hand closed on nothing", 0.01, state, False, False, 1.5, 0.1)
+    env = SimpleNamespace(execute=lambda trajectory: stopped)
+    choice = SimpleNamespace(plan=SimpleNamespace(object_name="mug", to_json=dict, robot_trajectory=lambda: None))
+    calls = []
+
+    def fake_recover(env_, near, seed=0):
+        calls.append(near)
+        return recovery.Recovery(True, "home", 0.5)
+
+    monkeypatch.setattr(recovery, "recover", fake_recover)
+    out = pl._execute(env, choice, tmp_path, pl.PipelineSettings(recover_after_failure=recover_on))
+    assert out.failure.stage == "execution" and out.failure.code == "execution:grasp_lost"
+    if recover_on:
+        assert calls == ["mug"] and out.summary["recovery"] == {"done": True, "detail": "home", "wall_s": 0.5}
+        assert out.failure.detail == "the hand closed on nothing; then back home"
+    else:
+        assert calls == [] and "recovery" not in out.summary and out.failure.detail == "the hand closed on nothing"
