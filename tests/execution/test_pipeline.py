@@ -552,9 +552,10 @@ def test_sliding_is_a_setting_and_only_flat_objects_on_the_table_are_slid():
 def test_an_execution_that_stops_part_way_backs_the_robot_out_home(tmp_path, monkeypatch, recover_on):
     from types import SimpleNamespace
 
+    import numpy as np
+
     import zerodex.execution.recovery as recovery
     from zerodex.env import ExecutionReport, RobotState
-    import numpy as np
 
     state = RobotState(np.zeros(7), np.zeros(6), np.zeros(6))
     stopped = ExecutionReport(False, "grasp_lost", "carry", 1.2, "the hand closed on nothing", 0.01, state, False, False, 1.5, 0.1)
@@ -574,3 +575,20 @@ def test_an_execution_that_stops_part_way_backs_the_robot_out_home(tmp_path, mon
         assert out.failure.detail == "the hand closed on nothing; then back home"
     else:
         assert calls == [] and "recovery" not in out.summary and out.failure.detail == "the hand closed on nothing"
+
+
+def test_a_stop_on_purpose_is_not_followed_by_a_move(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    import zerodex.execution.recovery as recovery
+    from zerodex.env import ExecutionReport, RobotState
+
+    state = RobotState(np.zeros(7), np.zeros(6), np.zeros(6))
+    stopped = ExecutionReport(False, "stopped", "carry", 1.2, "the operator pressed stop", 0.01, state, False, False, 1.5, 0.1)
+    env = SimpleNamespace(execute=lambda trajectory: stopped)
+    choice = SimpleNamespace(plan=SimpleNamespace(object_name="mug", to_json=dict, robot_trajectory=lambda: None))
+    monkeypatch.setattr(recovery, "recover", lambda *a, **k: pytest.fail("no recovery after a stop"))
+    out = pl._execute(env, choice, tmp_path, pl.PipelineSettings())
+    assert out.failure.code == "execution:stopped" and "recovery" not in out.summary

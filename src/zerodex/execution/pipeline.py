@@ -76,9 +76,10 @@ class PipelineSettings:
                       nearest the arm's base first) and run the subtask again from a new capture with
                       the edge pinch (the first attempt's grounding kept: the object's estimate is
                       new, what the VLM chose is not), in the run directory's `edge_pinch/`
-    recover_after_failure  when the execution stops part-way, open the hand, lift it and go home
-                      (`execution.recovery.recover`; the stage's summary keeps its outcome), so that
-                      the next attempt plans from home and not from where the failure left the arm
+    recover_after_failure  when the execution stops part-way (a lost grasp, a collision, a tracking
+                      error or a timeout; never after a stop or a driver fault), open the hand, lift
+                      it and go home (`execution.recovery.recover`; the stage's summary keeps its
+                      outcome), so that the next attempt plans from home, not from where it stopped
     seed              seeds the grasp sampler and the transit planner
     """
 
@@ -780,7 +781,7 @@ def _supports(obj: KnownObject, known: Sequence[KnownObject]) -> tuple[str, ...]
 def _execute(env: Env, choice: GraspChoice, root: Path,
              settings: PipelineSettings) -> tuple[ExecutionReport, dict] | StageFailure:
     from zerodex.atomic import write_json_atomic
-    from zerodex.execution.recovery import recover
+    from zerodex.execution.recovery import RECOVERABLE_FAILURES, recover
 
     write_json_atomic(root / "motion_plan.json", choice.plan.to_json())
     report = env.execute(choice.plan.robot_trajectory())
@@ -791,7 +792,7 @@ def _execute(env: Env, choice: GraspChoice, root: Path,
                "artefacts": dict(report.artefacts)}
     if not report.completed:
         detail = report.detail
-        if settings.recover_after_failure:
+        if settings.recover_after_failure and report.reason in RECOVERABLE_FAILURES:
             back = recover(env, choice.plan.object_name, settings.seed)
             summary["recovery"] = back.to_json()
             detail += "; then back home" if back.done else f"; not back home ({back.detail})"

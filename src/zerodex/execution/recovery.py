@@ -18,6 +18,12 @@ from typing import Any
 from zerodex.errors import ZeroDexError
 
 
+#: The execution failures after which the robot backs out by itself. Never after `stopped` (a user
+#: or a safety check stopped it on purpose) or `driver_error` (it cannot be commanded): a person
+#: decides what comes next.
+RECOVERABLE_FAILURES = frozenset({"grasp_lost", "collision", "tracking_error", "timeout"})
+
+
 @dataclass(frozen=True)
 class Recovery:
     """done: the robot is back home; detail: "home", or why not (the planner's refusal, or the

@@ -23,7 +23,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from zerodex.execution.errors import ExecutionError
-from zerodex.execution.recovery import recover
+from zerodex.execution.recovery import RECOVERABLE_FAILURES, recover
 from zerodex.execution.support import settle_on_supports
 from zerodex.known_objects import KnownObject
 
@@ -158,7 +158,7 @@ def _drag(env: Any, known: Sequence[KnownObject], target: KnownObject, drags: Se
             out.append(SlideAttempt(d, float(distance), f"{plan.reason} ({plan.segment})", None, past))
             continue
         report = env.execute(plan.robot_trajectory())
-        back = None if report.completed else recover(env, target.name, seed)
+        back = recover(env, target.name, seed) if not report.completed and report.reason in RECOVERABLE_FAILURES else None
         out.append(SlideAttempt(d, float(distance), None, report, past, recovery=back))
         break
     if not out:

@@ -5,11 +5,10 @@ was, the hand often on the object and its fingertips on the table. Every later p
 there: its transit from a configuration in contact is refused ("the start configuration
 collides"; throw_away_trash tuning seed 113, 14 of 24 edge pinches), and a plan that does start
 returns there. `plan_recovery` plans, from the robot's state and a planning model of the scene as
-estimated now, a release (the hand opened where it stands; it may touch the object it was at and,
-with its fingertips, the table), a retreat (the palm straight up by `lift_m`, orientation kept;
-fingertips on the supports and the hand in the object allowed until the palm has risen
-`ManipulationSettings.tip_lift_m`, strict after), and a return (a transit to the home
-configuration). Its result is a `MotionPlan` like any other, executed by `Env.execute`.
+estimated now, a release (the hand opened where it stands, not checked: it is there already), a
+retreat (the palm straight up by `lift_m`, orientation kept; fingertips on the supports and the
+hand in the object allowed until the palm has risen `ManipulationSettings.tip_lift_m`, strict
+after), and a return (a transit to the home configuration). Its result is a `MotionPlan` like any other, executed by `Env.execute`.
 
     plan = plan_recovery(model, state.q_arm_rad, state.hand_rad, near="trash")
     if not isinstance(plan, Infeasible):
@@ -53,7 +52,6 @@ def plan_recovery(model: PlanningModel, q_arm_rad: np.ndarray, hand_rad: np.ndar
     hand_open = model.open_hand_rad
     touching = frozenset({near}) if near is not None else frozenset()
     tips = model.supports()
-    release_mode = CollisionMode(hand0, hand_only=touching, tip_contact=tips)
     lift_tip = CollisionMode(hand_open, hand_only=touching, tip_contact=tips)
     strict = CollisionMode(hand_open)
     rate = settings.control_rate_hz
