@@ -241,14 +241,14 @@ def test_a_transit_leaves_a_margin_the_home_hand_starts_inside():
 def test_an_approach_that_ends_off_the_grasps_configuration_is_refused_not_planned(pm, monkeypatch):
     import zerodex.motion.manipulation as manipulation
 
-    real = manipulation._track_from
+    real = manipulation.track_from
 
     def elsewhere(model, poses, q_seed, mode, tol):  # another IK branch for the same poses
         result = real(model, poses, q_seed, mode, tol)
         result.q_rad[0, 4] += 2.0
         return result
 
-    monkeypatch.setattr(manipulation, "_track_from", elsewhere)
+    monkeypatch.setattr(manipulation, "track_from", elsewhere)
     result = plan_manipulation(pm, "cup", top_grasp(), transfer(), 0.05)
     assert isinstance(result, Infeasible) and result.reason == "singular" and result.segment == "close"
     assert "rad from where the approach ends" in result.detail

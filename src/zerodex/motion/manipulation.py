@@ -201,8 +201,8 @@ def plan_manipulation(
     timings["carry_ms"] = _ms(stage)
     if isinstance(carry, Infeasible):
         return carry.in_segment(_held_segment(carry.waypoint, binding_range, len(T_obj)))
-    lift_end = _lift_end(model, carry.q_rad, settings.tip_lift_m)
-    for k in range(lift_end, len(carry.q_rad)):
+    lifted_at = lift_end(model, carry.q_rad, settings.tip_lift_m)
+    for k in range(lifted_at, len(carry.q_rad)):
         hit = model.first_collision(carry.q_rad[k], carry_mode)
         if hit is not None:
             return Infeasible(hit.reason, k, _held_segment(k, binding_range, len(T_obj)),
@@ -211,7 +211,7 @@ def plan_manipulation(
 
     stage = time.perf_counter()
     approach_path = approach_poses(T_palm[0], settings.approach_distance_m, direction_palm=grasp.approach_palm)
-    approach = _track_from(model, approach_path[::-1], q_grasp, near_tip, tol)
+    approach = track_from(model, approach_path[::-1], q_grasp, near_tip, tol)
     if isinstance(approach, Infeasible):
         return approach.in_segment("approach")
     approach_q = approach.q_rad[::-1]
@@ -223,7 +223,7 @@ def plan_manipulation(
     retreat = None
     if settings.release_at_end:
         retreat_path = retreat_poses(T_palm[-1], settings.retreat_distance_m, direction_palm=grasp.approach_palm)
-        retreat = _track_from(model, retreat_path, q_release, retreat_tip, tol)
+        retreat = track_from(model, retreat_path, q_release, retreat_tip, tol)
         if isinstance(retreat, Infeasible):
             return retreat.in_segment("retreat")
         if retreat_tip is not retreat_mode:
@@ -265,13 +265,13 @@ def plan_manipulation(
                          carry_mode, "tracking_ik"))
     middle: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
         ("approach", time_free_path(approach_q, slow, rate), hand_open, hand_open, near_tip, "tracking_ik"),
-        ("close", _hold(q_grasp, settings.hand_ramp_s(hand_open, hand_closed, settings.close_duration_s), rate),
+        ("close", hold_at(q_grasp, settings.hand_ramp_s(hand_open, hand_closed, settings.close_duration_s), rate),
          hand_open, hand_closed, close_tip, "hold"),
         *held,
     ]
     if retreat is not None:
         middle += [
-            ("release", _hold(q_release, settings.hand_ramp_s(hand_closed, hand_open, settings.release_duration_s), rate),
+            ("release", hold_at(q_release, settings.hand_ramp_s(hand_closed, hand_open, settings.release_duration_s), rate),
              hand_closed, hand_open, release_hold, "hold"),
             ("retreat", time_free_path(retreat.q_rad, slow, rate), hand_open, hand_open, retreat_tip, "tracking_ik"),
         ]
@@ -320,7 +320,7 @@ def plan_manipulation(
             cut = _leading(model, q, T_palm[-1][:3, 3], settings.tip_approach_m, within=True)
             parts = ((retreat_tip, 0, q[:cut + 1]), (retreat_mode, cut, q[cut:]))
         elif mode is carry_tip:  # the carry: the fingertips may touch while it lifts, strict after
-            cut = _lift_end(model, q, settings.tip_lift_m)
+            cut = lift_end(model, q, settings.tip_lift_m)
             parts = ((carry_tip, 0, q[:cut + 1]), (carry_mode, cut, q[cut:]))
         else:
             parts = ((mode, 0, q),)
@@ -348,8 +348,8 @@ def plan_manipulation(
     return MotionPlan(tuple(segments), grasp, object_name, timings)
 
 
-def _lift_end(model: PlanningModel, q_rad: np.ndarray, height_m: float) -> int:
-    """Index of the first configuration of a carry whose palm is more than `height_m` above the
+def lift_end(model: PlanningModel, q_rad: np.ndarray, height_m: float) -> int:
+    """Index of the first configuration of a carry (or a lift) whose palm is more than `height_m` above the
     palm at its first one (len(q_rad) when none is): where the fingertips' lift from the table ends."""
     z0 = model.T_world_palm(q_rad[0])[2, 3]
     for k in range(1, len(q_rad)):
@@ -386,7 +386,7 @@ def _held_segment(k: int | None, binding_range: tuple[int, int] | None, n: int) 
     return "carry" if k < a else ("skill" if k < b else "put_down")
 
 
-def _track_from(
+def track_from(
     model: PlanningModel, T_world_palm: np.ndarray, q_seed: np.ndarray, mode: CollisionMode, tol: TrackingTolerances
 ) -> JointTrajectory | Infeasible:
     """Track poses whose first one is already reached at `q_seed`, from `q_seed` itself (no cold
@@ -394,7 +394,8 @@ def _track_from(
     return track_palm_poses(model, T_world_palm, 1.0, q_seed, mode, tolerances=tol, start_at_seed=True)
 
 
-def _hold(q: np.ndarray, duration_s: float, rate_hz: float) -> TimedTrajectory:
+def hold_at(q: np.ndarray, duration_s: float, rate_hz: float) -> TimedTrajectory:
+    """The arm held at `q` (7,) for `duration_s` (at least one control period), sampled at `rate_hz`."""
     n = max(2, int(round(duration_s * rate_hz)) + 1)
     t = np.linspace(0.0, max(duration_s, 1.0 / rate_hz), n)
     return TimedTrajectory(t, np.repeat(q[None], n, axis=0), np.zeros((n, 7)))

@@ -24,7 +24,7 @@ import numpy as np
 from zerodex.motion.approach import APPROACH_STEP_M
 from zerodex.motion.errors import MotionError
 from zerodex.motion.infeasible import Infeasible
-from zerodex.motion.manipulation import ManipulationSettings, _hold, _lift_end, _track_from
+from zerodex.motion.manipulation import ManipulationSettings, hold_at, lift_end, track_from
 from zerodex.motion.plan import GraspCandidate, MotionPlan, Segment
 from zerodex.motion.robot_model import CollisionMode, PlanningModel
 from zerodex.motion.timing import time_free_path
@@ -60,10 +60,10 @@ def plan_recovery(model: PlanningModel, q_arm_rad: np.ndarray, hand_rad: np.ndar
     n = max(2, int(np.ceil(lift_m / APPROACH_STEP_M)) + 1)
     poses = np.repeat(T0[None], n, axis=0)
     poses[:, 2, 3] += np.linspace(0.0, lift_m, n)
-    lift = _track_from(model, poses, q0, lift_tip, settings.tolerances)
+    lift = track_from(model, poses, q0, lift_tip, settings.tolerances)
     if isinstance(lift, Infeasible):
         return lift.in_segment("retreat")
-    cut = _lift_end(model, lift.q_rad, settings.tip_lift_m)
+    cut = lift_end(model, lift.q_rad, settings.tip_lift_m)
     for k in range(cut, len(lift.q_rad)):
         hit = model.first_collision(lift.q_rad[k], strict)
         if hit is not None:
@@ -77,8 +77,8 @@ def plan_recovery(model: PlanningModel, q_arm_rad: np.ndarray, hand_rad: np.ndar
     if isinstance(home, Infeasible):
         return home.in_segment("return")
     back = time_free_path(home.q_rad, model.limits, rate, clip_to_limits=True)
-    release = _hold(q0, settings.hand_ramp_s(hand0, hand_open, settings.release_duration_s), rate)
-    cut = _lift_end(model, up.q_rad, settings.tip_lift_m)  # on the timed samples
+    release = hold_at(q0, settings.hand_ramp_s(hand0, hand_open, settings.release_duration_s), rate)
+    cut = lift_end(model, up.q_rad, settings.tip_lift_m)  # on the timed samples
     for kind, mode, off, q in (("retreat", lift_tip, 0, up.q_rad[:cut + 1]), ("retreat", strict, cut, up.q_rad[cut:]),
                                ("return", start_mode, 0, back.q_rad)):
         bad = check_path_densely(model, q, mode, settings.dense_step_rad) if len(q) else None
