@@ -31,6 +31,7 @@ def test_run_records_every_stage_it_reaches_and_the_simulators_verdict(episode):
     for i, stage in enumerate(done):
         assert (out / "stages" / f"{i:02d}_{stage}.json").is_file()
     assert (out / "capture" / "rig.json").is_file() and (out / "grounding" / "grounding.json").is_file()
+    assert json.loads((out / "run_settings.json").read_text())["recover"] is True  # --recover by default
     assert isinstance(doc["success"], bool) and doc["evaluation"]["conditions"]
     if doc["success"]:
         assert doc["failure_key"] is None and done == list(STAGES)

@@ -49,6 +49,7 @@ def run_sim_episode(
     label = f"{SIM_LABEL} ({backend.model})" if simulated else f"{backend.name} {backend.model}"
     pipeline = PipelineSettings(grasp_method=settings.get("grasp_method", "auto"), seed=int(settings["seed"]),
                                 grounding_method=settings.get("grounding", "ours"),
+                                recover_after_failure=bool(settings.get("recover", True)),
                                 region_points=settings.get("region_points", "vertices"))
     recorded = _recorded_evaluation(run_dir) if resume else None
     try:

@@ -40,6 +40,9 @@ def run(
     out: str | None = typer.Option(None, "--out", help="Run directory (default runs/run-<scenario>-<seed>)."),
     resume: Path | None = typer.Option(None, "--resume", help="A run directory to continue from its last completed stage."),
     video: bool = typer.Option(True, "--video/--no-video", help="Record the execution as an MP4 with a contact sheet of key frames."),
+    recover: bool = typer.Option(True, "--recover/--no-recover", help="After an execution that stops part-way (a lost grasp, a "
+                                 "collision, a tracking error, a timeout; never after a stop or a driver fault): open the hand, "
+                                 "lift it and go home."),
     perturb: bool = typer.Option(False, "--perturb", help="Long tasks: a seeded person moves, adds or removes objects between steps."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out another command wrote (deletes nothing in it)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (episode.json) instead of tables."),
@@ -76,7 +79,7 @@ def run(
                   "rate_hz": rate_hz, "max_joint_speed": speed_cap, "slow_to_cap": slow_to_cap, "workspace": workspace,
                   "collision_sensitivity": collision_sensitivity, "yes": yes}
         settings = {"robot": "real", "scenario": None, "seed": seed, "instruction": instruction, "vlm": vlm, "grounding": grounding,
-                    "grasp_method": grasp_method, "model": model, "base_url": base_url,
+                    "grasp_method": grasp_method, "model": model, "base_url": base_url, "recover": recover,
                     "rig": None if rig is None else str(rig), "sources": None if sources is None else str(sources),
                     "objects": None if objects is None else str(objects), "estimator": estimator,
                     "robot_base": None if robot_base is None else str(robot_base), "driver": driver}
@@ -93,7 +96,7 @@ def run(
             scenario = DEFAULT_SCENARIO
         settings = {"scenario": scenario, "seed": seed, "instruction": instruction, "vlm": vlm, "views": views,
                     "grounding": grounding, "grasp_method": grasp_method, "profile": profile, "model": model,
-                    "base_url": base_url, "video": video}
+                    "base_url": base_url, "video": video, "recover": recover}
         _check_settings(settings)
         run_dir = run_dir_option(out, Path("runs") / f"run-{scenario}-{seed}")
         if _has_steps(scenario):  # a long task: the closed loop of zerodex.execution.closed_loop

@@ -77,7 +77,7 @@ def run_real(settings: dict[str, Any], run_dir: Path, resume: bool = False, show
     backend = make_backend(settings["vlm"], model=settings.get("model"), base_url=settings.get("base_url"),
                            call_log=CallLog(run_dir / "vlm_calls.jsonl"))
     pipeline = PipelineSettings(grasp_method=settings["grasp_method"], grounding_method=settings["grounding"],
-                                seed=int(settings["seed"]))
+                                seed=int(settings["seed"]), recover_after_failure=bool(settings.get("recover", True)))
     progress, stop_progress = live_progress(show, spinner_in_execution=d["dry_run"])
     if show:
         err_console.print(f"real rig: {len(rig)} camera(s), {len(catalog)} known object(s), "
