@@ -12,14 +12,17 @@ DECISION_STYLE = {"continue": "green", "retry": "yellow", "replan": "magenta", "
 
 
 def run_long_horizon_cmd(scenario: str, seed: int, out: Path, perturb: bool = False, vlm: str = "sim",
-                         profile: str = "long_horizon", views: int = 5, json_out: bool = False) -> dict[str, Any]:
+                         profile: str = "long_horizon", views: int = 5, json_out: bool = False,
+                         recover: bool = True) -> dict[str, Any]:
     """Run one long episode in the simulator with the simulated VLM; print each decision as it is
-    made (stderr when `json_out`), then a summary; returns the report's JSON (with the truth per subtask)."""
+    made (stderr when `json_out`), then a summary; returns the report's JSON (with the truth per
+    subtask). recover: back out home after an execution that stops part-way (the pipeline's setting)."""
     from rich.console import Console
 
     from zerodex.cli.common import console, err_console, print_json
     from zerodex.errors import ZeroDexError
-    from zerodex.execution.closed_loop import run_long_horizon
+    from zerodex.execution.closed_loop import LoopSettings, run_long_horizon
+    from zerodex.execution.pipeline import PipelineSettings
     from zerodex.sim.long_horizon_env import LongHorizonSimEnv
 
     if vlm != "sim":
@@ -53,7 +56,8 @@ def run_long_horizon_cmd(scenario: str, seed: int, out: Path, perturb: bool = Fa
                 f.write(json.dumps(change.to_json()) + "\n")
 
     try:
-        report = run_long_horizon(env, env.vlm(profile), env.instruction, out, between_steps=after, on_event=event)
+        report = run_long_horizon(env, env.vlm(profile), env.instruction, out, between_steps=after, on_event=event,
+                                  settings=LoopSettings(pipeline=PipelineSettings(recover_after_failure=recover)))
         status = env.subtask_status()
     finally:
         env.close()

@@ -105,7 +105,7 @@ def run(
             with RunFolder.open(run_dir, "run", force=force):
                 write_json_atomic(Path(run_dir) / RUN_SETTINGS_FILE, {**settings, "perturb": perturb})
                 run_long_horizon_cmd(scenario, seed, Path(run_dir), perturb=perturb, vlm=vlm, views=views or 5,
-                                     json_out=json_out)
+                                     json_out=json_out, recover=recover)
             return
         folder = RunFolder.open(run_dir, "run", force=force)
     with folder:
