@@ -781,7 +781,7 @@ def _supports(obj: KnownObject, known: Sequence[KnownObject]) -> tuple[str, ...]
 def _execute(env: Env, choice: GraspChoice, root: Path,
              settings: PipelineSettings) -> tuple[ExecutionReport, dict] | StageFailure:
     from zerodex.atomic import write_json_atomic
-    from zerodex.execution.recovery import RECOVERABLE_FAILURES, recover
+    from zerodex.execution.recovery import recover_after
 
     write_json_atomic(root / "motion_plan.json", choice.plan.to_json())
     report = env.execute(choice.plan.robot_trajectory())
@@ -792,8 +792,8 @@ def _execute(env: Env, choice: GraspChoice, root: Path,
                "artefacts": dict(report.artefacts)}
     if not report.completed:
         detail = report.detail
-        if settings.recover_after_failure and report.reason in RECOVERABLE_FAILURES:
-            back = recover(env, choice.plan.object_name, settings.seed)
+        back = recover_after(env, report, choice.plan.object_name, settings.seed) if settings.recover_after_failure else None
+        if back is not None:
             summary["recovery"] = back.to_json()
             detail += "; then back home" if back.done else f"; not back home ({back.detail})"
         return _Outcome(report, summary, StageFailure("execution", report.reason or "unknown", detail))

@@ -5,8 +5,9 @@ pipeline does), plans a release, a straight lift and a transit home from the rob
 (`motion.plan_recovery`, the hand allowed to touch `near`, the object the stopped plan was at) and
 executes it. Without it every later plan starts where the failure left the arm, often with the
 fingertips on the table, and a transit from a configuration in contact is refused (throw_away_trash
-tuning seeds 103 and 113: every edge pinch after a lost drag). Everything here is what a real robot
-knows: its state, the estimates, what `execute` reports.
+tuning seeds 103 and 113: every edge pinch after a lost drag). `recover_after(env, report, near)`
+does it only when the report says the execution stopped for one of `RECOVERABLE_FAILURES`.
+Everything here is what a real robot knows: its state, the estimates, what `execute` reports.
 """
 
 from __future__ import annotations
@@ -35,6 +36,14 @@ class Recovery:
 
     def to_json(self) -> dict[str, Any]:
         return {"done": self.done, "detail": self.detail, "wall_s": self.wall_s}
+
+
+def recover_after(env: Any, report: Any, near: str | None = None, seed: int = 0) -> Recovery | None:
+    """`recover` after the `ExecutionReport` `report` when it stopped part-way for one of the
+    `RECOVERABLE_FAILURES`; None (nothing moves) when it completed or was stopped on purpose."""
+    if report.completed or report.reason not in RECOVERABLE_FAILURES:
+        return None
+    return recover(env, near, seed)
 
 
 def recover(env: Any, near: str | None = None, seed: int = 0) -> Recovery:

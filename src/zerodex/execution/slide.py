@@ -8,7 +8,7 @@ settled on the table as the task pipeline does), and while the estimate overhang
 nearest long edge by less than `overhang_m - EDGE_TOLERANCE_M`, plans the shortest drag to that
 edge the arm can do and executes it, at most `rounds` times. The drag lags the hand by about a
 tenth (the fingertips slip on the object), which the next round makes up. A drag that stops
-part-way (the press lost) is followed by `execution.recovery.recover`: the hand opened, lifted and
+part-way (the press lost) is followed by `execution.recovery.recover_after`: the hand opened, lifted and
 taken home, so that the next plan starts there and not with the fingertips on the table.
 
 Everything here is what a real robot knows (known objects, its state, what `execute` reports);
@@ -23,7 +23,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from zerodex.execution.errors import ExecutionError
-from zerodex.execution.recovery import RECOVERABLE_FAILURES, recover
+from zerodex.execution.recovery import recover_after
 from zerodex.execution.support import settle_on_supports
 from zerodex.known_objects import KnownObject
 
@@ -158,7 +158,7 @@ def _drag(env: Any, known: Sequence[KnownObject], target: KnownObject, drags: Se
             out.append(SlideAttempt(d, float(distance), f"{plan.reason} ({plan.segment})", None, past))
             continue
         report = env.execute(plan.robot_trajectory())
-        back = recover(env, target.name, seed) if not report.completed and report.reason in RECOVERABLE_FAILURES else None
+        back = recover_after(env, report, target.name, seed)
         out.append(SlideAttempt(d, float(distance), None, report, past, recovery=back))
         break
     if not out:
