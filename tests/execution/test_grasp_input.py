@@ -55,6 +55,18 @@ def _grasp(score, passed=None, z=(0, 0, -1), x=(1, 0, 0)):
     return g
 
 
+def test_power_grasps_are_held_more_firmly_and_pinches_at_their_squeeze():
+    from dataclasses import replace
+
+    wrap = replace(_grasp(2.0), q_grasp_rad=np.full(6, 0.3), q_squeeze_rad=np.full(6, 0.45))
+    pinch = replace(wrap, method="pinch", score=1.0)
+    pairs = ranked_candidates(SimpleNamespace(grasps=(wrap, pinch)), 5, power_hold_scale=4.0 / 3.0)
+    closed = {g.method: c.hand_closed_rad for c, g in pairs}
+    assert np.allclose(closed["template"][:4], 0.5) and np.allclose(closed["pinch"], 0.45)
+    assert np.allclose(pairs[0][1].q_squeeze_rad, 0.45)  # the grasp, validated at its squeeze, is unchanged
+    assert all(np.allclose(c.hand_closed_rad, 0.45) for c, _ in ranked_candidates(SimpleNamespace(grasps=(wrap, pinch)), 5))
+
+
 def test_ranking_drops_failed_grasps_and_puts_validated_passes_first():
     gen = SimpleNamespace(grasps=(_grasp(5.0, passed=False), _grasp(1.0), _grasp(0.5, passed=True), _grasp(3.0)))
     pairs = ranked_candidates(gen, 10)

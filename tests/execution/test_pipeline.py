@@ -102,6 +102,9 @@ def test_settings_are_checked():
         pl.PipelineSettings(grasp_method="magic")
     with pytest.raises(ExecutionError, match="grounding_method"):
         pl.PipelineSettings(grounding_method="lidar")
+    for bad in (0.5, 2.5, float("nan")):
+        with pytest.raises(ExecutionError, match="power_hold_scale"):
+            pl.PipelineSettings(power_hold_scale=bad)
 
 
 # ------------------------------------------------------------------ the region fallback, on a small case

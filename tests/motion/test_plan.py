@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from zerodex.motion.errors import MotionError
-from zerodex.motion.plan import GraspCandidate, MotionPlan, Segment, candidate_from_grasp
+from zerodex.motion.plan import GraspCandidate, MotionPlan, Segment, candidate_from_grasp, hold_command
+from zerodex.robot import driver_ranges_rad
 
 
 def test_candidate_from_a_grasp_takes_its_pose_score_and_commands():
@@ -13,6 +14,27 @@ def test_candidate_from_a_grasp_takes_its_pose_score_and_commands():
     c = candidate_from_grasp(g)
     assert c.score == 0.7 and np.allclose(c.hand_closed_rad, 0.3) and np.allclose(c.hand_open_rad, 0.0)
     assert c.label == "mug/template"
+
+
+def test_a_firmer_hold_scales_the_squeeze_margin_within_the_driver_ranges():
+    lim = driver_ranges_rad()
+    q_grasp = np.array([0.5, 0.5, 0.5, 0.5, 0.55, 0.3])
+    q_squeeze = np.array([0.65, 0.65, 0.5, 0.65, 0.6, 0.3])  # the middle touched nothing: no margin
+    assert np.array_equal(hold_command(q_grasp, q_squeeze), q_squeeze)
+    held = hold_command(q_grasp, q_squeeze, 4.0 / 3.0)
+    assert np.allclose(held[[0, 1, 3]], 0.7)  # 0.15 rad of margin becomes 0.2 rad: kp 5 x 0.2 = the 1 N m limit
+    assert held[2] == 0.5 and held[5] == 0.3  # no margin, no change
+    assert held[4] == pytest.approx(min(0.55 + 0.05 * 4.0 / 3.0, lim[4, 1]))
+    near_limit = hold_command(lim[:, 1] - 0.01, lim[:, 1], 2.0)
+    assert np.all(near_limit <= lim[:, 1]) and np.allclose(near_limit, lim[:, 1])
+    g = SimpleNamespace(object_name="mug", method="template", T_obj_palm=np.eye(4), score=0.7,
+                        q_pregrasp_rad=np.zeros(6), q_grasp_rad=q_grasp, q_squeeze_rad=q_squeeze)
+    assert np.allclose(candidate_from_grasp(g, hold_scale=4.0 / 3.0).hand_closed_rad, held)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(MotionError, match="scale must be positive"):
+            hold_command(q_grasp, q_squeeze, bad)
+    with pytest.raises(MotionError, match="6 finite angles"):
+        hold_command(q_grasp[:5], q_squeeze[:5], 1.2)
 
 
 def test_plan_samples_join_segments_and_interpolate_the_hand():

@@ -369,8 +369,15 @@ def reach_excess_m(T_world_palm: np.ndarray, T_world_base: np.ndarray) -> np.nda
     return np.maximum(nearest - hi, lo - farthest)
 
 
+#: Grasp methods that are power grasps (wraps and the optimizer's grasps): held more firmly than
+#: their validated squeeze when `ranked_candidates` is given a `power_hold_scale`. The pinches of thin
+#: and flat objects (`pinch`, `edge_pinch`) keep their squeeze: harder, they push a light wrapper out
+#: of the hand (throw_away_trash tuning seeds 103 and 104, docs/grasp.md).
+POWER_GRASP_METHODS = frozenset({"template", "optimize"})
+
+
 def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None,
-                      label_suffix: str = "") -> list[tuple[Any, Any]]:
+                      label_suffix: str = "", power_hold_scale: float = 1.0) -> list[tuple[Any, Any]]:
     """(motion candidate, grasp) pairs from a grasp `GenerationResult`, best first, at most `limit`:
     grasps that failed validation are left out, and so are unvalidated ones whose `gate` term says
     they miss the protocol's touch rule (the thumb and two fingers on the object), which validation
@@ -378,7 +385,9 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
     by their score plus the prior's weighted score (validated passes keep a lead of 1000), once
     those whose hand or wrist would run into a neighbouring object are left out (the prior's
     `neighbour_hit`), those whose open hand's approach would run into one (`approach_hit`) after
-    all the others. Labels are "<object>/<method>/<rank><label_suffix>"."""
+    all the others. Labels are "<object>/<method>/<rank><label_suffix>". A power grasp's
+    (`POWER_GRASP_METHODS`) closed-hand command is its squeeze margin times `power_hold_scale`
+    (`motion.hold_command`); the grasp itself, validated at its squeeze, is unchanged."""
     from zerodex.motion import candidate_from_grasp
 
     if limit < 1:
@@ -395,7 +404,8 @@ def ranked_candidates(generation: Any, limit: int, prior: ArmPrior | None = None
     ordered = sorted(usable, key=lambda g: (id(g) in blocked, -rank(g)))[:limit]
     out = []
     for i, g in enumerate(ordered):
-        c = candidate_from_grasp(g, label=f"{g.object_name}/{g.method}/{i}{label_suffix}")
+        c = candidate_from_grasp(g, label=f"{g.object_name}/{g.method}/{i}{label_suffix}",
+                                 hold_scale=power_hold_scale if g.method in POWER_GRASP_METHODS else 1.0)
         out.append((replace(c, score=rank(g)), g))
     return out
 

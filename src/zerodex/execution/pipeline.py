@@ -80,6 +80,15 @@ class PipelineSettings:
                       error or a timeout; never after a stop or a driver fault), open the hand, lift
                       it and go home (`execution.recovery.recover`; the stage's summary keeps its
                       outcome), so that the next attempt plans from home, not from where it stopped
+    power_hold_scale  how firmly a power grasp (a template wrap, an optimizer grasp) is held
+                      from the close to the release: its squeeze margin (0.15 rad a finger,
+                      0.1 rad the thumb bend, past where the contact stopped it) times this in
+                      the closed-hand command (`motion.hold_command`). At 4/3 a finger stalled on
+                      the object presses with its drive's torque limit (0.2 rad x 5 N m/rad =
+                      1 N m, about 10 N at the tip; the thumb 1.07 of its 1.5 N m) instead of
+                      0.75 N m, as the real hand's force-limited close does; the grasp is still
+                      validated at its squeeze (the weaker grip). Pinches keep their squeeze
+                      (`grasp_input.POWER_GRASP_METHODS`). 1: hold at the squeeze
     seed              seeds the grasp sampler and the transit planner
     """
 
@@ -96,9 +105,12 @@ class PipelineSettings:
     edge_pinch: Any = None
     slide_flat_objects: bool = True
     recover_after_failure: bool = True
+    power_hold_scale: float = 4.0 / 3.0
     seed: int = 0
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.power_hold_scale) and 1.0 <= self.power_hold_scale <= 2.0):
+            raise ExecutionError(f"pipeline: power_hold_scale must lie in [1, 2], got {self.power_hold_scale}")
         if self.grasp_method not in ("template", "optimize", "auto", "edge_pinch"):
             raise ExecutionError("pipeline: grasp_method must be template, optimize, auto or edge_pinch, got "
                                  f"{self.grasp_method!r}")
@@ -641,7 +653,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         return _edge_pinch_motion(generation, plan, rejected, t0, budget, out_of_time)
     region = getattr(generation, "region_source", "affordance_region")
     before = {r for r, _, _ in getattr(generation, "regions_tried", ())} | {region}
-    pairs = ranked_candidates(generation, settings.max_candidates, prior)
+    pairs = ranked_candidates(generation, settings.max_candidates, prior, power_hold_scale=settings.power_hold_scale)
     regions = [{"region": region, "candidates": len(pairs), "generated_in": "grasps"}]
     all_pairs = len(pairs)
     selection, chosen = select_among(pairs, region)
@@ -664,7 +676,8 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
         except GraspError as exc:  # a region the generators cannot use gives no grasps
             regions.append({"region": problem.region_source, "candidates": 0, "generated_in": "motion", "error": str(exc)})
             continue
-        pairs = ranked_candidates(extra, settings.max_candidates, prior, label_suffix="@" + problem.region_source)
+        pairs = ranked_candidates(extra, settings.max_candidates, prior, label_suffix="@" + problem.region_source,
+                                  power_hold_scale=settings.power_hold_scale)
         regions.append({"region": problem.region_source, "candidates": len(pairs), "generated_in": "motion",
                         "generate_s": extra.generate_s})
         all_pairs += len(pairs)
@@ -700,7 +713,7 @@ def _motion(env: Env, values: dict[str, Any], settings: PipelineSettings) -> tup
                "validations": [{"grasp": label, "check": check, "passed": v.passed, "reason": v.reason,
                                 "failed_axis": v.failed_axis, "wall_s": v.wall_s}
                                for (label, v), check in zip(validations, checks)],
-               "carry_validations": carried,
+               "carry_validations": carried, "power_hold_scale": settings.power_hold_scale,
                "select_s": time.perf_counter() - t0, "motion_budget_s": budget, "out_of_time": out_of_time[0]}
     choice = GraspChoice(selection, chosen, tuple(validations))
     if chosen is None:

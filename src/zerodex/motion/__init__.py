@@ -13,6 +13,7 @@ from zerodex.motion.plan import (
     MotionPlan,
     Segment,
     candidate_from_grasp,
+    hold_command,
 )
 from zerodex.motion.press_slide import press_candidate, slide_trajectory
 from zerodex.motion.robot_model import (
@@ -68,6 +69,7 @@ __all__ = [
     "build_planning_model",
     "candidate_from_grasp",
     "check_path_densely",
+    "hold_command",
     "limit_violation",
     "plan_manipulation",
     "press_candidate",

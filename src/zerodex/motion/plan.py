@@ -74,18 +74,40 @@ class GraspCandidate:
         self.__dict__.update({"approach_palm": None, **dict(state)})
 
 
-def candidate_from_grasp(grasp, label: str | None = None) -> GraspCandidate:
+def candidate_from_grasp(grasp, label: str | None = None, hold_scale: float = 1.0) -> GraspCandidate:
     """The motion stage's view of a `zerodex.grasp.Grasp` (same palm frame: the robot
-    description's palm site): its palm pose and score, its squeeze command as the closed hand,
-    its pregrasp command as the open one."""
+    description's palm site): its palm pose and score, its pregrasp command as the open hand and,
+    as the closed one, its squeeze command, or with `hold_scale` its squeeze margin (squeeze minus
+    grasp, per DoF) times `hold_scale` added to the grasp command, clipped to the hand's driver
+    ranges (`hold_command`)."""
     return GraspCandidate(
         T_obj_palm=grasp.T_obj_palm,
         score=float(grasp.score),
-        hand_closed_rad=grasp.q_squeeze_rad,
+        hand_closed_rad=hold_command(grasp.q_grasp_rad, grasp.q_squeeze_rad, hold_scale),
         hand_open_rad=grasp.q_pregrasp_rad,
         label=label if label is not None else f"{grasp.object_name}/{grasp.method}",
         approach_palm=getattr(grasp, "approach_palm", None),
     )
+
+
+def hold_command(q_grasp_rad: np.ndarray, q_squeeze_rad: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """(6,) hand command that holds a grasp: `q_grasp_rad` plus `scale` times the squeeze margin
+    (`q_squeeze_rad` - `q_grasp_rad`), clipped to the driver ranges. A DoF with no margin (one that
+    touched nothing, or one cut back on the support) keeps its squeeze. Each finger's servo presses
+    in proportion to how far its command lies past where the contact stopped it (kp 5 N m/rad, up to
+    its 1 N m limit: `zerodex.robot.hand_drive`), so the scale sets the grip's force."""
+    from zerodex.robot import driver_ranges_rad
+
+    if not (np.isfinite(scale) and scale > 0):
+        raise MotionError(f"hold_command: scale must be positive, got {scale}")
+    q_grasp = np.asarray(q_grasp_rad, dtype=np.float64).reshape(-1)
+    q_squeeze = np.asarray(q_squeeze_rad, dtype=np.float64).reshape(-1)
+    if q_grasp.shape != (6,) or q_squeeze.shape != (6,) or not (np.all(np.isfinite(q_grasp)) and np.all(np.isfinite(q_squeeze))):
+        raise MotionError("hold_command: the grasp and squeeze commands must be 6 finite angles each")
+    if scale == 1.0:
+        return q_squeeze
+    lim = driver_ranges_rad()
+    return np.clip(q_grasp + scale * (q_squeeze - q_grasp), lim[:, 0], lim[:, 1])
 
 
 @dataclass(frozen=True)
