@@ -7,6 +7,8 @@ import pytest
 from typer.testing import CliRunner
 
 from zerodex.cli.app import app
+from zerodex.cli.run import HOLD_SCALE_DEFAULT
+from zerodex.execution.pipeline import POWER_HOLD_SCALE
 from zerodex.execution.stages import STAGES
 
 runner = CliRunner()
@@ -21,6 +23,10 @@ def episode(tmp_path_factory):
     return out, json.loads(result.stdout)
 
 
+def test_the_hold_scale_option_defaults_to_the_pipelines():
+    assert HOLD_SCALE_DEFAULT == POWER_HOLD_SCALE
+
+
 @pytest.mark.slow
 def test_run_records_every_stage_it_reaches_and_the_simulators_verdict(episode):
     out, doc = episode
@@ -31,7 +37,9 @@ def test_run_records_every_stage_it_reaches_and_the_simulators_verdict(episode):
     for i, stage in enumerate(done):
         assert (out / "stages" / f"{i:02d}_{stage}.json").is_file()
     assert (out / "capture" / "rig.json").is_file() and (out / "grounding" / "grounding.json").is_file()
-    assert json.loads((out / "run_settings.json").read_text())["recover"] is True  # --recover by default
+    settings = json.loads((out / "run_settings.json").read_text())
+    assert settings["recover"] is True  # --recover by default
+    assert settings["hold_scale"] == pytest.approx(POWER_HOLD_SCALE)  # --hold-scale's default is the pipeline's
     assert isinstance(doc["success"], bool) and doc["evaluation"]["conditions"]
     if doc["success"]:
         assert doc["failure_key"] is None and done == list(STAGES)

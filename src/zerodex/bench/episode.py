@@ -36,6 +36,7 @@ def run_sim_episode(
     grounding, grasp_method, profile, model, base_url, video) in `run_dir`; the episode document
     (the pipeline's report, the simulator's evaluation, `success`, `failure_key`, timings)."""
     from zerodex.execution import PipelineSettings, run_single_step
+    from zerodex.execution.pipeline import POWER_HOLD_SCALE
     from zerodex.sim.env import SimEnv
     from zerodex.vlm.calllog import CallLog
 
@@ -50,6 +51,7 @@ def run_sim_episode(
     pipeline = PipelineSettings(grasp_method=settings.get("grasp_method", "auto"), seed=int(settings["seed"]),
                                 grounding_method=settings.get("grounding", "ours"),
                                 recover_after_failure=bool(settings.get("recover", True)),
+                                power_hold_scale=float(settings.get("hold_scale", POWER_HOLD_SCALE)),
                                 region_points=settings.get("region_points", "vertices"))
     recorded = _recorded_evaluation(run_dir) if resume else None
     try:

@@ -13,10 +13,11 @@ DECISION_STYLE = {"continue": "green", "retry": "yellow", "replan": "magenta", "
 
 def run_long_horizon_cmd(scenario: str, seed: int, out: Path, perturb: bool = False, vlm: str = "sim",
                          profile: str = "long_horizon", views: int = 5, json_out: bool = False,
-                         recover: bool = True) -> dict[str, Any]:
+                         recover: bool = True, hold_scale: float | None = None) -> dict[str, Any]:
     """Run one long episode in the simulator with the simulated VLM; print each decision as it is
     made (stderr when `json_out`), then a summary; returns the report's JSON (with the truth per
-    subtask). recover: back out home after an execution that stops part-way (the pipeline's setting)."""
+    subtask). recover: back out home after an execution that stops part-way; hold_scale: how firmly a
+    power grasp is held (None: the pipeline's default); both the pipeline's settings."""
     from rich.console import Console
 
     from zerodex.cli.common import console, err_console, print_json
@@ -57,7 +58,9 @@ def run_long_horizon_cmd(scenario: str, seed: int, out: Path, perturb: bool = Fa
 
     try:
         report = run_long_horizon(env, env.vlm(profile), env.instruction, out, between_steps=after, on_event=event,
-                                  settings=LoopSettings(pipeline=PipelineSettings(recover_after_failure=recover)))
+                                  settings=LoopSettings(pipeline=PipelineSettings(
+                                      recover_after_failure=recover,
+                                      **({} if hold_scale is None else {"power_hold_scale": hold_scale}))))
         status = env.subtask_status()
     finally:
         env.close()

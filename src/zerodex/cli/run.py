@@ -24,6 +24,9 @@ from zerodex.cli.common import console, err_console, print_json, run_dir_option
 from zerodex.errors import ZeroDexError
 
 RUN_SETTINGS_FILE = "run_settings.json"
+#: `--hold-scale`'s default: `zerodex.execution.pipeline.POWER_HOLD_SCALE` (a test holds them equal;
+#: not imported here, so that the command line starts without loading the pipeline).
+HOLD_SCALE_DEFAULT = 4.0 / 3.0
 
 
 def run(
@@ -43,6 +46,9 @@ def run(
     recover: bool = typer.Option(True, "--recover/--no-recover", help="After an execution that stops part-way (a lost grasp, a "
                                  "collision, a tracking error, a timeout; never after a stop or a driver fault): open the hand, "
                                  "lift it and go home."),
+    hold_scale: float = typer.Option(HOLD_SCALE_DEFAULT, "--hold-scale", min=1.0, max=2.0,
+                                     help="How firmly a power grasp (a wrap) is held: its squeeze margin times this "
+                                     "(4/3: each finger presses with its drive's torque limit; 1: at the validated squeeze)."),
     perturb: bool = typer.Option(False, "--perturb", help="Long tasks: a seeded person moves, adds or removes objects between steps."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out another command wrote (deletes nothing in it)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (episode.json) instead of tables."),
@@ -80,7 +86,7 @@ def run(
                   "collision_sensitivity": collision_sensitivity, "yes": yes}
         settings = {"robot": "real", "scenario": None, "seed": seed, "instruction": instruction, "vlm": vlm, "grounding": grounding,
                     "grasp_method": grasp_method, "model": model, "base_url": base_url, "recover": recover,
-                    "rig": None if rig is None else str(rig), "sources": None if sources is None else str(sources),
+                    "hold_scale": hold_scale, "rig": None if rig is None else str(rig), "sources": None if sources is None else str(sources),
                     "objects": None if objects is None else str(objects), "estimator": estimator,
                     "robot_base": None if robot_base is None else str(robot_base), "driver": driver}
         _run_real(settings, out, resume, force, json_out)
@@ -96,7 +102,7 @@ def run(
             scenario = DEFAULT_SCENARIO
         settings = {"scenario": scenario, "seed": seed, "instruction": instruction, "vlm": vlm, "views": views,
                     "grounding": grounding, "grasp_method": grasp_method, "profile": profile, "model": model,
-                    "base_url": base_url, "video": video, "recover": recover}
+                    "base_url": base_url, "video": video, "recover": recover, "hold_scale": hold_scale}
         _check_settings(settings)
         run_dir = run_dir_option(out, Path("runs") / f"run-{scenario}-{seed}")
         if _has_steps(scenario):  # a long task: the closed loop of zerodex.execution.closed_loop
@@ -105,7 +111,7 @@ def run(
             with RunFolder.open(run_dir, "run", force=force):
                 write_json_atomic(Path(run_dir) / RUN_SETTINGS_FILE, {**settings, "perturb": perturb})
                 run_long_horizon_cmd(scenario, seed, Path(run_dir), perturb=perturb, vlm=vlm, views=views or 5,
-                                     json_out=json_out, recover=recover)
+                                     json_out=json_out, recover=recover, hold_scale=hold_scale)
             return
         folder = RunFolder.open(run_dir, "run", force=force)
     with folder:

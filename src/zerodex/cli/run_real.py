@@ -55,6 +55,7 @@ def run_real(settings: dict[str, Any], run_dir: Path, resume: bool = False, show
     from zerodex.cli.capture import load_objects, make_estimator
     from zerodex.cli.robot import DriverOptions, make_driver, safety_limits
     from zerodex.execution import PipelineSettings, run_single_step
+    from zerodex.execution.pipeline import POWER_HOLD_SCALE
     from zerodex.geometry.rig_io import load_rig
     from zerodex.rig.real_env import RealEnv
     from zerodex.rig.sources import load_sources
@@ -77,7 +78,8 @@ def run_real(settings: dict[str, Any], run_dir: Path, resume: bool = False, show
     backend = make_backend(settings["vlm"], model=settings.get("model"), base_url=settings.get("base_url"),
                            call_log=CallLog(run_dir / "vlm_calls.jsonl"))
     pipeline = PipelineSettings(grasp_method=settings["grasp_method"], grounding_method=settings["grounding"],
-                                seed=int(settings["seed"]), recover_after_failure=bool(settings.get("recover", True)))
+                                seed=int(settings["seed"]), recover_after_failure=bool(settings.get("recover", True)),
+                                power_hold_scale=float(settings.get("hold_scale", POWER_HOLD_SCALE)))
     progress, stop_progress = live_progress(show, spinner_in_execution=d["dry_run"])
     if show:
         err_console.print(f"real rig: {len(rig)} camera(s), {len(catalog)} known object(s), "

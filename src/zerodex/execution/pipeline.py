@@ -31,6 +31,11 @@ from zerodex.known_objects import KnownObject, save_known_objects
 Progress = Callable[[str, str], None]
 
 
+#: The default `PipelineSettings.power_hold_scale`: a power grasp's squeeze margin (0.15 rad) times
+#: this is 0.2 rad, at which a finger's servo (5 N m/rad) stalled on the object gives its 1 N m limit.
+POWER_HOLD_SCALE = 4.0 / 3.0
+
+
 @dataclass(frozen=True)
 class PipelineSettings:
     """What the stages are asked to do.
@@ -105,7 +110,7 @@ class PipelineSettings:
     edge_pinch: Any = None
     slide_flat_objects: bool = True
     recover_after_failure: bool = True
-    power_hold_scale: float = 4.0 / 3.0
+    power_hold_scale: float = POWER_HOLD_SCALE
     seed: int = 0
 
     def __post_init__(self) -> None:
