@@ -23,7 +23,7 @@ def run_long_horizon_cmd(scenario: str, seed: int, out: Path, perturb: bool = Fa
     from zerodex.cli.common import console, err_console, print_json
     from zerodex.errors import ZeroDexError
     from zerodex.execution.closed_loop import LoopSettings, run_long_horizon
-    from zerodex.execution.pipeline import PipelineSettings
+    from zerodex.execution.pipeline import POWER_HOLD_SCALE, PipelineSettings
     from zerodex.sim.long_horizon_env import LongHorizonSimEnv
 
     if vlm != "sim":
@@ -60,7 +60,7 @@ def run_long_horizon_cmd(scenario: str, seed: int, out: Path, perturb: bool = Fa
         report = run_long_horizon(env, env.vlm(profile), env.instruction, out, between_steps=after, on_event=event,
                                   settings=LoopSettings(pipeline=PipelineSettings(
                                       recover_after_failure=recover,
-                                      **({} if hold_scale is None else {"power_hold_scale": hold_scale}))))
+                                      power_hold_scale=POWER_HOLD_SCALE if hold_scale is None else hold_scale)))
         status = env.subtask_status()
     finally:
         env.close()

@@ -39,7 +39,7 @@ from zerodex.motion.approach import APPROACH_DISTANCE_M, approach_poses, retreat
 from zerodex.motion.errors import MotionError
 from zerodex.motion.infeasible import Infeasible
 from zerodex.motion.plan import GraspCandidate, MotionPlan, Segment
-from zerodex.motion.robot_model import CollisionMode, PlanningModel
+from zerodex.motion.robot_model import ArmLimits, CollisionMode, PlanningModel
 from zerodex.motion.timing import CONTROL_RATE_HZ, TimedTrajectory, time_binding, time_free_path
 from zerodex.motion.tracking_ik import JointTrajectory, TrackingTolerances, track_palm_poses
 from zerodex.motion.transit import TransitSettings, check_path_densely, plan_transit
@@ -113,6 +113,13 @@ class ManipulationSettings:
         `hand_settle_s`."""
         travel = float(np.max(np.abs(np.asarray(hand_to_rad, dtype=np.float64) - np.asarray(hand_from_rad, dtype=np.float64))))
         return max(float(least_s), travel / self.hand_speed_rad_s + self.hand_settle_s)
+
+    def approach_limits(self, limits: ArmLimits) -> ArmLimits:
+        """`limits` with speed and acceleration scaled by `approach_speed_share`: how the approach,
+        the retreat and a recovery's lift, which move the hand by an object, are timed."""
+        share = self.approach_speed_share
+        return replace(limits, velocity_rad_s=limits.velocity_rad_s * share,
+                       acceleration_rad_s2=limits.acceleration_rad_s2 * share)
 
 
 def plan_manipulation(
@@ -243,9 +250,7 @@ def plan_manipulation(
     # the joint limits (toppra's spline overshoots a path that hugs one) rejects the grasp now.
     stage = time.perf_counter()
     rate = settings.control_rate_hz
-    share = settings.approach_speed_share
-    slow = replace(model.limits, velocity_rad_s=model.limits.velocity_rad_s * share,
-                   acceleration_rad_s2=model.limits.acceleration_rad_s2 * share)
+    slow = settings.approach_limits(model.limits)
     gentle = replace(model.limits, acceleration_rad_s2=model.limits.acceleration_rad_s2 * settings.carry_acceleration_share)
     held: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = []
     if binding_range is None:

@@ -68,10 +68,7 @@ def plan_recovery(model: PlanningModel, q_arm_rad: np.ndarray, hand_rad: np.ndar
         hit = model.first_collision(lift.q_rad[k], strict)
         if hit is not None:
             return Infeasible(hit.reason, k, "retreat", "past the lift's first centimetres, the open hand hits something")
-    share = settings.approach_speed_share
-    slow = replace(model.limits, velocity_rad_s=model.limits.velocity_rad_s * share,
-                   acceleration_rad_s2=model.limits.acceleration_rad_s2 * share)
-    up = time_free_path(lift.q_rad, slow, rate, clip_to_limits=True)
+    up = time_free_path(lift.q_rad, settings.approach_limits(model.limits), rate, clip_to_limits=True)
     start_mode = replace(strict, hand_near=model.hand_within_margin(up.q_rad[-1], strict))
     home = plan_transit(model, up.q_rad[-1], model.home_q_arm_rad, start_mode, settings.transit, seed)
     if isinstance(home, Infeasible):
