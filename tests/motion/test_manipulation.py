@@ -252,3 +252,43 @@ def test_an_approach_that_ends_off_the_grasps_configuration_is_refused_not_plann
     result = plan_manipulation(pm, "cup", top_grasp(), transfer(), 0.05)
     assert isinstance(result, Infeasible) and result.reason == "singular" and result.segment == "close"
     assert "rad from where the approach ends" in result.detail
+
+
+def test_a_transit_whose_timed_path_fails_the_dense_recheck_is_planned_again_with_another_seed(pm, monkeypatch):
+    # the first path the "planner" gives runs through a configuration that collides with the cup
+    # (as a spline through a path may cut a corner); the second, another seed's, is the real one
+    import zerodex.motion.manipulation as manipulation
+    from zerodex.motion.robot_model import CollisionMode
+    from zerodex.motion.transit import JointPath
+
+    real = manipulation.plan_transit
+    seeds = []
+    model = pm
+    bad_q = None
+    mode = CollisionMode(model.open_hand_rad)
+    rng = np.random.default_rng(3)
+    while bad_q is None:  # a configuration in collision (the cup or the table)
+        q = rng.uniform(model.limits.lower_rad, model.limits.upper_rad)
+        if model.first_collision(q, mode) is not None and model.limits.first_violation(q) is None:
+            bad_q = q
+
+    def planner(model_, q_a, q_b, mode_, settings, seed):
+        seeds.append(seed)
+        if len(seeds) == 1:
+            return JointPath(np.stack([q_a, bad_q, q_b]), "rrtconnect", 1.0, 0)
+        return real(model_, q_a, q_b, mode_, settings, seed)
+
+    monkeypatch.setattr(manipulation, "plan_transit", planner)
+    plan = plan_manipulation(pm, "cup", top_grasp(), transfer(), 0.05, seed=5)
+    assert isinstance(plan, MotionPlan), plan
+    assert seeds[0] == 5 and seeds[1] != 5  # planned again, with another seed
+    assert check_path_densely(pm, plan.segment("transit").q_rad, step_rad=0.0025) is None
+
+    # a planner that keeps giving a bad path: the grasp is rejected after TRANSIT_REPLANS more tries
+    seeds.clear()
+    monkeypatch.setattr(manipulation, "plan_transit",
+                        lambda m_, a, b, md, st, seed: seeds.append(seed) or JointPath(np.stack([a, bad_q, b]), "rrtconnect", 1.0, 0))
+    result = plan_manipulation(pm, "cup", top_grasp(), transfer(), 0.05)
+    assert isinstance(result, Infeasible) and result.segment == "transit" and result.kind == "collision"
+    assert len(seeds) == manipulation.TRANSIT_REPLANS + 1 and len(set(seeds)) == len(seeds)
+    assert "3 transits planned" in result.detail

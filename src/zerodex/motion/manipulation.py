@@ -287,26 +287,22 @@ def plan_manipulation(
     timings["timing_ms"] = _ms(stage)
 
     stage = time.perf_counter()
-    transit = plan_transit(model, q_start, approach_q[0], start_mode, settings.transit, seed)
+    transit = timed_transit(model, q_start, approach_q[0], start_mode, settings, seed)
     if isinstance(transit, Infeasible):
         return transit.in_segment("transit")
     back = None
     if settings.return_to_start and retreat is not None:
-        back = plan_transit(model, retreat.q_rad[-1], q_start, end_mode, settings.transit, seed)
+        back = timed_transit(model, retreat.q_rad[-1], q_start, end_mode, settings, seed)
         if isinstance(back, Infeasible):
             return back.in_segment("return")
     timings["transit_ms"] = _ms(stage)
 
-    stage = time.perf_counter()
     pieces: list[tuple[str, TimedTrajectory, np.ndarray, np.ndarray, CollisionMode, str]] = [
-        ("transit", time_free_path(transit.q_rad, model.limits, rate, clip_to_limits=True), hand_open, hand_open,
-         start_mode, transit.planner),
+        ("transit", transit[0], hand_open, hand_open, start_mode, transit[1]),
         *middle,
     ]
     if back is not None:
-        pieces.append(("return", time_free_path(back.q_rad, model.limits, rate, clip_to_limits=True), hand_open, hand_open,
-                       end_mode, back.planner))
-    timings["timing_ms"] += _ms(stage)
+        pieces.append(("return", back[0], hand_open, hand_open, end_mode, back[1]))
 
     # Each segment starts where the one before it ends: a jump between them (another IK branch for
     # the same palm pose) is a command the servos cannot follow.
@@ -317,6 +313,8 @@ def plan_manipulation(
 
     stage = time.perf_counter()
     for kind, timed, _, _, mode, _ in pieces:
+        if kind in ("transit", "return"):
+            continue  # timed and re-checked by `timed_transit`
         q = timed.q_rad
         if mode is near_tip:  # the approach: strict until its last stretch, where the fingertips may touch
             cut = _leading(model, q, T_palm[0][:3, 3], settings.tip_approach_m, within=False)
@@ -397,6 +395,37 @@ def track_from(
     """Track poses whose first one is already reached at `q_seed`, from `q_seed` itself (no cold
     start, no early rejection, no other branch): the segment joins the one that ends there."""
     return track_palm_poses(model, T_world_palm, 1.0, q_seed, mode, tolerances=tol, start_at_seed=True)
+
+
+TRANSIT_REPLANS = 2
+"""Transits planned again (each with another seed) when the timed one fails the dense re-check."""
+
+
+def timed_transit(model: PlanningModel, q_from: np.ndarray, q_to: np.ndarray, mode: CollisionMode,
+                  settings: ManipulationSettings, seed: int) -> tuple[TimedTrajectory, str] | Infeasible:
+    """A transit from `q_from` to `q_to` (7,) under `mode`, timed (toppra, held at the joint
+    limits) and re-checked densely, with its planner's name; or the Infeasible of the last try.
+
+    The planner's path passes its own dense check, but the timed trajectory follows a spline
+    through it that may cut a corner into an obstacle it passed within the margin (seen on
+    cluttered_precise_pick_place: a thumb against a distractor); such a transit is planned again
+    with another seed, up to `TRANSIT_REPLANS` times, instead of rejecting the grasp. Which path a
+    planner finds depends on its wall-time budgets, so the retry also keeps a grasp from failing on
+    the machine's load."""
+    last: Infeasible | None = None
+    for attempt in range(TRANSIT_REPLANS + 1):
+        found = plan_transit(model, q_from, q_to, mode, settings.transit, seed + 7919 * attempt)
+        if isinstance(found, Infeasible):
+            return found if last is None else last
+        timed = time_free_path(found.q_rad, model.limits, settings.control_rate_hz, clip_to_limits=True)
+        bad = check_path_densely(model, timed.q_rad, mode, settings.dense_step_rad)
+        if bad is None:
+            return timed, found.planner
+        last = replace(bad, detail=f"the timed trajectory failed the dense re-check "
+                                   f"({attempt + 1} transit{'s' if attempt else ''} planned)")
+        if found.planner == "straight":
+            break  # the straight line comes out the same every time
+    return last
 
 
 def hold_at(q: np.ndarray, duration_s: float, rate_hz: float) -> TimedTrajectory:
