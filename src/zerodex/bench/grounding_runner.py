@@ -140,11 +140,11 @@ def run_grounding_bench(
                 progress(done, total, f"{name} seed {seed}")
             outcomes[(name, seed)] = run_episode(name, seed, vsets, profile, timed=timed, **kwargs)
     else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures import as_completed
 
-        # spawn: a fresh interpreter per worker, so no renderer or event loop state is inherited
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        from zerodex.bench.workers import worker_pool
+
+        with worker_pool(jobs) as pool:  # spawned: no renderer or event loop state inherited
             futures = {pool.submit(run_episode, name, seed, vsets, profile, timed=timed, **kwargs): (name, seed)
                        for name, seed, timed in episodes_todo}
             for done, fut in enumerate(as_completed(futures)):

@@ -156,10 +156,11 @@ def run_long_horizon_bench(scenarios: tuple[str, ...], seeds: tuple[int, ...], p
             if progress is not None:
                 progress(len(done), total)
     else:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures import as_completed
 
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        from zerodex.bench.workers import worker_pool
+
+        with worker_pool(workers) as pool:
             futures = {pool.submit(run_episode_safely, scenario, seed, perturb, run_dir(scenario, seed), profile): (scenario, seed)
                        for scenario, seed in jobs}
             for future in as_completed(futures):

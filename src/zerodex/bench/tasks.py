@@ -12,13 +12,14 @@ from __future__ import annotations
 import hashlib
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from zerodex.atomic import write_json_atomic
 from zerodex.bench.episode import EPISODE_FILE, SINGLE_STEP_SCENARIOS, run_sim_episode
+from zerodex.bench.workers import worker_pool
 
 #: The arms of the table: (method, views). "ours" is the Grounder's default (multi-view, mesh-aware).
 ARMS = (("ours", 3), ("ours", 5), ("rgbd_stereo", 5))
@@ -172,9 +173,7 @@ def _run_local(jobs: list[dict[str, Any]], workers: int, progress) -> list[dict[
             if progress:
                 progress(i + 1, len(jobs), out[-1])
         return out
-    import multiprocessing as mp
-
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+    with worker_pool(workers) as pool:
         futures = [pool.submit(_episode, job) for job in jobs]
         for i, fut in enumerate(as_completed(futures)):
             out.append(fut.result())
