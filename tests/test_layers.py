@@ -15,8 +15,9 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "zerodex"
 
-#: Imported by everyone: the error root, atomic file writes and folders written as one unit.
-FOUNDATION = frozenset({"errors", "atomic", "run_folder"})
+#: Imported by everyone: the error root, atomic file writes, folders written as one unit and worker
+#: processes that end with their parent.
+FOUNDATION = frozenset({"errors", "atomic", "run_folder", "processes"})
 #: Values every layer and environment passes around (a capture, its known objects, its picture,
 #: the environment protocol with the trajectory it executes and its report).
 LOW_FLOOR = frozenset({"capture", "known_objects", "contact_sheet", "env"})
@@ -30,6 +31,7 @@ ALLOWED: dict[str, frozenset[str]] = {
     "errors": frozenset(),
     "atomic": frozenset({"errors"}),
     "run_folder": frozenset({"errors", "atomic"}),
+    "processes": frozenset(),
     "geometry": FOUNDATION,
     "robot": _BASE,
     "contact_sheet": _BASE | LOW_FLOOR,

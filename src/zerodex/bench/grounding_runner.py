@@ -142,7 +142,7 @@ def run_grounding_bench(
     else:
         from concurrent.futures import as_completed
 
-        from zerodex.bench.workers import worker_pool
+        from zerodex.processes import worker_pool
 
         with worker_pool(jobs) as pool:  # spawned: no renderer or event loop state inherited
             futures = {pool.submit(run_episode, name, seed, vsets, profile, timed=timed, **kwargs): (name, seed)

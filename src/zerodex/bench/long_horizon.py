@@ -158,7 +158,7 @@ def run_long_horizon_bench(scenarios: tuple[str, ...], seeds: tuple[int, ...], p
     else:
         from concurrent.futures import as_completed
 
-        from zerodex.bench.workers import worker_pool
+        from zerodex.processes import worker_pool
 
         with worker_pool(workers) as pool:
             futures = {pool.submit(run_episode_safely, scenario, seed, perturb, run_dir(scenario, seed), profile): (scenario, seed)

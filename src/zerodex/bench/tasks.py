@@ -19,7 +19,7 @@ from typing import Any, Callable, Sequence
 
 from zerodex.atomic import write_json_atomic
 from zerodex.bench.episode import EPISODE_FILE, SINGLE_STEP_SCENARIOS, run_sim_episode
-from zerodex.bench.workers import worker_pool
+from zerodex.processes import worker_pool
 
 #: The arms of the table: (method, views). "ours" is the Grounder's default (multi-view, mesh-aware).
 ARMS = (("ours", 3), ("ours", 5), ("rgbd_stereo", 5))

@@ -24,6 +24,7 @@ from zerodex.grasp.grasp import Grasp
 from zerodex.grasp.hand_model import HandModel
 from zerodex.grasp.scene import GraspObject, GraspScene, HandDrive, PhysicsSettings
 from zerodex.grasp.validation import ValidationProtocol, ValidationResult, validate_grasp
+from zerodex.processes import exit_with_parent
 
 #: Worker processes of the benchmark's pool (one per core of the 2-core machine).
 DEFAULT_WORKERS = 2
@@ -63,7 +64,7 @@ class ValidationPool:
         if workers > 1:
             method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
             self._pool = multiprocessing.get_context(method).Pool(workers, initializer=_init_worker,
-                                                                  initargs=(physics, drive))
+                                                                  initargs=(physics, drive, os.getpid()))
 
     def validate(self, obj: GraspObject, candidates: Sequence[Grasp],
                  protocol: ValidationProtocol = ValidationProtocol()) -> ValidationBatch:
@@ -115,8 +116,9 @@ def default_workers() -> int:
 _WORKER: dict = {}
 
 
-def _init_worker(physics: PhysicsSettings, drive: HandDrive) -> None:
+def _init_worker(physics: PhysicsSettings, drive: HandDrive, parent_pid: int) -> None:
     _WORKER["physics"], _WORKER["drive"], _WORKER["scenes"] = physics, drive, OrderedDict()
+    exit_with_parent(parent_pid)  # a killed caller leaves no worker behind
 
 
 def _validate_job(job: tuple) -> ValidationResult:

@@ -7,11 +7,11 @@ import time
 
 import pytest
 
-from zerodex.bench.workers import worker_pool
+from zerodex.processes import worker_pool
 
 PARENT = textwrap.dedent("""
     import os, sys, time
-    from zerodex.bench.workers import worker_pool
+    from zerodex.processes import worker_pool
 
     if __name__ == "__main__":
         pool = worker_pool(2)

@@ -1,10 +1,11 @@
-"""The benchmarks' process pool: spawned workers that end when the process that started them does.
+"""Worker processes that end when the process that started them does.
 
 A `ProcessPoolExecutor` worker whose parent is killed (SIGTERM or SIGKILL to the benchmark, not
 Ctrl-C to its whole process group) is left running the episode it has, and may then wait for work
 that never comes, holding a core and gigabytes of memory: two such workers loaded this machine for
 half an hour unseen and slowed the benchmarks run beside them, whose motion budgets are wall time.
-Each worker here watches its parent's process id and exits as soon as it changes.
+Each worker here (the benchmarks' pools, `grasp.parallel`'s validation pool) watches its parent's
+process id and exits as soon as it changes.
 """
 
 from __future__ import annotations
