@@ -312,9 +312,7 @@ def plan_manipulation(
             return Infeasible("singular", 0, kind_after, f"starts {jump:.3f} rad from where the {kind_before} ends")
 
     stage = time.perf_counter()
-    for kind, timed, _, _, mode, _ in pieces:
-        if kind in ("transit", "return"):
-            continue  # timed and re-checked by `timed_transit`
+    for kind, timed, _, _, mode, _ in middle:  # the transits were re-checked by `timed_transit`
         q = timed.q_rad
         if mode is near_tip:  # the approach: strict until its last stretch, where the fingertips may touch
             cut = _leading(model, q, T_palm[0][:3, 3], settings.tip_approach_m, within=False)
