@@ -25,7 +25,7 @@ MotionBenchMaker's problem sets (the external yardstick) are in `zerodex.bench.m
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -52,6 +52,8 @@ CLEARANCE_SAMPLES = 20
 SELECT_WAYPOINTS = 100
 #: The carrying transit starts once the object is this far above where it rested (m).
 LIFT_FOR_TRANSIT_M = 0.05
+#: Each transit is planned by both planners from the same start and goal, side by side.
+TRANSIT_PLANNER_LABELS = {"ompl": "straight+rrtconnect", "batch": "straight+batch_rrt"}
 
 
 @dataclass
@@ -117,6 +119,7 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
                                  carried_clearance_m=0.0)
     home = model.home_q_arm_rad
     settings = TransitSettings(time_limit_s=TIME_LIMIT_S)
+    planners = (replace(settings, planner="ompl"), settings)
     sel = select_grasp(problem.candidates, model, problem.object_name, problem.T_world_obj_traj, problem.dt_s)
     if not sel.feasible:
         report.skipped.append(f"{name} seed {seed}: no feasible stand-in grasp ({sel.reason_counts()})")
@@ -137,13 +140,15 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
         ))
         q_pregrasp = plan.segment("approach").q_rad[0]
         q_release = plan.segment("release").q_rad[0]
-        report.outcomes.append(_transit_outcome(model, judge, "home_to_pregrasp", home, q_pregrasp, model.default_mode(), settings, seed))
+        for s in planners:
+            report.outcomes.append(_transit_outcome(model, judge, "home_to_pregrasp", home, q_pregrasp, model.default_mode(), s, seed))
         if ok:
             z = problem.T_world_obj_traj[:, 2, 3]
             k_lift = int(np.argmax(z >= z[0] + LIFT_FOR_TRANSIT_M)) if np.any(z >= z[0] + LIFT_FOR_TRANSIT_M) else 0
-            report.outcomes.append(
-                _transit_outcome(model, judge, "lifted_to_place", tracked.q_rad[k_lift], q_release, carry_mode, settings, seed)
-            )
+            for s in planners:
+                report.outcomes.append(
+                    _transit_outcome(model, judge, "lifted_to_place", tracked.q_rad[k_lift], q_release, carry_mode, s, seed)
+                )
 
     # select_grasp over 50 candidates on a 100-waypoint trajectory (the goal: under 2 s).
     obj_known = {o.name: o for o in problem.known}[problem.object_name]
@@ -199,21 +204,22 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
 
 
 def _transit_outcome(model, judge, family, qa, qb, mode, settings, seed) -> Outcome:
+    label = TRANSIT_PLANNER_LABELS[settings.planner]
     c0 = time.process_time()
     result = plan_transit(model, qa, qb, mode, settings, seed)
     cpu = (time.process_time() - c0) * 1000.0
     if isinstance(result, Infeasible):
-        return Outcome(family, "straight+rrtconnect", True, False, settings.time_limit_s * 1000.0, cpu_ms=cpu, note=result.reason)
+        return Outcome(family, label, True, False, settings.time_limit_s * 1000.0, cpu_ms=cpu, note=result.reason)
     path: JointPath = result
     if path.plan_ms > settings.time_limit_s * 1000.0:  # found, but after the limit: a failure
-        return Outcome(family, "straight+rrtconnect", True, False, settings.time_limit_s * 1000.0, cpu_ms=cpu,
+        return Outcome(family, label, True, False, settings.time_limit_s * 1000.0, cpu_ms=cpu,
                        note=f"{path.planner} path after {path.plan_ms:.0f} ms")
     # The robot's clearance only: a carried object starts resting on the table by design.
     robot_only = CollisionMode(mode.hand_rad, ignored=mode.ignored | ({mode.attached} if mode.attached else set()))
     clearance = min(model.min_clearance_m(q, robot_only) for q in _samples_along(path.q_rad, CLEARANCE_SAMPLES))
     judged = check_path_densely(judge, path.q_rad, mode, INDEPENDENT_STEP_RAD)
     return Outcome(
-        family, "straight+rrtconnect", True, True, min(path.plan_ms, settings.time_limit_s * 1000.0), cpu_ms=cpu,
+        family, label, True, True, min(path.plan_ms, settings.time_limit_s * 1000.0), cpu_ms=cpu,
         false_feasible=judged is not None,
         clearance_violation=_fails_independent_check(model, path.q_rad, mode),
         path_length_rad=path.length_rad, min_clearance_mm=clearance * 1000.0,

@@ -38,12 +38,17 @@ class TransitSettings:
     dense_step_rad: float = 0.005
     simplify_time_s: float = 0.02
     range_rad: float = 1.0
-    planner: str = "ompl"
-    """"ompl": OMPL's RRTConnect with a per-configuration validity callback (any model);
-    "batch": `zerodex.motion.batch_rrt`'s RRT-Connect with batched motion checks, for models that
-    offer `first_invalid(q (N, 7)) -> int | None` (falls back to "ompl" for those that do not)."""
-    shortcut_tries: int = 40
-    partial_extend: bool = False
+    planner: str = "batch"
+    """"batch" (the default): `zerodex.motion.batch_rrt`'s RRT-Connect with batched motion checks,
+    answered by the model's own `first_invalid(q (N, 7)) -> int | None` where it has one, else by
+    `first_collision` under the transit's mode, one configuration at a time; its random numbers
+    come from `seed` alone, so a transit is the same whatever was planned before it in the
+    process. "ompl": OMPL's RRTConnect with a per-configuration validity callback, whose random
+    numbers are one process-wide stream (docs/motion.md)."""
+    shortcut_tries: int = 10
+    """Random shortcuts after the batched planner's greedy pass (OMPL simplifies on its own)."""
+    partial_extend: bool = True
+    """Batched planner: a blocked extension keeps its valid part as a new node."""
 
     def __post_init__(self) -> None:
         if min(self.time_limit_s, self.check_step_rad, self.dense_step_rad, self.simplify_time_s, self.range_rad) <= 0:
@@ -97,7 +102,7 @@ def plan_transit(
         if hit is not None:
             return Infeasible(hit.reason, k, detail=f"the {'start' if k == 0 else 'goal'} configuration collides")
 
-    if settings.planner == "batch" and hasattr(model, "first_invalid"):
+    if settings.planner == "batch":
         return _plan_batched(model, counter, q_start, q_goal, settings, seed, t0)
     if _straight_line_is_free(counter, q_start, q_goal, settings):
         return JointPath(np.stack([q_start, q_goal]), "straight", (time.perf_counter() - t0) * 1000.0, counter.count)
@@ -128,8 +133,12 @@ def _plan_batched(model, counter: "_Counter", q_start: np.ndarray, q_goal: np.nd
 
     q0 = getattr(model, "queries", 0)
 
+    # A model with its own batched query (the MotionBenchMaker scene) answers for its default
+    # mode; otherwise the counter asks `first_collision` under this transit's mode, row by row.
+    own = getattr(model, "first_invalid", None)
+
     def first_invalid(q: np.ndarray) -> int | None:
-        return model.first_invalid(q)
+        return own(q) if own is not None else counter.first_invalid(q)
 
     def done(path: np.ndarray, planner: str) -> JointPath:
         # Configurations the model evaluated (its `queries` counter, where it keeps one).
@@ -266,6 +275,14 @@ class _Counter:
 
     def valid(self, q: np.ndarray) -> bool:
         return self.reason(q) is None
+
+    def first_invalid(self, q_rad: np.ndarray) -> int | None:
+        """The batched planner's query answered one configuration at a time, in the given order:
+        the index of the first invalid row of `q_rad` (N, 7), or None."""
+        for i, q in enumerate(q_rad):
+            if self.reason(q) is not None:
+                return i
+        return None
 
 
 _SEEDED = False
