@@ -50,3 +50,28 @@ def test_tool_skills_start_and_end_at_rest_and_return_the_object_above_its_rest(
     others = []
     assert np.allclose(transfer_trajectory(obj, np.array([0.3, 0.2]), 0.75, others),
                        actions_transfer(obj, np.array([0.3, 0.2]), 0.75, others).T_world_obj)
+
+
+def test_a_held_object_whose_own_path_meets_an_obstacle_is_named_and_what_it_rests_on_is_not():
+    from zerodex.bench.motion_problems import held_path_obstacles
+    from tests.motion.helpers import TABLE_TOP_Z_M, planning_model, table
+
+    z = TABLE_TOP_Z_M + 0.05  # a 10 cm cup resting on the table
+    cup = box_object("cup", (0.10, -0.15, z), (0.06, 0.06, 0.10))
+    post = box_object("post", (0.10, 0.05, z), (0.04, 0.04, 0.10), fixed=True)
+    model = planning_model([table(), cup, post])
+
+    def slide(dy: float, lift: float) -> np.ndarray:
+        """Up by `lift`, along +y by `dy`, and back down to the table (1 cm steps)."""
+        T = np.repeat(cup.T_world_obj[None], 1, axis=0)
+        pts = [(0, 0, h) for h in np.arange(0.0, lift + 1e-9, 0.01)]
+        pts += [(0, y, lift) for y in np.arange(0.01, dy + 1e-9, 0.01)]
+        pts += [(0, dy, h) for h in np.arange(lift, -1e-9, -0.01)]
+        out = np.repeat(T, len(pts), axis=0).copy()
+        out[:, :3, 3] += np.array(pts)
+        return out
+
+    low = held_path_obstacles(model, "cup", slide(0.30, 0.02))  # 2 cm up: through the post
+    assert set(low) == {"post"} and low["post"] > 1
+    assert held_path_obstacles(model, "cup", slide(0.30, 0.15)) == {}  # lifted over it: clear
+    assert held_path_obstacles(model, "cup", slide(0.10, 0.0)) == {}  # dragged on the table, short of it

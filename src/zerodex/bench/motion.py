@@ -12,8 +12,11 @@ Per scenario and seed (the scene's known objects only):
     infeasible_table    a palm pose 5 cm inside the table top: must be Infeasible
     tool_<skill>        select_grasp over the 16 stand-in candidates on a parametric pour, sweep,
                         hammer or wok toss above the object's rest (binding skill between a free
-                        carry and a free put-down; not labelled by construction: success is the
-                        share planned); the held segments are re-checked independently
+                        carry and a free put-down); infeasible by construction where the held
+                        object's own path comes closer to another obstacle than the carried
+                        clearance (`held_path_obstacles`: no grasp can keep it away), else
+                        expected feasible (not proven: success is the share planned); the held
+                        segments are re-checked independently
 A feasible answer is judged by an independent re-check at ten times the planner's resolution
 (0.001 rad) on a model of the same scene without the clearance margin: a real contact there, or
 any feasible answer to an infeasible problem, counts as `false_feasible`; a path that only comes
@@ -30,7 +33,13 @@ from typing import Callable
 
 import numpy as np
 
-from zerodex.bench.motion_problems import TOOL_SKILLS, scenario_problem, tool_trajectory, top_down_candidates
+from zerodex.bench.motion_problems import (
+    TOOL_SKILLS,
+    held_path_obstacles,
+    scenario_problem,
+    tool_trajectory,
+    top_down_candidates,
+)
 from zerodex.motion import (
     CollisionMode,
     Infeasible,
@@ -166,16 +175,21 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
     # Tool trajectories (parametric skills, binding in the middle), over the scene's 16 candidates.
     for skill in TOOL_SKILLS:
         tool = tool_trajectory(obj_known, skill, float(table_top_z))
+        # Infeasible by construction where the held object's own path meets another obstacle.
+        blocked = held_path_obstacles(model, problem.object_name, tool.T_world_obj_traj)
         t0, c0 = time.perf_counter(), time.process_time()
         sel_t = select_grasp(problem.candidates, model, problem.object_name, tool.T_world_obj_traj, tool.dt_s,
                              binding_range=tool.binding_range)
         ms, cpu = (time.perf_counter() - t0) * 1000.0, (time.process_time() - c0) * 1000.0
-        bad = sel_t.feasible and _plan_fails_independent_check(judge, sel_t.plan, problem.object_name)
+        bad = sel_t.feasible and (bool(blocked) or _plan_fails_independent_check(judge, sel_t.plan, problem.object_name))
         reasons = sel_t.reason_counts()
+        note = f"{len(sel_t.rejected)} rejected {reasons}" + (f"; {sel_t.grasp.label}" if sel_t.feasible else "")
+        if blocked:
+            note += "; infeasible by construction, the held object meets " + ", ".join(
+                f"{n} ({k} poses)" for n, k in sorted(blocked.items()))
         report.outcomes.append(Outcome(
-            f"tool_{skill}", "mink+rrtconnect", True, sel_t.feasible, ms if sel_t.feasible else TIME_LIMIT_S * 1000.0,
-            cpu_ms=cpu, false_feasible=bad,
-            note=f"{len(sel_t.rejected)} rejected {reasons}" + (f"; {sel_t.grasp.label}" if sel_t.feasible else ""),
+            f"tool_{skill}", "mink+rrtconnect", not blocked, sel_t.feasible,
+            ms if sel_t.feasible or blocked else TIME_LIMIT_S * 1000.0, cpu_ms=cpu, false_feasible=bad, note=note,
         ))
 
     # Infeasible by construction.

@@ -30,7 +30,8 @@ from zerodex.motion import GraspCandidate
 from zerodex.robot import normalized_to_rad
 
 __all__ = ["LIFT_CLEARANCE_M", "RELEASE_HEIGHT_M", "TOOL_SKILLS", "TRANSFER_DT_S", "TRANSFER_SPEED_M_S", "MotionProblem",
-           "ToolProblem", "scenario_problem", "tool_trajectory", "top_down_candidates", "transfer_trajectory"]
+           "ToolProblem", "held_path_obstacles", "scenario_problem", "tool_trajectory", "top_down_candidates",
+           "transfer_trajectory"]
 #: Palm stand-off above the object's top for a top-down grasp, and the stand-in closure (0..1).
 TOP_GRASP_STANDOFF_M = 0.01
 STAND_IN_CLOSURE = 0.5
@@ -185,6 +186,20 @@ def tool_trajectory(obj: KnownObject, skill: str, table_top_z_m: float, dt_s: fl
     a = len(pre) - 1
     b = a + len(skill_poses)
     return ToolProblem(skill, np.array(poses), dt_s, (a, b))
+
+
+def held_path_obstacles(model, object_name: str, T_world_obj_traj: np.ndarray) -> dict[str, int]:
+    """The obstacles the held object itself comes closer to than the planner's carried clearance
+    (`PlanningModel.carried_clearance_m`) along its trajectory (T, 4, 4), with the number of poses
+    at which it does; what it rests on where it is picked up and put down (`resting_on`) is left
+    out, as the planner allows touching it. Any name here makes the problem infeasible whatever the
+    grasp: the planner keeps the carried object that far from everything else on every pose."""
+    rests = model.resting_on(object_name, T_world_obj_traj)
+    hits: dict[str, int] = {}
+    for T in T_world_obj_traj:
+        for name in model.touching_obstacles(object_name, T, model.carried_clearance_m) - rests:
+            hits[name] = hits.get(name, 0) + 1
+    return hits
 
 
 def _line(T_from: np.ndarray, p_to: np.ndarray, dt_s: float) -> list[np.ndarray]:
