@@ -793,7 +793,7 @@ def run_mbm_bench(mbm_dir: Path, families: Sequence[str] = FAMILIES, limit: int 
     return report
 
 
-def report_rows(report: MbmReport, planner: str = "straight+rrtconnect") -> list[dict[str, object]]:
+def report_rows(report: MbmReport, planner: str = "straight+batch_rrt") -> list[dict[str, object]]:
     """The issue's rows (suite `motionbenchmaker`), one per family and one `all`, with the
     validity checks per problem and the time per check (where the time goes)."""
     rows = []
