@@ -149,8 +149,11 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
         ))
         q_pregrasp = plan.segment("approach").q_rad[0]
         q_release = plan.segment("release").q_rad[0]
+        # As the pipeline plans it: the home hand may already be inside the margin of an object
+        # beside it (`CollisionMode.hand_near`), and may come as close as touching it.
+        start_mode = replace(model.default_mode(), hand_near=model.hand_within_margin(home, model.default_mode()))
         for s in planners:
-            report.outcomes.append(_transit_outcome(model, judge, "home_to_pregrasp", home, q_pregrasp, model.default_mode(), s, seed))
+            report.outcomes.append(_transit_outcome(model, judge, "home_to_pregrasp", home, q_pregrasp, start_mode, s, seed))
         if ok:
             z = problem.T_world_obj_traj[:, 2, 3]
             k_lift = int(np.argmax(z >= z[0] + LIFT_FOR_TRANSIT_M)) if np.any(z >= z[0] + LIFT_FOR_TRANSIT_M) else 0
