@@ -35,8 +35,21 @@ def test_rows_aggregate_each_method_and_region_over_categories():
     assert all_truth["wall_s_per_object"] == 3.0
     failed = next(r for r in rows if r["method"] == "optimize" and r["category"] == "all")
     assert failed["success_frac"] is None and failed["objects"] == 1
+    outs[1].failures = {"squeeze": 1, "axis +fx": 1}
     doc = report_to_json(GraspBenchReport(outs, [], 2, 2, 1.0), {"cores": 2})
-    assert set(doc) == {"machine", "vlm", "mass", "results"} and "simulated VLM" in doc["vlm"]
+    assert set(doc) == {"machine", "vlm", "mass", "results", "unheld"} and "simulated VLM" in doc["vlm"]
+    # the mug held nothing (its two candidates' failures listed), the optimizer failed to run
+    assert [(u["category"], u["method"]) for u in doc["unheld"]] == [("mug", "template"), ("can", "optimize")]
+    assert doc["unheld"][0]["failures"] == {"squeeze": 1, "axis +fx": 1} and doc["unheld"][1]["error"] == "not built"
+
+
+def test_failure_kinds_name_the_step_or_the_axis():
+    from zerodex.bench.grasp import failure_kind
+
+    assert failure_kind("axis -tz: turned 21.4 deg") == "axis -tz"
+    assert failure_kind("squeeze: moved 7.3 cm, turned 40.2 deg") == "squeeze"
+    assert failure_kind("touch: thumb and 2 fingers needed, touching middle") == "touch"
+    assert failure_kind(None) == "passed"
 
 
 def test_graspable_categories_are_movable_with_a_grasp_part():
@@ -66,3 +79,30 @@ def test_a_small_run_validates_the_best_candidates_in_two_workers(monkeypatch):
     assert opt.validated == 2 and opt.candidates > 10 and opt.error is None
     assert auto.validated == 2 and auto.error is None
     assert np.all(np.array(opt.penetrations_m) < 0.01)
+
+
+@pytest.mark.slow
+def test_the_command_prints_its_json_and_a_table_naming_the_objects_no_grasp_holds(monkeypatch):
+    """`zerodex bench grasp` end to end on one small object, one method, the truth region."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from zerodex.cli.app import app
+
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    args = ["bench", "grasp", "--categories", "can", "--methods", "template", "--regions", "truth", "--top-k", "2",
+            "--workers", "1"]
+    result = CliRunner().invoke(app, [*args, "--json"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert {"machine", "vlm", "mass", "results", "unheld"} <= set(doc)
+    rows = {(r["category"], r["method"]): r for r in doc["results"]}
+    assert rows[("all", "template")]["objects"] == 1 and rows[("can", "template")]["validated_frac"] is not None
+    held = rows[("can", "template")]["success_frac"] == 1.0
+    assert held == (doc["unheld"] == [])
+    table = CliRunner().invoke(app, args)
+    assert table.exit_code == 0, table.output
+    assert "grasp benchmark" in table.output and "template" in table.output and "machine" in table.output.lower()
+    bad = CliRunner().invoke(app, ["bench", "grasp", "--methods", "best"])
+    assert bad.exit_code != 0 and "best" in bad.output

@@ -64,6 +64,9 @@ class ObjectOutcome:
     contacts: int = 0
     contacts_in_region: int = 0
     penetrations_m: list[float] = field(default_factory=list)
+    failures: dict[str, int] = field(default_factory=dict)
+    """How the validated candidates that did not pass failed, by kind ("squeeze", "axis +fx",
+    "touch", "penetration"), with counts."""
     error: str | None = None
 
     @property
@@ -185,6 +188,9 @@ def run_grasp_bench(categories: Sequence[str] | None = None, seeds: Sequence[int
                     v = g.validation
                     out.validated += 1
                     out.passed += int(v.passed)
+                    if not v.passed:
+                        kind = failure_kind(v.reason)
+                        out.failures[kind] = out.failures.get(kind, 0) + 1
                     out.penetrations_m.append(v.penetration_m)
                     if g.contacts:
                         d = kd.query(np.array([c.p_obj for c in g.contacts]))
@@ -216,9 +222,22 @@ def report_rows(report: GraspBenchReport) -> list[dict]:
 
 
 def report_to_json(report: GraspBenchReport, machine: dict) -> dict:
-    """The issue's object; "mass" says which object masses the validation used."""
+    """The issue's object; "mass" says which object masses the validation used; "unheld" lists every
+    object (method x region x category x seed) without a holding grasp among its top k, with how
+    its candidates failed."""
     mass = "library true mass" if report.true_mass else "estimated from the volume at 500 kg/m^3"
-    return {"machine": machine, "vlm": VLM_LABEL, "mass": mass, "results": report_rows(report)}
+    unheld = [{"method": o.method, "region": o.region, "category": o.category, "seed": o.seed,
+               "failures": dict(sorted(o.failures.items(), key=lambda kv: -kv[1])), "error": o.error}
+              for o in report.outcomes if not o.success]
+    return {"machine": machine, "vlm": VLM_LABEL, "mass": mass, "results": report_rows(report), "unheld": unheld}
+
+
+def failure_kind(reason: str | None) -> str:
+    """The kind of a validation failure: "axis +fx" from "axis +fx: moved 6.1 cm", "squeeze" from
+    "squeeze: moved 7.3 cm, ...", "touch", "penetration"; "passed" for None."""
+    if reason is None:
+        return "passed"
+    return reason.split(":", 1)[0].strip()
 
 
 def _row(method: str, region: str, category: str, outs: list[ObjectOutcome]) -> dict:

@@ -66,12 +66,25 @@ def grasp(
         print_json(report_to_json(report, machine))
         return
     console.print(_table(report))
+    for (method, region), names in _unheld(report).items():
+        console.print(f"no holding grasp ({method}, {region}): {', '.join(names)}", highlight=False, markup=False)
     for note in report.notes:
         console.print(f"note: {note}", highlight=False, markup=False)
     console.print(machine_line(machine), highlight=False)
     masses = "the library's true masses" if true_mass else "masses estimated from the volume at 500 kg/m^3"
     console.print(f"{len(cats)} categories x {len(seed_list)} seed(s), top {report.top_k} validated by {report.workers} "
                   f"worker(s), {report.wall_s:.0f} s; {masses}; grounded regions from the simulated VLM", highlight=False)
+
+
+def _unheld(report) -> dict[tuple[str, str], list[str]]:
+    """Per method x region, the objects without a holding grasp: "basket s0 (axis +fx 5, squeeze 3)"."""
+    out: dict[tuple[str, str], list[str]] = {}
+    for o in report.outcomes:
+        if o.success:
+            continue
+        why = o.error or ", ".join(f"{k} {n}" for k, n in sorted(o.failures.items(), key=lambda kv: -kv[1]))
+        out.setdefault((o.method, o.region), []).append(f"{o.category} s{o.seed} ({why})")
+    return out
 
 
 def _table(report):
