@@ -63,6 +63,8 @@ SELECT_WAYPOINTS = 100
 LIFT_FOR_TRANSIT_M = 0.05
 #: Each transit is planned by both planners from the same start and goal, side by side.
 TRANSIT_PLANNER_LABELS = {"ompl": "straight+rrtconnect", "batch": "straight+batch_rrt"}
+#: select_grasp's rows: the tracking IK, and transits by the default planner (`TransitSettings`).
+SELECTION_LABEL = "mink+" + TRANSIT_PLANNER_LABELS[TransitSettings().planner].split("+")[1]
 
 
 @dataclass
@@ -171,7 +173,7 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
     t0, c0 = time.perf_counter(), time.process_time()
     sel50 = select_grasp(many, model, problem.object_name, traj100, duration / (SELECT_WAYPOINTS - 1))
     report.outcomes.append(Outcome(
-        "select_grasp_50", "mink+rrtconnect", True, sel50.feasible, (time.perf_counter() - t0) * 1000.0,
+        "select_grasp_50", SELECTION_LABEL, True, sel50.feasible, (time.perf_counter() - t0) * 1000.0,
         cpu_ms=(time.process_time() - c0) * 1000.0, note=f"{len(sel50.rejected)} rejected",
     ))
 
@@ -191,7 +193,7 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
             note += "; infeasible by construction, the held object meets " + ", ".join(
                 f"{n} ({k} poses)" for n, k in sorted(blocked.items()))
         report.outcomes.append(Outcome(
-            f"tool_{skill}", "mink+rrtconnect", not blocked, sel_t.feasible,
+            f"tool_{skill}", SELECTION_LABEL, not blocked, sel_t.feasible,
             ms if sel_t.feasible or blocked else TIME_LIMIT_S * 1000.0, cpu_ms=cpu, false_feasible=bad, note=note,
         ))
 
@@ -355,18 +357,20 @@ def _load_average() -> tuple[float, ...]:
 def report_table(report: MotionBenchReport):
     from rich.table import Table
 
-    table = Table(title="motion bench, suite 'ours' (success on infeasible families: answered Infeasible)")
-    cols = ("family", "planner", "problems", "success", "false feas.", "clear. viol.", "ms median", "ms p95", "cpu ms", "path rad",
-            "clear. mm", "track ms/wp", "track cpu")
+    table = Table(title="motion bench, suite 'ours' (success on infeasible problems: answered Infeasible; "
+                        "feas. succ.: on the problems expected feasible)")
+    cols = ("family", "planner", "problems", "success", "feas. succ.", "false feas.", "clear. viol.", "ms median", "ms p95", "cpu ms",
+            "path rad", "clear. mm", "track ms/wp", "track cpu")
     for c in cols:
-        table.add_column(c)
+        table.add_column(c, no_wrap=c in ("family", "planner"))  # the other columns give way on a narrow terminal
 
     def f(v, fmt):
         return "-" if v is None else format(v, fmt)
 
     for r in report_rows(report):
         table.add_row(
-            r["family"], r["planner"], str(r["problems"]), f(r["success_frac"], ".3f"), str(r["false_feasible"]),
+            r["family"], r["planner"], str(r["problems"]), f(r["success_frac"], ".3f"), f(r["feasible_success_frac"], ".3f"),
+            str(r["false_feasible"]),
             str(r["clearance_violations"]),
             f(r["plan_ms_median"], ".1f"), f(r["plan_ms_p95"], ".1f"), f(r["plan_cpu_ms_median"], ".1f"),
             f(r["path_length_rad_median"], ".2f"), f(r["min_clearance_mm_median"], ".1f"),
