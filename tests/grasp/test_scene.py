@@ -21,6 +21,28 @@ def test_object_mass_is_hull_volume_times_density(scene):
     assert obj.size_m == pytest.approx(0.06)
 
 
+def test_an_object_pickles_without_what_its_meshes_cached_and_keeps_its_geometry():
+    """Validation workers receive the object pickled: a nearest-point query leaves an r-tree in the
+    trimesh cache, whose C handle must not travel (its destructor fails in the worker)."""
+    import multiprocessing
+    import pickle
+
+    obj = GraspObject("box", (trimesh.creation.box(extents=(0.04, 0.05, 0.06)),), 400.0)
+    trimesh.proximity.closest_point(obj.hulls_obj[0], np.zeros((1, 3)))  # builds the hull's triangles_tree
+    assert "triangles_tree" in obj.hulls_obj[0]._cache.cache
+    back = pickle.loads(pickle.dumps(obj))
+    assert back.name == "box" and back.density_kg_m3 == 400.0
+    assert back.mass_kg == pytest.approx(obj.mass_kg) and back.size_m == pytest.approx(obj.size_m)
+    assert np.array_equal(back.pieces_obj[0].faces, obj.pieces_obj[0].faces)
+    assert all("triangles_tree" not in m._cache.cache for m in back.pieces_obj + back.hulls_obj)
+    with multiprocessing.get_context("spawn").Pool(1) as pool:  # and it arrives whole in another process
+        assert pool.apply(_mass_of, (obj,)) == pytest.approx(obj.mass_kg)
+
+
+def _mass_of(obj: GraspObject) -> float:
+    return obj.mass_kg
+
+
 def test_object_rejects_empty_flat_or_massless_input():
     with pytest.raises(GraspError, match="no pieces"):
         GraspObject("x", ())

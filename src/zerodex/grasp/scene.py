@@ -118,6 +118,30 @@ class GraspObject:
         object.__setattr__(self, "pieces_obj", tuple(self.pieces_obj))
         object.__setattr__(self, "_hulls", tuple(hulls))
 
+    def __getstate__(self) -> dict:
+        # The pieces and hulls as arrays only: a trimesh keeps what it computed in a cache, and an
+        # r-tree there (built by a nearest-point query) does not survive pickling into a worker
+        # process (rtree's handle is a C pointer: its destructor fails there, "Index_Destroy").
+        def arrays(meshes):
+            return [(np.asarray(m.vertices), np.asarray(m.faces)) for m in meshes]
+
+        return {"name": self.name, "density_kg_m3": self.density_kg_m3, "pieces": arrays(self.pieces_obj),
+                "hulls": arrays(self._hulls)}
+
+    def __setstate__(self, state: dict) -> None:
+        if "pieces_obj" in state:  # pickled before the arrays-only state (a run directory's stages)
+            for key, value in state.items():
+                object.__setattr__(self, key, value)
+            return
+
+        def meshes(arrays):
+            return tuple(trimesh.Trimesh(vertices=v, faces=f, process=False) for v, f in arrays)
+
+        object.__setattr__(self, "name", state["name"])
+        object.__setattr__(self, "density_kg_m3", state["density_kg_m3"])
+        object.__setattr__(self, "pieces_obj", meshes(state["pieces"]))
+        object.__setattr__(self, "_hulls", meshes(state["hulls"]))
+
     @classmethod
     def from_mesh(cls, name: str, mesh_obj: trimesh.Trimesh, density_kg_m3: float = DEFAULT_DENSITY_KG_M3) -> "GraspObject":
         """One piece: the mesh's convex hull (right for convex objects such as cans and boxes)."""
