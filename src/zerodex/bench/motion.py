@@ -62,9 +62,9 @@ SELECT_WAYPOINTS = 100
 #: The carrying transit starts once the object is this far above where it rested (m).
 LIFT_FOR_TRANSIT_M = 0.05
 #: Each transit is planned by both planners from the same start and goal, side by side.
-TRANSIT_PLANNER_LABELS = {"ompl": "straight+rrtconnect", "batch": "straight+batch_rrt"}
+PLANNER_NAMES = {"ompl": "rrtconnect", "batch": "batch_rrt"}
 #: select_grasp's rows: the tracking IK, and transits by the default planner (`TransitSettings`).
-SELECTION_LABEL = "mink+" + TRANSIT_PLANNER_LABELS[TransitSettings().planner].split("+")[1]
+SELECTION_LABEL = f"mink+{PLANNER_NAMES[TransitSettings().planner]}"
 
 
 @dataclass
@@ -223,7 +223,7 @@ def _plan_scene(name: str, seed: int, report: MotionBenchReport) -> None:
 
 
 def _transit_outcome(model, judge, family, qa, qb, mode, settings, seed) -> Outcome:
-    label = TRANSIT_PLANNER_LABELS[settings.planner]
+    label = f"straight+{PLANNER_NAMES[settings.planner]}"
     c0 = time.process_time()
     result = plan_transit(model, qa, qb, mode, settings, seed)
     cpu = (time.process_time() - c0) * 1000.0

@@ -129,11 +129,6 @@ class GraspObject:
                 "hulls": arrays(self._hulls)}
 
     def __setstate__(self, state: dict) -> None:
-        if "pieces_obj" in state:  # pickled before the arrays-only state (a run directory's stages)
-            for key, value in state.items():
-                object.__setattr__(self, key, value)
-            return
-
         def meshes(arrays):
             return tuple(trimesh.Trimesh(vertices=v, faces=f, process=False) for v, f in arrays)
 

@@ -135,10 +135,7 @@ def _plan_batched(model, counter: "_Counter", q_start: np.ndarray, q_goal: np.nd
 
     # A model with its own batched query (the MotionBenchMaker scene) answers for its default
     # mode; otherwise the counter asks `first_collision` under this transit's mode, row by row.
-    own = getattr(model, "first_invalid", None)
-
-    def first_invalid(q: np.ndarray) -> int | None:
-        return own(q) if own is not None else counter.first_invalid(q)
+    first_invalid = getattr(model, "first_invalid", None) or counter.first_invalid
 
     def done(path: np.ndarray, planner: str) -> JointPath:
         # Configurations the model evaluated (its `queries` counter, where it keeps one).
