@@ -98,7 +98,7 @@ def run_task_bench(settings: TaskBenchSettings, progress: Callable[[int, int, di
         if settings.executor == "local":
             episodes = _run_local(jobs, settings.workers, progress)
         elif settings.executor == "ray":
-            episodes = _run_ray(jobs, progress)
+            episodes = _run_ray(jobs, settings.workers, progress)
         else:
             raise ValueError(f"executor must be local or ray, got {settings.executor!r}")
     finally:
@@ -154,15 +154,21 @@ def _episode(job: dict[str, Any]) -> dict[str, Any]:
     try:
         doc = run_sim_episode(settings, run_dir)
     except Exception as exc:  # a crash is counted against its stage-less episode, and shown
-        doc = {"scenario": job["scenario"], "seed": job["seed"], "grounding_method": job["grounding"],
-               "views": job["views"], "success": False, "failure_key": f"crash:{type(exc).__name__}",
-               "detail": str(exc)[:300], "wall_s_total": 0.0, "wall_s": {}}
+        doc = crashed_episode(job, exc)
     doc["run_dir"] = str(run_dir)
     try:  # the episode's document beside its stages, as `zerodex run` leaves it
         write_json_atomic(run_dir / EPISODE_FILE, doc)
     except (OSError, TypeError, ValueError) as exc:  # the figures still reach the table
         doc["episode_file_error"] = f"{type(exc).__name__}: {exc}"
     return doc
+
+
+def crashed_episode(job: dict[str, Any], exc: BaseException) -> dict[str, Any]:
+    """The document of an episode that raised `exc` (or whose worker died): a failure keyed
+    `crash:<exception type>`, with the message's start as its detail."""
+    return {"scenario": job["scenario"], "seed": job["seed"], "grounding_method": job["grounding"],
+            "views": job["views"], "success": False, "failure_key": f"crash:{type(exc).__name__}",
+            "detail": str(exc)[:300], "wall_s_total": 0.0, "wall_s": {}, "run_dir": job.get("run_dir")}
 
 
 def _run_local(jobs: list[dict[str, Any]], workers: int, progress) -> list[dict[str, Any]]:
@@ -182,24 +188,41 @@ def _run_local(jobs: list[dict[str, Any]], workers: int, progress) -> list[dict[
     return out
 
 
-def _run_ray(jobs: list[dict[str, Any]], progress) -> list[dict[str, Any]]:
+def _run_ray(jobs: list[dict[str, Any]], workers: int, progress) -> list[dict[str, Any]]:
+    """Each episode as one Ray task on the cluster `RAY_ADDRESS` names, else on a local cluster of
+    `workers` CPUs started here (and shut down at the end; usage statistics off). An episode whose
+    task fails in Ray (a worker that died) is counted as a crash, as in the local pool."""
     try:
         import ray
     except ImportError:
         raise RuntimeError("--executor ray needs Ray: pip install 'zerodex[ray]' (or ray>=2.60); "
                            "RAY_ADDRESS picks the cluster, a local one is started otherwise") from None
+    started = False
     if not ray.is_initialized():
         address = os.environ.get("RAY_ADDRESS")
-        ray.init(address=address) if address else ray.init(include_dashboard=False)
-    remote = ray.remote(_episode)
-    pending = [remote.remote(job) for job in jobs]
-    out = []
-    while pending:
-        done, pending = ray.wait(pending, num_returns=1)
-        out.append(ray.get(done[0]))
-        if progress:
-            progress(len(out), len(jobs), out[-1])
-    return out
+        if address:
+            ray.init(address=address)
+        else:
+            os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1)(_episode)
+        job_of = {remote.remote(job): job for job in jobs}
+        pending = list(job_of)
+        out = []
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            try:
+                out.append(ray.get(done[0]))
+            except ray.exceptions.RayError as exc:
+                out.append(crashed_episode(job_of[done[0]], exc))
+            if progress:
+                progress(len(out), len(jobs), out[-1])
+        return out
+    finally:
+        if started:
+            ray.shutdown()
 
 
 def _stage_walls(episodes: Sequence[dict[str, Any]]) -> dict[str, float]:

@@ -15,7 +15,7 @@ def tasks(
     scenarios: str = typer.Option("", "--scenarios", help="Comma list (default: every single-step scenario)."),
     arms: str = typer.Option("ours:3,ours:5,rgbd_stereo:5", "--arms", help="Comma list of method:views (ours or rgbd_stereo)."),
     executor: str = typer.Option("local", "--executor", help="local (a process pool here) or ray (RAY_ADDRESS, else a local Ray)."),
-    workers: int = typer.Option(2, "--workers", min=1, help="Processes for --executor local."),
+    workers: int = typer.Option(2, "--workers", min=1, help="Processes for --executor local; the CPUs of the local Ray cluster that --executor ray starts without RAY_ADDRESS."),
     runs_dir: str | None = typer.Option(None, "--runs-dir", help="Keep every episode's run folder here (default: a temporary folder)."),
     video: bool = typer.Option(False, "--video", help="Record each episode's MP4 (needs --runs-dir)."),
 ) -> None:
