@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from zerodex.motion.errors import MotionError
-from zerodex.motion.plan import GraspCandidate, MotionPlan, Segment, candidate_from_grasp, hold_command
-from zerodex.robot import driver_ranges_rad
+from zerodex.motion.plan import (LIMIT_TOLERANCE_RAD, GraspCandidate, MotionPlan, Segment, candidate_from_grasp,
+                                 hold_command, hold_within_tolerance)
+from zerodex.robot import ARM_JOINT_LIMITS_RAD, driver_ranges_rad
 
 
 def test_candidate_from_a_grasp_takes_its_pose_score_and_commands():
@@ -58,6 +59,23 @@ def test_robot_trajectory_has_a_span_per_segment_and_the_carry_holds_the_object(
         ("close", 0, 3, None, False), ("carry", 3, 5, "mug", True)]
     assert traj.rate_hz == pytest.approx(2.0) and traj.q_arm_rad.shape == (5, 7)
     assert np.allclose(traj.hand_rad[1], 0.5) and traj.span_at(4).kind == "carry"
+
+
+def test_a_joint_the_planner_let_past_its_limit_within_tolerance_reaches_the_env_on_the_limit():
+    # throw_away_trash seed 16: the slide's plan had joint2 1e-7 rad past 2.0944, inside the
+    # planner's tolerance, and the environment (which allows 1e-9) refused the whole slide
+    lim = np.asarray(ARM_JOINT_LIMITS_RAD)
+    q = np.tile(0.5 * (lim[:, 0] + lim[:, 1]), (3, 1))
+    q[0, 1] = lim[1, 1] + 0.5 * LIMIT_TOLERANCE_RAD
+    q[1, 3] = lim[3, 0] - 0.5 * LIMIT_TOLERANCE_RAD
+    q[2, 5] = lim[5, 1] + 5e-3  # an overshoot beyond the tolerance stays, for the env to refuse
+    held = hold_within_tolerance(q, lim)
+    assert held[0, 1] == lim[1, 1] and held[1, 3] == lim[3, 0] and held[2, 5] == q[2, 5]
+    assert np.array_equal(np.delete(held.ravel(), [1, 10, 19]), np.delete(q.ravel(), [1, 10, 19]))
+    t = np.array([0.0, 0.5, 1.0])
+    seg = Segment("carry", t, q, np.zeros((3, 7)), np.ones(6), np.ones(6))
+    traj = MotionPlan((seg,), GraspCandidate(np.eye(4), 1.0, np.ones(6)), "mug").robot_trajectory()
+    assert traj.q_arm_rad[0, 1] == lim[1, 1] and traj.q_arm_rad[2, 5] == q[2, 5]
 
 
 def test_bad_values_raise():

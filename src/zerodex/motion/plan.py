@@ -26,6 +26,24 @@ CARRYING_KINDS = frozenset({"carry", "skill", "put_down"})
 """Segments during which the hand holds the object (the env's spans mark it held)."""
 
 
+LIMIT_TOLERANCE_RAD = 1e-6
+"""How far past a joint limit the planner's limit check lets a configuration be
+(`ArmLimits.first_violation`)."""
+
+
+def hold_within_tolerance(q_rad: np.ndarray, limits_rad: np.ndarray,
+                          tolerance_rad: float = LIMIT_TOLERANCE_RAD) -> np.ndarray:
+    """(T, 7) samples with each joint value past its limit (`limits_rad` (7, 2)) by at most
+    `tolerance_rad` put on the limit; other values unchanged."""
+    q = np.array(q_rad, dtype=np.float64)
+    lo, hi = limits_rad[:, 0], limits_rad[:, 1]
+    below = (q < lo) & (q >= lo - tolerance_rad)
+    above = (q > hi) & (q <= hi + tolerance_rad)
+    q[below] = np.broadcast_to(lo, q.shape)[below]
+    q[above] = np.broadcast_to(hi, q.shape)[above]
+    return q
+
+
 @dataclass(frozen=True, eq=False)
 class GraspCandidate:
     """A grasp as motion needs it.
@@ -188,10 +206,15 @@ class MotionPlan:
 
     def robot_trajectory(self):
         """The plan as the environment executes it: a `zerodex.env.RobotTrajectory` at the plan's
-        control rate, one span per segment; the carry, skill and put_down spans hold the object."""
+        control rate, one span per segment; the carry, skill and put_down spans hold the object.
+        A joint the planner accepted past its limit by no more than its check's tolerance
+        (`LIMIT_TOLERANCE_RAD`: the IK's solutions touch the limits) is set on the limit; larger
+        overshoots stay, for the environment to refuse."""
         from zerodex.env import RobotTrajectory, TrajectorySpan
+        from zerodex.robot import ARM_JOINT_LIMITS_RAD
 
         t, q, qd, hand = self.sampled()
+        q = hold_within_tolerance(q, np.asarray(ARM_JOINT_LIMITS_RAD, dtype=np.float64))
         spans, at = [], 0
         for i, seg in enumerate(self.segments):
             n = len(seg.t_s) - (1 if i > 0 else 0)

@@ -45,6 +45,7 @@ from zerodex.geometry.se3 import rigid_transform
 from zerodex.geometry.surface_sampling import farthest_point_indices
 from zerodex.known_objects import KnownObject, connected_pieces
 from zerodex.motion.errors import MotionError
+from zerodex.motion.plan import LIMIT_TOLERANCE_RAD
 from zerodex.robot import (
     ARM_JOINT_NAMES,
     BASE_BODY,
@@ -120,7 +121,7 @@ class ArmLimits:
         if np.any(self.skill_acceleration_rad_s2 < self.acceleration_rad_s2):
             raise MotionError("arm limits: a skill's acceleration limit cannot lie under the free segments'")
 
-    def first_violation(self, q_arm_rad: np.ndarray, tolerance_rad: float = 1e-6) -> int | None:
+    def first_violation(self, q_arm_rad: np.ndarray, tolerance_rad: float = LIMIT_TOLERANCE_RAD) -> int | None:
         """Index of the first joint outside its position range, or None."""
         for j, (v, lo, hi) in enumerate(zip(np.asarray(q_arm_rad).tolist(), self.lower_rad.tolist(), self.upper_rad.tolist())):
             if v < lo - tolerance_rad or v > hi + tolerance_rad:
