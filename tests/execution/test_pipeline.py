@@ -97,6 +97,26 @@ def test_resume_after_execution_without_observation_is_refused(tmp_path, fake_st
         pl.run_single_step(object(), object(), tmp_path, resume=True)
 
 
+def test_the_exact_depth_baseline_sees_the_stereo_left_camera_with_its_own_depth():
+    import numpy as np
+
+    from zerodex.capture import Capture
+    from zerodex.sim.cameras import default_rig
+
+    rig = default_rig(n_cameras=3, width=32, height=24)
+    left = rig.stereo_pairs[0].left
+    images = {c.name: np.zeros((24, 32, 3), np.uint8) for c in rig}
+    depth = {c.name: np.full((24, 32), 1.0 + i, np.float32) for i, c in enumerate(rig)}
+    one = pl.exact_depth_baseline_capture(Capture(rig, images, depth, source="cap"))
+    assert one.camera_names == (left,) and np.array_equal(one.depth[left], depth[left])
+    with pytest.raises(ExecutionError, match="needs a depth image of 'front_left'"):
+        pl.exact_depth_baseline_capture(Capture(rig, images, {}, source="cap"))
+    single = default_rig(n_cameras=1, width=32, height=24)
+    with pytest.raises(ExecutionError, match="no pair"):
+        pl.exact_depth_baseline_capture(Capture(single, {c.name: images[c.name] for c in single}, source="cap"))
+    assert pl.PipelineSettings(grounding_method="rgbd_exact").grounding_method == "rgbd_exact"
+
+
 def test_settings_are_checked():
     with pytest.raises(ExecutionError, match="grasp_method"):
         pl.PipelineSettings(grasp_method="magic")

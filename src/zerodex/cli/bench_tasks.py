@@ -13,7 +13,7 @@ def tasks(
     episodes: int = typer.Option(20, "--episodes", min=1, help="Seeds per scenario and arm (seeds first-seed .. first-seed+N-1)."),
     first_seed: int = typer.Option(0, "--first-seed", min=0, help="First seed (tune on others: 100 and up)."),
     scenarios: str = typer.Option("", "--scenarios", help="Comma list (default: every single-step scenario)."),
-    arms: str = typer.Option("ours:3,ours:5,rgbd_stereo:5", "--arms", help="Comma list of method:views (ours or rgbd_stereo)."),
+    arms: str = typer.Option("ours:3,ours:5,rgbd_stereo:5", "--arms", help="Comma list of method:views (ours, rgbd_stereo or rgbd_exact: the single-view baseline with the renderer's exact depth)."),
     executor: str = typer.Option("local", "--executor", help="local (a process pool here) or ray (RAY_ADDRESS, else a local Ray)."),
     workers: int = typer.Option(2, "--workers", min=1, help="Processes for --executor local; the CPUs of the local Ray cluster that --executor ray starts without RAY_ADDRESS."),
     runs_dir: str | None = typer.Option(None, "--runs-dir", help="Keep every episode's run folder here (default: a temporary folder)."),
@@ -28,6 +28,7 @@ def tasks(
     from zerodex.bench.machine import machine_info, machine_line
     from zerodex.bench.tasks import TaskBenchSettings, report_to_json, run_task_bench
     from zerodex.cli.common import console, err_console, fail, print_json
+    from zerodex.execution.pipeline import GROUNDING_METHODS
 
     chosen = tuple(s.strip() for s in scenarios.split(",") if s.strip()) or SINGLE_STEP_SCENARIOS
     from zerodex.sim.scenarios import get_scenario
@@ -37,8 +38,8 @@ def tasks(
     arm_list = []
     for item in (a.strip() for a in arms.split(",") if a.strip()):
         method, _, views = item.partition(":")
-        if method not in ("ours", "rgbd_stereo") or not views.isdigit() or not 2 <= int(views) <= 6:
-            fail(f"--arms {item!r}: use method:views with method ours or rgbd_stereo and 2 to 6 views")
+        if method not in GROUNDING_METHODS or not views.isdigit() or not 2 <= int(views) <= 6:
+            fail(f"--arms {item!r}: use method:views with method {', '.join(GROUNDING_METHODS)} and 2 to 6 views")
         arm_list.append((method, int(views)))
     if executor not in ("local", "ray"):
         fail(f"--executor {executor!r}: choose local or ray")

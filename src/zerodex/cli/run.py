@@ -35,7 +35,7 @@ def run(
     instruction: str | None = typer.Option(None, "--instruction", help="Task in words (default: the scenario's)."),
     vlm: str = typer.Option("sim", "--vlm", help="sim, gemini or openai."),
     views: int | None = typer.Option(None, "--views", min=2, max=6, help="Cameras of the rig (default 5)."),
-    grounding: str = typer.Option("ours", "--grounding", help="ours (multi-view, mesh-aware) or rgbd_stereo (the single-view baseline)."),
+    grounding: str = typer.Option("ours", "--grounding", help="ours (multi-view, mesh-aware), rgbd_stereo (the single-view RGB-D baseline, StereoSGBM depth) or rgbd_exact (the same with the renderer's exact depth)."),
     grasp_method: str = typer.Option("auto", "--grasp-method", help="template, optimize or auto."),
     profile: str = typer.Option("default", "--profile", help="sim: the simulated VLM's noise profile."),
     model: str | None = typer.Option(None, "--model", help="Model name for gemini/openai."),
@@ -231,13 +231,14 @@ def _has_steps(scenario: str) -> bool:
 
 
 def _check_settings(settings: dict[str, Any]) -> None:
+    from zerodex.execution.pipeline import GROUNDING_METHODS
     from zerodex.sim.scenarios import get_scenario
 
     get_scenario(settings["scenario"])
     if settings["vlm"] not in ("sim", "gemini", "openai"):
         raise ZeroDexError(f"--vlm {settings['vlm']!r}: choose sim, gemini or openai")
-    if settings["grounding"] not in ("ours", "rgbd_stereo"):
-        raise ZeroDexError(f"--grounding {settings['grounding']!r}: choose ours or rgbd_stereo")
+    if settings["grounding"] not in GROUNDING_METHODS:
+        raise ZeroDexError(f"--grounding {settings['grounding']!r}: choose {', '.join(GROUNDING_METHODS)}")
     if settings["grasp_method"] not in ("template", "optimize", "auto"):
         raise ZeroDexError(f"--grasp-method {settings['grasp_method']!r}: choose template, optimize or auto")
     if settings["instruction"] is not None and not settings["instruction"].strip():

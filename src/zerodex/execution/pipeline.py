@@ -34,6 +34,8 @@ Progress = Callable[[str, str], None]
 #: The default `PipelineSettings.power_hold_scale`: a power grasp's squeeze margin (0.15 rad) times
 #: this is 0.2 rad, at which a finger's servo (5 N m/rad) stalled on the object gives its 1 N m limit.
 POWER_HOLD_SCALE = 4.0 / 3.0
+#: Grounding methods: ours (multi-view) and the single-view RGB-D baselines (stereo or exact depth).
+GROUNDING_METHODS = ("ours", "rgbd_stereo", "rgbd_exact")
 
 
 @dataclass(frozen=True)
@@ -41,9 +43,11 @@ class PipelineSettings:
     """What the stages are asked to do.
 
     grounder_config   a `grounding.GrounderConfig` (None: its defaults; the mesh-aware method)
-    grounding_method  "ours" (the Grounder on every view) or "rgbd_stereo" (the single-view RGB-D
+    grounding_method  "ours" (the Grounder on every view), "rgbd_stereo" (the single-view RGB-D
                       baseline: the Grounder on the stereo pair's left camera alone, its points
-                      lifted with StereoSGBM depth from the pair, free points, not mesh-aware)
+                      lifted with StereoSGBM depth from the pair, free points, not mesh-aware) or
+                      "rgbd_exact" (the same baseline with the capture's own depth image of that
+                      camera: in simulation the renderer's, an ideal depth sensor)
     grasp_method      template, optimize, auto, or edge_pinch (`grasp.edge_pinch`: a flat object
                       overhanging the table's edge, pinched across its thickness; what the retry
                       after a slide uses)
@@ -119,8 +123,9 @@ class PipelineSettings:
         if self.grasp_method not in ("template", "optimize", "auto", "edge_pinch"):
             raise ExecutionError("pipeline: grasp_method must be template, optimize, auto or edge_pinch, got "
                                  f"{self.grasp_method!r}")
-        if self.grounding_method not in ("ours", "rgbd_stereo"):
-            raise ExecutionError(f"pipeline: grounding_method must be ours or rgbd_stereo, got {self.grounding_method!r}")
+        if self.grounding_method not in GROUNDING_METHODS:
+            raise ExecutionError(f"pipeline: grounding_method must be one of {', '.join(GROUNDING_METHODS)}, "
+                                 f"got {self.grounding_method!r}")
         if self.region_points not in ("dense", "vertices"):
             raise ExecutionError(f"pipeline: region_points must be dense or vertices, got {self.region_points!r}")
         if self.num_validate < 0 or self.max_candidates < 1 or self.num_validate_per_region < 1 or \
@@ -388,6 +393,12 @@ def _ground(backend: Any, captured: tuple[Capture, Sequence[KnownObject]], instr
         except ZeroDexError as exc:
             return StageFailure("grounding", "no_stereo_depth", str(exc))
         config = replace(config, mesh_aware=False)
+    elif settings.grounding_method == "rgbd_exact":
+        try:
+            cap = exact_depth_baseline_capture(cap)
+        except ZeroDexError as exc:
+            return StageFailure("grounding", "no_depth", str(exc))
+        config = replace(config, mesh_aware=False)
     grounder = Grounder(backend, config)
 
     async def go():
@@ -424,6 +435,17 @@ def stereo_baseline_capture(cap: Capture) -> Capture:
     stereo = stereo_depth_sgbm(cap.images[pair.left], cap.images[pair.right], cap.rig[pair.left], cap.rig[pair.right])
     one = cap.subset([pair.left])
     return replace(one, depth={pair.left: stereo.depth_m.astype("float32")})
+
+
+def exact_depth_baseline_capture(cap: Capture) -> Capture:
+    """The exact-depth baseline's input: the stereo pair's left camera alone (the view the stereo
+    baseline uses) with the capture's own depth image of it."""
+    if not cap.rig.stereo_pairs:
+        raise ExecutionError(f"{cap.source}: the rgbd_exact baseline uses the stereo pair's left camera; the rig has no pair")
+    left = cap.rig.stereo_pairs[0].left
+    if left not in cap.depth:
+        raise ExecutionError(f"{cap.source}: the rgbd_exact baseline needs a depth image of {left!r}; the capture has none")
+    return cap.subset([left])
 
 
 def _trajectory(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], store: Any,
