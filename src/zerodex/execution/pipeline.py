@@ -387,17 +387,12 @@ def _ground(backend: Any, captured: tuple[Capture, Sequence[KnownObject]], instr
 
     cap, known = captured
     config = settings.grounder_config or GrounderConfig()
-    if settings.grounding_method == "rgbd_stereo":
+    if settings.grounding_method != "ours":  # a single-view RGB-D baseline: free points on its one view
+        baseline_capture, no_depth = BASELINE_CAPTURES[settings.grounding_method]
         try:
-            cap = stereo_baseline_capture(cap)
+            cap = baseline_capture(cap)
         except ZeroDexError as exc:
-            return StageFailure("grounding", "no_stereo_depth", str(exc))
-        config = replace(config, mesh_aware=False)
-    elif settings.grounding_method == "rgbd_exact":
-        try:
-            cap = exact_depth_baseline_capture(cap)
-        except ZeroDexError as exc:
-            return StageFailure("grounding", "no_depth", str(exc))
+            return StageFailure("grounding", no_depth, str(exc))
         config = replace(config, mesh_aware=False)
     grounder = Grounder(backend, config)
 
@@ -446,6 +441,13 @@ def exact_depth_baseline_capture(cap: Capture) -> Capture:
     if left not in cap.depth:
         raise ExecutionError(f"{cap.source}: the rgbd_exact baseline needs a depth image of {left!r}; the capture has none")
     return cap.subset([left])
+
+
+#: Each single-view baseline's input from a capture, and the failure reason when it has none.
+BASELINE_CAPTURES: dict[str, tuple[Callable[[Capture], Capture], str]] = {
+    "rgbd_stereo": (stereo_baseline_capture, "no_stereo_depth"),
+    "rgbd_exact": (exact_depth_baseline_capture, "no_depth"),
+}
 
 
 def _trajectory(grounding: Any, captured: tuple[Capture, Sequence[KnownObject]], store: Any,
