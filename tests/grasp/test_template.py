@@ -114,6 +114,28 @@ def test_a_thin_handle_is_wrapped_with_the_lateral_axis_along_it():
     assert len(template_poses(fit_cylinder(cp, cn), cp, cn, s)) == 2 * (len(s.offsets_m) + 1) * len(s.rotations_deg) * 2
 
 
+def test_the_region_term_is_the_share_of_contacts_near_the_region_and_lifts_the_grasps_touching_it():
+    from zerodex.grasp.template import IN_REGION_M, REGION_WEIGHT
+
+    obj = can_object()
+    scene = GraspScene(obj, HandModel.load())
+    p, n = can_side_region(obj)
+    upper = p[:, 2] > np.median(p[:, 2])  # half the can's side: contacts below it are outside
+    settings = TemplateSettings(surface_points=2, offsets_m=(0.01,), rotations_deg=(60.0, 90.0), mirrored=False,
+                                thumb_rotations_01=(0.3,), max_validations=0)
+    result = sample_template_grasps(scene, p[upper], n[upper], settings)
+    shares = []
+    for g in result.grasps:
+        pts = np.array([c.p_obj for c in g.contacts])
+        near = np.linalg.norm(pts[:, None, :] - p[upper][None, :, :], axis=2).min(axis=1) <= IN_REGION_M
+        shares.append(float(np.mean(near)))
+        assert g.energies["region"] == pytest.approx(REGION_WEIGHT * shares[-1])
+    assert 0.0 < min(shares) < 1.0 or max(shares) > min(shares)  # the half region splits the contacts
+    others = [g.score - g.energies["region"] for g in result.grasps]
+    for i in range(len(result.grasps) - 1):  # the order is by the score, region term included
+        assert others[i] + REGION_WEIGHT * shares[i] >= others[i + 1] + REGION_WEIGHT * shares[i + 1] - 1e-9
+
+
 def test_the_protocol_gate_outranks_every_other_term():
     from zerodex.grasp.grasp import GraspContact
     from zerodex.grasp.template import PROTOCOL_GATE, _score_terms

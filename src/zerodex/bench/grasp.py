@@ -29,6 +29,7 @@ import numpy as np
 from zerodex.bench.grasp_objects import GROUND_TRUTH_REGION_LABEL, LibraryGraspProblem, graspable_categories, library_grasp_problem
 from zerodex.errors import ZeroDexError
 from zerodex.grasp.errors import GraspError
+from zerodex.grasp.template import IN_REGION_M
 
 METHODS: tuple[str, ...] = ("template", "optimize", "optimize_no_aff", "auto")
 REGIONS: tuple[str, ...] = ("truth", "grounded")
@@ -36,8 +37,6 @@ REGIONS: tuple[str, ...] = ("truth", "grounded")
 METHOD_ARGS: dict[str, tuple[str, bool]] = {"template": ("template", True), "optimize": ("optimize", True),
                                             "optimize_no_aff": ("optimize", False), "auto": ("auto", True)}
 TOP_K = 8
-#: A contact is in the region when it lies within this distance of a region point (m).
-IN_REGION_M = 0.01
 #: Cameras, image size and the fewest visible part pixels for a box, of the grounded region's render.
 GROUNDED_CAMERAS = 3
 GROUNDED_SIZE_PX = (320, 240)

@@ -41,11 +41,9 @@ from zerodex.grasp.grasp import Grasp
 from zerodex.grasp.hand_model import FINGER_NAMES, HandModel, command_from_normalized, command_limits_rad
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.support import SupportPlane
-from zerodex.grasp.template import _contacts, _score_terms
+from zerodex.grasp.template import IN_REGION_M, _contacts, _score_terms
 from zerodex.grasp.validation import ValidationProtocol, validate_grasp
 
-#: A contact is "in the region" when it lies this close to a region point (the issue's 1 cm).
-IN_REGION_M = 0.01
 ARMIJO_C = 1e-4
 #: Score of a grasp whose contacts all lie in the region (with the affordance on).
 REGION_SCORE = 4.0

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from scipy.spatial import cKDTree
 
 from zerodex.grasp.closing import ClosingSettings, close_fingers
 from zerodex.grasp.errors import GraspError
@@ -275,8 +276,9 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
     mean normal at the other fingers' contacts), plus the balance (1 - the length of the mean of all
     contact normals, palm included: a wrap's normals cancel), plus the force-closure term (2 when the
     contacts are in force closure with mu 0.6, plus 10 x their epsilon metric, `quality.epsilon_metric`;
-    computed only when the thumb and two other fingers touch), minus the penetration in cm; ties keep
-    the sampling order. The terms are kept in `Grasp.energies`.
+    computed only when the thumb and two other fingers touch), plus the region term (`region_term`: 2
+    times the share of the contacts within 1 cm of the region's points), minus the penetration in cm;
+    ties keep the sampling order. The terms are kept in `Grasp.energies`.
 
     pose_filter: called with each palm pose `T_obj_palm` before its fingers are closed; a pose it
     answers False for is skipped (the task pipeline drops poses the arm cannot take, such as a palm
@@ -294,6 +296,7 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
     points lying on it.
     """
     t0 = time.perf_counter()
+    region_tree = cKDTree(np.asarray(points_obj, dtype=np.float64))  # the whole region, even when a piece is wrapped
     fit = fit_cylinder(points_obj, normals_obj)
     if pieces and (not fit.handle_like or fit.radius_m > THIN_HANDLE_RADIUS_M):
         piece = handle_piece(scene.object.hulls_obj, points_obj, normals_obj, settings.seed)
@@ -335,6 +338,7 @@ def sample_template_grasps(scene: GraspScene, points_obj: np.ndarray, normals_ob
             touching = [f for f in FINGER_NAMES if dist[f] <= settings.protocol.touch_tolerance_m]
             penetration = max(0.0, -min(dist.values()))
             terms = _score_terms(touching, dist["palm"], contacts, penetration, centre, size, settings.protocol)
+            terms["region"] = region_term(region_tree, contacts)
             if fit.handle_like and fit.radius_m <= THIN_HANDLE_RADIUS_M:
                 terms["wrap_axis"] = WRAP_AXIS_WEIGHT * abs(float(T[:3, 1] @ fit.axis_obj)) ** 8
             candidates.append(Grasp(scene.object.name, T, q_pre, closed.q_grasp_rad, closed.q_squeeze_rad, contacts,
@@ -374,6 +378,22 @@ PROTOCOL_GATE = 20.0
 #: `TemplateSettings.thin_rotations_deg` instead of `rotations_deg`.
 THIN_HANDLE_RADIUS_M = 0.02
 WRAP_AXIS_WEIGHT = 6.0
+IN_REGION_M = 0.01
+"""A contact this close to a region point lies in the region (the grasp benchmark's
+contact_in_region_frac counts the same)."""
+REGION_WEIGHT = 2.0
+"""Weight of the region term: this times the share of a candidate's contacts in the region, so that
+of two grasps the one touching the affordance region more ranks first (chosen on the grasp
+library's tuning seeds 1 and 2, docs/grasp.md)."""
+
+
+def region_term(region_tree: cKDTree, contacts: tuple[GraspContact, ...]) -> float:
+    """REGION_WEIGHT times the share of `contacts` within IN_REGION_M of a region point (0 without
+    contacts)."""
+    if not contacts:
+        return 0.0
+    d, _ = region_tree.query(np.array([c.p_obj for c in contacts]))
+    return REGION_WEIGHT * float(np.mean(d <= IN_REGION_M))
 
 
 def _score_terms(touching: list[str], palm_distance_m: float, contacts: tuple[GraspContact, ...], penetration_m: float,
