@@ -379,12 +379,13 @@ PROTOCOL_GATE = 20.0
 THIN_HANDLE_RADIUS_M = 0.02
 WRAP_AXIS_WEIGHT = 6.0
 IN_REGION_M = 0.01
-"""A contact this close to a region point lies in the region (the grasp benchmark's
-contact_in_region_frac counts the same)."""
+"""A contact this close to a region point lies in the region (the distance the grasp benchmark's
+contact_in_region_frac uses too)."""
 REGION_WEIGHT = 2.0
 """Weight of the region term: this times the share of a candidate's contacts in the region, so that
-of two grasps the one touching the affordance region more ranks first (chosen on the grasp
-library's tuning seeds 1 and 2, docs/grasp.md)."""
+of two otherwise equal grasps the one touching the affordance region more ranks first (the one
+weight tried, measured on the grasp library's tuning seeds 1 and 2 and the task tuning seeds,
+docs/grasp.md)."""
 
 
 def region_term(region_tree: cKDTree, contacts: tuple[GraspContact, ...]) -> float:
