@@ -41,7 +41,7 @@ from zerodex.grasp.grasp import Grasp
 from zerodex.grasp.hand_model import FINGER_NAMES, HandModel, command_from_normalized, command_limits_rad
 from zerodex.grasp.scene import GraspScene
 from zerodex.grasp.support import SupportPlane
-from zerodex.grasp.template import IN_REGION_M, _contacts, _score_terms
+from zerodex.grasp.template import _contacts, _score_terms, share_in_region
 from zerodex.grasp.validation import ValidationProtocol, validate_grasp
 
 ARMIJO_C = 1e-4
@@ -317,11 +317,8 @@ def optimize_grasps(scene: GraspScene, region_points_obj: np.ndarray, region_nor
 
 
 def contact_in_region_frac(energy: GraspEnergy, contacts) -> float:
-    """Fraction of the contacts within `IN_REGION_M` of a region point (0 when there are none)."""
-    if not contacts:
-        return 0.0
-    d, _ = energy.tree.query(np.array([c.p_obj for c in contacts]))
-    return float(np.mean(d <= IN_REGION_M))
+    """Fraction of the contacts within `template.IN_REGION_M` of a region point (0 when there are none)."""
+    return share_in_region(energy.tree, contacts)
 
 
 _HANDS: dict[int, BatchedHand] = {}

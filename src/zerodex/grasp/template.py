@@ -388,13 +388,17 @@ weight tried, measured on the grasp library's tuning seeds 1 and 2 and the task 
 docs/grasp.md)."""
 
 
-def region_term(region_tree: cKDTree, contacts: tuple[GraspContact, ...]) -> float:
-    """REGION_WEIGHT times the share of `contacts` within IN_REGION_M of a region point (0 without
-    contacts)."""
+def share_in_region(region_tree: cKDTree, contacts) -> float:
+    """Share of `contacts` within IN_REGION_M of a point of the region's kd-tree (0 without contacts)."""
     if not contacts:
         return 0.0
     d, _ = region_tree.query(np.array([c.p_obj for c in contacts]))
-    return REGION_WEIGHT * float(np.mean(d <= IN_REGION_M))
+    return float(np.mean(d <= IN_REGION_M))
+
+
+def region_term(region_tree: cKDTree, contacts: tuple[GraspContact, ...]) -> float:
+    """REGION_WEIGHT times the share of `contacts` in the region (`share_in_region`)."""
+    return REGION_WEIGHT * share_in_region(region_tree, contacts)
 
 
 def _score_terms(touching: list[str], palm_distance_m: float, contacts: tuple[GraspContact, ...], penetration_m: float,
