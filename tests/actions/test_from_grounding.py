@@ -217,3 +217,20 @@ def test_the_free_spot_stays_over_the_containers_floor_not_its_handles():
     # the floor leaves no room beside the box (its outline's bounds, handle included, would: +x)
     moved, names = free_spot(np.array([0.2, 0.2, 0.06]), thing, [basket, box_in])
     assert names == () and np.allclose(moved, [0.2, 0.2, 0.06])
+
+
+def test_a_place_in_a_bowl_standing_on_a_larger_support_is_not_moved_off_the_bowl():
+    """A wok on a stove: the stove's outline is the larger, but the wok stands on it, so the place
+    grounded in the wok is in the wok (it used to be moved onto the stove beside it, 'taken by wok')."""
+    from zerodex.actions.from_grounding import free_spot
+
+    stove = box_object("stove", (0.60, 0.30, 0.06), (0.2, 0.2, 0.0), category="stove")
+    wok = box_object("wok", (0.24, 0.24, 0.06), (0.2, 0.2, 0.06), category="wok")  # stands on the stove's top
+    food = box_object("food", (0.07, 0.07, 0.07), (0.0, -0.2, 0.0))
+    place = np.array([0.2, 0.2, 0.09])
+    moved, names = free_spot(place, food, [stove, wok])
+    assert names == () and np.allclose(moved, place)
+    # a place on the stove beside the wok, overlapping it, is on the stove: moved clear of the wok
+    beside = np.array([0.34, 0.2, 0.06])
+    moved, names = free_spot(beside, food, [stove, wok])
+    assert names == ("wok",) and moved[0] - 0.045 >= 0.32 - 1e-9

@@ -175,6 +175,9 @@ def swept_objects(tool: KnownObject, T_world_tool_skill: np.ndarray, others: Seq
 FREE_SPOT_STEP_M = 0.01
 FREE_SPOT_MARGIN_M = 0.01
 FLOOR_BAND_M = 0.01
+#: An object whose top lies at most this far above another's bottom is under that one (a stove
+#: under the wok standing on it): it is not the container of a place grounded in the upper one.
+STANDS_ON_M = 0.01
 
 
 def free_spot(place_world: np.ndarray, obj: KnownObject, others: Sequence[KnownObject]
@@ -184,7 +187,8 @@ def free_spot(place_world: np.ndarray, obj: KnownObject, others: Sequence[KnownO
 
     What it is put in or on is the known object with the largest outline seen from above that
     holds the point (a basket, not the box already in it on which the point was grounded; a
-    plate); the objects in it are the others whose outline's centre lies inside its outline. The
+    plate), leaving out those under another one that holds the point (`STANDS_ON_M`: the stove under
+    a wok, whose outline is the larger); the objects in it are the others whose outline's centre lies inside its outline. The
     placed object keeps its orientation (the transfer does), so its outline is its present one
     moved to the point. The spot taken is the nearest point of a grid round the grounded one
     (`FREE_SPOT_STEP_M`) where that outline, grown by `FREE_SPOT_MARGIN_M`, meets none of theirs
@@ -193,7 +197,9 @@ def free_spot(place_world: np.ndarray, obj: KnownObject, others: Sequence[KnownO
     round bin as in a square basket. No such point: unchanged."""
     place = np.array(place_world, dtype=np.float64)
     bounds = {o.name: object_bounds_world(o) for o in others}
-    containers = [o for o in others if _holds_xy(*bounds[o.name], place)]
+    holding = [o for o in others if _holds_xy(*bounds[o.name], place)]
+    containers = [o for o in holding if not any(
+        p is not o and bounds[o.name][1][2] <= bounds[p.name][0][2] + STANDS_ON_M for p in holding)]
     if not containers:
         return place, ()
     area = {o.name: float(np.prod(bounds[o.name][1][:2] - bounds[o.name][0][:2])) for o in containers}
