@@ -290,3 +290,35 @@ def test_moved_down_starts_from_the_history_or_from_where_the_scene_put_the_obje
     assert result["conditions"][0]["value"] == pytest.approx(0.012) and result["success"] is True
     assert get_scenario("hammer").spec.success[0].needs_history is False
     scene.close()
+
+
+def test_a_region_condition_may_test_a_named_part_of_the_object_instead_of_its_box_centre(wok_scene):
+    """The wok stands with its bowl on the burner; its long handle puts its bounding box's centre
+    about 9 cm off the bowl's, outside the burner's support region: `point_part` judges the bowl."""
+    from zerodex.sim.ground_truth import object_center_world
+    from zerodex.sim.scenarios.spec import Condition
+
+    world = wok_scene.world
+    box = Condition(kind="in_region", objects=["wok"], region_of="stove", part="support")
+    bowl = box.model_copy(update={"point_part": "opening"})
+    spec = wok_scene.scenario.spec
+    off = np.linalg.norm((object_center_world(world, "wok") - object_center_world(world, "wok", "opening"))[:2])
+    assert off > 0.07
+    assert evaluate_success(spec.model_copy(update={"success": [box]}), world)["success"] is False
+    judged = evaluate_success(spec.model_copy(update={"success": [bowl]}), world)
+    assert judged["success"] is True and "opening centre" in judged["conditions"][0]["summary"]
+    with pytest.raises(ValueError, match="point_part is for in_region and fraction_in_region only"):
+        Condition(kind="moved_down", objects=["peg"], point_part="top")
+
+
+def test_food_dropped_into_the_wok_from_above_is_not_a_toss(wok_scene):
+    """Food carried in from above rises over the rim and ends in the wok, but was never in it at
+    the start: the put-in step of a long task must not count as its toss."""
+    poses, t = _static_history(wok_scene)
+    T_wok = poses["wok"][0]
+    above = 0.12 * np.clip(1.0 - t / 0.3, 0.0, None)  # starts 12 cm up, lowered in over 0.3 s
+    for n in _food(wok_scene):
+        poses[n] = _lift(poses[n], T_wok, above)
+    toss = evaluate_success(wok_scene.scenario.spec, wok_scene.world, PoseHistory(t, poses))["conditions"][0]
+    assert toss["satisfied"] is False
+    assert all(v["left"] and v["back"] and not v["started_in"] for v in toss["per_object"].values())

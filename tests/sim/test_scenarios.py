@@ -49,6 +49,8 @@ def test_scenario_categories_parts_and_regions_exist_in_the_object_library(name)
             m.region(cond.part)  # raises if the container has no such region
         if cond.kind == "pouring":
             assert all(cond.tip_part in m.part_names for m in options(cond.objects[0]))
+        if cond.point_part is not None:
+            assert all(cond.point_part in m.part_names for o in cond.objects for m in options(o)), cond.point_part
     for o in spec.roles.values():
         assert o in by_group
 

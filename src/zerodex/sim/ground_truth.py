@@ -316,10 +316,11 @@ def condition_summary(cond: Condition) -> str:
     """One line saying what `cond` checks, from the fields `evaluate_success` reads."""
     objs = ", ".join(cond.objects)
     where = f"{cond.region_of}'s {cond.part} region" if cond.region_of else ""
+    centre = "centre" if cond.point_part is None else f"{cond.point_part} centre"
     if cond.kind == "in_region":
-        return f"every {objs} has its centre in {where}"
+        return f"every {objs} has its {centre} in {where}"
     if cond.kind == "fraction_in_region":
-        return f"at least {cond.fraction:.0%} of {objs} have their centres in {where}"
+        return f"at least {cond.fraction:.0%} of {objs} have their {centre}s in {where}"
     if cond.kind == "pouring":
         return (
             f"{objs} tilted >= {cond.min_tilt_deg:g} deg with its {cond.tip_part} over {where} "
@@ -329,7 +330,7 @@ def condition_summary(cond: Condition) -> str:
         return f"{objs} at least {cond.min_depth_m * 100:g} cm lower than at the start"
     share = "every one" if cond.fraction >= 1.0 else f"at least {cond.fraction:.0%}"
     return (
-        f"{share} of {objs} rose >= {cond.min_rise_m * 100:g} cm above the top of {where} for "
+        f"{share} of {objs} lay in {where}, rose >= {cond.min_rise_m * 100:g} cm above its top for "
         f">= {cond.min_away_s:g} s and lies in it at the end (pose history)"
     )
 
@@ -364,10 +365,12 @@ def region_contains(world: World, container: str, part: str, points_world: np.nd
     return region.contains_obj(pts_obj)
 
 
-def object_center_world(world: World, name: str) -> np.ndarray:
-    """(3,) world centre of an object's bounding box (what region checks test)."""
+def object_center_world(world: World, name: str, part: str | None = None) -> np.ndarray:
+    """(3,) world centre of an object's bounding box, or of its `part` (`part_center_obj`) when
+    given: what region checks test."""
     obj = world.objects[name]
-    return transform_points(world.T_world_obj(name), obj.bounds_obj().mean(axis=0))
+    centre_obj = obj.bounds_obj().mean(axis=0) if part is None else obj.part_center_obj(part)
+    return transform_points(world.T_world_obj(name), centre_obj)
 
 
 # ---------------------------------------------------------------------------- private
@@ -386,7 +389,7 @@ def _evaluate_condition(
         "region_of": container,
     }
     if cond.kind in ("in_region", "fraction_in_region"):
-        centres = np.array([object_center_world(world, n) for n in names]).reshape(-1, 3)
+        centres = np.array([object_center_world(world, n, cond.point_part) for n in names]).reshape(-1, 3)
         inside = region_contains(world, container, cond.part, centres) if len(names) else np.zeros(0, bool)
         frac = float(inside.mean()) if len(names) else 0.0
         need = 1.0 if cond.kind == "in_region" else cond.fraction
@@ -450,9 +453,10 @@ def _left_and_returned(
         rise = p_c[:, 2] - rim_z
         away_s = _longest_run_s(t, rise >= cond.min_rise_m)
         left = bool(np.any(rise >= cond.min_rise_m) and away_s >= cond.min_away_s - 1e-9)
-        back = bool(region.contains_obj(p_c[-1:])[0])
-        per[n] = {"max_rise_m": float(rise.max()), "away_s": away_s, "left": left, "back": back,
-                  "left_and_returned": left and back}
+        inside = region.contains_obj(p_c[[0, -1]])
+        started, back = bool(inside[0]), bool(inside[1])  # food dropped in from above was never in it
+        per[n] = {"max_rise_m": float(rise.max()), "away_s": away_s, "started_in": started, "left": left,
+                  "back": back, "left_and_returned": started and left and back}
     frac = float(np.mean([v["left_and_returned"] for v in per.values()])) if per else 0.0
     out.update(per_object=per, fraction=frac, value=frac, satisfied=bool(per and frac >= cond.fraction - 1e-9))
     return out

@@ -250,7 +250,7 @@ class SimScene:
             elif cond.kind == "left_and_returned":
                 tossed.append((names, container, cond))
             else:
-                _arrange_in_region(self.world, names, container, cond.part)
+                _arrange_in_region(self.world, names, container, cond.part, cond.point_part)
         if not hold:
             self.world.settle(max_time_s=settle_s, min_time_s=min(settle_s, 0.5))
         history = None
@@ -426,7 +426,9 @@ def _floor_z_in_parent(parent, part: str) -> float:
     return pz + float(floor)
 
 
-def _arrange_in_region(world: World, names: list[str], container: str, part: str) -> None:
+def _arrange_in_region(world: World, names: list[str], container: str, part: str, point_part: str | None = None) -> None:
+    """Set the items into the container's `part` region side by side, each one's footprint centred
+    on its spot (or the centre of its `point_part`, when the condition judges that point)."""
     cont = world.objects[container]
     region = cont.region(part)
     lo, hi = np.asarray(region.box_min_obj), np.asarray(region.box_max_obj)
@@ -451,8 +453,10 @@ def _arrange_in_region(world: World, names: list[str], container: str, part: str
         elif ext[axis] > ext[cross]:
             R_local = _rot_z(np.pi / 2) @ R_local
             corners = corners @ _rot_z(np.pi / 2).T
-        items.append((name, R_local, corners))
-    widths = [float(c[:, axis].max() - c[:, axis].min()) for _, _, c in items]
+        anchor = (corners[:, :2].max(axis=0) + corners[:, :2].min(axis=0)) / 2 if point_part is None else \
+            (R_local @ obj.part_center_obj(point_part))[:2]
+        items.append((name, R_local, corners, anchor))
+    widths = [float(c[:, axis].max() - c[:, axis].min()) for _, _, c, _ in items]
     gap = 0.01
     total = sum(widths) + gap * (len(items) - 1)
     length = float(hi[axis] - lo[axis])
@@ -463,10 +467,10 @@ def _arrange_in_region(world: World, names: list[str], container: str, part: str
     else:
         spots = lo[axis] + length * (np.arange(len(items)) + 0.5) / len(items)
     placed: list[tuple[np.ndarray, float]] = []  # footprint (4, 2) and top z, container frame
-    for (name, R_local, corners), spot in zip(items, spots):
+    for (name, R_local, corners, anchor), spot in zip(items, spots):
         p = np.array(region.center_obj, dtype=float)
         p[axis] = spot
-        p[:2] -= (corners[:, :2].max(axis=0) + corners[:, :2].min(axis=0)) / 2  # centre the footprint on the spot
+        p[:2] -= anchor  # the footprint's centre (or the judged part's) on the spot
         lo_xy, hi_xy = corners[:, :2].min(axis=0) + p[:2], corners[:, :2].max(axis=0) + p[:2]
         poly = np.array([[lo_xy[0], lo_xy[1]], [hi_xy[0], lo_xy[1]], [hi_xy[0], hi_xy[1]], [lo_xy[0], hi_xy[1]]])
         base = max([floor_z] + [top for fp, top in placed if _overlap(poly, fp, 0.0)]) + 0.005

@@ -123,8 +123,10 @@ class TargetSpec(_Strict):
 class Condition(_Strict):
     """One success condition; the scenario succeeds when all hold.
 
-    An object's centre is the centre of its bounding box (object frame). State conditions read
-    the state at the end:
+    An object's centre is the centre of its bounding box (object frame), or, for the region
+    conditions, the centre of its `point_part` when one is named (`part_center_obj`: a wok's
+    'opening', whose long handle puts the bounding box's centre 9 cm off the bowl's). State
+    conditions read the state at the end:
     in_region: the centre of every object in `objects` lies in the `part` region ('opening' or
       'support') of object `region_of`.
     fraction_in_region: at least `fraction` of `objects` do.
@@ -135,8 +137,8 @@ class Condition(_Strict):
       than at the start: the first sample of the pose history when there is one, else where the
       scene placed it (a friction-held object does not move while the scene settles).
     History conditions need the poses sampled during the execution (`PoseHistory`):
-    left_and_returned: at least `fraction` of `objects` left the `part` region of `region_of` and
-      came back: each one's centre rose at least `min_rise_m` above the region's top (the rim), in
+    left_and_returned: at least `fraction` of `objects` lay in the `part` region of `region_of` at
+      the first sample, left it and came back: each one's centre rose at least `min_rise_m` above the region's top (the rim), in
       `region_of`'s frame at the same instant, for at least `min_away_s` without a break, and lies
       in the region at the last sample.
     """
@@ -145,6 +147,7 @@ class Condition(_Strict):
     objects: list[str]
     region_of: str | None = None
     part: str | None = None
+    point_part: str | None = None
     fraction: float = Field(default=1.0, gt=0.0, le=1.0)
     tip_part: str = "functional_tip"
     min_tilt_deg: float = 35.0
@@ -160,6 +163,8 @@ class Condition(_Strict):
             raise ValueError(f"condition '{self.kind}': objects must not be empty")
         if self.kind in REGION_KINDS and (not self.region_of or not self.part):
             raise ValueError(f"condition '{self.kind}' needs region_of and part")
+        if self.point_part is not None and self.kind not in ("in_region", "fraction_in_region"):
+            raise ValueError(f"condition '{self.kind}': point_part is for in_region and fraction_in_region only")
         return self
 
     @property
