@@ -151,7 +151,7 @@ def test_continue_then_done(tmp_path):
 
 
 def test_retry_regrounds_the_same_subtask_and_counts_one_retry(tmp_path):
-    report, runner, env, _ = _run(tmp_path, ["nograsp", "ok", "ok"])
+    report, runner, env, _ = _run(tmp_path, ["nograsp", "ok", "ok"], defer_unmoved=False)
     assert [d.decision for d in report.decisions] == ["retry", "continue", "done"]
     assert [c[0] for c in runner.calls] == ["apple", "apple", "box"]
     assert report.retries_used == 1 and report.done
@@ -169,7 +169,7 @@ def test_replan_when_a_person_adds_an_object(tmp_path):
 
 
 def test_retry_budget_exhausted_stops_the_loop(tmp_path):
-    report, runner, env, _ = _run(tmp_path, ["nograsp"] * 10, retry_budget=2)
+    report, runner, env, _ = _run(tmp_path, ["nograsp"] * 10, retry_budget=2, defer_unmoved=False)
     assert report.outcome == "retry_budget_exhausted"
     assert report.retries_used == 2 and report.attempts == 3  # the first try and two retries
 
@@ -182,7 +182,7 @@ def test_step_cap_is_three_times_the_plan(tmp_path):
 @pytest.mark.parametrize("failure,reason", [("drop", "grasp_lost_in_carry"), ("miss", "object_not_moved"),
                                             ("nograsp", "no_execution:no_grasp")])
 def test_evidence_overrules_a_false_success(tmp_path, failure, reason):
-    report, runner, env, _ = _run(tmp_path, [failure, "ok", "ok"], false_success=(1,))
+    report, runner, env, _ = _run(tmp_path, [failure, "ok", "ok"], false_success=(1,), defer_unmoved=False)
     first = report.decisions[0]
     assert first.verifier_outcome == "succeeded" and first.overruled and first.outcome == "failed"
     assert reason in first.evidence.reasons and first.decision == "retry"
@@ -207,6 +207,30 @@ def test_a_retry_that_finds_its_subtask_done_after_a_false_failure_continues(tmp
 
 
 def test_a_retry_that_does_not_act_is_still_overruled_when_no_attempt_ran_clean(tmp_path):
-    report, runner, env, _ = _run(tmp_path, ["nograsp", "nograsp", "ok", "ok"], false_success=(2,))
+    report, runner, env, _ = _run(tmp_path, ["nograsp", "nograsp", "ok", "ok"], false_success=(2,), defer_unmoved=False)
     second = report.decisions[1]
     assert second.verifier_outcome == "succeeded" and second.overruled and second.decision == "retry"
+
+
+def test_a_subtask_that_failed_before_the_robot_moved_is_deferred_behind_the_next(tmp_path):
+    """No grasp for the apple (an item beside it in the way, say): the box goes first, then the
+    apple's second attempt, which counts a retry. An attempt that executed is retried at once."""
+    report, runner, env, _ = _run(tmp_path, ["nograsp", "ok", "ok"])
+    assert [d.decision for d in report.decisions] == ["defer", "continue", "done"]
+    assert report.decisions[0].verifier_decision == "retry" and "goes first" in report.decisions[0].reason
+    assert [c[0] for c in runner.calls] == ["apple", "box", "apple"]
+    assert report.retries_used == 1 and report.replans == 0 and report.done
+    report, runner, env, _ = _run(tmp_path / "drop", ["drop", "ok", "ok"])
+    assert report.decisions[0].decision == "retry" and [c[0] for c in runner.calls] == ["apple", "apple", "box"]
+    # nothing else queued: the failed subtask is retried
+    report, runner, env, _ = _run(tmp_path / "last", ["ok", "nograsp", "ok"])
+    assert [d.decision for d in report.decisions] == ["continue", "retry", "done"]
+
+
+def test_deferring_tries_the_untried_first_and_still_spends_the_retry_budget(tmp_path):
+    """Both fail before moving: the apple waits for the box, but the box, its turn failed too, has
+    no untried subtask left to wait for and is retried at once, each retry counted."""
+    report, runner, env, _ = _run(tmp_path, ["nograsp"] * 10, retry_budget=2)
+    assert report.outcome == "retry_budget_exhausted" and report.retries_used == 2
+    assert [c[0] for c in runner.calls] == ["apple", "box", "box", "box"]
+    assert [d.decision for d in report.decisions][:3] == ["defer", "retry", "retry"]

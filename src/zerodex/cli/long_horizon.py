@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 #: Colours of the loop's decisions in the live display.
-DECISION_STYLE = {"continue": "green", "retry": "yellow", "replan": "magenta", "done": "bold green"}
+DECISION_STYLE = {"continue": "green", "retry": "yellow", "defer": "cyan", "replan": "magenta", "done": "bold green"}
 
 
 def run_long_horizon_cmd(scenario: str, seed: int, out: Path, perturb: bool = False, vlm: str = "sim",

@@ -9,6 +9,8 @@
                         evidence (verification.py) may overrule a verifier "succeeded"
         continue -> L = L[1:]; retry -> L[0] again, grounded afresh from new images;
         replan -> L = L'; done -> stop
+        defer (the loop's, not the verifier's): a retry of a subtask whose attempt never moved the
+        robot (no grasp, no motion) waits while the first queued subtask not yet failed goes first
 
 Retries are counted over the whole task: every attempt at a subtask whose previous attempt was
 judged failed counts one, whatever decision led to it (a retry, or a replan that puts the failed
@@ -59,10 +61,17 @@ StepRunner = Callable[..., Any]
 class LoopSettings:
     """retry_budget: retries over the whole task (the paper's four); step_cap_factor: attempts
     allowed per subtask of the initial plan; pipeline: the single-step settings; moved_min_m /
-    off_target_m: the evidence thresholds (verification.py)."""
+    off_target_m: the evidence thresholds (verification.py); defer_unmoved: when the verifier asks
+    to retry a subtask whose attempt failed before the robot moved (the evidence's only reasons are
+    `no_execution:`: no grasp found, no motion planned), the first queued subtask whose last attempt
+    did not fail (or that was not tried yet) goes first, the rest keeping their order (decision
+    "defer"): what blocked the first (an item beside the one to grasp, in the hand's way) may be
+    gone after it. The deferred subtask's next attempt still counts a retry; with no such subtask
+    queued it is retried at once."""
 
     retry_budget: int = 4
     step_cap_factor: int = 3
+    defer_unmoved: bool = True
     pipeline: PipelineSettings = PipelineSettings()
     moved_min_m: float = MOVED_MIN_M
     off_target_m: float = OFF_TARGET_M
@@ -208,6 +217,11 @@ def run_long_horizon(
         if not evidence.failed:
             ran_clean.add(key)
         decision, new_queue, reason = _decide(answer, judged.outcome, judged.overruled, sub, queue)
+        fresh = next((j for j, t in enumerate(new_queue) if j > 0 and t.instruction.strip().lower() != key
+                      and last_outcome.get(t.instruction.strip().lower()) != "failed"), None)
+        if settings.defer_unmoved and decision == "retry" and _unmoved(evidence) and fresh is not None:
+            decision, new_queue = "defer", [new_queue[fresh], *new_queue[:fresh], *new_queue[fresh + 1:]]
+            reason = f"{reason}; the robot did not move, so {new_queue[0].instruction!r} goes first"
         if decision == "replan":
             replans += 1
         last_outcome[key] = judged.outcome
@@ -256,6 +270,11 @@ def _decide(answer: TaskVerifyAnswer, outcome: str, overruled: bool, sub: Subtas
     if outcome == "failed":  # "done" although the attempt failed: the goal is reached anyway
         return "done", [], answer.reason or "the goal is reached"
     return "done", [], answer.reason or "the goal is reached"
+
+
+def _unmoved(evidence: AttemptEvidence) -> bool:
+    """Whether the attempt failed before the robot moved (every reason `no_execution:`)."""
+    return evidence.failed and bool(evidence.reasons) and all(r.startswith("no_execution:") for r in evidence.reasons)
 
 
 def _observe(env: Env, root: Path, index: int) -> tuple[Capture, tuple[str, ...]]:
