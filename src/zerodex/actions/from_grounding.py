@@ -187,14 +187,14 @@ def free_spot(place_world: np.ndarray, obj: KnownObject, others: Sequence[KnownO
 
     What it is put in or on is the known object with the largest outline seen from above that
     holds the point (a basket, not the box already in it on which the point was grounded; a
-    plate), leaving out those under another one that holds the point (`STANDS_ON_M`: the stove under
-    a wok, whose outline is the larger); the objects in it are the others whose outline's centre lies inside its outline. The
-    placed object keeps its orientation (the transfer does), so its outline is its present one
-    moved to the point. The spot taken is the nearest point of a grid round the grounded one
-    (`FREE_SPOT_STEP_M`) where that outline, grown by `FREE_SPOT_MARGIN_M`, meets none of theirs
-    and lies in the ellipse inscribed in the container's floor (`_floor_outline`: its handles do
-    not count as room) shrunk by the object's half size and the margin, which keeps it inside a
-    round bin as in a square basket. No such point: unchanged."""
+    plate), leaving out those under another one that holds the point (`STANDS_ON_M`: the stove
+    under a wok, whose outline is the larger); the objects in it are the others whose outline's
+    centre lies inside its outline. The placed object keeps its orientation (the transfer does), so
+    its outline is its present one moved to the point. The spot taken is the nearest point of a grid
+    round the grounded one (`FREE_SPOT_STEP_M`) where that outline, grown by `FREE_SPOT_MARGIN_M`,
+    meets none of theirs and lies in the ellipse inscribed in the container's floor
+    (`_floor_outline`: its handles do not count as room) shrunk by the object's half size and the
+    margin, which keeps it inside a round bin as in a square basket. No such point: unchanged."""
     place = np.array(place_world, dtype=np.float64)
     bounds = {o.name: object_bounds_world(o) for o in others}
     holding = [o for o in others if _holds_xy(*bounds[o.name], place)]

@@ -138,9 +138,9 @@ class Condition(_Strict):
       scene placed it (a friction-held object does not move while the scene settles).
     History conditions need the poses sampled during the execution (`PoseHistory`):
     left_and_returned: at least `fraction` of `objects` lay in the `part` region of `region_of` at
-      the first sample, left it and came back: each one's centre rose at least `min_rise_m` above the region's top (the rim), in
-      `region_of`'s frame at the same instant, for at least `min_away_s` without a break, and lies
-      in the region at the last sample.
+      the first sample, left it and came back: each one's centre rose at least `min_rise_m` above
+      the region's top (the rim), in `region_of`'s frame at the same instant, for at least
+      `min_away_s` without a break, and lies in the region at the last sample.
     """
 
     kind: Literal["in_region", "fraction_in_region", "pouring", "moved_down", "left_and_returned"]
