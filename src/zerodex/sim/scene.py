@@ -545,7 +545,8 @@ def _rot_z(a: float) -> np.ndarray:
 
 def _settle_problem(world: World, report: SettleReport) -> str | None:
     if not report.at_rest:
-        return f"not at rest after {report.sim_time_s:.1f} s (max speed {report.max_linear_speed_m_s:.3g} m/s)"
+        return (f"not at rest after {report.sim_time_s:.1f} s (max speed {report.max_linear_speed_m_s:.3g} m/s, "
+                f"max turn rate {report.max_angular_speed_rad_s:.3g} rad/s)")
     if report.max_penetration_m > MAX_PENETRATION_M:
         return f"interpenetration {report.max_penetration_m * 1e3:.2f} mm between {report.worst_contact}"
     for name in world.objects:
