@@ -72,3 +72,4 @@ def test_a_crashing_episode_is_counted_against_itself(monkeypatch, tmp_path):
     (row,) = doc["results"]
     assert row["end_to_end_success_frac"] == 0.5 and row["outcomes"] == {"done": 1, "error": 1}
     assert doc["episodes"][1]["error"] == "RuntimeError: boom"
+    assert row["errors"] == [{"seed": 1, "error": "RuntimeError: boom"}]  # in the --json rows too

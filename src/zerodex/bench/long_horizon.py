@@ -13,6 +13,7 @@ issue's shape (docs/long-horizon.md):
     verifier_errors         verifications whose outcome disagreed with the truth
     recovered_after_verifier_error_frac   of the episodes with a verifier error, those that ended done
                             with every subtask achieved
+    errors                  the episodes that crashed (outcome "error"): seed and message
 """
 
 from __future__ import annotations
@@ -131,6 +132,7 @@ def aggregate(results: list[EpisodeResult]) -> list[dict[str, Any]]:
             "recovered_after_verifier_error_frac": (sum(r.success for r in with_errors) / len(with_errors)) if with_errors else None,
             "outcomes": {o: sum(r.outcome == o for r in rs) for o in sorted({r.outcome for r in rs})},
             "wall_s_per_episode": sum(r.wall_s for r in rs) / len(rs),
+            "errors": [{"seed": r.seed, "error": r.error} for r in rs if r.error],
         })
     return rows
 

@@ -52,5 +52,8 @@ def long_horizon(
                       f"{r['end_to_end_success_frac']:.2f}", f"{r['retries_mean']:.2f}", f"{r['replans_mean']:.2f}",
                       str(r["verifier_errors"]), "-" if rec is None else f"{rec:.2f}", f"{r['wall_s_per_episode']:.0f}")
     console.print(table)
+    for r in doc["results"]:
+        for e in r.get("errors", []):
+            console.print(f"{r['scenario']} seed {e['seed']} crashed: {e['error']}", highlight=False, markup=False)
     console.print(machine_line(machine), highlight=False)
     console.print(str(root), highlight=False, markup=False)
