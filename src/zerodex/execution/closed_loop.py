@@ -219,7 +219,7 @@ def run_long_horizon(
         decision, new_queue, reason = _decide(answer, judged.outcome, judged.overruled, sub, queue)
         fresh = next((j for j, t in enumerate(new_queue) if j > 0 and t.instruction.strip().lower() != key
                       and last_outcome.get(t.instruction.strip().lower()) != "failed"), None)
-        if settings.defer_unmoved and decision == "retry" and _unmoved(evidence) and fresh is not None:
+        if settings.defer_unmoved and decision == "retry" and evidence.did_not_act and fresh is not None:
             decision, new_queue = "defer", [new_queue[fresh], *new_queue[:fresh], *new_queue[fresh + 1:]]
             reason = f"{reason}; the robot did not move, so {new_queue[0].instruction!r} goes first"
         if decision == "replan":
@@ -270,11 +270,6 @@ def _decide(answer: TaskVerifyAnswer, outcome: str, overruled: bool, sub: Subtas
     if outcome == "failed":  # "done" although the attempt failed: the goal is reached anyway
         return "done", [], answer.reason or "the goal is reached"
     return "done", [], answer.reason or "the goal is reached"
-
-
-def _unmoved(evidence: AttemptEvidence) -> bool:
-    """Whether the attempt failed before the robot moved (every reason `no_execution:`)."""
-    return evidence.failed and bool(evidence.reasons) and all(r.startswith("no_execution:") for r in evidence.reasons)
 
 
 def _observe(env: Env, root: Path, index: int) -> tuple[Capture, tuple[str, ...]]:

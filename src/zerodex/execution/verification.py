@@ -57,6 +57,11 @@ class AttemptEvidence:
     moved_m: float | None = None
     off_target_m: float | None = None
 
+    @property
+    def did_not_act(self) -> bool:
+        """The attempt failed before the robot moved: every reason is `no_execution:`."""
+        return self.failed and all(r.startswith("no_execution:") for r in self.reasons)
+
     def summary(self) -> str:
         """One line for the verification prompt and the log."""
         parts = []
@@ -157,8 +162,7 @@ def combine(verifier_outcome: str, evidence: AttemptEvidence, ran_clean_before: 
     executed with no robot-side failure."""
     if verifier_outcome == "failed":
         return Judgement("failed", False, "the verifier saw it fail" + (f" ({', '.join(evidence.reasons)})" if evidence.failed else ""))
-    if verifier_outcome == "succeeded" and ran_clean_before and evidence.failed and \
-            all(r.startswith("no_execution:") for r in evidence.reasons):
+    if verifier_outcome == "succeeded" and ran_clean_before and evidence.did_not_act:
         return Judgement("succeeded", False, "the verifier sees the subtask achieved; this attempt did not act "
                          f"({', '.join(evidence.reasons)}), an earlier one of it ran clean")
     if evidence.failed:

@@ -453,8 +453,10 @@ def _arrange_in_region(world: World, names: list[str], container: str, part: str
         elif ext[axis] > ext[cross]:
             R_local = _rot_z(np.pi / 2) @ R_local
             corners = corners @ _rot_z(np.pi / 2).T
-        anchor = (corners[:, :2].max(axis=0) + corners[:, :2].min(axis=0)) / 2 if point_part is None else \
-            (R_local @ obj.part_center_obj(point_part))[:2]
+        if point_part is None:
+            anchor = (corners[:, :2].max(axis=0) + corners[:, :2].min(axis=0)) / 2
+        else:
+            anchor = (R_local @ obj.part_center_obj(point_part))[:2]
         items.append((name, R_local, corners, anchor))
     widths = [float(c[:, axis].max() - c[:, axis].min()) for _, _, c, _ in items]
     gap = 0.01
